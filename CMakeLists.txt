@@ -1,0 +1,52 @@
+cmake_minimum_required(VERSION 3.18)
+project(hsuv VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(HSUV_BUILD_TESTS "Build the gtest suite" OFF)
+option(HSUV_BUILD_BENCHMARKS "Build the Google Benchmark microbenchmarks" OFF)
+option(HSUV_BUILD_PYTHON "Build the pybind11 extension hsuv._core" OFF)
+
+# Eigen from the system (Debian: libeigen3-dev). Nothing is downloaded.
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
+
+add_library(hsuv_core STATIC
+  cpp/src/params.cpp
+  cpp/src/model.cpp
+)
+target_include_directories(hsuv_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cpp/include)
+target_link_libraries(hsuv_core PUBLIC Eigen3::Eigen Threads::Threads)
+target_compile_options(hsuv_core PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
+
+if(HSUV_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  file(GLOB HSUV_CPP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/test_*.cpp)
+  add_executable(hsuv_tests ${HSUV_CPP_TESTS})
+  target_link_libraries(hsuv_tests PRIVATE hsuv_core GTest::gtest GTest::gtest_main)
+  target_compile_definitions(hsuv_tests PRIVATE HSUV_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests/data")
+  include(GoogleTest)
+  gtest_discover_tests(hsuv_tests DISCOVERY_TIMEOUT 60)
+endif()
+
+if(HSUV_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  file(GLOB HSUV_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_*.cpp)
+  add_executable(hsuv_bench ${HSUV_BENCH_SOURCES})
+  target_link_libraries(hsuv_bench PRIVATE hsuv_core benchmark::benchmark benchmark::benchmark_main)
+endif()
+
+if(HSUV_BUILD_PYTHON OR SKBUILD)
+  find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 CONFIG REQUIRED)
+  pybind11_add_module(_core MODULE cpp/bindings/module.cpp)
+  target_link_libraries(_core PRIVATE hsuv_core)
+  install(TARGETS _core LIBRARY DESTINATION hsuv)
+endif()

@@ -1,0 +1,28 @@
+// Vehicle presets (SPEC section 2). Each preset comes with the environment it was identified in;
+// any vehicle can be combined with any environment.
+#pragma once
+
+#include "hsuv/params.hpp"
+
+namespace hsuv::presets {
+
+/// 533 mm heavyweight-torpedo-class body: the default and the paper's scenarios. The paper gives
+/// no vehicle data; these are engineering estimates (slender-body theory, torpedo practice), see
+/// DERIVATION section 7. "T = 3t" is read as 3 tonne-force, constant.
+VehicleParams torpedo_533();
+Environment torpedo_533_environment();  ///< sea water 1025 kg/m^3, ISA air, g = 9.80665
+
+/// NPS AUV II (Healey & Lienard 1993, IEEE J. Oceanic Eng. 18(3); Fossen's MSS npsauv.m),
+/// prime coefficients scaled by rho/2 L^n into this notation, S = L^2. Neutrally buoyant.
+/// Thrust: the source has a propeller model; here a constant thrust equal to the drag at
+/// 25 m/s (a choice of hsuv, documented in docs/model.md).
+VehicleParams nps_auv2();
+Environment nps_auv2_environment();     ///< rho_water 1000, g 9.8 (the source's values)
+
+/// REMUS 100 (Prestero 2001, MIT/WHOI thesis) in this notation, S = frontal area.
+/// Slightly positively buoyant (B - W = 3.34 N); open-loop pitch-unstable at 20-30 m/s.
+/// Thrust: constant, equal to the drag at 25 m/s (hsuv's choice; the source models a propeller).
+VehicleParams remus100();
+Environment remus100_environment();     ///< rho_water 1030
+
+}  // namespace hsuv::presets

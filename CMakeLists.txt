@@ -20,6 +20,10 @@ find_package(Threads REQUIRED)
 add_library(hsuv_core STATIC
   cpp/src/params.cpp
   cpp/src/model.cpp
+  cpp/src/reference.cpp
+  cpp/src/controllers.cpp
+  cpp/src/perturbation.cpp
+  cpp/src/simulator.cpp
 )
 target_include_directories(hsuv_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cpp/include)
 target_link_libraries(hsuv_core PUBLIC Eigen3::Eigen Threads::Threads)

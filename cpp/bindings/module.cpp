@@ -1,0 +1,630 @@
+// hsuv._core: the raw pybind11 binding of the C++ core. It only binds; string options, defaults
+// in degrees, plotting and file formats live in the Python facade (python/hsuv/).
+//
+// Long calls release the GIL. Python callables (elevator, command, perturbation functions,
+// controllers) re-acquire it for each call: that is the slow path.
+#include <pybind11/eigen.h>
+#include <pybind11/functional.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <memory>
+#include <optional>
+
+#include "hsuv/controllers.hpp"
+#include "hsuv/integrators.hpp"
+#include "hsuv/model.hpp"
+#include "hsuv/presets.hpp"
+#include "hsuv/simulator.hpp"
+
+namespace py = pybind11;
+using namespace hsuv;
+
+namespace {
+
+/// A wrong-length or non-finite state gives ValueError naming the argument (not a TypeError).
+Vector6 as_state(const Eigen::VectorXd& x, const char* name) {
+  if (x.size() != 6)
+    throw py::value_error(std::string(name) + " must have 6 entries [v, alpha, omega, theta, x0, y0] (got " +
+                          std::to_string(x.size()) + ")");
+  for (int i = 0; i < 6; ++i)
+    if (!std::isfinite(x[i])) throw py::value_error(std::string(name) + "[" + std::to_string(i) + "] must be finite");
+  return x;
+}
+
+Vector5 as_vector5(const Eigen::VectorXd& x, const char* name) {
+  if (x.size() != 5) throw py::value_error(std::string(name) + " must have 5 entries (got " + std::to_string(x.size()) + ")");
+  return x;
+}
+
+/// Calls a Python callable with the GIL; the holder's last release takes the GIL too, so the
+/// std::function may be copied and destroyed anywhere.
+template <class R, class... Args>
+struct GilCall {
+  std::shared_ptr<py::function> f;
+  R operator()(Args... args) const {
+    py::gil_scoped_acquire gil;
+    return (*f)(args...).template cast<R>();
+  }
+};
+
+template <class R, class... Args>
+std::function<R(Args...)> make_gil_safe(py::function f) {
+  auto holder = std::shared_ptr<py::function>(new py::function(std::move(f)), [](py::function* p) {
+    py::gil_scoped_acquire gil;
+    delete p;
+  });
+  return GilCall<R, Args...>{holder};
+}
+
+/// A controller written in Python: any object with evaluate(inp, xc) returning delta_cmd, or
+/// (delta_cmd, xc_dot), or a ControlOutput / (ControlOutput, xc_dot); optional attributes
+/// num_states, state_names, initial_states(). Called with the GIL for each evaluation.
+class PythonController final : public Controller {
+ public:
+  explicit PythonController(py::object obj) : obj_(new py::object(std::move(obj)), [](py::object* p) {
+    py::gil_scoped_acquire gil;
+    delete p;
+  }) {
+    const py::object& o = *obj_;
+    if (!py::hasattr(o, "evaluate")) throw py::value_error("controller must have a method evaluate(inp, xc)");
+    n_ = py::hasattr(o, "num_states") ? o.attr("num_states").cast<int>() : 0;
+    if (n_ < 0 || n_ > kMaxStateDim - 9)
+      throw py::value_error("controller.num_states must be in [0, " + std::to_string(kMaxStateDim - 9) + "]");
+    if (py::hasattr(o, "state_names")) names_ = o.attr("state_names").cast<std::vector<std::string>>();
+    if (static_cast<int>(names_.size()) != n_) {
+      names_.clear();
+      for (int j = 0; j < n_; ++j) names_.push_back("xc_" + std::to_string(j));
+    }
+    name_ = py::hasattr(o, "name") ? py::str(o.attr("name")).cast<std::string>() : "python";
+    if (py::hasattr(o, "initial_states") && n_ > 0) {
+      initial_ = o.attr("initial_states")().cast<Eigen::VectorXd>();
+      if (initial_.size() != n_) throw py::value_error("controller.initial_states() must return num_states values");
+    } else {
+      initial_ = Eigen::VectorXd::Zero(n_);
+    }
+  }
+  std::string name() const override { return name_; }
+  int num_states() const override { return n_; }
+  std::vector<std::string> state_names() const override { return names_; }
+  void initial_states(double* xc) const override {
+    for (int j = 0; j < n_; ++j) xc[j] = initial_[j];
+  }
+  ControlOutput evaluate(const ControlInput& in, const double* xc, double* xc_dot) const override {
+    py::gil_scoped_acquire gil;
+    py::array_t<double> states(n_);
+    std::copy(xc, xc + n_, states.mutable_data());
+    py::object res = obj_->attr("evaluate")(in, states);
+    ControlOutput out;
+    py::object head = res, rates = py::none();
+    if (py::isinstance<py::tuple>(res)) {
+      auto tup = res.cast<py::tuple>();
+      if (tup.size() != 2) throw py::value_error("controller.evaluate must return delta or (delta, xc_dot)");
+      head = tup[0];
+      rates = tup[1];
+    }
+    if (py::isinstance<ControlOutput>(head)) {
+      out = head.cast<ControlOutput>();
+    } else {
+      out.delta_cmd = head.cast<double>();
+    }
+    if (!std::isfinite(out.delta_cmd)) throw py::value_error("controller.evaluate returned a non-finite delta_cmd");
+    if (xc_dot != nullptr) {
+      if (rates.is_none()) {
+        std::fill(xc_dot, xc_dot + n_, 0.0);
+      } else {
+        auto r = rates.cast<Eigen::VectorXd>();
+        if (r.size() != n_) throw py::value_error("controller.evaluate must return num_states state derivatives");
+        std::copy(r.data(), r.data() + n_, xc_dot);
+      }
+    }
+    return out;
+  }
+
+ private:
+  std::shared_ptr<py::object> obj_;
+  int n_ = 0;
+  std::vector<std::string> names_;
+  std::string name_;
+  Eigen::VectorXd initial_;
+};
+
+}  // namespace
+
+PYBIND11_MODULE(_core, m) {
+  m.doc() = "hsuv C++ core (raw binding; use the hsuv package)";
+
+  // --- parameters ---------------------------------------------------------------------------------
+  py::enum_<Thrust::Kind>(m, "ThrustKind")
+      .value("constant", Thrust::Kind::Constant)
+      .value("ramp", Thrust::Kind::Ramp)
+      .value("table", Thrust::Kind::Table);
+  py::class_<Thrust>(m, "Thrust")
+      .def(py::init<>())
+      .def_static("constant", &Thrust::constant, py::arg("T0"))
+      .def_static("ramp", &Thrust::ramp, py::arg("T0"), py::arg("rate"))
+      .def_static("table", &Thrust::table, py::arg("times"), py::arg("values"))
+      .def_readwrite("kind", &Thrust::kind)
+      .def_readwrite("T0", &Thrust::T0)
+      .def_readwrite("rate", &Thrust::rate)
+      .def_readwrite("times", &Thrust::times)
+      .def_readwrite("values", &Thrust::values)
+      .def("value", &Thrust::value, py::arg("t"))
+      .def("validate", &Thrust::validate);
+
+  py::class_<VehicleParams>(m, "VehicleParams")
+      .def(py::init<>())
+      .def_readwrite("m", &VehicleParams::m)
+      .def_readwrite("L", &VehicleParams::L)
+      .def_readwrite("d", &VehicleParams::d)
+      .def_readwrite("S", &VehicleParams::S)
+      .def_readwrite("V", &VehicleParams::V)
+      .def_readwrite("Jz", &VehicleParams::Jz)
+      .def_readwrite("xc", &VehicleParams::xc)
+      .def_readwrite("yc", &VehicleParams::yc)
+      .def_readwrite("lambda11", &VehicleParams::lambda11)
+      .def_readwrite("lambda22", &VehicleParams::lambda22)
+      .def_readwrite("lambda26", &VehicleParams::lambda26)
+      .def_readwrite("lambda66", &VehicleParams::lambda66)
+      .def_readwrite("Cx", &VehicleParams::Cx)
+      .def_readwrite("Cy_alpha", &VehicleParams::Cy_alpha)
+      .def_readwrite("Cy_delta", &VehicleParams::Cy_delta)
+      .def_readwrite("Cy_omega", &VehicleParams::Cy_omega)
+      .def_readwrite("mz_alpha", &VehicleParams::mz_alpha)
+      .def_readwrite("mz_delta", &VehicleParams::mz_delta)
+      .def_readwrite("mz_omega", &VehicleParams::mz_omega)
+      .def_readwrite("thrust", &VehicleParams::thrust)
+      .def_readwrite("delta_max", &VehicleParams::delta_max)
+      .def_readwrite("delta_rate_max", &VehicleParams::delta_rate_max)
+      .def_readwrite("actuator_tau", &VehicleParams::actuator_tau)
+      .def("validate", &VehicleParams::validate);
+
+  const Environment env_defaults{};
+  py::class_<Environment>(m, "Environment")
+      .def(py::init([](double rho_water, double rho_air, double g, double x_s) {
+             Environment e{rho_water, rho_air, g, x_s};
+             e.validate();
+             return e;
+           }),
+           py::arg("rho_water") = env_defaults.rho_water, py::arg("rho_air") = env_defaults.rho_air,
+           py::arg("g") = env_defaults.g, py::arg("x_s") = env_defaults.x_s)
+      .def_readwrite("rho_water", &Environment::rho_water)
+      .def_readwrite("rho_air", &Environment::rho_air)
+      .def_readwrite("g", &Environment::g)
+      .def_readwrite("x_s", &Environment::x_s)
+      .def("validate", &Environment::validate);
+
+  py::module_ presets = m.def_submodule("presets", "Vehicle presets (SPEC section 2)");
+  presets.def("torpedo_533", &presets::torpedo_533);
+  presets.def("torpedo_533_environment", &presets::torpedo_533_environment);
+  presets.def("nps_auv2", &presets::nps_auv2);
+  presets.def("nps_auv2_environment", &presets::nps_auv2_environment);
+  presets.def("remus100", &presets::remus100);
+  presets.def("remus100_environment", &presets::remus100_environment);
+
+  // --- model ----------------------------------------------------------------------------------------
+  py::enum_<ExitModel>(m, "ExitModel")
+      .value("wetted_length", ExitModel::WettedLength)
+      .value("switch", ExitModel::Switch);
+  py::enum_<DensityMode>(m, "DensityMode")
+      .value("physical", DensityMode::Physical)
+      .value("paper", DensityMode::Paper);
+  py::enum_<Phase>(m, "Phase")
+      .value("submerged", Phase::Submerged)
+      .value("crossing", Phase::Crossing)
+      .value("air", Phase::Air);
+
+  py::class_<ModelOptions>(m, "ModelOptions")
+      .def(py::init<>())
+      .def_readwrite("exit_model", &ModelOptions::exit_model)
+      .def_readwrite("density", &ModelOptions::density)
+      .def_readwrite("kappa", &ModelOptions::kappa)
+      .def_readwrite("yc_inertia", &ModelOptions::yc_inertia)
+      .def("validate", &ModelOptions::validate);
+
+  py::class_<Immersion>(m, "Immersion")
+      .def_readonly("sigma", &Immersion::sigma)
+      .def_readonly("s_b", &Immersion::s_b);
+  py::class_<Medium>(m, "Medium")
+      .def_readonly("sigma", &Medium::sigma)
+      .def_readonly("s_b", &Medium::s_b)
+      .def_readonly("rho", &Medium::rho)
+      .def_readonly("lambda11", &Medium::lambda11)
+      .def_readonly("lambda22", &Medium::lambda22)
+      .def_readonly("lambda26", &Medium::lambda26)
+      .def_readonly("lambda66", &Medium::lambda66)
+      .def_readonly("B", &Medium::B);
+
+  py::class_<Kinematics>(m, "Kinematics")
+      .def_readonly("vx", &Kinematics::vx)
+      .def_readonly("vy", &Kinematics::vy)
+      .def_readonly("omega", &Kinematics::omega)
+      .def_readonly("theta", &Kinematics::theta)
+      .def_readonly("x0", &Kinematics::x0)
+      .def_readonly("y0", &Kinematics::y0)
+      .def_readonly("v", &Kinematics::v)
+      .def_readonly("alpha", &Kinematics::alpha);
+
+  py::class_<Model>(m, "Model")
+      .def(py::init<VehicleParams, Environment, ModelOptions>(), py::arg("vehicle"), py::arg("environment"),
+           py::arg("options"))
+      // Copies: a model's parameters are fixed once validated.
+      .def_property_readonly("vehicle", [](const Model& self) { return self.vehicle(); })
+      .def_property_readonly("environment", [](const Model& self) { return self.environment(); })
+      .def_property_readonly("options", [](const Model& self) { return self.options(); })
+      .def("derivatives",
+           [](const Model& self, double t, const Eigen::VectorXd& x, double delta_e) {
+             return self.derivatives(t, as_state(x, "x"), delta_e);
+           },
+           py::arg("t"), py::arg("x"), py::arg("delta_e"))
+      .def("affine", [](const Model& self, double t, const Eigen::VectorXd& x) { return self.affine(t, as_state(x, "x")); },
+           py::arg("t"), py::arg("x"))
+      .def("f3_g3",
+           [](const Model& self, double t, const Eigen::VectorXd& x) {
+             const PitchChannel pc = self.f3_g3(t, as_state(x, "x"));
+             return py::make_tuple(pc.f3, pc.g3);
+           },
+           py::arg("t"), py::arg("x"))
+      .def("wetted_fraction", [](const Model& self, const Eigen::VectorXd& x) { return self.wetted_fraction(as_state(x, "x")); },
+           py::arg("x"))
+      .def("immersion", py::overload_cast<double, double>(&Model::immersion, py::const_), py::arg("x0"), py::arg("theta"))
+      .def("medium", &Model::medium, py::arg("immersion"))
+      .def("regressor", [](const Model&, const Eigen::VectorXd& x) { return Model::regressor(as_state(x, "x")); }, py::arg("x"))
+      .def("k3", [](const Model& self, const Eigen::VectorXd& x) { return self.k3(as_state(x, "x")); }, py::arg("x"))
+      .def("surface_heights",
+           [](const Model& self, const Eigen::VectorXd& x) {
+             const Vector6 xb = Model::to_body(as_state(x, "x"));
+             return self.surface_heights(xb.data());
+           },
+           py::arg("x"))
+      .def("switch_jump",
+           [](const Model& self, const Eigen::VectorXd& x, bool to_air) {
+             Vector6 xb = Model::to_body(as_state(x, "x"));
+             self.apply_switch_jump(xb.data(), to_air);
+             return Model::to_public(xb);
+           },
+           py::arg("x"), py::arg("to_air"))
+      .def_static("to_body", [](const Eigen::VectorXd& x) { return Model::to_body(as_state(x, "x")); })
+      .def_static("to_public", [](const Eigen::VectorXd& x) { return Model::to_public(as_state(x, "xb")); });
+
+  // --- reference and commands -----------------------------------------------------------------------
+  py::class_<ReferenceModel>(m, "ReferenceModel")
+      .def(py::init<>())
+      .def(py::init([](double k1, double k2) {
+             ReferenceModel r{k1, k2};
+             r.validate();
+             return r;
+           }),
+           py::arg("k1"), py::arg("k2"))
+      .def_readwrite("k1", &ReferenceModel::k1)
+      .def_readwrite("k2", &ReferenceModel::k2)
+      .def_static("from_wn_zeta", &ReferenceModel::from_wn_zeta, py::arg("wn"), py::arg("zeta"))
+      .def_static("from_paper", &ReferenceModel::from_paper, py::arg("a1"), py::arg("a2"))
+      .def("validate", &ReferenceModel::validate);
+
+  py::class_<Command>(m, "Command")
+      .def(py::init<>())
+      .def_static("sine", &Command::sine, py::arg("amplitude"), py::arg("frequency"), py::arg("offset") = 0.0)
+      .def_static("step", &Command::step, py::arg("amplitude"), py::arg("t0") = 0.0, py::arg("offset") = 0.0)
+      .def_static("smooth_step", &Command::smooth_step, py::arg("amplitude"), py::arg("t0"), py::arg("duration"),
+                  py::arg("offset") = 0.0)
+      .def_static("table", &Command::table, py::arg("times"), py::arg("values"))
+      .def_static("from_function",
+                  [](py::function f) { return Command::from_function(make_gil_safe<double, double>(std::move(f))); },
+                  py::arg("function"))
+      .def_readonly("kind", &Command::kind)
+      .def_readonly("amplitude", &Command::amplitude)
+      .def_readonly("frequency", &Command::frequency)
+      .def("value", &Command::value, py::arg("t"));
+  py::enum_<Command::Kind>(m, "CommandKind")
+      .value("sine", Command::Kind::Sine)
+      .value("step", Command::Kind::Step)
+      .value("smooth_step", Command::Kind::SmoothStep)
+      .value("table", Command::Kind::Table)
+      .value("function", Command::Kind::Function);
+
+  py::class_<Perturbation>(m, "Perturbation")
+      .def(py::init<>())
+      .def_readwrite("delta_f3", &Perturbation::delta_f3)
+      .def_readwrite("delta_g3", &Perturbation::delta_g3)
+      .def_property("delta_k3", [](const Perturbation& p) { return p.delta_k3; },
+                    [](Perturbation& p, const Eigen::VectorXd& v) { p.delta_k3 = as_vector5(v, "Perturbation.delta_k3"); })
+      .def_readwrite("phi_amplitude", &Perturbation::phi_amplitude)
+      .def_readwrite("phi_omega", &Perturbation::phi_omega)
+      .def_property("phi_scale", [](const Perturbation& p) { return p.phi_scale; },
+                    [](Perturbation& p, const Eigen::VectorXd& v) { p.phi_scale = as_vector5(v, "Perturbation.phi_scale"); })
+      .def_property("phi_weights", [](const Perturbation& p) { return p.phi_weights; },
+                    [](Perturbation& p, const Eigen::VectorXd& v) { p.phi_weights = as_vector5(v, "Perturbation.phi_weights"); })
+      .def_readwrite("density_scaled", &Perturbation::density_scaled)
+      .def_readwrite("moment_bias", &Perturbation::moment_bias)
+      .def_readwrite("moment_amplitude", &Perturbation::moment_amplitude)
+      .def_readwrite("moment_frequency", &Perturbation::moment_frequency)
+      .def("set_delta_f3_function", [](Perturbation& p, py::function f) { p.delta_f3_fn = make_gil_safe<double, double>(std::move(f)); })
+      .def("set_delta_g3_function", [](Perturbation& p, py::function f) { p.delta_g3_fn = make_gil_safe<double, double>(std::move(f)); })
+      .def("set_moment_function", [](Perturbation& p, py::function f) { p.moment_fn = make_gil_safe<double, double>(std::move(f)); })
+      .def("active", &Perturbation::active)
+      .def("validate", &Perturbation::validate);
+
+  // --- controllers ----------------------------------------------------------------------------------
+  py::class_<ControlInput>(m, "ControlInput")
+      .def(py::init<>())
+      .def_readonly("t", &ControlInput::t)
+      .def_readonly("x", &ControlInput::x)
+      .def_readonly("kin", &ControlInput::kin)
+      .def_readonly("in_air", &ControlInput::in_air)
+      .def_readonly("theta_c", &ControlInput::theta_c)
+      .def_readonly("z1r", &ControlInput::z1r)
+      .def_readonly("z2r", &ControlInput::z2r)
+      .def_readonly("z2r_dot", &ControlInput::z2r_dot);
+  m.def("make_control_input",
+        [](const Model& model, double t, const Eigen::VectorXd& x, double theta_c, double z1r, double z2r,
+           double z2r_dot, bool in_air) {
+          (void)model;
+          ControlInput in;
+          in.t = t;
+          in.x = as_state(x, "x");
+          const Vector6 xb = Model::to_body(in.x);
+          in.kin = Kinematics::of_body(xb.data());
+          in.theta_c = theta_c;
+          in.z1r = z1r;
+          in.z2r = z2r;
+          in.z2r_dot = z2r_dot;
+          in.in_air = in_air;
+          return in;
+        },
+        py::arg("model"), py::arg("t"), py::arg("x"), py::arg("theta_c"), py::arg("z1r"), py::arg("z2r"),
+        py::arg("z2r_dot"), py::arg("in_air") = false);
+
+  py::class_<ControlOutput>(m, "ControlOutput")
+      .def(py::init([](double delta_cmd, double s, double lyapunov) { return ControlOutput{delta_cmd, s, lyapunov}; }),
+           py::arg("delta_cmd"), py::arg("s") = 0.0, py::arg("lyapunov") = 0.0)
+      .def_readwrite("delta_cmd", &ControlOutput::delta_cmd)
+      .def_readwrite("s", &ControlOutput::s)
+      .def_readwrite("lyapunov", &ControlOutput::lyapunov);
+
+  py::class_<Controller, std::shared_ptr<Controller>>(m, "Controller")
+      .def_property_readonly("name", &Controller::name)
+      .def_property_readonly("num_states", &Controller::num_states)
+      .def_property_readonly("state_names", &Controller::state_names)
+      .def("initial_states",
+           [](const Controller& c) {
+             Eigen::VectorXd x = Eigen::VectorXd::Zero(c.num_states());
+             c.initial_states(x.data());
+             return x;
+           })
+      .def("evaluate",
+           [](const Controller& c, const ControlInput& in, const Eigen::VectorXd& xc) {
+             if (xc.size() != c.num_states())
+               throw py::value_error("xc must have num_states = " + std::to_string(c.num_states()) + " entries");
+             Eigen::VectorXd rates = Eigen::VectorXd::Zero(c.num_states());
+             const ControlOutput out = c.evaluate(in, xc.data(), rates.data());
+             return py::make_tuple(out, rates);
+           },
+           py::arg("inp"), py::arg("xc"));
+
+  py::class_<ElevatorSchedule, Controller, std::shared_ptr<ElevatorSchedule>>(m, "ElevatorSchedule")
+      .def_static("constant", [](double d) { return std::make_shared<ElevatorSchedule>(ElevatorSchedule::constant(d)); })
+      .def_static("table", [](std::vector<double> t, std::vector<double> v) {
+        return std::make_shared<ElevatorSchedule>(ElevatorSchedule::table(std::move(t), std::move(v)));
+      })
+      .def_static("function", [](py::function f) {
+        return std::make_shared<ElevatorSchedule>(
+            ElevatorSchedule::function(make_gil_safe<double, double, const Vector6&>(std::move(f))));
+      });
+
+  py::enum_<ControllerModel>(m, "ControllerModel")
+      .value("water", ControllerModel::Water)
+      .value("scheduled", ControllerModel::Scheduled)
+      .value("air", ControllerModel::Air);
+  py::enum_<Switching>(m, "Switching")
+      .value("sign", Switching::Sign)
+      .value("boundary_layer", Switching::BoundaryLayer)
+      .value("saturation", Switching::Saturation);
+  m.def("switching_value", &switching_value, py::arg("kind"), py::arg("s"), py::arg("delta"));
+
+  py::class_<SlidingModeGains>(m, "SlidingModeGains")
+      .def(py::init<>())
+      .def_readwrite("c", &SlidingModeGains::c)
+      .def_readwrite("k", &SlidingModeGains::k)
+      .def_readwrite("q_s", &SlidingModeGains::q_s)
+      .def_readwrite("delta", &SlidingModeGains::delta)
+      .def_readwrite("switching", &SlidingModeGains::switching)
+      .def("validate", &SlidingModeGains::validate);
+  py::class_<FeedbackLinearizationGains>(m, "FeedbackLinearizationGains")
+      .def(py::init<>())
+      .def_readwrite("kp", &FeedbackLinearizationGains::kp)
+      .def_readwrite("kd", &FeedbackLinearizationGains::kd)
+      .def("validate", &FeedbackLinearizationGains::validate);
+  py::enum_<AdaptiveRegressor>(m, "AdaptiveRegressor")
+      .value("scalar", AdaptiveRegressor::Scalar)
+      .value("vector", AdaptiveRegressor::Vector);
+  py::class_<AdaptiveSettings>(m, "AdaptiveSettings")
+      .def(py::init<>())
+      .def_readwrite("gains", &AdaptiveSettings::gains)
+      .def_readwrite("gamma", &AdaptiveSettings::gamma)
+      .def_readwrite("regressor", &AdaptiveSettings::regressor)
+      .def_property("scale", [](const AdaptiveSettings& s) { return s.scale; },
+                    [](AdaptiveSettings& s, const Eigen::VectorXd& v) { s.scale = as_vector5(v, "AdaptiveSettings.scale"); })
+      .def_property("weights", [](const AdaptiveSettings& s) { return s.weights; },
+                    [](AdaptiveSettings& s, const Eigen::VectorXd& v) { s.weights = as_vector5(v, "AdaptiveSettings.weights"); })
+      .def_property("phi_reference", [](const AdaptiveSettings& s) { return s.phi_reference; },
+                    [](AdaptiveSettings& s, const Eigen::VectorXd& v) {
+                      s.phi_reference = as_vector5(v, "AdaptiveSettings.phi_reference");
+                    })
+      .def_readwrite("phi_max", &AdaptiveSettings::phi_max)
+      .def_readwrite("backstep", &AdaptiveSettings::backstep)
+      .def_readwrite("density_scaled", &AdaptiveSettings::density_scaled)
+      .def_readwrite("saturation_fade", &AdaptiveSettings::saturation_fade)
+      .def("validate", &AdaptiveSettings::validate);
+  py::class_<PidGains>(m, "PidGains")
+      .def(py::init<>())
+      .def_readwrite("kp", &PidGains::kp)
+      .def_readwrite("ki", &PidGains::ki)
+      .def_readwrite("kd", &PidGains::kd)
+      .def_readwrite("k_aw", &PidGains::k_aw)
+      .def_readwrite("delta_max", &PidGains::delta_max)
+      .def("validate", &PidGains::validate);
+
+  py::class_<ModelBasedController, Controller, std::shared_ptr<ModelBasedController>>(m, "ModelBasedController")
+      .def_property_readonly("model", [](const ModelBasedController& self) { return self.model(); })
+      .def_property_readonly("controller_model", &ModelBasedController::controller_model)
+      .def("pitch_channel", [](const ModelBasedController& c, const ControlInput& in) {
+        const PitchChannel pc = c.pitch_channel(in);
+        return py::make_tuple(pc.f3, pc.g3);
+      });
+  py::class_<FeedbackLinearization, ModelBasedController, std::shared_ptr<FeedbackLinearization>>(m, "FeedbackLinearization")
+      .def(py::init<Model, FeedbackLinearizationGains, ControllerModel>(), py::arg("model"), py::arg("gains"),
+           py::arg("controller_model"))
+      .def_property_readonly("gains", &FeedbackLinearization::gains);
+  py::class_<SlidingModeController, ModelBasedController, std::shared_ptr<SlidingModeController>>(m, "SlidingModeController")
+      .def(py::init<Model, SlidingModeGains, ControllerModel>(), py::arg("model"), py::arg("gains"),
+           py::arg("controller_model"))
+      .def_property_readonly("gains", &SlidingModeController::gains);
+  py::class_<AdaptiveBacksteppingSMC, ModelBasedController, std::shared_ptr<AdaptiveBacksteppingSMC>>(
+      m, "AdaptiveBacksteppingSMC")
+      .def(py::init<Model, AdaptiveSettings, ControllerModel>(), py::arg("model"), py::arg("settings"),
+           py::arg("controller_model"))
+      .def_property_readonly("settings", &AdaptiveBacksteppingSMC::settings);
+  py::class_<PidController, Controller, std::shared_ptr<PidController>>(m, "PidController")
+      .def(py::init<PidGains>(), py::arg("gains"))
+      .def_property_readonly("gains", &PidController::gains);
+  py::class_<PythonController, Controller, std::shared_ptr<PythonController>>(m, "PythonController")
+      .def(py::init<py::object>(), py::arg("obj"));
+
+  // --- simulation -------------------------------------------------------------------------------------
+  py::enum_<IntegratorKind>(m, "IntegratorKind")
+      .value("rk4", IntegratorKind::Rk4)
+      .value("dopri5", IntegratorKind::Dopri5);
+  py::enum_<IntegrationStatus>(m, "IntegrationStatus")
+      .value("success", IntegrationStatus::Success)
+      .value("terminal_event", IntegrationStatus::TerminalEvent)
+      .value("stopped_by_system", IntegrationStatus::StoppedBySystem)
+      .value("step_size_too_small", IntegrationStatus::StepSizeTooSmall)
+      .value("max_steps_exceeded", IntegrationStatus::MaxStepsExceeded)
+      .value("non_finite_state", IntegrationStatus::NonFiniteState);
+
+  py::class_<SimulationOptions>(m, "SimulationOptions")
+      .def(py::init<>())
+      .def_readwrite("integrator", &SimulationOptions::integrator)
+      .def_readwrite("t_end", &SimulationOptions::t_end)
+      .def_readwrite("dt", &SimulationOptions::dt)
+      .def_readwrite("rtol", &SimulationOptions::rtol)
+      .def_readwrite("atol", &SimulationOptions::atol)
+      .def_readwrite("max_step", &SimulationOptions::max_step)
+      .def_readwrite("control_period", &SimulationOptions::control_period)
+      .def_readwrite("continuous_control", &SimulationOptions::continuous_control)
+      .def_readwrite("t_eval", &SimulationOptions::t_eval)
+      .def_readwrite("v_min", &SimulationOptions::v_min)
+      .def_readwrite("omega_max", &SimulationOptions::omega_max)
+      .def_readwrite("max_steps", &SimulationOptions::max_steps)
+      .def_readwrite("event_tol", &SimulationOptions::event_tol)
+      .def("validate", &SimulationOptions::validate);
+
+  py::class_<SurfaceEvent>(m, "SurfaceEvent")
+      .def_readonly("name", &SurfaceEvent::name)
+      .def_readonly("t", &SurfaceEvent::t)
+      .def_readonly("state", &SurfaceEvent::state)
+      .def_readonly("direction", &SurfaceEvent::direction)
+      .def("__repr__", [](const SurfaceEvent& e) {
+        return "SurfaceEvent(name='" + e.name + "', t=" + std::to_string(e.t) + ")";
+      });
+
+  py::class_<SimulationResult>(m, "SimulationResult")
+      .def_readonly("columns", &SimulationResult::columns)
+      .def_property_readonly("log", [](py::object self) {
+        // A view on the C++ buffer (row-major, no copy), kept alive by the result object.
+        auto& r = self.cast<SimulationResult&>();
+        return py::array_t<double>({r.log.rows(), r.log.cols()},
+                                   {static_cast<py::ssize_t>(sizeof(double) * r.log.cols()), static_cast<py::ssize_t>(sizeof(double))},
+                                   r.log.data(), self);
+      })
+      .def_readonly("events", &SimulationResult::events)
+      .def_property_readonly("status", [](const SimulationResult& r) { return r.status; })
+      .def_readonly("message", &SimulationResult::message)
+      .def_readonly("n_steps", &SimulationResult::n_steps)
+      .def_readonly("n_rejected", &SimulationResult::n_rejected)
+      .def_readonly("n_rhs", &SimulationResult::n_rhs)
+      .def("ok", &SimulationResult::ok);
+
+  py::class_<Simulator>(m, "Simulator")
+      .def(py::init<Model, std::shared_ptr<const Controller>, ReferenceModel, Command, Perturbation, SimulationOptions>(),
+           py::arg("plant"), py::arg("controller"), py::arg("reference"), py::arg("command"), py::arg("perturbation"),
+           py::arg("options"))
+      .def("run",
+           [](const Simulator& sim, const Eigen::VectorXd& x0, std::optional<Eigen::VectorXd> xc0) {
+             const Vector6 x = as_state(x0, "x0");
+             if (xc0 && xc0->size() != sim.controller().num_states())
+               throw py::value_error("controller_initial must have num_states = " +
+                                     std::to_string(sim.controller().num_states()) + " entries");
+             py::gil_scoped_release release;
+             return sim.run(x, xc0 ? xc0->data() : nullptr);
+           },
+           py::arg("x0"), py::arg("controller_initial") = py::none())
+      .def_property_readonly("columns", &Simulator::columns)
+      .def_property_readonly("plant", [](const Simulator& self) { return self.plant(); })
+      .def_property_readonly("options", [](const Simulator& self) { return self.options(); });
+
+  // --- generic ODE solver (tests and the slow path) ------------------------------------------------
+  m.def(
+      "solve_ode",
+      [](py::function fun, double t0, const Eigen::VectorXd& y0, double t_end, IntegratorKind method,
+         double rtol, double atol, double dt, double h_max, std::vector<py::function> events,
+         std::vector<int> directions, std::vector<bool> terminal) {
+        if (y0.size() < 1 || y0.size() > kMaxStateDim)
+          throw py::value_error("y0 must have 1 to " + std::to_string(kMaxStateDim) + " entries");
+        if (!directions.empty() && directions.size() != events.size())
+          throw py::value_error("directions must have one entry per event");
+        if (!terminal.empty() && terminal.size() != events.size())
+          throw py::value_error("terminal must have one entry per event");
+        if (events.size() > static_cast<std::size_t>(kMaxEvents))
+          throw py::value_error("at most " + std::to_string(kMaxEvents) + " events");
+        const int n = static_cast<int>(y0.size());
+        auto f = make_gil_safe<Eigen::VectorXd, double, Eigen::VectorXd>(std::move(fun));
+        FunctionSystem sys(n, [f, n](double t, const StateVector& x, StateVector& dx) {
+          const Eigen::VectorXd r = f(t, Eigen::VectorXd(x));
+          if (r.size() != n) throw std::invalid_argument("fun must return " + std::to_string(n) + " values");
+          dx = r;
+        });
+        for (std::size_t i = 0; i < events.size(); ++i) {
+          FunctionSystem::Event ev;
+          auto g = make_gil_safe<double, double, Eigen::VectorXd>(events[i]);
+          ev.g = [g](double t, const StateVector& x) { return g(t, Eigen::VectorXd(x)); };
+          ev.direction = directions.empty() ? 0 : directions[i];
+          ev.action = (!terminal.empty() && terminal[i]) ? EventAction::Stop : EventAction::Continue;
+          sys.events.push_back(ev);
+        }
+        StepperOptions so;
+        so.rtol = rtol;
+        so.atol = atol;
+        so.dt = dt;
+        so.h_max = h_max;
+        StateVector x0 = y0;
+        OdeSolution sol;
+        {
+          py::gil_scoped_release release;
+          sol = method == IntegratorKind::Rk4 ? solve<Rk4>(sys, t0, x0, t_end, so) : solve<Dopri5>(sys, t0, x0, t_end, so);
+        }
+        Eigen::MatrixXd Y(static_cast<Eigen::Index>(sol.x.size()), n);
+        for (std::size_t i = 0; i < sol.x.size(); ++i) Y.row(static_cast<Eigen::Index>(i)) = sol.x[i].transpose();
+        py::list evs;
+        for (const auto& e : sol.events)
+          evs.append(py::make_tuple(e.index, e.t, Eigen::VectorXd(e.x), e.direction));
+        py::dict out;
+        out["t"] = sol.t;
+        out["y"] = Y;
+        out["events"] = evs;
+        out["status"] = sol.result.status;
+        out["message"] = sol.result.message;
+        out["n_steps"] = sol.result.n_steps;
+        out["n_rejected"] = sol.result.n_rejected;
+        out["n_rhs"] = sol.result.n_rhs;
+        return out;
+      },
+      py::arg("fun"), py::arg("t0"), py::arg("y0"), py::arg("t_end"), py::arg("method") = IntegratorKind::Dopri5,
+      py::arg("rtol") = 1e-6, py::arg("atol") = 1e-9, py::arg("dt") = 1e-3,
+      py::arg("h_max") = std::numeric_limits<double>::infinity(), py::arg("events") = std::vector<py::function>{},
+      py::arg("directions") = std::vector<int>{}, py::arg("terminal") = std::vector<bool>{});
+
+  m.attr("kMaxStateDim") = kMaxStateDim;
+}

@@ -1,0 +1,67 @@
+// The one interface every elevator law implements, closed-loop or open-loop (SPEC section 6).
+#pragma once
+
+#include <functional>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "hsuv/model.hpp"
+
+namespace hsuv {
+
+/// What a controller measures and knows at one instant. The full state is measured (DERIVATION
+/// section 10, item 6); `in_air` is the known medium of the switch exit model.
+struct ControlInput {
+  double t = 0.0;
+  Vector6 x = Vector6::Zero();  ///< measured public state [v, alpha, omega, theta, x0, y0]
+  Kinematics kin{};             ///< the same state's trigonometric terms (computed once)
+  bool in_air = false;
+  double theta_c = 0.0;         ///< command [rad]
+  double z1r = 0.0, z2r = 0.0;  ///< reference-model states [rad], [rad/s]
+  double z2r_dot = 0.0;         ///< reference-model acceleration [rad/s^2]
+};
+
+/// A controller's answer: the commanded elevator before the actuator (saturation, rate limit,
+/// lag) and the diagnostics the log records.
+struct ControlOutput {
+  double delta_cmd = 0.0;  ///< [rad]
+  double s = 0.0;          ///< sliding variable s = c e1 + e2 (0 for laws without one)
+  double lyapunov = 0.0;   ///< the law's Lyapunov function (0 where it has none)
+};
+
+/// Interface of all control laws. A controller keeps no mutable state of its own: its dynamic
+/// states (adaptive estimates, integrators) live in the simulator's state vector, so one
+/// controller object serves many runs on many threads at once.
+class Controller {
+ public:
+  virtual ~Controller() = default;
+  virtual std::string name() const = 0;
+  /// Number of dynamic states (phihat: 1 or 5; PID: 1 integrator).
+  virtual int num_states() const { return 0; }
+  virtual std::vector<std::string> state_names() const { return {}; }
+  virtual void initial_states(double* /*xc*/) const {}
+  /// Computes the command and, when xc_dot is not null, the derivative of the controller
+  /// states. Must be thread-safe (const, no shared mutable state).
+  virtual ControlOutput evaluate(const ControlInput& in, const double* xc, double* xc_dot) const = 0;
+};
+
+/// Open-loop elevator: a constant, a table (t_i, delta_i) with linear interpolation and the
+/// end values held, or a callable (t, x) -> delta_e (the slow path when it is a Python function).
+class ElevatorSchedule final : public Controller {
+ public:
+  static ElevatorSchedule constant(double delta_e);
+  static ElevatorSchedule table(std::vector<double> times, std::vector<double> values);
+  static ElevatorSchedule function(std::function<double(double, const Vector6&)> f);
+
+  std::string name() const override { return "open_loop"; }
+  ControlOutput evaluate(const ControlInput& in, const double* xc, double* xc_dot) const override;
+  double value(double t, const Vector6& x) const;
+
+ private:
+  double constant_ = 0.0;
+  std::vector<double> times_, values_;
+  std::function<double(double, const Vector6&)> function_;
+};
+
+}  // namespace hsuv

@@ -1,0 +1,158 @@
+// The paper's control laws and the baselines (SPEC section 6; the paper's sections 3-4).
+//
+// Errors and sliding variable: e1 = theta - z1r, e2 = omega - z2r, s = c e1 + e2 (C = [c, 1]).
+// Every law that inverts the model computes f3h, g3h from its own nominal Model (the plant may be
+// perturbed; the controller never sees it) at the immersion its ControllerModel selects.
+#pragma once
+
+#include <memory>
+
+#include "hsuv/controller.hpp"
+
+namespace hsuv {
+
+/// Which model the controller inverts after the water exit.
+enum class ControllerModel {
+  Water,      ///< the paper: "the controller remains the one designed for the former model" (sigma = 1)
+  Scheduled,  ///< uses the measured immersion sigma(x0, theta) (or the known medium in switch mode)
+  Air,        ///< sigma = 0 throughout
+};
+
+/// Switching function of the sliding-mode terms.
+enum class Switching {
+  Sign,           ///< sign(s): the ideal law; discontinuous right-hand side (use RK4 or the boundary layer)
+  BoundaryLayer,  ///< eq. (16): l(s) = s / (|s| + delta)
+  Saturation,     ///< sat(s / delta)
+};
+
+double switching_value(Switching kind, double s, double delta);
+
+/// Gains of the sliding-mode laws; the defaults are the paper's (SPEC section 6).
+struct SlidingModeGains {
+  double c = 5.0;       ///< sliding-surface slope [1/s]
+  double k = 8.0;       ///< proportional reaching gain [1/s]
+  double q_s = 0.01;    ///< switching gain [rad/s^2] (the paper's "rho", renamed: it clashes with density)
+  double delta = 0.05;  ///< boundary-layer width (eq. 16) [rad/s]
+  Switching switching = Switching::BoundaryLayer;
+  void validate() const;
+};
+
+/// Base of the laws that invert the nominal model: holds the model and the immersion choice.
+class ModelBasedController : public Controller {
+ public:
+  ModelBasedController(Model model, ControllerModel which);
+  const Model& model() const { return model_; }
+  ControllerModel controller_model() const { return which_; }
+  /// The controller's (f3h, g3h) at a measured state.
+  PitchChannel pitch_channel(const ControlInput& in) const;
+  /// The immersion the controller's model uses at a measured state.
+  Immersion immersion(const ControlInput& in) const;
+  /// delta = numerator / g3h, kept finite when g3h vanishes (|delta| <= 1000 delta_max).
+  double invert(double numerator, double g3h) const;
+
+ protected:
+  Model model_;
+  ControllerModel which_;
+};
+
+struct FeedbackLinearizationGains {
+  double kp = 40.0;  ///< [1/s^2]
+  double kd = 13.0;  ///< [1/s]
+  void validate() const;
+};
+
+/// Baseline: plain feedback linearisation, g3h u = z2r_dot - f3h - kd e2 - kp e1.
+/// Defaults kp = c k = 40, kd = c + k = 13 make its linear error dynamics those of the SMC.
+class FeedbackLinearization final : public ModelBasedController {
+ public:
+  using Gains = FeedbackLinearizationGains;
+  FeedbackLinearization(Model model, Gains gains = {}, ControllerModel which = ControllerModel::Water);
+  std::string name() const override { return "feedback_linearization"; }
+  ControlOutput evaluate(const ControlInput& in, const double* xc, double* xc_dot) const override;
+  const Gains& gains() const { return gains_; }
+
+ private:
+  Gains gains_;
+};
+
+/// Model-following nonlinear SMC, eq. (9) corrected: s_dot = -q_s l(s) - k s, i.e.
+///   g3h u = z2r_dot - f3h - c e2 - k s - q_s l(s).
+class SlidingModeController final : public ModelBasedController {
+ public:
+  SlidingModeController(Model model, SlidingModeGains gains = {}, ControllerModel which = ControllerModel::Water);
+  std::string name() const override { return "smc"; }
+  ControlOutput evaluate(const ControlInput& in, const double* xc, double* xc_dot) const override;
+  const SlidingModeGains& gains() const { return gains_; }
+
+ private:
+  SlidingModeGains gains_;
+};
+
+enum class AdaptiveRegressor { Scalar, Vector };
+
+/// Settings of AdaptiveBacksteppingSMC; the defaults are the paper's gains (SPEC section 6).
+struct AdaptiveSettings {
+  SlidingModeGains gains{};
+  double gamma = 20.0;              ///< adaptation gain Gamma = gamma I
+  AdaptiveRegressor regressor = AdaptiveRegressor::Vector;
+  Vector5 scale = (Vector5() << 6.0, 45.0, 6.0, 1.0, 1.0).finished();  ///< makes dbar O(1)
+  Vector5 weights = Vector5::Ones();  ///< scalar regressor weights w_j
+  double phi_max = 50.0;            ///< projection bound on |phihat_j|
+  bool backstep = true;             ///< keep the -e1 backstepping term
+  bool density_scaled = true;       ///< multiply the regressor by r(sigma_hat)
+  bool saturation_fade = true;      ///< fade adaptation between |u_raw| = delta_max and 1.1 delta_max
+  Vector5 phi_reference = Vector5::Zero();  ///< true phi if known: only for the logged V
+  void validate() const;
+};
+
+/// Adaptive backstepping SMC, eqs. (12)-(13) corrected (SPEC section 6, DERIVATION 6.5):
+///   g3h u = z2r_dot - f3h - c e2 - e1 - phihat^T dbar(x) - k s - q_s l(s),
+///   phihat_dot = gamma dbar(x) s  (faded under saturation, projected onto |phihat_j| <= phi_max),
+/// with V = e1^2/2 + s^2/2 + |phi - phihat|^2/(2 gamma) non-increasing for constant phi.
+/// Regressor dbar = r(sigma_hat) d(x)/scale (5 parameters) or r(sigma_hat) sum_j w_j d_j/scale_j
+/// (one parameter, as in the paper); r = rho(sigma_hat)/rho_water so a hydrodynamic uncertainty
+/// learnt in water is not applied in air.
+class AdaptiveBacksteppingSMC final : public ModelBasedController {
+ public:
+  using Regressor = AdaptiveRegressor;
+  using Settings = AdaptiveSettings;
+  AdaptiveBacksteppingSMC(Model model, Settings settings = {}, ControllerModel which = ControllerModel::Water);
+  std::string name() const override { return "adaptive_backstepping_smc"; }
+  int num_states() const override { return settings_.regressor == Regressor::Vector ? 5 : 1; }
+  std::vector<std::string> state_names() const override;
+  ControlOutput evaluate(const ControlInput& in, const double* xc, double* xc_dot) const override;
+  /// dbar(x) at the controller's immersion; writes num_states() entries.
+  void regressor(const ControlInput& in, const Immersion& im, double* dbar) const;
+  const Settings& settings() const { return settings_; }
+
+ private:
+  Settings settings_;
+};
+
+struct PidGains {
+  double kp = 2.0;    ///< [rad/rad]
+  double ki = 1.0;    ///< [1/s]
+  double kd = 0.5;    ///< [s]
+  double k_aw = 10.0; ///< anti-windup back-calculation rate [1/s]
+  double delta_max = 30.0 * kDegree;  ///< limit the anti-windup assumes [rad]
+  void validate() const;
+};
+
+/// Baseline PID on the pitch error e1 = theta - z1r with back-calculation anti-windup:
+///   u = kp e1 + ki I + kd e2,   I_dot = e1 + k_aw (sat(u) - u) / ki.
+/// Positive error (nose too high) commands positive elevator (nose down, g3 < 0).
+class PidController final : public Controller {
+ public:
+  using Gains = PidGains;
+  explicit PidController(Gains gains = {});
+  std::string name() const override { return "pid"; }
+  int num_states() const override { return 1; }
+  std::vector<std::string> state_names() const override { return {"pid_integral"}; }
+  ControlOutput evaluate(const ControlInput& in, const double* xc, double* xc_dot) const override;
+  const Gains& gains() const { return gains_; }
+
+ private:
+  Gains gains_;
+};
+
+}  // namespace hsuv

@@ -1,0 +1,46 @@
+// Pitch command and the reference model of the paper's eq. (5) (SPEC section 6).
+#pragma once
+
+#include <functional>
+#include <vector>
+
+namespace hsuv {
+
+/// Second-order reference model with unity DC gain (eq. 5, corrected: erratum E12):
+///   z1r_dot = z2r,   z2r_dot = -k1 z1r - k2 z2r + k1 theta_c(t),   k1 = wn^2, k2 = 2 zeta wn.
+/// The paper prints A = [[0, 1], [-a1, -a2]], B = [0, a2] and simulates a1 = -1, a2 = -0.3: as
+/// printed that is unstable (pole +1.16) and its DC gain is not 1. Its text says a1, a2 > 0, so
+/// the paper's numbers are read as k1 = |a1| = 1, k2 = |a2| = 0.3 (wn = 1 rad/s, zeta = 0.15).
+struct ReferenceModel {
+  double k1 = 1.0;  ///< wn^2 [1/s^2]
+  double k2 = 0.3;  ///< 2 zeta wn [1/s]
+
+  static ReferenceModel from_wn_zeta(double wn, double zeta);
+  /// The paper's (a1, a2) mapped as k1 = |a1|, k2 = |a2| (see above).
+  static ReferenceModel from_paper(double a1, double a2);
+  void validate() const;  ///< k1 > 0, k2 > 0 (stable), finite
+};
+
+/// The pitch command theta_c(t) [rad].
+struct Command {
+  enum class Kind { Sine, Step, SmoothStep, Table, Function };
+  Kind kind = Kind::Sine;
+  double amplitude = 5.0 * 3.14159265358979323846 / 180.0;  ///< [rad] (sine amplitude, step height)
+  double frequency = 0.1;  ///< sine frequency F [Hz]: theta_c = A sin(2 pi F t)
+  double offset = 0.0;     ///< added to every kind [rad]
+  double t0 = 0.0;         ///< step time [s]
+  double duration = 1.0;   ///< smoothed step rise time [s] (quintic 0 -> 1, C2)
+  std::vector<double> times, values;    ///< table [s], [rad]; linear interpolation, held at the ends
+  std::function<double(double)> function;  ///< user callable (slow path from Python)
+
+  static Command sine(double amplitude, double frequency, double offset = 0.0);
+  static Command step(double amplitude, double t0 = 0.0, double offset = 0.0);
+  static Command smooth_step(double amplitude, double t0, double duration, double offset = 0.0);
+  static Command table(std::vector<double> times, std::vector<double> values);
+  static Command from_function(std::function<double(double)> f);
+
+  double value(double t) const;
+  void validate() const;
+};
+
+}  // namespace hsuv

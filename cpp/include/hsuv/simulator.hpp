@@ -1,0 +1,103 @@
+// Closed- and open-loop simulation through the water exit (SPEC sections 4, 6-8).
+//
+// The integrated state is [v_x, v_y, omega, theta, x0, y0 | z1r, z2r | controller states |
+// actuator], so the plant, the reference model (eq. 5) and the adaptive estimates (eq. 13) are
+// integrated together. An open-loop run is the same loop with an ElevatorSchedule controller.
+#pragma once
+
+#include <Eigen/Core>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "hsuv/controller.hpp"
+#include "hsuv/integrators.hpp"
+#include "hsuv/model.hpp"
+#include "hsuv/perturbation.hpp"
+#include "hsuv/reference.hpp"
+
+namespace hsuv {
+
+enum class IntegratorKind { Rk4, Dopri5 };
+
+struct SimulationOptions {
+  IntegratorKind integrator = IntegratorKind::Rk4;
+  double t_end = 10.0;  ///< [s]
+  double dt = 1e-3;     ///< RK4 step [s]
+  double rtol = 1e-8, atol = 1e-10;  ///< DOPRI5 tolerances
+  double max_step = std::numeric_limits<double>::infinity();  ///< DOPRI5 maximum step [s]
+  /// Control sampling: 0 = a new sample at every integrator step, held over the step (the
+  /// default, SPEC section 6); > 0 = a fixed sample period [s] with zero-order hold (the
+  /// integrator lands on every sample instant).
+  double control_period = 0.0;
+  /// Evaluate the law inside every right-hand-side evaluation instead (no hold): a smooth closed
+  /// loop that DOPRI5 integrates to its full order; needs a smooth switching function.
+  bool continuous_control = false;
+  /// Output times; empty = one row per accepted step (and at each event).
+  std::vector<double> t_eval;
+  double v_min = 0.5;       ///< stop when the speed falls below this [m/s]: eq. (1) is singular at v = 0
+  double omega_max = 50.0;  ///< stop when |omega| exceeds this [rad/s]: the loop has diverged
+  long max_steps = 50'000'000;
+  double event_tol = 1e-12;  ///< event location tolerance [s]
+
+  void validate() const;
+};
+
+/// A located surface event (SPEC section 4), the state in the public order.
+struct SurfaceEvent {
+  std::string name;  ///< nose_reaches_surface, cb_crosses_surface, tail_leaves_surface (rising); nose_submerges, cb_reenters, tail_reenters (falling)
+  double t = 0.0;
+  Vector6 state = Vector6::Zero();
+  int direction = 0;  ///< +1 rising through the surface, -1 falling
+};
+
+using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+struct SimulationResult {
+  std::vector<std::string> columns;  ///< names of the columns of `log`
+  RowMatrix log;                     ///< one row per output time
+  std::vector<SurfaceEvent> events;
+  IntegrationStatus status = IntegrationStatus::Success;
+  std::string message;               ///< why it stopped, if it did not reach t_end
+  long n_steps = 0, n_rejected = 0, n_rhs = 0;
+  bool ok() const { return status == IntegrationStatus::Success; }
+};
+
+class Simulator {
+ public:
+  /// The controller is shared and must stay alive; it is only read (thread-safe).
+  Simulator(Model plant, std::shared_ptr<const Controller> controller, ReferenceModel reference = {},
+            Command command = {}, Perturbation perturbation = {}, SimulationOptions options = {});
+
+  /// Runs from the public state x0; the reference model starts at (theta(0), omega(0)) and the
+  /// controller states at the controller's initial_states() unless given.
+  SimulationResult run(const Vector6& x0, const double* controller_initial = nullptr) const;
+
+  /// Column names of the log: t, v, alpha, omega, theta, x0, y0, theta_c, z1r, z2r, e1, e2, s,
+  /// delta_e, delta_e_cmd, sigma, phase, V, then the controller's states.
+  std::vector<std::string> columns() const;
+
+  const Model& plant() const { return plant_; }
+  const Controller& controller() const { return *controller_; }
+  const ReferenceModel& reference() const { return reference_; }
+  const Command& command() const { return command_; }
+  const Perturbation& perturbation() const { return perturbation_; }
+  const SimulationOptions& options() const { return options_; }
+  SimulationOptions& options() { return options_; }
+
+ private:
+  Model plant_;
+  std::shared_ptr<const Controller> controller_;
+  ReferenceModel reference_;
+  Command command_;
+  Perturbation perturbation_;
+  SimulationOptions options_;
+};
+
+/// Column indices of the fixed part of the log.
+namespace column {
+enum : int { t = 0, v, alpha, omega, theta, x0, y0, theta_c, z1r, z2r, e1, e2, s, delta_e, delta_e_cmd, sigma, phase, V, count };
+}
+
+}  // namespace hsuv

@@ -1,0 +1,381 @@
+#include "hsuv/simulator.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+namespace hsuv {
+
+void SimulationOptions::validate() const {
+  detail::require_positive("SimulationOptions.t_end", t_end);
+  detail::require_positive("SimulationOptions.dt", dt);
+  detail::require_positive("SimulationOptions.rtol", rtol);
+  detail::require_positive("SimulationOptions.atol", atol);
+  if (std::isnan(max_step) || !(max_step > 0.0)) detail::throw_invalid("SimulationOptions.max_step", "> 0", max_step);
+  detail::require_non_negative("SimulationOptions.control_period", control_period);
+  if (continuous_control && control_period > 0.0)
+    throw std::invalid_argument("SimulationOptions.continuous_control excludes a control_period > 0");
+  detail::require_non_negative("SimulationOptions.v_min", v_min);
+  detail::require_positive("SimulationOptions.omega_max", omega_max);
+  detail::require_positive("SimulationOptions.event_tol", event_tol);
+  if (max_steps <= 0) detail::throw_invalid("SimulationOptions.max_steps", "> 0", static_cast<double>(max_steps));
+  for (std::size_t i = 0; i < t_eval.size(); ++i) {
+    const std::string f = "SimulationOptions.t_eval[" + std::to_string(i) + "]";
+    detail::require_finite(f, t_eval[i]);
+    if (t_eval[i] < 0.0 || t_eval[i] > t_end) detail::throw_invalid(f, "in [0, t_end]", t_eval[i]);
+    if (i > 0 && !(t_eval[i] > t_eval[i - 1])) detail::throw_invalid(f, "strictly increasing", t_eval[i]);
+  }
+}
+
+Simulator::Simulator(Model plant, std::shared_ptr<const Controller> controller, ReferenceModel reference,
+                     Command command, Perturbation perturbation, SimulationOptions options)
+    : plant_(std::move(plant)),
+      controller_(std::move(controller)),
+      reference_(reference),
+      command_(std::move(command)),
+      perturbation_(std::move(perturbation)),
+      options_(std::move(options)) {
+  if (!controller_) throw std::invalid_argument("Simulator.controller must not be None");
+  reference_.validate();
+  command_.validate();
+  perturbation_.validate();
+  options_.validate();
+  if (8 + controller_->num_states() + 1 > kMaxStateDim)
+    throw std::invalid_argument("Simulator.controller has too many states (max " + std::to_string(kMaxStateDim - 9) + ")");
+}
+
+std::vector<std::string> Simulator::columns() const {
+  std::vector<std::string> c = {"t", "v", "alpha", "omega", "theta", "x0", "y0", "theta_c", "z1r",
+                                "z2r", "e1", "e2", "s", "delta_e", "delta_e_cmd", "sigma", "phase", "V"};
+  for (const auto& n : controller_->state_names()) c.push_back(n);
+  return c;
+}
+
+namespace {
+
+const char* event_name(int index, int direction) {
+  static const char* rising[3] = {"nose_reaches_surface", "cb_crosses_surface", "tail_leaves_surface"};
+  static const char* falling[3] = {"nose_submerges", "cb_reenters", "tail_reenters"};
+  return direction > 0 ? rising[index] : falling[index];
+}
+
+/// The closed loop as an integrator System (see integrators.hpp for the concept).
+class ClosedLoopSystem : public SystemBase {
+ public:
+  static constexpr int kRef = 6;   // z1r, z2r
+  static constexpr int kCtrl = 8;  // first controller state
+
+  ClosedLoopSystem(const Simulator& sim, SimulationResult& result)
+      : sim_(sim),
+        plant_(sim.plant()),
+        ctrl_(sim.controller()),
+        opt_(sim.options()),
+        result_(result),
+        n_ctrl_(ctrl_.num_states()),
+        lag_(plant_.vehicle().actuator_tau > 0.0),
+        act_(kCtrl + n_ctrl_),
+        dim_(kCtrl + n_ctrl_ + (lag_ ? 1 : 0)),
+        n_cols_(column::count + n_ctrl_),
+        switch_model_(plant_.options().exit_model == ExitModel::Switch),
+        delta_max_(plant_.vehicle().delta_max),
+        rate_max_(plant_.vehicle().delta_rate_max),
+        evaluate_in_rhs_(opt_.continuous_control || n_ctrl_ > 0),
+        perturbed_(sim.perturbation().active()) {
+    if (opt_.continuous_control && std::isfinite(rate_max_) && !lag_)
+      throw std::invalid_argument(
+          "VehicleParams.delta_rate_max needs sampled control or actuator_tau > 0 (continuous_control is set)");
+  }
+
+  int dim() const { return dim_; }
+  bool in_air() const { return in_air_; }
+
+  void initialise(double t0, StateVector& X) {
+    in_air_ = X[4] > plant_.environment().x_s && switch_model_;
+    // The applied elevator starts at the first (saturated) command: no start-up transient.
+    const ControlInput in = control_input(t0, X);
+    const double u = std::clamp(ctrl_.evaluate(in, X.data() + kCtrl, nullptr).delta_cmd, -delta_max_, delta_max_);
+    held_ = u;
+    if (lag_) X[act_] = u;
+    last_sample_t_ = t0;
+    next_sample_t_ = opt_.control_period > 0.0 ? t0 : std::numeric_limits<double>::infinity();
+    sample_index_ = 0;
+    t0_ = t0;
+  }
+
+  // --- System concept ---------------------------------------------------------------------------
+  void rhs(double t, const StateVector& X, StateVector& dX) {
+    const ControlInput in = control_input(t, X);
+    double u_source = held_;
+    if (evaluate_in_rhs_) {
+      const ControlOutput out = ctrl_.evaluate(in, X.data() + kCtrl, dX.data() + kCtrl);
+      if (opt_.continuous_control) u_source = std::clamp(out.delta_cmd, -delta_max_, delta_max_);
+    }
+    double applied = u_source;
+    if (lag_) {
+      applied = X[act_];
+      dX[act_] = std::clamp((u_source - applied) / plant_.vehicle().actuator_tau, -rate_max_, rate_max_);
+    }
+    PlantInput input;
+    input.delta_e = applied;
+    if (perturbed_) {
+      const Immersion im = plant_.immersion(in.kin, in_air_);
+      const double r = plant_.medium(im).rho / plant_.environment().rho_water;
+      input = sim_.perturbation().apply(t, in.kin, r, applied);
+    }
+    plant_.body_derivatives(t, X.data(), input, in_air_, dX.data());
+    dX[kRef] = X[kRef + 1];
+    dX[kRef + 1] = in.z2r_dot;
+  }
+
+  int num_events() const { return 3; }
+  void event_values(double, const StateVector& X, double* g) const {
+    const auto h = plant_.surface_heights(X.data());
+    g[0] = h[0];
+    g[1] = h[1];
+    g[2] = h[2];
+  }
+  int event_direction(int) const { return 0; }
+
+  EventAction on_event(int i, double t, StateVector& X, int direction) {
+    SurfaceEvent ev;
+    ev.name = event_name(i, direction);
+    ev.t = t;
+    ev.direction = direction;
+    ev.state = Model::to_public(X.head<6>());
+    result_.events.push_back(ev);
+    if (switch_model_) {
+      if (i != 1) return EventAction::Continue;  // sigma does not depend on the ends in switch mode
+      const bool to_air = direction > 0;
+      if (to_air == in_air_) return EventAction::Continue;
+      plant_.apply_switch_jump(X.data(), to_air);
+      in_air_ = to_air;
+      return EventAction::Restart;
+    }
+    return EventAction::Restart;  // sigma has a kink here: never step across it
+  }
+
+  double next_breakpoint(double t) const {
+    if (opt_.control_period <= 0.0) return std::numeric_limits<double>::infinity();
+    return next_sample_after(t);
+  }
+
+  void begin_step(double t, const StateVector& X) {
+    sample_if_due(t, X);
+    if (opt_.t_eval.empty()) append_row(t, X, held_of(X));
+  }
+
+  template <class Stepper>
+  bool on_step(const Stepper& s) {
+    const double t = s.t();
+    if (!opt_.t_eval.empty()) {
+      StateVector Xi(dim_);
+      const double applied = held_;  // the hold over this step (lag: read from the state)
+      while (next_eval_ < opt_.t_eval.size() && opt_.t_eval[next_eval_] <= t) {
+        const double te = opt_.t_eval[next_eval_];
+        if (te == t) {
+          Xi = s.x();
+        } else {
+          s.dense(te, Xi);
+        }
+        append_row(te, Xi, lag_ ? Xi[act_] : applied);
+        ++next_eval_;
+      }
+    }
+    const StateVector& X = s.x();
+    const double v = std::hypot(X[0], X[1]);
+    if (v < opt_.v_min) {
+      std::ostringstream os;
+      os << "speed fell to " << v << " m/s < v_min = " << opt_.v_min << " m/s at t = " << t
+         << " s: eq. (1) is singular at v = 0 (the vehicle stalled)";
+      stop_message_ = os.str();
+      return false;
+    }
+    if (std::abs(X[2]) > opt_.omega_max) {
+      std::ostringstream os;
+      os << "|omega| = " << std::abs(X[2]) << " rad/s exceeded omega_max = " << opt_.omega_max
+         << " rad/s at t = " << t << " s: the loop diverged (the vehicle tumbles)";
+      stop_message_ = os.str();
+      return false;
+    }
+    return true;
+  }
+
+  // --- logging ----------------------------------------------------------------------------------
+  void append_row(double t, const StateVector& X, double applied) {
+    const ControlInput in = control_input(t, X);
+    const ControlOutput out = ctrl_.evaluate(in, X.data() + kCtrl, nullptr);
+    const Immersion im = plant_.immersion(in.kin, in_air_);
+    std::vector<double>& buf = rows_;
+    const std::size_t base = buf.size();
+    buf.resize(base + n_cols_);
+    double* r = buf.data() + base;
+    r[column::t] = t;
+    r[column::v] = in.kin.v;
+    r[column::alpha] = in.kin.alpha;
+    r[column::omega] = X[2];
+    r[column::theta] = X[3];
+    r[column::x0] = X[4];
+    r[column::y0] = X[5];
+    r[column::theta_c] = in.theta_c;
+    r[column::z1r] = in.z1r;
+    r[column::z2r] = in.z2r;
+    r[column::e1] = X[3] - in.z1r;
+    r[column::e2] = X[2] - in.z2r;
+    r[column::s] = out.s;
+    r[column::delta_e] = applied;
+    r[column::delta_e_cmd] = out.delta_cmd;
+    r[column::sigma] = im.sigma;
+    r[column::phase] = static_cast<double>(static_cast<int>(Model::phase_of(im.sigma)));
+    r[column::V] = out.lyapunov;
+    for (int j = 0; j < n_ctrl_; ++j) r[column::count + j] = X[kCtrl + j];
+  }
+
+  void reserve_rows(std::size_t n) { rows_.reserve(n * static_cast<std::size_t>(n_cols_)); }
+  std::size_t n_rows() const { return rows_.size() / static_cast<std::size_t>(n_cols_); }
+  double last_row_time() const { return rows_.empty() ? -std::numeric_limits<double>::infinity() : rows_[rows_.size() - n_cols_]; }
+  void append_final(double t, const StateVector& X) {
+    if (opt_.t_eval.empty()) {
+      if (last_row_time() < t) {
+        sample_if_due(t, X);
+        append_row(t, X, held_of(X));
+      }
+    }
+  }
+  void append_initial_eval(double t0, const StateVector& X) {
+    while (next_eval_ < opt_.t_eval.size() && opt_.t_eval[next_eval_] <= t0) {
+      append_row(opt_.t_eval[next_eval_], X, held_of(X));
+      ++next_eval_;
+    }
+  }
+  RowMatrix take_log() {
+    RowMatrix m(static_cast<Eigen::Index>(n_rows()), n_cols_);
+    std::copy(rows_.begin(), rows_.end(), m.data());
+    return m;
+  }
+  const std::string& stop_message() const { return stop_message_; }
+
+ private:
+  ControlInput control_input(double t, const StateVector& X) const {
+    ControlInput in;
+    in.t = t;
+    in.kin = Kinematics::of_body(X.data());
+    in.x << in.kin.v, in.kin.alpha, X[2], X[3], X[4], X[5];
+    in.in_air = in_air_;
+    in.theta_c = sim_.command().value(t);
+    in.z1r = X[kRef];
+    in.z2r = X[kRef + 1];
+    const ReferenceModel& ref = sim_.reference();
+    in.z2r_dot = -ref.k1 * in.z1r - ref.k2 * in.z2r + ref.k1 * in.theta_c;
+    return in;
+  }
+
+  double held_of(const StateVector& X) const { return lag_ ? X[act_] : held_; }
+
+  double next_sample_after(double t) const {
+    // Sample instants t0 + k T, computed from the index (no drift from repeated addition).
+    const double T = opt_.control_period;
+    long k = static_cast<long>(std::floor((t - t0_) / T + 1e-9)) + 1;
+    return t0_ + static_cast<double>(k) * T;
+  }
+
+  void sample_if_due(double t, const StateVector& X) {
+    if (opt_.continuous_control) return;
+    if (opt_.control_period > 0.0 && t < next_sample_t_ - 1e-9 * opt_.control_period) return;
+    const ControlInput in = control_input(t, X);
+    const double u = std::clamp(ctrl_.evaluate(in, X.data() + kCtrl, nullptr).delta_cmd, -delta_max_, delta_max_);
+    if (lag_ || !std::isfinite(rate_max_)) {
+      held_ = u;
+    } else {  // discrete rate limiter at the sample instants
+      const double dt = t - last_sample_t_;
+      held_ += std::clamp(u - held_, -rate_max_ * dt, rate_max_ * dt);
+    }
+    last_sample_t_ = t;
+    if (opt_.control_period > 0.0) next_sample_t_ = next_sample_after(t);
+  }
+
+  const Simulator& sim_;
+  const Model& plant_;
+  const Controller& ctrl_;
+  const SimulationOptions& opt_;
+  SimulationResult& result_;
+  const int n_ctrl_;
+  const bool lag_;
+  const int act_;
+  const int dim_;
+  const int n_cols_;
+  const bool switch_model_;
+  const double delta_max_;
+  const double rate_max_;
+  const bool evaluate_in_rhs_;
+  const bool perturbed_;
+  bool in_air_ = false;
+  double held_ = 0.0;
+  double last_sample_t_ = 0.0, next_sample_t_ = 0.0, t0_ = 0.0;
+  long sample_index_ = 0;
+  std::size_t next_eval_ = 0;
+  std::vector<double> rows_;
+  std::string stop_message_;
+};
+
+template <class Stepper>
+IntegrationResult drive(ClosedLoopSystem& sys, double t0, const StateVector& X0, double t_end,
+                        const StepperOptions& so) {
+  Stepper stepper;
+  const IntegrationResult r = integrate(stepper, sys, t0, X0, t_end, so);
+  sys.append_final(stepper.t(), stepper.x());
+  return r;
+}
+
+}  // namespace
+
+SimulationResult Simulator::run(const Vector6& x0, const double* controller_initial) const {
+  for (int i = 0; i < 6; ++i)
+    if (!std::isfinite(x0[i])) detail::throw_invalid("x0[" + std::to_string(i) + "]", "finite", x0[i]);
+  if (!(x0[0] > options_.v_min))
+    detail::throw_invalid("x0[0] (v)", "> SimulationOptions.v_min = " + std::to_string(options_.v_min) + " m/s", x0[0]);
+
+  SimulationResult result;
+  result.columns = columns();
+  ClosedLoopSystem sys(*this, result);
+  StateVector X(sys.dim());
+  X.setZero();
+  X.head<6>() = Model::to_body(x0);
+  X[ClosedLoopSystem::kRef] = x0[3];      // zr(0) = (theta(0), omega(0))
+  X[ClosedLoopSystem::kRef + 1] = x0[2];
+  const int nc = controller_->num_states();
+  if (controller_initial != nullptr) {
+    for (int j = 0; j < nc; ++j) X[ClosedLoopSystem::kCtrl + j] = controller_initial[j];
+  } else if (nc > 0) {
+    controller_->initial_states(X.data() + ClosedLoopSystem::kCtrl);
+  }
+  sys.initialise(0.0, X);
+
+  StepperOptions so;
+  so.rtol = options_.rtol;
+  so.atol = options_.atol;
+  so.h_max = options_.max_step;
+  so.dt = options_.dt;
+  so.max_steps = options_.max_steps;
+  so.event_tol = options_.event_tol;
+  if (options_.t_eval.empty()) {
+    const double per_step = options_.integrator == IntegratorKind::Rk4 ? options_.dt : 1e-3;
+    sys.reserve_rows(static_cast<std::size_t>(std::min(options_.t_end / per_step, 2e6)) + 16);
+  } else {
+    sys.reserve_rows(options_.t_eval.size());
+    sys.append_initial_eval(0.0, X);
+  }
+
+  IntegrationResult ir = options_.integrator == IntegratorKind::Rk4
+                             ? drive<Rk4>(sys, 0.0, X, options_.t_end, so)
+                             : drive<Dopri5>(sys, 0.0, X, options_.t_end, so);
+  result.status = ir.status;
+  result.n_steps = ir.n_steps;
+  result.n_rejected = ir.n_rejected;
+  result.n_rhs = ir.n_rhs;
+  result.message = ir.status == IntegrationStatus::StoppedBySystem ? sys.stop_message() : ir.message;
+  result.log = sys.take_log();
+  return result;
+}
+
+}  // namespace hsuv

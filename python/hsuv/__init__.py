@@ -1,0 +1,16 @@
+"""hsuv: simulator and control toolkit for the water exit (the "catastrophic course") of a
+high-speed underwater vehicle, after "Modeling and Adaptive Sliding Mode Control of the
+Catastrophic Course of a High-speed Underwater Vehicle" (corrected: see docs/).
+
+SI units and radians everywhere; degrees only where a name or docstring says so.
+"""
+from . import _core
+from . import presets
+from .params import DEG, Environment, Thrust, VehicleParams
+from .model import Model
+from .simulate import simulate
+from .trajectory import PHASES, Trajectory
+
+__version__ = "0.1.0"
+
+__all__ = ["DEG", "Environment", "Model", "PHASES", "Thrust", "Trajectory", "VehicleParams", "presets", "simulate"]

@@ -1,0 +1,94 @@
+"""The plant: eq. (1) of the paper, corrected (SPEC section 3), with the water exit (section 4)
+and the affine form / Lie derivatives of eqs. (2)-(4) (section 5).
+
+State order everywhere: x = [v, alpha, omega, theta, x0, y0] (m/s, rad, rad/s, rad, m, m);
+x0 points up, the surface is x0 = x_s. Internally hsuv integrates body velocities
+[v_x, v_y, omega, theta, x0, y0], which are regular at alpha = 0 and at any attitude.
+"""
+from __future__ import annotations
+
+from . import _core
+from .params import Environment, VehicleParams
+
+EXIT_MODELS = {"wetted_length": _core.ExitModel.wetted_length, "switch": _core.ExitModel.switch}
+DENSITY_MODES = {"physical": _core.DensityMode.physical, "paper": _core.DensityMode.paper}
+
+
+def choice(value, options: dict, field: str):
+    """Map a user-facing string to its enum, or raise ValueError listing the choices."""
+    if isinstance(value, str):
+        try:
+            return options[value]
+        except KeyError:
+            raise ValueError(f"{field} must be one of {', '.join(map(repr, options))}, got {value!r}") from None
+    if value in options.values():
+        return value
+    raise ValueError(f"{field} must be one of {', '.join(map(repr, options))}, got {value!r}")
+
+
+class Model(_core.Model):
+    """The vehicle model of eq. (1) with the water exit.
+
+    Parameters
+    ----------
+    vehicle : VehicleParams (default: presets.torpedo_533())
+    environment : Environment (default: Environment(), sea water and ISA air)
+    exit_model : "wetted_length" (continuous, default) or "switch" (the paper's sudden change,
+        sigma 1 -> 0 when the CB crosses the surface; stateless methods read air when x0 > x_s)
+    density : "physical" (rho follows sigma) or "paper" (water density throughout)
+    kappa : share in [0, 1] of the shed added-mass momentum given back to the body (0 default,
+        1 the paper's momentum form, 0.5 energy conserving)
+    yc_inertia : add the rigid-body y_c coupling eq. (1) drops
+
+    Methods (x in the public order, radians):
+    ``derivatives(t, x, delta_e)`` x_dot (eq. 1); ``affine(t, x)`` -> (f, g) with
+    x_dot = f + g delta_e (eq. 2); ``f3_g3(t, x)`` -> (L_f^2 h, L_g L_f h) for h = theta (eq. 4);
+    ``lie_derivatives(t, x)``; ``wetted_fraction(x)``; ``regressor(x)`` d(x) and ``k3(x)`` with
+    f3 = k3 . d (eq. 10).
+    """
+
+    def __init__(self, vehicle: VehicleParams | None = None, environment: Environment | None = None,
+                 exit_model: str = "wetted_length", density: str = "physical", kappa: float = 0.0,
+                 yc_inertia: bool = False):
+        options = _core.ModelOptions()
+        options.exit_model = choice(exit_model, EXIT_MODELS, "exit_model")
+        options.density = choice(density, DENSITY_MODES, "density")
+        options.kappa = float(kappa)
+        options.yc_inertia = bool(yc_inertia)
+        super().__init__(vehicle if vehicle is not None else VehicleParams(),
+                         environment if environment is not None else Environment(), options)
+
+    @property
+    def exit_model(self) -> str:
+        return self.options.exit_model.name
+
+    @property
+    def density(self) -> str:
+        return self.options.density.name
+
+    @property
+    def kappa(self) -> float:
+        return self.options.kappa
+
+    @property
+    def yc_inertia(self) -> bool:
+        return self.options.yc_inertia
+
+    def lie_derivatives(self, t: float, x) -> dict:
+        """Lie derivatives of h = theta (eqs. 3-4): relative degree 2."""
+        f, g = self.affine(t, x)
+        return {"Lg_h": float(g[3]), "Lf_h": float(f[3]), "LgLf_h": float(g[2]), "Lf2_h": float(f[2])}
+
+    def copy_with(self, **changes) -> "Model":
+        """The same model with some constructor arguments changed."""
+        kw = dict(vehicle=self.vehicle, environment=self.environment, exit_model=self.exit_model,
+                  density=self.density, kappa=self.kappa, yc_inertia=self.yc_inertia)
+        kw.update(changes)
+        return Model(**kw)
+
+    def __reduce__(self):
+        return (Model, (self.vehicle, self.environment, self.exit_model, self.density, self.kappa, self.yc_inertia))
+
+    def __repr__(self):
+        return (f"Model(exit_model={self.exit_model!r}, density={self.density!r}, kappa={self.kappa}, "
+                f"yc_inertia={self.yc_inertia})")

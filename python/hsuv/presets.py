@@ -1,0 +1,36 @@
+"""Vehicle presets (SPEC section 2). Each returns a fresh `VehicleParams`; the matching
+`*_environment()` returns the environment the vehicle was identified in.
+
+- `torpedo_533`: 533 mm heavyweight-torpedo-class body, the paper's scenarios (engineering
+  estimates: the paper gives no vehicle data; DERIVATION section 7). "T = 3t" read as 3 tonne-force.
+- `nps_auv2`: NPS AUV II, Healey & Lienard (1993), IEEE J. Oceanic Eng. 18(3), as in Fossen's MSS
+  `npsauv.m`, prime coefficients scaled into this notation (S = L^2). Open-loop pitch-stable.
+- `remus100`: REMUS 100, Prestero (2001), MIT/WHOI thesis. Open-loop pitch-unstable at 20-30 m/s.
+
+Thrust of nps_auv2 and remus100: constant, equal to the drag at 25 m/s (the sources model a
+propeller; hsuv's choice, see docs/model.md).
+"""
+from . import _core
+
+torpedo_533 = _core.presets.torpedo_533
+torpedo_533_environment = _core.presets.torpedo_533_environment
+nps_auv2 = _core.presets.nps_auv2
+nps_auv2_environment = _core.presets.nps_auv2_environment
+remus100 = _core.presets.remus100
+remus100_environment = _core.presets.remus100_environment
+
+NAMES = ("torpedo_533", "nps_auv2", "remus100")
+
+
+def vehicle(name: str):
+    """The preset vehicle called `name`."""
+    if name not in NAMES:
+        raise ValueError(f"unknown vehicle preset {name!r}; presets are {', '.join(NAMES)}")
+    return globals()[name]()
+
+
+def environment(name: str):
+    """The environment of the preset called `name`."""
+    if name not in NAMES:
+        raise ValueError(f"unknown vehicle preset {name!r}; presets are {', '.join(NAMES)}")
+    return globals()[name + "_environment"]()

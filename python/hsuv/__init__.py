@@ -9,8 +9,10 @@ from . import presets
 from .params import DEG, Environment, Thrust, VehicleParams
 from .model import Model
 from .simulate import simulate
+from . import controllers
+from .closed_loop import command, perturbation, reference_model, simulate_closed_loop
 from .trajectory import PHASES, Trajectory
 
 __version__ = "0.1.0"
 
-__all__ = ["DEG", "Environment", "Model", "PHASES", "Thrust", "Trajectory", "VehicleParams", "presets", "simulate"]
+__all__ = ["DEG", "Environment", "Model", "PHASES", "Thrust", "Trajectory", "VehicleParams", "presets", "simulate", "controllers", "command", "perturbation", "reference_model", "simulate_closed_loop"]

@@ -1,0 +1,105 @@
+"""Closed-loop simulation: plant + reference model (eq. 5) + controller + actuator, integrated
+together in C++ with the GIL released."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import _core
+from .controllers import as_controller
+from .model import Model
+from .simulate import simulation_options
+from .trajectory import Trajectory
+
+
+def reference_model(k1: float = 1.0, k2: float = 0.3, wn: float | None = None, zeta: float | None = None):
+    """The unity-DC-gain reference model of eq. (5): z2r_dot = -k1 z1r - k2 z2r + k1 theta_c.
+
+    Defaults k1 = 1, k2 = 0.3 are the paper's a1 = -1, a2 = -0.3 read as k1 = |a1|, k2 = |a2| (as
+    printed, A = [[0, 1], [-a1, -a2]] with those values is unstable, pole +1.16; SPEC erratum E12).
+    Or give wn [rad/s] and zeta."""
+    if (wn is None) != (zeta is None):
+        raise ValueError("reference model: give both wn and zeta, or neither")
+    if wn is not None:
+        return _core.ReferenceModel.from_wn_zeta(float(wn), float(zeta))
+    return _core.ReferenceModel(float(k1), float(k2))
+
+
+def command(kind: str = "sine", amplitude_deg: float = 5.0, frequency: float = 0.1, t0: float = 0.0,
+            duration: float = 1.0, offset_deg: float = 0.0, times=None, values_deg=None, function=None):
+    """The pitch command theta_c(t). Amplitudes in DEGREES at this user-facing edge; the C++
+    command is in radians. kinds: "sine" (A sin(2 pi F t), F in Hz), "step", "smooth_step"
+    (quintic over `duration`), "table" (times [s], values_deg), "function" (callable t -> rad)."""
+    A, off = math.radians(amplitude_deg), math.radians(offset_deg)
+    if kind == "sine":
+        return _core.Command.sine(A, float(frequency), off)
+    if kind == "step":
+        return _core.Command.step(A, float(t0), off)
+    if kind == "smooth_step":
+        return _core.Command.smooth_step(A, float(t0), float(duration), off)
+    if kind == "table":
+        if times is None or values_deg is None:
+            raise ValueError("command table needs times and values_deg")
+        return _core.Command.table([float(t) for t in times], [math.radians(v) + off for v in values_deg])
+    if kind == "function":
+        if not callable(function):
+            raise ValueError("command function must be callable t -> theta_c [rad]")
+        return _core.Command.from_function(lambda t: float(function(t)))
+    raise ValueError(f"command.type must be 'sine', 'step', 'smooth_step', 'table' or 'function', got {kind!r}")
+
+
+def perturbation(delta_f3=0.0, delta_g3=0.0, delta_k3=None, phi_amplitude=0.0, phi_omega=1.0,
+                 phi_scale=(6.0, 45.0, 6.0, 1.0, 1.0), phi_weights=(1.0, 1.0, 1.0, 1.0, 1.0),
+                 density_scaled=True, moment_bias=0.0, moment_amplitude=0.0, moment_frequency=0.0,
+                 moment=None):
+    """Plant-only pitch perturbation (eq. 10; SPEC section 7):
+    omega_dot += r(sigma) [Delta f3 + Delta g3 delta_e + sum Delta k3j d_j + phi(t) dbar], M_z += M_d(t).
+    delta_f3 / delta_g3 may be numbers or callables of t; moment a callable t -> N m."""
+    p = _core.Perturbation()
+    if callable(delta_f3):
+        p.set_delta_f3_function(lambda t: float(delta_f3(t)))
+    else:
+        p.delta_f3 = float(delta_f3)
+    if callable(delta_g3):
+        p.set_delta_g3_function(lambda t: float(delta_g3(t)))
+    else:
+        p.delta_g3 = float(delta_g3)
+    if delta_k3 is not None:
+        p.delta_k3 = np.asarray(delta_k3, dtype=float)
+    p.phi_amplitude, p.phi_omega = float(phi_amplitude), float(phi_omega)
+    p.phi_scale = np.asarray(phi_scale, dtype=float)
+    p.phi_weights = np.asarray(phi_weights, dtype=float)
+    p.density_scaled = bool(density_scaled)
+    p.moment_bias, p.moment_amplitude, p.moment_frequency = float(moment_bias), float(moment_amplitude), float(moment_frequency)
+    if moment is not None:
+        if not callable(moment):
+            raise ValueError("perturbation moment must be callable t -> M_d [N m]")
+        p.set_moment_function(lambda t: float(moment(t)))
+    p.validate()
+    return p
+
+
+def simulate_closed_loop(plant: Model, controller, x0, t_end: float, reference=None, command_=None,
+                         perturbation_=None, integrator: str = "rk4", dt: float = 1e-3, rtol: float = 1e-8,
+                         atol: float = 1e-10, t_eval=None, max_step: float = math.inf,
+                         controller_initial=None, **options) -> Trajectory:
+    """Closed-loop run from the public state x0 [v, alpha, omega, theta, x0, y0].
+
+    The reference model starts at (theta(0), omega(0)); the elevator command is sampled at every
+    integrator step (or every `control_period` s) and held, then saturated at delta_max,
+    rate-limited and lagged by the actuator of the plant's VehicleParams. Options:
+    control_period, continuous_control, v_min, omega_max, max_steps, event_tol.
+    Log columns: t, v, alpha, omega, theta, x0, y0, theta_c, z1r, z2r, e1, e2, s, delta_e,
+    delta_e_cmd, sigma, phase, V, and the controller states (phihat_j, ...)."""
+    if not isinstance(plant, _core.Model):
+        raise ValueError("plant must be an hsuv.Model")
+    x0 = np.asarray(x0, dtype=float)
+    if x0.shape != (6,):
+        raise ValueError(f"x0 must have 6 entries [v, alpha, omega, theta, x0, y0], got shape {x0.shape}")
+    opts = simulation_options(t_end, integrator, dt, rtol, atol, t_eval, max_step, **options)
+    sim = _core.Simulator(plant, as_controller(controller), reference if reference is not None else reference_model(),
+                          command_ if command_ is not None else command(),
+                          perturbation_ if perturbation_ is not None else _core.Perturbation(), opts)
+    xc0 = None if controller_initial is None else np.asarray(controller_initial, dtype=float)
+    return Trajectory(sim.run(x0, xc0))

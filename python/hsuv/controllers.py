@@ -1,0 +1,129 @@
+"""Control laws (SPEC section 6; the paper's sections 3-4), C++ classes behind small factories.
+
+Errors and sliding variable: e1 = theta - z1r, e2 = omega - z2r, s = c e1 + e2.
+
+- ``feedback_linearization``: baseline, g3h u = z2r_dot - f3h - kd e2 - kp e1.
+- ``sliding_mode`` (eq. 9, corrected): g3h u = z2r_dot - f3h - c e2 - k s - q_s l(s).
+- ``adaptive_backstepping`` (eqs. 12-13, corrected): g3h u = z2r_dot - f3h - c e2 - e1
+  - phihat . dbar(x) - k s - q_s l(s), phihat_dot = gamma dbar(x) s, with projection and the
+  fade of adaptation under saturation; regressor "vector" (5 parameters) or "scalar" (the paper).
+- ``pid``: baseline PID on e1 with back-calculation anti-windup.
+
+``controller_model`` chooses the model the law inverts: "water" (the paper keeps the controller
+designed for the water), "scheduled" (the measured immersion), "air". ``switching``: "sign",
+"boundary_layer" (eq. 16, l(s) = s/(|s| + delta)) or "saturation". Gains default to the paper's:
+c 5, k 8, q_s 0.01 (the paper's "rho"), delta 0.05, gamma 20.
+
+Your own controller in Python: any object with ``evaluate(inp, xc)`` returning ``delta_cmd``
+[rad] or ``(delta_cmd, xc_dot)`` (inp is a ControlInput: t, x, theta_c, z1r, z2r, z2r_dot,
+in_air), plus optional ``num_states``, ``state_names``, ``initial_states()``, ``name``. It runs in
+the C++ loop (the slow path: one Python call per evaluation). See docs/controllers.md.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import _core
+from .model import Model, choice
+
+CONTROLLER_MODELS = {"water": _core.ControllerModel.water, "scheduled": _core.ControllerModel.scheduled,
+                     "air": _core.ControllerModel.air}
+SWITCHING = {"sign": _core.Switching.sign, "boundary_layer": _core.Switching.boundary_layer,
+             "saturation": _core.Switching.saturation}
+REGRESSORS = {"vector": _core.AdaptiveRegressor.vector, "scalar": _core.AdaptiveRegressor.scalar}
+
+Controller = _core.Controller
+ControlInput = _core.ControlInput
+ControlOutput = _core.ControlOutput
+
+
+def _gains(c=5.0, k=8.0, q_s=0.01, delta=0.05, switching="boundary_layer") -> _core.SlidingModeGains:
+    g = _core.SlidingModeGains()
+    g.c, g.k, g.q_s, g.delta = float(c), float(k), float(q_s), float(delta)
+    g.switching = choice(switching, SWITCHING, "switching")
+    g.validate()
+    return g
+
+
+def _require_model(model):
+    if not isinstance(model, _core.Model):
+        raise ValueError("model must be an hsuv.Model (the controller's nominal model)")
+    return model
+
+
+def feedback_linearization(model: Model, kp: float = 40.0, kd: float = 13.0,
+                           controller_model: str = "water") -> _core.FeedbackLinearization:
+    """Plain feedback linearisation (baseline). kp = c k, kd = c + k match the SMC's linear part."""
+    g = _core.FeedbackLinearizationGains()
+    g.kp, g.kd = float(kp), float(kd)
+    g.validate()
+    return _core.FeedbackLinearization(_require_model(model), g, choice(controller_model, CONTROLLER_MODELS, "controller_model"))
+
+
+def sliding_mode(model: Model, c: float = 5.0, k: float = 8.0, q_s: float = 0.01, delta: float = 0.05,
+                 switching: str = "boundary_layer", controller_model: str = "water") -> _core.SlidingModeController:
+    """Model-following nonlinear SMC, eq. (9) corrected."""
+    return _core.SlidingModeController(_require_model(model), _gains(c, k, q_s, delta, switching),
+                                       choice(controller_model, CONTROLLER_MODELS, "controller_model"))
+
+
+def adaptive_backstepping(model: Model, c: float = 5.0, k: float = 8.0, q_s: float = 0.01, delta: float = 0.05,
+                          switching: str = "boundary_layer", gamma: float = 20.0, regressor: str = "vector",
+                          scale=(6.0, 45.0, 6.0, 1.0, 1.0), weights=(1.0, 1.0, 1.0, 1.0, 1.0),
+                          phi_max: float = 50.0, backstep: bool = True, density_scaled: bool = True,
+                          saturation_fade: bool = True, phi_reference=None,
+                          controller_model: str = "water") -> _core.AdaptiveBacksteppingSMC:
+    """Adaptive backstepping SMC, eqs. (12)-(13) corrected. phi_reference (the true parameter,
+    if known) only enters the logged Lyapunov function V."""
+    s = _core.AdaptiveSettings()
+    s.gains = _gains(c, k, q_s, delta, switching)
+    s.gamma = float(gamma)
+    s.regressor = choice(regressor, REGRESSORS, "regressor")
+    s.scale = np.asarray(scale, dtype=float)
+    s.weights = np.asarray(weights, dtype=float)
+    s.phi_max = float(phi_max)
+    s.backstep = bool(backstep)
+    s.density_scaled = bool(density_scaled)
+    s.saturation_fade = bool(saturation_fade)
+    if phi_reference is not None:
+        ref = np.zeros(5)
+        pr = np.atleast_1d(np.asarray(phi_reference, dtype=float))
+        ref[: pr.size] = pr
+        s.phi_reference = ref
+    s.validate()
+    return _core.AdaptiveBacksteppingSMC(_require_model(model), s, choice(controller_model, CONTROLLER_MODELS, "controller_model"))
+
+
+def pid(kp: float = 2.0, ki: float = 1.0, kd: float = 0.5, k_aw: float = 10.0, delta_max: float = np.radians(30.0)) -> _core.PidController:
+    """PID on e1 = theta - z1r with back-calculation anti-windup (baseline). Gains in rad/rad."""
+    g = _core.PidGains()
+    g.kp, g.ki, g.kd, g.k_aw, g.delta_max = float(kp), float(ki), float(kd), float(k_aw), float(delta_max)
+    g.validate()
+    return _core.PidController(g)
+
+
+KINDS = {
+    "feedback_linearization": feedback_linearization,
+    "smc": sliding_mode,
+    "adaptive_backstepping": adaptive_backstepping,
+    "pid": pid,
+}
+
+
+def make(kind: str, model: Model, **settings):
+    """A controller by name ("feedback_linearization", "smc", "adaptive_backstepping", "pid")."""
+    if kind not in KINDS:
+        raise ValueError(f"controller.type must be one of {', '.join(map(repr, KINDS))}, got {kind!r}")
+    if kind == "pid":
+        settings.pop("controller_model", None)
+        return pid(**settings)
+    return KINDS[kind](model, **settings)
+
+
+def as_controller(obj):
+    """A C++ controller as is, or a Python object with evaluate(inp, xc) wrapped for the C++ loop."""
+    if isinstance(obj, _core.Controller):
+        return obj
+    if hasattr(obj, "evaluate"):
+        return _core.PythonController(obj)
+    raise ValueError("controller must be an hsuv controller or an object with evaluate(inp, xc)")

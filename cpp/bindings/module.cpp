@@ -16,6 +16,7 @@
 #include "hsuv/integrators.hpp"
 #include "hsuv/model.hpp"
 #include "hsuv/presets.hpp"
+#include "hsuv/scenario.hpp"
 #include "hsuv/simulator.hpp"
 
 namespace py = pybind11;
@@ -564,6 +565,57 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("columns", &Simulator::columns)
       .def_property_readonly("plant", [](const Simulator& self) { return self.plant(); })
       .def_property_readonly("options", [](const Simulator& self) { return self.options(); });
+
+  // --- scenarios and metrics ------------------------------------------------------------------------
+  py::enum_<ControllerKind>(m, "ControllerKind")
+      .value("open_loop", ControllerKind::OpenLoop)
+      .value("feedback_linearization", ControllerKind::FeedbackLinearization)
+      .value("smc", ControllerKind::SlidingMode)
+      .value("adaptive_backstepping", ControllerKind::AdaptiveBackstepping)
+      .value("pid", ControllerKind::Pid);
+  py::class_<ControllerConfig>(m, "ControllerConfig")
+      .def(py::init<>())
+      .def_readwrite("kind", &ControllerConfig::kind)
+      .def_readwrite("model", &ControllerConfig::model)
+      .def_readwrite("feedback_linearization", &ControllerConfig::feedback_linearization)
+      .def_readwrite("sliding_mode", &ControllerConfig::sliding_mode)
+      .def_readwrite("adaptive", &ControllerConfig::adaptive)
+      .def_readwrite("pid", &ControllerConfig::pid)
+      .def_readwrite("open_loop_elevator", &ControllerConfig::open_loop_elevator);
+  py::class_<ScenarioConfig>(m, "ScenarioConfig")
+      .def(py::init<>())
+      .def_readwrite("vehicle", &ScenarioConfig::vehicle)
+      .def_readwrite("plant_vehicle", &ScenarioConfig::plant_vehicle)
+      .def_readwrite("environment", &ScenarioConfig::environment)
+      .def_readwrite("model", &ScenarioConfig::model)
+      .def_readwrite("controller", &ScenarioConfig::controller)
+      .def_readwrite("reference", &ScenarioConfig::reference)
+      .def_readwrite("command", &ScenarioConfig::command)
+      .def_readwrite("perturbation", &ScenarioConfig::perturbation)
+      .def_readwrite("options", &ScenarioConfig::options)
+      .def_property("x0", [](const ScenarioConfig& c) { return c.x0; },
+                    [](ScenarioConfig& c, const Eigen::VectorXd& x) { c.x0 = as_state(x, "x0"); })
+      .def("validate", &ScenarioConfig::validate)
+      .def("set_parameter", &set_parameter, py::arg("name"), py::arg("value"))
+      .def("get_parameter", &get_parameter, py::arg("name"));
+  m.def("parameter_names", &parameter_names);
+  m.def("make_simulator", &make_simulator, py::arg("config"));
+  m.def("make_controller", [](const ScenarioConfig& c) { return std::const_pointer_cast<Controller>(make_controller(c)); },
+        py::arg("config"));
+
+  py::class_<Metrics>(m, "Metrics")
+      .def_static("names", &Metrics::names)
+      .def("values", &Metrics::values)
+      .def("to_dict", [](const Metrics& mt) {
+        py::dict d;
+        const auto names = Metrics::names();
+        const auto values = mt.values();
+        for (std::size_t i = 0; i < names.size(); ++i) d[py::str(names[i])] = values[i];
+        return d;
+      })
+      .def_readonly("final_state", &Metrics::final_state);
+  m.def("compute_metrics", &compute_metrics, py::arg("result"), py::arg("delta_max"),
+        py::arg("settle_band") = 0.2 * kDegree);
 
   // --- generic ODE solver (tests and the slow path) ------------------------------------------------
   m.def(

@@ -1,0 +1,89 @@
+// A complete run description in C++ (vehicle, environment, model options, controller,
+// reference, command, perturbation, options, initial state) and the metrics of a run
+// (SPEC section 7). The Python Scenario (TOML files) is converted into a ScenarioConfig, so a
+// single run and a batch of thousands go through the same code.
+#pragma once
+
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "hsuv/controllers.hpp"
+#include "hsuv/simulator.hpp"
+
+namespace hsuv {
+
+enum class ControllerKind { OpenLoop, FeedbackLinearization, SlidingMode, AdaptiveBackstepping, Pid };
+
+struct ControllerConfig {
+  ControllerKind kind = ControllerKind::AdaptiveBackstepping;
+  ControllerModel model = ControllerModel::Water;
+  FeedbackLinearizationGains feedback_linearization{};
+  SlidingModeGains sliding_mode{};  ///< used by SlidingMode
+  AdaptiveSettings adaptive{};      ///< used by AdaptiveBackstepping (its .gains are the SMC gains)
+  PidGains pid{};
+  double open_loop_elevator = 0.0;  ///< [rad], OpenLoop
+};
+
+struct ScenarioConfig {
+  VehicleParams vehicle{};        ///< nominal vehicle: the controller's model
+  VehicleParams plant_vehicle{};  ///< the true plant (differs from `vehicle` by the plant-only errors)
+  Environment environment{};
+  ModelOptions model{};
+  ControllerConfig controller{};
+  ReferenceModel reference{};
+  Command command{};
+  Perturbation perturbation{};
+  SimulationOptions options{};
+  Vector6 x0 = (Vector6() << 20.0, 0.0, 0.0, 0.0, -150.0, 0.0).finished();
+
+  void validate() const;
+};
+
+/// Builds the controller a config describes (its nominal model uses `vehicle`).
+std::shared_ptr<const Controller> make_controller(const ScenarioConfig& config);
+Simulator make_simulator(const ScenarioConfig& config);
+
+/// Sets one parameter by name; names are
+///   plant.<vehicle field>       the true plant only (the controller keeps its nominal model)
+///   vehicle.<vehicle field>     both the plant and the controller's model
+///   environment.<field>         rho_water, rho_air, g, x_s
+///   controller.<field>          c, k, q_s, delta, gamma, phi_max, kp, ki, kd, k_aw (per kind)
+///   perturbation.<field>        delta_f3, delta_g3, delta_k3_1..5, phi_amplitude, phi_omega, moment_bias, moment_amplitude, moment_frequency
+///   model.kappa
+///   x0.<state>                  v, alpha, omega, theta, x0, y0
+/// Throws std::invalid_argument for an unknown name.
+void set_parameter(ScenarioConfig& config, const std::string& name, double value);
+double get_parameter(const ScenarioConfig& config, const std::string& name);
+/// All names set_parameter accepts (for error messages and the Python uncertainty spec).
+std::vector<std::string> parameter_names();
+
+/// Metrics of a run (the controller issue, item 5). Before / during / after split the run at
+/// the first nose_reaches_surface and tail_leaves_surface events (no crossing: all "before").
+/// RMS values are time-weighted (trapezoid), so they do not depend on the output grid density.
+struct Metrics {
+  double rms_e1 = 0.0, max_e1 = 0.0;                ///< whole run [rad]
+  double rms_e1_before = 0.0, max_e1_before = 0.0;  ///< submerged, before the nose reaches the surface
+  double rms_e1_during = 0.0, max_e1_during = 0.0;  ///< crossing
+  double rms_e1_after = 0.0, max_e1_after = 0.0;    ///< after the tail leaves the water
+  double settling_time = std::numeric_limits<double>::quiet_NaN();  ///< last time |e1| > band, or 0 [s]
+  double control_effort = 0.0;  ///< integral of delta_e^2 dt [rad^2 s]
+  double chattering = 0.0;      ///< total variation of delta_e [rad]
+  double time_saturated = 0.0;  ///< time with |delta_e| >= (1 - 1e-9) delta_max [s]
+  double max_delta = 0.0;       ///< max |delta_e| [rad]
+  double exit_time = std::numeric_limits<double>::quiet_NaN();   ///< CB crossing [s]
+  double exit_speed = std::numeric_limits<double>::quiet_NaN();  ///< v at the CB crossing [m/s]
+  double t_final = 0.0;         ///< time reached [s]
+  int status = 0;               ///< IntegrationStatus as an int (0 = success)
+  Vector6 final_state = Vector6::Zero();
+
+  /// Names of the scalar fields, in the order of `values()`.
+  static std::vector<std::string> names();
+  std::vector<double> values() const;
+};
+
+/// Metrics of a result; `settle_band` [rad] is the band of the settling time.
+Metrics compute_metrics(const SimulationResult& result, double delta_max, double settle_band = 0.2 * kDegree);
+
+}  // namespace hsuv

@@ -188,10 +188,28 @@ class Effective:
     MB: float
 
 
-def effective(X, p, env, exit_model="wetted_length", density="physical", in_air=False):
+def wetted_in_phase(x0, theta, L, x_s, x0_dot, omega, phase):
+    """sigma, s_b, sigma_dot with the regime fixed by the event history (0 submerged, 1 crossing,
+    2 air) instead of by clipping: the one-sided limit a piecewise integration must use at a
+    restart on a kink (at the nose event sigma is exactly 1, where the clipped formula gives
+    sigma_dot = 0 but the crossing has sigma_dot < 0)."""
+    if phase == 0:
+        return 1.0, 0.0, 0.0
+    if phase == 2:
+        return 0.0, 0.0, 0.0
+    c = math.cos(theta)
+    sigma = 0.5 + (x_s - x0) / (L * abs(c))
+    sdot = (-x0_dot + (x_s - x0) * math.tan(theta) * omega) / (L * abs(c))
+    return sigma, math.copysign(1.0, c) * (sigma - 1.0) * L / 2.0, sdot
+
+
+def effective(X, p, env, exit_model="wetted_length", density="physical", in_air=False,
+              phase=None):
     vx, vy, w, th, x0, _ = X
     x0_dot = vx * math.cos(th) - vy * math.sin(th)
-    if exit_model == "wetted_length":
+    if exit_model == "wetted_length" and phase is not None:
+        sigma, s_b, sdot = wetted_in_phase(x0, th, p["L"], env["x_s"], x0_dot, w, phase)
+    elif exit_model == "wetted_length":
         sigma, s_b, sdot = wetted(x0, th, p["L"], env["x_s"], x0_dot, w)
     elif exit_model == "switch":
         sigma, s_b, sdot = (0.0 if in_air else 1.0), 0.0, 0.0
@@ -249,11 +267,12 @@ def forces(t, X, delta_e, p, env, e: Effective, kappa=0.0, yc_inertia=False):
 
 
 def rhs_body(t, X, delta_e, params, env, exit_model="wetted_length", density="physical",
-             kappa=0.0, yc_inertia=False, in_air=False):
+             kappa=0.0, yc_inertia=False, in_air=False, phase=None):
     """Derivative of the body state [vx, vy, omega, theta, x0, y0] (SPEC 3) by a numerical
-    solve of M(sigma) nu_dot = F - kappa sigma_dot Lambda_w nu."""
+    solve of M(sigma) nu_dot = F - kappa sigma_dot Lambda_w nu. phase=None: the stateless
+    (clipped) sigma of SPEC 4; 0/1/2: the regime fixed (see wetted_in_phase)."""
     X = [float(s) for s in X]
-    e = effective(X, params, env, exit_model, density, in_air)
+    e = effective(X, params, env, exit_model, density, in_air, phase)
     F = forces(t, X, float(delta_e), params, env, e, kappa, yc_inertia)
     nudot = np.linalg.solve(mass_matrix(params, e.sigma, yc_inertia), F)
     vx, vy, w, th = X[0], X[1], X[2], X[3]
@@ -431,16 +450,22 @@ def _event_funcs(params, env):
 
 def simulate(params, env, x0, t_end, elevator=0.0, t_eval=None, exit_model="wetted_length",
              density="physical", kappa=0.0, yc_inertia=False, rtol=1e-11, atol=1e-11,
-             method="DOP853", max_step=np.inf):
+             method="DOP853", max_step=np.inf, phase_locked=True):
     """Integrate the reference plant piecewise between the surface events.
 
     Each event is terminal: the integration stops exactly there (root of the event function on
     DOP853's dense output) and restarts from the event state, so no step crosses a kink of
+    sigma. With phase_locked (default) each segment uses its own regime (submerged / crossing /
+    air, from the events), i.e. the one-sided right-hand side; otherwise the stateless clipped
     sigma. For exit_model 'switch' the jump map is applied at the CB crossing."""
     elev = make_elevator(elevator)
     funcs = _event_funcs(params, env)
     X = paper_to_body(x0)
     in_air = bool(exit_model == "switch" and X[4] > env["x_s"])
+    phase = None
+    if phase_locked and exit_model == "wetted_length":
+        s0 = wetted(X[4], X[3], params["L"], env["x_s"])[0]
+        phase = 0 if s0 >= 1.0 else (2 if s0 <= 0.0 else 1)
     t = 0.0
     segments = []   # (t0, t1, dense, in_air)
     events = []
@@ -458,12 +483,12 @@ def simulate(params, env, x0, t_end, elevator=0.0, t_eval=None, exit_model="wett
             ev.direction = 1.0
             evs.append(ev)
 
-        state = dict(in_air=in_air)
+        state = dict(in_air=in_air, phase=phase)
 
         def fun(tt, XX, state=state):
             de = elev(tt, body_to_paper(XX))
             return rhs_body(tt, XX, de, params, env, exit_model, density, kappa, yc_inertia,
-                            state["in_air"])
+                            state["in_air"], state["phase"])
 
         sol = solve_ivp(fun, (t, t_end), X, method=method, rtol=rtol, atol=atol,
                         dense_output=True, events=evs, max_step=max_step)
@@ -482,6 +507,10 @@ def simulate(params, env, x0, t_end, elevator=0.0, t_eval=None, exit_model="wett
         if exit_model == "switch" and name == "cb_crosses_surface":
             X_after[:3] = switch_jump(X_ev[:3], params, kappa, yc_inertia)
             in_air = True
+        if phase is not None and name == "nose_reaches_surface":
+            phase = 1
+        elif phase is not None and name == "tail_leaves_surface":
+            phase = 2
         events.append(RefEvent(name, t_ev, body_to_paper(X_ev), body_to_paper(X_after)))
         skip = {name}
         t, X = t_ev, X_after

@@ -43,6 +43,15 @@ def rel_err(h, r):
     return float(np.max(np.abs(h - r) / (np.abs(r) + floor)))
 
 
+def call_k3(model, t, x):
+    """k3 per the brief is k3(t, x); hsuv may expose k3(x) (k3 does not depend on t). The
+    signature itself is checked by test_k3_signature; the physics tests accept both."""
+    try:
+        return np.asarray(model.k3(t, x), dtype=float)
+    except TypeError:
+        return np.asarray(model.k3(x), dtype=float)
+
+
 def record(key, value):
     MEASURED[key] = max(MEASURED.get(key, 0.0), value)
 
@@ -338,7 +347,7 @@ def test_regressor_form_of_f3(hsuv, preset, density):
     p, e = rp.params_from_object(veh), rp.env_from_object(env)
     for kind, x, de, t in states(23, p["L"], e["x_s"]):
         d = np.asarray(model.regressor(x), dtype=float)
-        k = np.asarray(model.k3(t, x), dtype=float)
+        k = call_k3(model, t, x)
         assert d.shape == (5,) and k.shape == (5,)
         np.testing.assert_allclose(d, rp.regressor(x), rtol=1e-14, atol=0)
         rk = rp.k3(t, x, p, e, density=density)
@@ -347,17 +356,26 @@ def test_regressor_form_of_f3(hsuv, preset, density):
         assert k @ d == pytest.approx(f3, rel=1e-10, abs=1e-11), (kind, x.tolist())
     if preset == "torpedo_533":
         air = np.array([30.0, 0.1, 0.2, 0.3, 50.0, 0.0])
-        k = model.k3(0.0, air)
+        k = call_k3(model, 0.0, air)
         assert abs(k[0]) < 1e-15 and abs(k[3]) < 1e-12 and k[4] == 0.0
 
 
 def test_k3_default_values(hsuv):
     veh, env = vehicle_and_env(hsuv, "torpedo_533")
     model = hsuv.Model(veh, env)
-    k = model.k3(0.0, [20.0, 0.0, 0.0, 0.0, -50.0, 0.0])
+    k = call_k3(model, 0.0, [20.0, 0.0, 0.0, 0.0, -50.0, 0.0])
     np.testing.assert_allclose(k[:4], [-3.6e-3, -4.04e-2, 0.395, -3.8e-2], rtol=0.02)
-    ka = model.k3(0.0, [20.0, 0.0, 0.0, 0.0, 50.0, 0.0])
+    ka = call_k3(model, 0.0, [20.0, 0.0, 0.0, 0.0, 50.0, 0.0])
     np.testing.assert_allclose(ka[1:3], [-8.1e-5, 8.1e-4], rtol=0.02)
+
+
+def test_k3_signature(hsuv):
+    """The documented API is model.k3(t, x) (like f3_g3(t, x))."""
+    veh, env = vehicle_and_env(hsuv, "torpedo_533")
+    model = hsuv.Model(veh, env)
+    x = [20.0, 0.0, 0.1, 0.2, -50.0, 0.0]
+    k = np.asarray(model.k3(0.0, x), dtype=float)
+    assert k.shape == (5,)
 
 
 @pytest.mark.parametrize("preset", PRESETS)

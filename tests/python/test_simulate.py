@@ -20,10 +20,10 @@ DELTA = 0.02
 COLUMNS = ("v", "alpha", "omega", "theta", "x0", "y0")
 
 # bounds (measured numbers in the messages; see the module docstring)
-STATE_TOL_DOPRI5 = 2e-6     # max |x_hsuv - x_ref| over the grid, all six states, dopri5 1e-10
+STATE_TOL_DOPRI5 = 1e-6     # max |x_hsuv - x_ref| over the grid, all six states, dopri5 1e-10
+DOPRI5_TRACKS_TOL = 1e-8    # the same, but required to follow rtol = atol = 1e-10 (x100 margin)
 EVENT_TOL = 1e-7            # s
-STATE_TOL_RK4 = 1e-5        # rk4, dt = 1e-3, kappa = 0 (rhs continuous, kinks only)
-STATE_TOL_RK4_KAPPA = 2e-3  # rk4, kappa = 1: sigma_dot jumps at nose/tail, a fixed step crosses
+STATE_TOL_RK4 = 1e-5        # rk4, dt = 1e-3 (steps stop at the events, so no kink is crossed)
 
 _REF_CACHE = {}
 
@@ -73,10 +73,15 @@ def test_reference_is_converged(kappa):
     a = reference(kappa=kappa)
     b = rp.simulate(rp.torpedo_533(), rp.torpedo_533_environment(), X0, T_END, DELTA,
                     t_eval=T_EVAL, kappa=kappa, rtol=1e-13, atol=1e-13)
-    assert np.abs(a.x - b.x).max() < 5e-8
+    assert np.abs(a.x - b.x).max() < 1e-9
     assert [e.name for e in a.events] == list(rp.EVENT_NAMES)
     for ea, eb in zip(a.events, b.events):
-        assert abs(ea.t - eb.t) < 1e-10
+        assert abs(ea.t - eb.t) < 1e-11
+    # the exact solution does not depend on how the kinks themselves are evaluated: the
+    # stateless clipped sigma (less efficient at the restarts) converges to the same answer
+    c = rp.simulate(rp.torpedo_533(), rp.torpedo_533_environment(), X0, T_END, DELTA,
+                    t_eval=T_EVAL, kappa=kappa, rtol=1e-13, atol=1e-13, phase_locked=False)
+    assert np.abs(c.x - b.x).max() < 1e-9
 
 
 @pytest.mark.parametrize("kappa,expected", [(0.0, "loses"), (0.5, "conserves"), (1.0, "gains")])
@@ -154,8 +159,24 @@ def test_dopri5_matches_reference(hsuv, kappa):
     np.testing.assert_allclose(np.asarray(tr.delta_e, dtype=float), DELTA, rtol=0, atol=0)
 
 
-@pytest.mark.parametrize("kappa,tol", [(0.0, STATE_TOL_RK4), (1.0, STATE_TOL_RK4_KAPPA)])
-def test_rk4_matches_reference(hsuv, kappa, tol):
+@pytest.mark.parametrize("kappa", [0.0, 0.5, 1.0])
+def test_dopri5_error_tracks_tolerance_through_the_crossing(hsuv, kappa):
+    """With rtol = atol = 1e-10 the global error must stay near the tolerance. With kappa > 0
+    sigma_dot jumps at the nose and tail events; a stage evaluated exactly on the event (raw
+    sigma == 1 at the nose, -2e-16 at the tail) must use the one-sided value of the segment
+    being integrated (the crossing), not the clipped sigma_dot = 0."""
+    veh, env = torpedo(hsuv)
+    model = hsuv.Model(veh, env, kappa=kappa)
+    tr = hsuv.simulate(model, X0, T_END, elevator=DELTA, integrator="dopri5", rtol=1e-10,
+                       atol=1e-10, t_eval=T_EVAL)
+    worst, per = max_state_diff(tr, reference(kappa=kappa))
+    print(f"\ndopri5 1e-10 kappa={kappa}: max |x - x_ref| = {worst:.3e}")
+    assert worst < DOPRI5_TRACKS_TOL, f"max state diff {worst:.3e} (per state {per})"
+
+
+@pytest.mark.parametrize("kappa", [0.0, 0.5, 1.0])
+def test_rk4_matches_reference(hsuv, kappa):
+    tol = STATE_TOL_RK4
     veh, env = torpedo(hsuv)
     model = hsuv.Model(veh, env, kappa=kappa)
     tr = hsuv.simulate(model, X0, T_END, elevator=DELTA, integrator="rk4", dt=1e-3)
@@ -231,7 +252,11 @@ def test_switch_model_matches_reference(hsuv, kappa):
     else:
         np.testing.assert_allclose(after[:3], before[:3], rtol=1e-6, atol=1e-6)
     sig = np.asarray(tr.sigma, dtype=float)
-    assert sig[i] == 1.0 and sig[i + 1] == 0.0
+    assert sig[i] == 1.0 and sig[i + 1] == 0.0, (sig[i - 2:i + 3], x[i - 2:i + 3, 4])
+    bad = np.flatnonzero(sig != ref.sigma)
+    assert bad.size == 0, (f"sigma column wrong at t = {t_eval[bad]} (x0 = {x[bad, 4]}): "
+                           f"{sig[bad]} vs {ref.sigma[bad]}")
+    np.testing.assert_array_equal(np.asarray(tr.phase), np.where(ref.sigma >= 1, 0, 2))
 
 
 def test_switch_kappa0_close_to_smooth_exit(hsuv):
@@ -249,11 +274,20 @@ def test_switch_kappa0_close_to_smooth_exit(hsuv):
 # ---------------------------------------------------------------------------------------------
 # elevator forms
 # ---------------------------------------------------------------------------------------------
-def _run(hsuv, elevator, integrator="dopri5", t_eval=T_EVAL):
+def _run(hsuv, elevator, integrator="dopri5", t_eval=T_EVAL, **options):
     veh, env = torpedo(hsuv)
     model = hsuv.Model(veh, env)
     return hsuv.simulate(model, X0, T_END, elevator=elevator, integrator=integrator,
-                         rtol=1e-10, atol=1e-10, dt=1e-3, t_eval=t_eval)
+                         rtol=1e-10, atol=1e-10, dt=1e-3, t_eval=t_eval, **options)
+
+
+# A time-varying elevator: hsuv by default samples it once per integrator step and holds it
+# (SPEC 6 "default: every integrator step"); with DOPRI5's long steps (~0.08 s here) that is
+# an O(step) error that rtol does not control. SPEC 8 ("switching control makes the right-hand
+# side discontinuous" for DOPRI5) implies the elevator is evaluated in the right-hand side. Both
+# the default and hsuv's continuous_control=True are checked against the exact reference.
+ELEVATOR_MODES = [pytest.param({}, id="default"),
+                  pytest.param({"continuous_control": True}, id="continuous_control")]
 
 
 @pytest.mark.parametrize("integrator", ["dopri5", "rk4"])
@@ -270,10 +304,11 @@ def test_elevator_constant_table_callable_agree(hsuv, integrator):
         np.testing.assert_allclose(np.asarray(tr.delta_e, dtype=float), DELTA, atol=1e-15)
 
 
-def test_elevator_time_function_table_equals_callable(hsuv):
+@pytest.mark.parametrize("options", ELEVATOR_MODES)
+def test_elevator_time_function_table_equals_callable(hsuv, options):
     fun = lambda t, x: 0.01 + 0.01 * t  # noqa: E731
     tab = np.array([[0.0, 0.01], [T_END, 0.01 + 0.01 * T_END]])
-    a, b = _run(hsuv, fun), _run(hsuv, tab)
+    a, b = _run(hsuv, fun, **options), _run(hsuv, tab, **options)
     d = np.abs(states_of(a) - states_of(b)).max()
     assert d < 1e-8, f"table vs callable {d:.3e}"
     ref = reference(elevator=fun, key="ramp")
@@ -283,9 +318,10 @@ def test_elevator_time_function_table_equals_callable(hsuv):
                                rtol=1e-12, atol=1e-15)
 
 
-def test_elevator_table_with_kink(hsuv):
+@pytest.mark.parametrize("options", ELEVATOR_MODES)
+def test_elevator_table_with_kink(hsuv, options):
     tab = np.array([[0.0, 0.0], [0.5, 0.04], [1.5, -0.02], [2.0, -0.02]])
-    tr = _run(hsuv, tab)
+    tr = _run(hsuv, tab, **options)
     ref = reference(elevator=tab, key="kinked table")
     worst, per = max_state_diff(tr, ref)
     assert worst < 10 * STATE_TOL_DOPRI5, f"{worst:.3e} {per}"
@@ -293,18 +329,21 @@ def test_elevator_table_with_kink(hsuv):
                                np.interp(T_EVAL, tab[:, 0], tab[:, 1]), atol=1e-14)
 
 
-def test_elevator_callable_receives_public_state(hsuv):
-    """A state feedback: only right if the callable gets x = [v, alpha, omega, theta, x0, y0]."""
+@pytest.mark.parametrize("options", ELEVATOR_MODES)
+def test_elevator_callable_receives_public_state(hsuv, options):
+    """A (stabilising, unsaturated: |delta_e| < 0.03) state feedback: only right if the callable
+    gets x = [v, alpha, omega, theta, x0, y0]."""
     seen = []
 
     def fb(t, x):
         x = np.asarray(x, dtype=float)
         seen.append(x.shape)
-        return DELTA - 0.5 * (x[3] - 0.05) - 0.2 * x[2] + 0.001 * (x[0] - 20.0)
+        return DELTA + 0.3 * (x[3] - 0.05) + 0.1 * x[2] + 0.001 * (x[0] - 20.0)
 
-    tr = _run(hsuv, fb)
+    tr = _run(hsuv, fb, **options)
     assert seen and all(s == (6,) for s in seen)
     ref = reference(elevator=fb, key="feedback")
+    assert np.abs(ref.delta_e).max() < 0.03  # far from delta_max: no saturation involved
     worst, per = max_state_diff(tr, ref)
     print(f"\ncallable feedback: max |x - x_ref| = {worst:.3e}")
     assert worst < STATE_TOL_DOPRI5, f"{worst:.3e} {per}"

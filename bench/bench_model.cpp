@@ -26,7 +26,7 @@ Simulator paper_fig2(IntegratorKind integrator, bool continuous = false) {
   SimulationOptions so;
   so.integrator = integrator;
   so.t_end = 10.0;
-  so.continuous_control = continuous;
+  so.control_hold = continuous ? ControlHold::Continuous : ControlHold::Step;
   return Simulator(plant, ctrl, ReferenceModel{}, Command::sine(5.0 * kDegree, 0.1), Perturbation{}, so);
 }
 
@@ -39,7 +39,7 @@ static void BM_PlantRhs(benchmark::State& state) {
   PlantInput in;
   in.delta_e = 0.01;
   for (auto _ : state) {
-    model.body_derivatives(1.0, xb.data(), in, false, d.data());
+    model.body_derivatives(1.0, xb.data(), in, Phase::Crossing, d.data());
     benchmark::DoNotOptimize(d.data());
     benchmark::ClobberMemory();
   }
@@ -63,7 +63,7 @@ static void BM_PlantRk4Step(benchmark::State& state) {
     void rhs(double t, const StateVector& x, StateVector& dx) {
       PlantInput in;
       in.delta_e = 0.01;
-      model.body_derivatives(t, x.data(), in, false, dx.data());
+      model.body_derivatives(t, x.data(), in, Phase::Submerged, dx.data());
     }
   } sys;
   StepperOptions so;

@@ -16,6 +16,7 @@
 #include "hsuv/integrators.hpp"
 #include "hsuv/model.hpp"
 #include "hsuv/presets.hpp"
+#include "hsuv/batch.hpp"
 #include "hsuv/scenario.hpp"
 #include "hsuv/simulator.hpp"
 
@@ -273,6 +274,8 @@ PYBIND11_MODULE(_core, m) {
       .def("medium", &Model::medium, py::arg("immersion"))
       .def("regressor", [](const Model&, const Eigen::VectorXd& x) { return Model::regressor(as_state(x, "x")); }, py::arg("x"))
       .def("k3", [](const Model& self, const Eigen::VectorXd& x) { return self.k3(as_state(x, "x")); }, py::arg("x"))
+      .def("k3", [](const Model& self, double, const Eigen::VectorXd& x) { return self.k3(as_state(x, "x")); },
+           py::arg("t"), py::arg("x"))
       .def("surface_heights",
            [](const Model& self, const Eigen::VectorXd& x) {
              const Vector6 xb = Model::to_body(as_state(x, "x"));
@@ -354,6 +357,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("x", &ControlInput::x)
       .def_readonly("kin", &ControlInput::kin)
       .def_readonly("in_air", &ControlInput::in_air)
+      .def_readonly("phase", &ControlInput::phase)
       .def_readonly("theta_c", &ControlInput::theta_c)
       .def_readonly("z1r", &ControlInput::z1r)
       .def_readonly("z2r", &ControlInput::z2r)
@@ -361,7 +365,6 @@ PYBIND11_MODULE(_core, m) {
   m.def("make_control_input",
         [](const Model& model, double t, const Eigen::VectorXd& x, double theta_c, double z1r, double z2r,
            double z2r_dot, bool in_air) {
-          (void)model;
           ControlInput in;
           in.t = t;
           in.x = as_state(x, "x");
@@ -372,6 +375,7 @@ PYBIND11_MODULE(_core, m) {
           in.z2r = z2r;
           in.z2r_dot = z2r_dot;
           in.in_air = in_air;
+          in.phase = in_air ? Phase::Air : model.regime_of(in.x[4], in.x[3]);
           return in;
         },
         py::arg("model"), py::arg("t"), py::arg("x"), py::arg("theta_c"), py::arg("z1r"), py::arg("z2r"),
@@ -505,6 +509,10 @@ PYBIND11_MODULE(_core, m) {
       .value("max_steps_exceeded", IntegrationStatus::MaxStepsExceeded)
       .value("non_finite_state", IntegrationStatus::NonFiniteState);
 
+  py::enum_<ControlHold>(m, "ControlHold")
+      .value("auto", ControlHold::Auto)
+      .value("step", ControlHold::Step)
+      .value("continuous", ControlHold::Continuous);
   py::class_<SimulationOptions>(m, "SimulationOptions")
       .def(py::init<>())
       .def_readwrite("integrator", &SimulationOptions::integrator)
@@ -514,7 +522,8 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("atol", &SimulationOptions::atol)
       .def_readwrite("max_step", &SimulationOptions::max_step)
       .def_readwrite("control_period", &SimulationOptions::control_period)
-      .def_readwrite("continuous_control", &SimulationOptions::continuous_control)
+      .def_readwrite("control_hold", &SimulationOptions::control_hold)
+      .def_property_readonly("continuous_control", &SimulationOptions::continuous_control)
       .def_readwrite("t_eval", &SimulationOptions::t_eval)
       .def_readwrite("v_min", &SimulationOptions::v_min)
       .def_readwrite("omega_max", &SimulationOptions::omega_max)
@@ -677,6 +686,62 @@ PYBIND11_MODULE(_core, m) {
       py::arg("rtol") = 1e-6, py::arg("atol") = 1e-9, py::arg("dt") = 1e-3,
       py::arg("h_max") = std::numeric_limits<double>::infinity(), py::arg("events") = std::vector<py::function>{},
       py::arg("directions") = std::vector<int>{}, py::arg("terminal") = std::vector<bool>{});
+
+  // === batch (the robustness issue; cpp/include/hsuv/batch.hpp) ===================================
+  // Python callables would be called from every worker thread and serialise on the GIL: rejected.
+  m.attr("kBatchRunFailed") = kBatchRunFailed;
+  m.def(
+      "run_batch",
+      [](const ScenarioConfig& config, const std::vector<std::string>& names, const Eigen::Ref<const RowMatrix>& values,
+         int num_threads, const std::vector<double>& grid, std::optional<std::vector<std::string>> trajectory_columns,
+         double settle_band) {
+        using PyFn = GilCall<double, double>;
+        const std::pair<const std::function<double(double)>*, const char*> fns[] = {
+            {&config.command.function, "command (Command.from_function)"},
+            {&config.perturbation.delta_f3_fn, "perturbation.delta_f3 function"},
+            {&config.perturbation.delta_g3_fn, "perturbation.delta_g3 function"},
+            {&config.perturbation.moment_fn, "perturbation.moment function"},
+        };
+        for (const auto& [fn, what] : fns)
+          if (*fn && fn->target<PyFn>() != nullptr)
+            throw py::value_error(std::string("run_batch: the scenario's ") + what +
+                                  " is a Python callable; the batch runs on C++ threads without the GIL: use a "
+                                  "built-in command/perturbation (or run the scenario alone)");
+        BatchOptions o;
+        o.num_threads = num_threads;
+        o.grid = grid;
+        if (trajectory_columns) o.trajectory_columns = *trajectory_columns;
+        o.settle_band = settle_band;
+        BatchResult r;
+        {
+          py::gil_scoped_release release;
+          r = run_batch(config, names, values, o);
+        }
+        const auto n = static_cast<py::ssize_t>(r.metrics.rows());
+        const auto G = static_cast<py::ssize_t>(r.grid.size()), C = static_cast<py::ssize_t>(r.trajectory_columns.size());
+        py::dict out;
+        out["metric_names"] = r.metric_names;
+        out["metrics"] = py::cast(std::move(r.metrics));
+        out["final_state"] = py::cast(std::move(r.final_state));
+        out["status"] = py::array_t<int>(static_cast<py::ssize_t>(r.status.size()), r.status.data());
+        out["messages"] = r.messages;
+        out["grid"] = py::array_t<double>(G, r.grid.data());
+        out["trajectory_columns"] = r.trajectory_columns;
+        py::array_t<double> traj({n, G, C});
+        if (r.trajectories.size() > 0)
+          std::copy(r.trajectories.data(), r.trajectories.data() + r.trajectories.size(), traj.mutable_data());
+        out["trajectories"] = traj;
+        return out;
+      },
+      py::arg("config"), py::arg("names"), py::arg("values").noconvert(), py::arg("num_threads") = 0,
+      py::arg("grid") = std::vector<double>{}, py::arg("trajectory_columns") = py::none(),
+      py::arg("settle_band") = 0.2 * kDegree,
+      "N closed-loop runs of `config`, run i with set_parameter(names[j], values[i, j]); values must be a "
+      "C-contiguous float64 (N, len(names)) array (use hsuv.montecarlo.run_batch). Releases the GIL; "
+      "num_threads <= 0 = all cores. Returns a dict of arrays (metrics (N, m), final_state (N, 6), status, "
+      "messages, trajectories (N, len(grid), len(trajectory_columns))).");
+  m.def("batch_thread_count", &batch_thread_count, py::arg("num_threads"), py::arg("n_runs"));
+  // === end batch ===================================================================================
 
   m.attr("kMaxStateDim") = kMaxStateDim;
 }

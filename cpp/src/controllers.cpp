@@ -80,7 +80,7 @@ Immersion ModelBasedController::immersion(const ControlInput& in) const {
   switch (which_) {
     case ControllerModel::Water: return Immersion{1.0, 0.0};
     case ControllerModel::Air: return Immersion{0.0, 0.0};
-    case ControllerModel::Scheduled: return model_.immersion(in.kin, in.in_air);
+    case ControllerModel::Scheduled: return model_.immersion(in.kin, in.phase);
   }
   return Immersion{};
 }

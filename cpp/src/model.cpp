@@ -52,9 +52,20 @@ Immersion Model::immersion(double x0, double theta) const {
   return im;
 }
 
-Immersion Model::immersion(const Kinematics& k, bool in_air) const {
-  if (options_.exit_model == ExitModel::Switch) return Immersion{in_air ? 0.0 : 1.0, 0.0};
-  return immersion(k.x0, k.theta);
+Phase Model::regime_of(double x0, double theta) const {
+  if (options_.exit_model == ExitModel::Switch) return x0 > environment_.x_s ? Phase::Air : Phase::Submerged;
+  return phase_of(immersion(x0, theta).sigma);
+}
+
+Immersion Model::immersion(const Kinematics& k, Phase regime) const {
+  if (regime == Phase::Submerged) return Immersion{1.0, 0.0};
+  if (regime == Phase::Air || options_.exit_model == ExitModel::Switch) return Immersion{0.0, 0.0};
+  const double c = k.cos_theta;
+  if (std::abs(c) <= 1e-9) return immersion(k.x0, k.theta);
+  Immersion im;
+  im.sigma = 0.5 + (environment_.x_s - k.x0) / (vehicle_.L * std::abs(c));
+  im.s_b = (c > 0.0 ? 1.0 : -1.0) * (im.sigma - 1.0) * vehicle_.L / 2.0;
+  return im;
 }
 
 Medium Model::medium(const Immersion& im) const {
@@ -71,8 +82,8 @@ Medium Model::medium(const Immersion& im) const {
   return med;
 }
 
-double Model::sigma_rate(const Kinematics& k, const Immersion& im) const {
-  if (options_.exit_model == ExitModel::Switch || im.sigma <= 0.0 || im.sigma >= 1.0) return 0.0;
+double Model::sigma_rate(const Kinematics& k, Phase regime) const {
+  if (options_.exit_model == ExitModel::Switch || regime != Phase::Crossing) return 0.0;
   const double c = k.cos_theta;
   if (std::abs(c) <= 1e-9) return 0.0;
   const double x0_dot = k.vx * c - k.vy * k.sin_theta;
@@ -169,11 +180,10 @@ BodyAcceleration Model::body_acceleration(double t, const Kinematics& k, const M
   return out;
 }
 
-void Model::body_derivatives(double t, const double* xb, const PlantInput& input, bool in_air,
+void Model::body_derivatives(double t, const double* xb, const PlantInput& input, Phase regime,
                              double* xb_dot) const {
   const Kinematics k = Kinematics::of_body(xb);
-  const Immersion im = immersion(k, in_air);
-  const BodyAcceleration acc = body_acceleration(t, k, medium(im), sigma_rate(k, im));
+  const BodyAcceleration acc = body_acceleration(t, k, medium(immersion(k, regime)), sigma_rate(k, regime));
   Eigen::Vector3d nu_dot = acc.drift + acc.control * input.delta_e;
   if (input.moment != 0.0) nu_dot += acc.inverse_mass.col(2) * input.moment;
   nu_dot[2] += input.pitch_accel;
@@ -186,7 +196,9 @@ void Model::body_derivatives(double t, const double* xb, const PlantInput& input
 }
 
 PitchChannel Model::pitch_channel(double t, const Kinematics& k, const Immersion& im) const {
-  const BodyAcceleration acc = body_acceleration(t, k, medium(im), sigma_rate(k, im));
+  // The controller's model: a shed-mass rate only inside the crossing.
+  const Phase regime = phase_of(im.sigma);
+  const BodyAcceleration acc = body_acceleration(t, k, medium(im), sigma_rate(k, regime));
   return {acc.drift[2], acc.control[2]};
 }
 
@@ -231,7 +243,7 @@ Vector6 Model::derivatives(double t, const Vector6& x, double delta_e) const {
   Vector6 xb_dot;
   PlantInput input;
   input.delta_e = delta_e;
-  body_derivatives(t, xb.data(), input, in_air_of(x), xb_dot.data());
+  body_derivatives(t, xb.data(), input, regime_of(x), xb_dot.data());
   return public_rate(xb, xb_dot);
 }
 
@@ -239,8 +251,8 @@ std::pair<Vector6, Vector6> Model::affine(double t, const Vector6& x) const {
   require_public_state(x);
   const Vector6 xb = to_body(x);
   const Kinematics k = Kinematics::of_body(xb.data());
-  const Immersion im = immersion(k, in_air_of(x));
-  const BodyAcceleration acc = body_acceleration(t, k, medium(im), sigma_rate(k, im));
+  const Phase regime = regime_of(x);
+  const BodyAcceleration acc = body_acceleration(t, k, medium(immersion(k, regime)), sigma_rate(k, regime));
   Vector6 fb, gb = Vector6::Zero();
   fb << acc.drift, k.omega, k.vx * k.cos_theta - k.vy * k.sin_theta, k.vx * k.sin_theta + k.vy * k.cos_theta;
   gb.head<3>() = acc.control;
@@ -255,7 +267,7 @@ PitchChannel Model::f3_g3(double t, const Vector6& x) const {
   require_public_state(x);
   const Vector6 xb = to_body(x);
   const Kinematics k = Kinematics::of_body(xb.data());
-  return pitch_channel(t, k, immersion(k, in_air_of(x)));
+  return pitch_channel(t, k, immersion(k, regime_of(x)));
 }
 
 Vector5 Model::regressor(const Kinematics& k) {
@@ -287,13 +299,13 @@ Vector5 Model::k3(const Vector6& x) const {
   require_public_state(x);
   const Vector6 xb = to_body(x);
   const Kinematics k = Kinematics::of_body(xb.data());
-  return k3(medium(immersion(k, in_air_of(x))));
+  return k3(medium(immersion(k, regime_of(x))));
 }
 
 double Model::wetted_fraction(const Vector6& x) const {
   for (int i = 0; i < 6; ++i)
     if (!std::isfinite(x[i])) detail::throw_invalid("x[" + std::to_string(i) + "]", "finite", x[i]);
-  if (options_.exit_model == ExitModel::Switch) return in_air_of(x) ? 0.0 : 1.0;
+  if (options_.exit_model == ExitModel::Switch) return regime_of(x) == Phase::Air ? 0.0 : 1.0;
   return immersion(x[4], x[3]).sigma;
 }
 

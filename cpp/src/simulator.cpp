@@ -14,8 +14,8 @@ void SimulationOptions::validate() const {
   detail::require_positive("SimulationOptions.atol", atol);
   if (std::isnan(max_step) || !(max_step > 0.0)) detail::throw_invalid("SimulationOptions.max_step", "> 0", max_step);
   detail::require_non_negative("SimulationOptions.control_period", control_period);
-  if (continuous_control && control_period > 0.0)
-    throw std::invalid_argument("SimulationOptions.continuous_control excludes a control_period > 0");
+  if (control_hold != ControlHold::Auto && control_period > 0.0)
+    throw std::invalid_argument("SimulationOptions.control_period > 0 needs control_hold = auto (a period is its own hold)");
   detail::require_non_negative("SimulationOptions.v_min", v_min);
   detail::require_positive("SimulationOptions.omega_max", omega_max);
   detail::require_positive("SimulationOptions.event_tol", event_tol);
@@ -80,18 +80,17 @@ class ClosedLoopSystem : public SystemBase {
         switch_model_(plant_.options().exit_model == ExitModel::Switch),
         delta_max_(plant_.vehicle().delta_max),
         rate_max_(plant_.vehicle().delta_rate_max),
-        evaluate_in_rhs_(opt_.continuous_control || n_ctrl_ > 0),
+        continuous_(opt_.continuous_control()),
+        evaluate_in_rhs_(continuous_ || n_ctrl_ > 0),
         perturbed_(sim.perturbation().active()) {
-    if (opt_.continuous_control && std::isfinite(rate_max_) && !lag_)
+    if (continuous_ && std::isfinite(rate_max_) && !lag_)
       throw std::invalid_argument(
-          "VehicleParams.delta_rate_max needs sampled control or actuator_tau > 0 (continuous_control is set)");
+          "VehicleParams.delta_rate_max needs a sampled control (control_hold step or a control_period) or actuator_tau > 0");
   }
 
   int dim() const { return dim_; }
-  bool in_air() const { return in_air_; }
-
   void initialise(double t0, StateVector& X) {
-    in_air_ = X[4] > plant_.environment().x_s && switch_model_;
+    regime_ = plant_.regime_of(X[4], X[3]);
     // The applied elevator starts at the first (saturated) command: no start-up transient.
     const ControlInput in = control_input(t0, X);
     const double u = std::clamp(ctrl_.evaluate(in, X.data() + kCtrl, nullptr).delta_cmd, -delta_max_, delta_max_);
@@ -109,7 +108,7 @@ class ClosedLoopSystem : public SystemBase {
     double u_source = held_;
     if (evaluate_in_rhs_) {
       const ControlOutput out = ctrl_.evaluate(in, X.data() + kCtrl, dX.data() + kCtrl);
-      if (opt_.continuous_control) u_source = std::clamp(out.delta_cmd, -delta_max_, delta_max_);
+      if (continuous_) u_source = std::clamp(out.delta_cmd, -delta_max_, delta_max_);
     }
     double applied = u_source;
     if (lag_) {
@@ -119,11 +118,11 @@ class ClosedLoopSystem : public SystemBase {
     PlantInput input;
     input.delta_e = applied;
     if (perturbed_) {
-      const Immersion im = plant_.immersion(in.kin, in_air_);
+      const Immersion im = plant_.immersion(in.kin, regime_);
       const double r = plant_.medium(im).rho / plant_.environment().rho_water;
       input = sim_.perturbation().apply(t, in.kin, r, applied);
     }
-    plant_.body_derivatives(t, X.data(), input, in_air_, dX.data());
+    plant_.body_derivatives(t, X.data(), input, regime_, dX.data());
     dX[kRef] = X[kRef + 1];
     dX[kRef + 1] = in.z2r_dot;
   }
@@ -144,15 +143,23 @@ class ClosedLoopSystem : public SystemBase {
     ev.direction = direction;
     ev.state = Model::to_public(X.head<6>());
     result_.events.push_back(ev);
+    // The new regime takes effect after on_step has logged the rows of the cut step, which
+    // belong to the old regime (the re-step to the event used the old regime too).
+    Phase next = regime_;
     if (switch_model_) {
       if (i != 1) return EventAction::Continue;  // sigma does not depend on the ends in switch mode
-      const bool to_air = direction > 0;
-      if (to_air == in_air_) return EventAction::Continue;
-      plant_.apply_switch_jump(X.data(), to_air);
-      in_air_ = to_air;
-      return EventAction::Restart;
+      next = direction > 0 ? Phase::Air : Phase::Submerged;
+      if (next == regime_) return EventAction::Continue;
+      plant_.apply_switch_jump(X.data(), next == Phase::Air);
+    } else {
+      if (i == 1) return EventAction::Continue;  // the CB crossing is no kink of sigma
+      if (i == 0) next = direction > 0 ? Phase::Crossing : Phase::Submerged;
+      if (i == 2) next = direction > 0 ? Phase::Air : Phase::Crossing;
+      if (next == regime_) return EventAction::Continue;
     }
-    return EventAction::Restart;  // sigma has a kink here: never step across it
+    pending_regime_ = next;
+    has_pending_regime_ = true;
+    return EventAction::Restart;  // a kink of sigma (or the switch jump): never step across it
   }
 
   double next_breakpoint(double t) const {
@@ -182,6 +189,10 @@ class ClosedLoopSystem : public SystemBase {
         ++next_eval_;
       }
     }
+    if (has_pending_regime_) {
+      regime_ = pending_regime_;
+      has_pending_regime_ = false;
+    }
     const StateVector& X = s.x();
     const double v = std::hypot(X[0], X[1]);
     if (v < opt_.v_min) {
@@ -205,7 +216,8 @@ class ClosedLoopSystem : public SystemBase {
   void append_row(double t, const StateVector& X, double applied) {
     const ControlInput in = control_input(t, X);
     const ControlOutput out = ctrl_.evaluate(in, X.data() + kCtrl, nullptr);
-    const Immersion im = plant_.immersion(in.kin, in_air_);
+    if (continuous_ && !lag_) applied = std::clamp(out.delta_cmd, -delta_max_, delta_max_);
+    const double sigma = std::clamp(plant_.immersion(in.kin, regime_).sigma, 0.0, 1.0);
     std::vector<double>& buf = rows_;
     const std::size_t base = buf.size();
     buf.resize(base + n_cols_);
@@ -225,8 +237,8 @@ class ClosedLoopSystem : public SystemBase {
     r[column::s] = out.s;
     r[column::delta_e] = applied;
     r[column::delta_e_cmd] = out.delta_cmd;
-    r[column::sigma] = im.sigma;
-    r[column::phase] = static_cast<double>(static_cast<int>(Model::phase_of(im.sigma)));
+    r[column::sigma] = sigma;
+    r[column::phase] = static_cast<double>(static_cast<int>(regime_));
     r[column::V] = out.lyapunov;
     for (int j = 0; j < n_ctrl_; ++j) r[column::count + j] = X[kCtrl + j];
   }
@@ -261,7 +273,8 @@ class ClosedLoopSystem : public SystemBase {
     in.t = t;
     in.kin = Kinematics::of_body(X.data());
     in.x << in.kin.v, in.kin.alpha, X[2], X[3], X[4], X[5];
-    in.in_air = in_air_;
+    in.phase = regime_;
+    in.in_air = regime_ == Phase::Air;
     in.theta_c = sim_.command().value(t);
     in.z1r = X[kRef];
     in.z2r = X[kRef + 1];
@@ -280,7 +293,7 @@ class ClosedLoopSystem : public SystemBase {
   }
 
   void sample_if_due(double t, const StateVector& X) {
-    if (opt_.continuous_control) return;
+    if (continuous_) return;
     if (opt_.control_period > 0.0 && t < next_sample_t_ - 1e-9 * opt_.control_period) return;
     const ControlInput in = control_input(t, X);
     const double u = std::clamp(ctrl_.evaluate(in, X.data() + kCtrl, nullptr).delta_cmd, -delta_max_, delta_max_);
@@ -307,9 +320,12 @@ class ClosedLoopSystem : public SystemBase {
   const bool switch_model_;
   const double delta_max_;
   const double rate_max_;
+  const bool continuous_;
   const bool evaluate_in_rhs_;
   const bool perturbed_;
-  bool in_air_ = false;
+  Phase regime_ = Phase::Submerged;
+  Phase pending_regime_ = Phase::Submerged;
+  bool has_pending_regime_ = false;
   double held_ = 0.0;
   double last_sample_t_ = 0.0, next_sample_t_ = 0.0, t0_ = 0.0;
   long sample_index_ = 0;

@@ -10,6 +10,8 @@ from .model import Model, choice
 from .trajectory import Trajectory
 
 INTEGRATORS = {"rk4": _core.IntegratorKind.rk4, "dopri5": _core.IntegratorKind.dopri5}
+CONTROL_HOLDS = {"auto": _core.ControlHold.auto, "step": _core.ControlHold.step,
+                 "continuous": _core.ControlHold.continuous}
 OPEN_LOOP_COLUMNS = ("t", "v", "alpha", "omega", "theta", "x0", "y0", "delta_e", "sigma", "phase")
 
 
@@ -28,8 +30,12 @@ def simulation_options(t_end, integrator="rk4", dt=1e-3, rtol=1e-8, atol=1e-10, 
         if te.ndim != 1:
             raise ValueError("t_eval must be a 1-D sequence of times")
         o.t_eval = te.tolist()
+    if "continuous_control" in extra:  # shorthand for control_hold="continuous" / "auto"
+        extra.setdefault("control_hold", "continuous" if extra.pop("continuous_control") else "auto")
     for key, value in extra.items():
-        if not hasattr(o, key):
+        if key == "control_hold":
+            value = choice(value, CONTROL_HOLDS, "control_hold")
+        elif key == "continuous_control" or key.startswith("_") or not hasattr(o, key):
             raise ValueError(f"unknown simulation option {key!r}")
         setattr(o, key, value)
     o.validate()
@@ -63,10 +69,13 @@ def elevator_controller(elevator):
 
 def simulate(model: Model, x0, t_end: float, elevator=0.0, integrator: str = "rk4", dt: float = 1e-3,
              rtol: float = 1e-8, atol: float = 1e-10, t_eval=None, max_step: float = math.inf,
-             **options) -> Trajectory:
+             control_hold: str = "continuous", **options) -> Trajectory:
     """Simulate the plant open-loop from the public state x0 to t_end [s].
 
-    The elevator (radians) is held over each integrator step (zero-order hold). RK4 uses the
+    The elevator (radians) is a signal of time (and state): by default it is evaluated at every
+    stage of the integrator (control_hold="continuous"), so a table or callable is followed
+    exactly; control_hold="step" holds it over each step (zero-order hold), control_period=T
+    samples it every T seconds. RK4 uses the
     fixed step dt; DOPRI5 adapts its step to rtol/atol (max_step caps it). Both stop their steps
     at the surface events (where sigma has kinks) and report them in ``events``. Output: a row
     per step, or exactly at the times t_eval (dense output). The GIL is released while C++ runs.
@@ -77,7 +86,9 @@ def simulate(model: Model, x0, t_end: float, elevator=0.0, integrator: str = "rk
     x0 = np.asarray(x0, dtype=float)
     if x0.shape != (6,):
         raise ValueError(f"x0 must have 6 entries [v, alpha, omega, theta, x0, y0], got shape {x0.shape}")
-    opts = simulation_options(t_end, integrator, dt, rtol, atol, t_eval, max_step, **options)
+    if options.get("control_period", 0.0) > 0.0:
+        control_hold = "auto"
+    opts = simulation_options(t_end, integrator, dt, rtol, atol, t_eval, max_step, control_hold=control_hold, **options)
     sim = _core.Simulator(model, elevator_controller(elevator), _core.ReferenceModel(), _core.Command(),
                           _core.Perturbation(), opts)
     return Trajectory(sim.run(x0), columns=OPEN_LOOP_COLUMNS)

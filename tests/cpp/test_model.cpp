@@ -72,12 +72,13 @@ TEST(Model, MassMatrixSolveMatchesClosedForm) {
           const double delta = 0.3 * std::sin(i);
           const Kinematics k = Kinematics::of_body(xb.data());
           const Immersion im = model.immersion(x[4], x[3]);
-          const double sd = model.sigma_rate(k, im);
+          const Phase regime = Model::phase_of(im.sigma);
+          const double sd = model.sigma_rate(k, regime);
           const Eigen::Vector3d ref = numerical_body_accel(p, Environment{}, o, xb, delta, im.sigma, im.s_b, sd);
           Vector6 xb_dot;
           PlantInput in;
           in.delta_e = delta;
-          model.body_derivatives(0.0, xb.data(), in, false, xb_dot.data());
+          model.body_derivatives(0.0, xb.data(), in, regime, xb_dot.data());
           for (int j = 0; j < 3; ++j) worst = std::max(worst, rel_diff(xb_dot[j], ref[j]));
         }
         EXPECT_LT(worst, 1e-12) << "yc_inertia " << yc_inertia << " kappa " << kappa;
@@ -95,7 +96,7 @@ TEST(Model, F3G3MatchNumericalSolve) {
     const Vector6 xb = Model::to_body(x);
     const Immersion im = model.immersion(x[4], x[3]);
     const Kinematics k = Kinematics::of_body(xb.data());
-    const double sd = model.sigma_rate(k, im);
+    const double sd = model.sigma_rate(k, Model::phase_of(im.sigma));
     const auto a0 = numerical_body_accel(model.vehicle(), model.environment(), model.options(), xb, 0.0, im.sigma, im.s_b, sd);
     const auto a1 = numerical_body_accel(model.vehicle(), model.environment(), model.options(), xb, 1.0, im.sigma, im.s_b, sd);
     EXPECT_NEAR(pc.f3, a0[2], 1e-10 * std::max(1.0, std::abs(a0[2])));
@@ -190,7 +191,7 @@ TEST(Model, FreeFallDoesNotSpin) {
       Vector6 xb;
       xb << 10.0, 0.0, 0.0, th, 5.0, 0.0;
       Vector6 d;
-      model.body_derivatives(0.0, xb.data(), PlantInput{}, true, d.data());
+      model.body_derivatives(0.0, xb.data(), PlantInput{}, Phase::Air, d.data());
       EXPECT_NEAR(d[2], 0.0, 1e-12) << "theta " << th;
       // Ballistic: the CG accelerates at -g along x0 (ground), i.e. R(theta) nu_dot = (-g, 0)
       // for omega = 0 at the CG offset.
@@ -226,14 +227,32 @@ TEST(Model, WettedFractionThroughVerticalExit) {
   EXPECT_DOUBLE_EQ(air.rho, model.environment().rho_air);
 }
 
+TEST(Model, CrossingRegimeIsTheUnclippedFormula) {
+  const Model model;
+  Vector6 xb;
+  xb << 30.0, 0.0, 0.0, 0.1, 0.0, 0.0;
+  for (double x0 : {-2.0, 0.0, 1.5}) {  // inside the crossing: the same as the clipped sigma
+    xb[4] = x0;
+    const Kinematics k = Kinematics::of_body(xb.data());
+    EXPECT_DOUBLE_EQ(model.immersion(k, Phase::Crossing).sigma, model.immersion(x0, 0.1).sigma);
+  }
+  xb[4] = -3.2;  // just before the nose event: the crossing formula continues smoothly above 1
+  const Kinematics k = Kinematics::of_body(xb.data());
+  EXPECT_GT(model.immersion(k, Phase::Crossing).sigma, 1.0);
+  EXPECT_NE(model.sigma_rate(k, Phase::Crossing), 0.0);
+  EXPECT_EQ(model.sigma_rate(k, Phase::Submerged), 0.0);
+  EXPECT_EQ(model.immersion(k, Phase::Submerged).sigma, 1.0);
+  EXPECT_EQ(model.immersion(k, Phase::Air).sigma, 0.0);
+}
+
 TEST(Model, SigmaRateMatchesFiniteDifference) {
   const Model model;
   Vector6 xb;
   xb << 30.0, -1.0, 0.3, 0.4, 0.5, 0.0;
   Vector6 d;
-  model.body_derivatives(0.0, xb.data(), PlantInput{}, false, d.data());
+  model.body_derivatives(0.0, xb.data(), PlantInput{}, Phase::Crossing, d.data());
   const Kinematics k = Kinematics::of_body(xb.data());
-  const double s_rate = model.sigma_rate(k, model.immersion(xb[4], xb[3]));
+  const double s_rate = model.sigma_rate(k, Phase::Crossing);
   const double h = 1e-6;
   const double sp = model.immersion(xb[4] + h * d[4], xb[3] + h * d[3]).sigma;
   const double sm = model.immersion(xb[4] - h * d[4], xb[3] - h * d[3]).sigma;
@@ -281,8 +300,8 @@ TEST(Model, NpsAuv2PitchEigenvaluesScaleWithSpeed) {
       xp[1 + j] += h;
       xm[1 + j] -= h;
       Vector6 dp, dm;
-      model.body_derivatives(0.0, xp.data(), PlantInput{}, false, dp.data());
-      model.body_derivatives(0.0, xm.data(), PlantInput{}, false, dm.data());
+      model.body_derivatives(0.0, xp.data(), PlantInput{}, Phase::Submerged, dp.data());
+      model.body_derivatives(0.0, xm.data(), PlantInput{}, Phase::Submerged, dm.data());
       A(0, j) = (dp[1] - dm[1]) / (2 * h);
       A(1, j) = (dp[2] - dm[2]) / (2 * h);
     }

@@ -97,14 +97,21 @@ class Model {
   const ModelOptions& options() const { return options_; }
 
   // --- water exit ----------------------------------------------------------------------------
-  /// Line-body wetted fraction from the CB height x0 and attitude theta (either end first).
+  /// Line-body wetted fraction from the CB height x0 and attitude theta (either end first),
+  /// clipped to [0, 1].
   Immersion immersion(double x0, double theta) const;
-  /// The immersion the plant uses: geometric for wetted_length; for switch, 1 or 0 by `in_air`.
-  Immersion immersion(const Kinematics& k, bool in_air) const;
+  /// The regime of a state without history: from the clipped sigma (wetted_length) or, in
+  /// switch mode, air when the CB is above the surface.
+  Phase regime_of(double x0, double theta) const;
+  /// The immersion in a known regime (the simulator tracks the regime as a discrete state,
+  /// switched at the located surface events). Submerged: 1; air: 0; crossing: the *unclipped*
+  /// line-body formula, smooth over the whole crossing, so no integrator stage that lands on an
+  /// event evaluates the wrong side of a kink. Switch mode: 1 or 0.
+  Immersion immersion(const Kinematics& k, Phase regime) const;
   /// Effective density, added masses and buoyancy at an immersion.
   Medium medium(const Immersion& im) const;
-  /// d sigma / dt of the wetted_length model (0 where sigma is clipped or in switch mode).
-  double sigma_rate(const Kinematics& k, const Immersion& im) const;
+  /// d sigma / dt of the wetted_length model in a regime (0 outside the crossing and in switch mode).
+  double sigma_rate(const Kinematics& k, Phase regime) const;
   static Phase phase_of(double sigma) { return sigma >= 1.0 ? Phase::Submerged : (sigma <= 0.0 ? Phase::Air : Phase::Crossing); }
 
   /// Surface events of the body state: [top end, CB, bottom end] heights above x_s [m]. The top
@@ -120,14 +127,14 @@ class Model {
   // --- dynamics in the integrated (body) coordinates ---------------------------------------------
   /// Affine split of the body accelerations at a given medium and sigma rate.
   BodyAcceleration body_acceleration(double t, const Kinematics& k, const Medium& med, double sigma_dot) const;
-  /// xb_dot for the plant (sigma from the state and `in_air` for the switch model).
-  void body_derivatives(double t, const double* xb, const PlantInput& input, bool in_air, double* xb_dot) const;
+  /// xb_dot for the plant in a regime (see immersion(k, regime)).
+  void body_derivatives(double t, const double* xb, const PlantInput& input, Phase regime, double* xb_dot) const;
   /// Pitch channel at a chosen immersion (the controller's model may differ from the plant's).
   PitchChannel pitch_channel(double t, const Kinematics& k, const Immersion& im) const;
 
   // --- dynamics in the paper's state (eqs. 1-4) ----------------------------------------------------
-  /// x_dot in the public order. Requires v > 0 (alpha is undefined at rest). In switch mode the
-  /// medium is read from the state: air when x0 > x_s.
+  /// x_dot in the public order. Requires v > 0 (alpha is undefined at rest). The regime is
+  /// read from the state (regime_of): in switch mode, air when x0 > x_s.
   Vector6 derivatives(double t, const Vector6& x, double delta_e) const;
   /// x_dot = f(x) + g(x) delta_e (eq. 2), 6-vectors: f includes the kinematics, g has zeros there.
   std::pair<Vector6, Vector6> affine(double t, const Vector6& x) const;
@@ -147,7 +154,7 @@ class Model {
   static Vector6 public_rate(const Vector6& xb, const Vector6& xb_dot);
 
  private:
-  bool in_air_of(const Vector6& x) const { return x[4] > environment_.x_s; }
+  Phase regime_of(const Vector6& x) const { return regime_of(x[4], x[3]); }
 
   VehicleParams vehicle_;
   Environment environment_;

@@ -21,19 +21,31 @@ namespace hsuv {
 
 enum class IntegratorKind { Rk4, Dopri5 };
 
+/// How the control law's output reaches the plant between samples.
+enum class ControlHold {
+  Auto,        ///< Step for RK4, Continuous for DOPRI5 (unless a control_period is set)
+  Step,        ///< a new sample at every integrator step, held over the step (zero-order hold)
+  Continuous,  ///< the law is evaluated inside every right-hand side: a smooth closed loop that
+               ///< DOPRI5 integrates to full order (with sign(s) the right-hand side is discontinuous:
+               ///< use the boundary layer, or RK4 with a step hold)
+};
+
 struct SimulationOptions {
   IntegratorKind integrator = IntegratorKind::Rk4;
   double t_end = 10.0;  ///< [s]
   double dt = 1e-3;     ///< RK4 step [s]
   double rtol = 1e-8, atol = 1e-10;  ///< DOPRI5 tolerances
   double max_step = std::numeric_limits<double>::infinity();  ///< DOPRI5 maximum step [s]
-  /// Control sampling: 0 = a new sample at every integrator step, held over the step (the
-  /// default, SPEC section 6); > 0 = a fixed sample period [s] with zero-order hold (the
-  /// integrator lands on every sample instant).
+  /// Control sampling (SPEC section 6): a fixed sample period [s] with zero-order hold (the
+  /// integrator lands on every sample instant), or 0 = per control_hold.
   double control_period = 0.0;
-  /// Evaluate the law inside every right-hand-side evaluation instead (no hold): a smooth closed
-  /// loop that DOPRI5 integrates to its full order; needs a smooth switching function.
-  bool continuous_control = false;
+  ControlHold control_hold = ControlHold::Auto;
+  /// Whether the law is evaluated inside the right-hand side under these options.
+  bool continuous_control() const {
+    if (control_period > 0.0) return false;
+    if (control_hold == ControlHold::Auto) return integrator == IntegratorKind::Dopri5;
+    return control_hold == ControlHold::Continuous;
+  }
   /// Output times; empty = one row per accepted step (and at each event).
   std::vector<double> t_eval;
   double v_min = 0.5;       ///< stop when the speed falls below this [m/s]: eq. (1) is singular at v = 0

@@ -1,0 +1,71 @@
+// Batch of closed-loop runs of one scenario with per-run parameters, on a thread pool
+// (the "robustness at scale" issue). Python samples the parameters (python/hsuv/uncertainty.py);
+// this file only runs them, so a batch is deterministic by construction: run i depends on the
+// base config and row i of the parameter matrix, never on the thread count or on the chunking.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "hsuv/scenario.hpp"
+
+namespace hsuv {
+
+struct BatchOptions {
+  /// Worker threads; <= 0 = all cores (std::thread::hardware_concurrency). Never more than runs.
+  int num_threads = 0;
+  /// Times of the coarse common output grid [s] (strictly increasing, in [0, t_end]); empty = no
+  /// trajectories (memory O(N x metrics)).
+  std::vector<double> grid;
+  /// Log columns (Simulator::columns(): t, v, alpha, omega, theta, x0, y0, theta_c, z1r, z2r, e1,
+  /// e2, s, delta_e, ...) stored on the grid when `grid` is not empty.
+  std::vector<std::string> trajectory_columns = {"theta", "theta_c", "e1", "delta_e", "v"};
+  double settle_band = 0.2 * kDegree;  ///< band of Metrics::settling_time [rad]
+
+  void validate() const;
+};
+
+/// Status of a run that threw (bad parameter, invalid config): no metrics, see `messages`.
+inline constexpr int kBatchRunFailed = -1;
+
+struct BatchResult {
+  std::vector<std::string> metric_names;  ///< Metrics::names(), the columns of `metrics`
+  RowMatrix metrics;                      ///< N x metric_names.size(); NaN for a failed run
+  RowMatrix final_state;                  ///< N x 6, [v, alpha, omega, theta, x0, y0]; NaN for a failed run
+  std::vector<int> status;                ///< IntegrationStatus as an int, or kBatchRunFailed
+  std::vector<std::string> messages;      ///< why a run stopped early or failed ("" = reached t_end)
+  std::vector<double> grid;               ///< the output grid [s]
+  std::vector<std::string> trajectory_columns;
+  /// N x (grid.size() * trajectory_columns.size()): run i is row i, value (k, c) at column
+  /// k * n_columns + c (so numpy reshapes it to (N, n_grid, n_columns) without a copy). Linear
+  /// interpolation of the per-step log (metrics use the full log, never the grid); NaN after
+  /// the time a run reached and for a failed run.
+  RowMatrix trajectories;
+};
+
+/// Runs N = values.rows() closed-loop runs. Run i copies `base`, applies
+/// set_parameter(names[j], values(i, j)) for every j (names: parameter_names(); x0.* names give
+/// per-run initial states), validates, builds make_simulator and runs it. Runs are dynamically
+/// scheduled over the threads (an atomic counter) and write only their own row, so the result is
+/// bit-identical for any thread count, and run i equals a single run of the same config.
+///
+/// One bad run never kills the batch: its exception becomes status kBatchRunFailed and a message.
+/// Unknown names, a column count that is not names.size() and bad options throw
+/// std::invalid_argument before any run starts.
+///
+/// Memory: the outputs are O(N x metrics) (+ O(N x grid x columns) with trajectories). Metrics
+/// need the per-step log, so each run that is in flight holds its log (t_end/dt rows x ~25
+/// columns, ~2 MB for 10 s at 1 ms, reserved once per run, no per-step allocation): the extra
+/// memory is O(threads x steps), not O(N x steps).
+///
+/// The config's std::function members (Command::Kind::Function, Perturbation::*_fn) are called
+/// from several threads at once: they must be thread-safe. (The Python binding rejects Python
+/// callables, which would serialise on the GIL.)
+BatchResult run_batch(const ScenarioConfig& base, const std::vector<std::string>& names,
+                      const Eigen::Ref<const RowMatrix>& values, const BatchOptions& options = {});
+
+/// The threads run_batch uses for `num_threads` and `n_runs` (for benchmarks and reports).
+int batch_thread_count(int num_threads, long n_runs);
+
+}  // namespace hsuv

@@ -25,6 +25,7 @@ add_library(hsuv_core STATIC
   cpp/src/perturbation.cpp
   cpp/src/simulator.cpp
   cpp/src/scenario.cpp
+  cpp/src/batch.cpp
 )
 target_include_directories(hsuv_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cpp/include)
 target_link_libraries(hsuv_core PUBLIC Eigen3::Eigen Threads::Threads)

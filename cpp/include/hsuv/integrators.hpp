@@ -1,0 +1,998 @@
+// hsuv/integrators.hpp -- header-only ODE integrators (SPEC section 8).
+//
+//   * Rk4     : classic fourth-order Runge-Kutta, fixed step, 3rd-order continuous extension.
+//   * Dopri5  : Dormand-Prince 5(4), FSAL, PI step-size control, 4th-order dense output.
+//   * integrate() / solve(): the driver, with events g(t, x) = 0 (direction, Continue / Restart /
+//     Stop), breakpoints (sample instants the stepper must land on) and a zero-order-hold hook.
+//
+// References
+//   [HNW] E. Hairer, S. P. Norsett, G. Wanner, Solving Ordinary Differential Equations I,
+//         Nonstiff Problems, 2nd ed., Springer 1993: II.1 (RK4), II.4 (error norm, starting step),
+//         II.5 (DOPRI5 tableau, Table 5.2), II.6 (dense output), and the Fortran code DOPRI5
+//         (PI control, Section IV.2 of vol. II, "stabilized step size control").
+//   [Sha] L. F. Shampine, Some practical Runge-Kutta formulas, Math. Comp. 46 (1986) -- the
+//         continuous extension used by DOPRI5's CONTD5 and by scipy's RK45 (its matrix P).
+//
+// Design notes
+//   * Systems are template parameters (no virtual calls); see SystemBase for the concept.
+//   * StateVector has a fixed maximum capacity (kMaxStateDim), so nothing in a step -- nor in
+//     the whole integrate() loop -- touches the heap.
+//   * Only forward integration (t_end >= t0) is supported.
+//   * A discontinuous right-hand side (e.g. switching control sign(s)) ruins any adaptive
+//     method's error estimate and order: the step size collapses at the switching surface.
+//     The remedies are a boundary layer (sat(s/phi) instead of sign(s)), an event on s = 0 with
+//     Restart (the stepper then never integrates across the discontinuity), or the fixed-step
+//     Rk4 with the input held over each step (SPEC section 8).
+#pragma once
+
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+namespace hsuv {
+
+inline constexpr int kMaxStateDim = 24;  ///< fixed maximum state size: no heap allocation ever
+inline constexpr int kMaxEvents = 16;    ///< maximum number of event functions of a system
+
+/// State vector: dynamic size up to kMaxStateDim, storage inline (never on the heap).
+using StateVector = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, kMaxStateDim, 1>;
+
+/// What the integration does after System::on_event returns.
+enum class EventAction {
+  Continue,  ///< just record; the step is not cut, integration goes on
+  Restart,   ///< cut the step at the event, take the (possibly jumped) state, restart there
+  Stop       ///< terminal event: integration ends at the event time
+};
+
+enum class IntegrationStatus {
+  Success,           ///< reached t_end
+  TerminalEvent,     ///< an event returned EventAction::Stop
+  StoppedBySystem,   ///< System::on_step returned false
+  StepSizeTooSmall,  ///< the step size fell below h_min * max(1, |t|)
+  MaxStepsExceeded,  ///< more than max_steps accepted steps
+  NonFiniteState     ///< the state became NaN/Inf and could not be avoided by shrinking h
+};
+
+inline const char* to_string(IntegrationStatus status) {
+  switch (status) {
+    case IntegrationStatus::Success: return "Success";
+    case IntegrationStatus::TerminalEvent: return "TerminalEvent";
+    case IntegrationStatus::StoppedBySystem: return "StoppedBySystem";
+    case IntegrationStatus::StepSizeTooSmall: return "StepSizeTooSmall";
+    case IntegrationStatus::MaxStepsExceeded: return "MaxStepsExceeded";
+    case IntegrationStatus::NonFiniteState: return "NonFiniteState";
+  }
+  return "Unknown";
+}
+
+/// Options shared by both steppers (each uses the fields that concern it).
+struct StepperOptions {
+  double rtol = 1e-6;   ///< DOPRI5 relative tolerance
+  double atol = 1e-9;   ///< DOPRI5 absolute tolerance
+  double h_init = 0.0;  ///< DOPRI5 first step; 0 = automatic ([HNW] II.4 starting-step algorithm)
+  double h_max = std::numeric_limits<double>::infinity();  ///< DOPRI5 maximum step
+  double h_min = 1e-14;  ///< relative to max(1, |t|); a smaller step -> StepSizeTooSmall
+  double dt = 1e-3;      ///< RK4 fixed step
+  long max_steps = 50'000'000;     ///< maximum number of accepted steps
+  double event_tol = 1e-12;        ///< absolute time tolerance of event location
+  int event_interior_checks = 4;   ///< sign checks at this many interior points of each step
+
+  /// Throws std::invalid_argument naming the offending field, e.g.
+  /// "StepperOptions.rtol must be > 0 (got -1)".
+  void validate() const {
+    auto fail = [](const char* field, const char* requirement, double value) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "StepperOptions.%s must be %s (got %.17g)", field,
+                    requirement, value);
+      throw std::invalid_argument(buf);
+    };
+    if (!(rtol > 0.0) || !std::isfinite(rtol)) fail("rtol", "> 0 and finite", rtol);
+    if (!(atol > 0.0) || !std::isfinite(atol)) fail("atol", "> 0 and finite", atol);
+    if (!(h_init >= 0.0) || !std::isfinite(h_init)) fail("h_init", ">= 0 and finite", h_init);
+    if (!(h_max > 0.0)) fail("h_max", "> 0", h_max);
+    if (!(h_min > 0.0) || !(h_min < 1.0)) fail("h_min", "in (0, 1)", h_min);
+    if (!(dt > 0.0) || !std::isfinite(dt)) fail("dt", "> 0 and finite", dt);
+    if (max_steps <= 0) fail("max_steps", "> 0", static_cast<double>(max_steps));
+    if (!(event_tol > 0.0) || !std::isfinite(event_tol))
+      fail("event_tol", "> 0 and finite", event_tol);
+    if (event_interior_checks < 0 || event_interior_checks > 1000)
+      fail("event_interior_checks", "in [0, 1000]", event_interior_checks);
+  }
+};
+
+struct IntegrationResult {
+  IntegrationStatus status = IntegrationStatus::Success;
+  double t = 0.0;        ///< time reached (t_end, event time, or where it failed)
+  long n_steps = 0;      ///< accepted steps
+  long n_rejected = 0;   ///< rejected trial steps (DOPRI5 only)
+  long n_rhs = 0;        ///< right-hand-side evaluations (including re-steps at events)
+  std::string message;   ///< empty on Success; explains every other status
+};
+
+/// The System concept, with no-op defaults. A system inherits this and *hides* (redefines, not
+/// overrides: there is nothing virtual) the members it needs. dim() and rhs() are required.
+///
+/// Call order seen by a system, per accepted step [t_prev, t]:
+///   rhs (stages, rejected retries included) -> on_event for each event in the step, in time
+///   order -> on_step -> begin_step(t, x) (unless t == t_end) -> next_breakpoint(t).
+/// When an event returns Restart/Stop, the step is first re-stepped exactly to the event time,
+/// then on_event sees that re-stepped state, then on_step is called for the *cut* step
+/// [t_prev, t_event] (s.x() is the pre-jump state), then the stepper restarts from the state
+/// on_event returned. So for a logger, events come before the on_step of the step holding them.
+struct SystemBase {
+  // int dim() const;                                               -- required
+  // void rhs(double t, const StateVector& x, StateVector& dxdt);    -- required (may be non-const);
+  //                                       dxdt arrives sized dim(): write every component
+
+  int num_events() const { return 0; }
+  /// g[0..num_events()) at (t, x).
+  void event_values(double /*t*/, const StateVector& /*x*/, double* /*g*/) const {}
+  /// +1: rising crossings only, -1: falling only, 0: both.
+  int event_direction(int /*i*/) const { return 0; }
+  /// Called at every accepted point before the next step: sample and hold the control input
+  /// here (zero-order hold over the step; rejected retries reuse it). A system that redefines
+  /// it costs DOPRI5 its FSAL saving (one more rhs per step: the first stage must see the new
+  /// input) -- unless its begin_step returns bool: true = "the held input changed" (e.g. only at
+  /// sample instants), false = "unchanged, the FSAL stage is still valid".
+  void begin_step(double /*t*/, const StateVector& /*x*/) {}
+  /// The next time > t the stepper must land on exactly (e.g. the next sample instant).
+  double next_breakpoint(double /*t*/) const { return std::numeric_limits<double>::infinity(); }
+  /// Event i crossed at time t in `direction` (+1/-1); x is the (re-stepped) state there and may
+  /// be modified (a jump map; the change is used only for Restart and Stop).
+  EventAction on_event(int /*i*/, double /*t*/, StateVector& /*x*/, int /*direction*/) {
+    return EventAction::Continue;
+  }
+  /// After each accepted (or cut) step; s.t_prev(), s.t(), s.x(), s.x_prev() and s.dense(t, out)
+  /// for t in [t_prev, t] are valid. Return false to stop (StoppedBySystem).
+  template <class Stepper>
+  bool on_step(const Stepper& /*s*/) {
+    return true;
+  }
+};
+
+namespace detail {
+
+/// RMS norm of v ./ scale ([HNW] II.4, eq. (4.11)).
+inline double rms_scaled(const StateVector& v, const StateVector& scale) {
+  const Eigen::Index n = v.size();
+  if (n == 0) return 0.0;
+  return std::sqrt((v.array() / scale.array()).square().sum() / static_cast<double>(n));
+}
+
+/// Step towards t_limit: the step h, shortened to land exactly on t_limit when the remainder
+/// is within `stretch` * h (so no sliver step is left behind).
+struct StepPlan {
+  double h;
+  bool lands;
+};
+inline StepPlan plan_step(double t, double t_limit, double h, double stretch) {
+  const double remaining = t_limit - t;
+  if (remaining <= h * stretch) return {remaining, true};
+  return {h, false};
+}
+
+}  // namespace detail
+
+// ----------------------------------------------------------------------------------------------
+// Rk4
+// ----------------------------------------------------------------------------------------------
+
+/// Classic fourth-order Runge-Kutta with fixed step opts.dt ([HNW] II.1, Table 1.2). The last
+/// step before t_end or a breakpoint is shortened to land on it exactly; a remainder below
+/// 1e-9 dt is merged into the previous step instead of being taken as a sliver.
+/// Dense output: the 3rd-order continuous extension built from the four stages ([HNW] II.6):
+///   b1(s) = s - 3s^2/2 + 2s^3/3,  b2 = b3 = s^2 - 2s^3/3,  b4 = -s^2/2 + 2s^3/3.
+class Rk4 {
+ public:
+  static constexpr int order = 4;
+  static constexpr const char* name = "RK4";
+
+  template <class System>
+  void reset(System& sys, double t0, const StateVector& x0, const StepperOptions& opts) {
+    opts_ = opts;
+    const int n = sys.dim();
+    for (auto& k : k_) k.setZero(n);
+    stage_.setZero(n);
+    n_steps_ = n_rejected_ = n_rhs_ = 0;
+    restart(t0, x0);
+  }
+
+  /// Restart at (t, x) keeping options and counters (used after a jump).
+  void restart(double t, const StateVector& x) {
+    t_ = t_prev_ = t;
+    x_ = x_prev_ = x;
+    h_ = 0.0;
+  }
+
+  /// One step towards t_limit (> t()), never past it. Always accepted.
+  template <class System>
+  IntegrationStatus step(System& sys, double t_limit) {
+    if (!(t_limit > t_)) return IntegrationStatus::StepSizeTooSmall;
+    const detail::StepPlan plan = detail::plan_step(t_, t_limit, opts_.dt, 1.0 + 1e-9);
+    t_prev_ = t_;
+    x_prev_ = x_;
+    advance(sys, plan.h);
+    t_ = plan.lands ? t_limit : t_prev_ + plan.h;
+    ++n_steps_;
+    return IntegrationStatus::Success;
+  }
+
+  /// Nothing to do: every RK4 step evaluates its first stage afresh.
+  void input_changed() {}
+
+  /// Recompute the last step exactly from (t_prev, x_prev) to t_target in (t_prev, t], with the
+  /// same held input (begin_step is not called). Returns false if the result is not finite.
+  template <class System>
+  bool restep_to(System& sys, double t_target) {
+    advance(sys, t_target - t_prev_);
+    t_ = t_target;
+    return x_.allFinite();
+  }
+
+  /// Continuous extension on [t_prev, t] (extrapolates outside).
+  void dense(double t, StateVector& out) const {
+    if (h_ == 0.0) {
+      out = x_;
+      return;
+    }
+    const double s = (t - t_prev_) / h_;
+    const double s2 = s * s, s3 = s2 * s;
+    const double b1 = s - 1.5 * s2 + (2.0 / 3.0) * s3;
+    const double b23 = s2 - (2.0 / 3.0) * s3;
+    const double b4 = -0.5 * s2 + (2.0 / 3.0) * s3;
+    out.noalias() = x_prev_ + h_ * (b1 * k_[0] + b23 * (k_[1] + k_[2]) + b4 * k_[3]);
+  }
+
+  double t() const { return t_; }
+  double t_prev() const { return t_prev_; }
+  const StateVector& x() const { return x_; }
+  const StateVector& x_prev() const { return x_prev_; }
+  double h() const { return h_; }  ///< size of the last step
+  double h_failed() const { return h_; }  ///< for messages (RK4 steps never fail)
+  long n_steps() const { return n_steps_; }
+  long n_rejected() const { return n_rejected_; }
+  long n_rhs() const { return n_rhs_; }
+
+ private:
+  /// Four stages from (t_prev_, x_prev_) with step h; writes x_ and h_.
+  template <class System>
+  void advance(System& sys, double h) {
+    const double t0 = t_prev_;
+    sys.rhs(t0, x_prev_, k_[0]);
+    stage_.noalias() = x_prev_ + (0.5 * h) * k_[0];
+    sys.rhs(t0 + 0.5 * h, stage_, k_[1]);
+    stage_.noalias() = x_prev_ + (0.5 * h) * k_[1];
+    sys.rhs(t0 + 0.5 * h, stage_, k_[2]);
+    stage_.noalias() = x_prev_ + h * k_[2];
+    sys.rhs(t0 + h, stage_, k_[3]);
+    x_.noalias() = x_prev_ + (h / 6.0) * (k_[0] + 2.0 * k_[1] + 2.0 * k_[2] + k_[3]);
+    h_ = h;
+    n_rhs_ += 4;
+  }
+
+  StepperOptions opts_;
+  double t_ = 0.0, t_prev_ = 0.0, h_ = 0.0;
+  StateVector x_, x_prev_, stage_;
+  std::array<StateVector, 4> k_;
+  long n_steps_ = 0, n_rejected_ = 0, n_rhs_ = 0;
+};
+
+// ----------------------------------------------------------------------------------------------
+// Dopri5
+// ----------------------------------------------------------------------------------------------
+
+/// Dormand-Prince 5(4) ([HNW] II.5, Table 5.2), local extrapolation, FSAL (7 stages, 6 new
+/// right-hand-side evaluations per step).
+///  * Error: RMS of h * sum(e_i k_i) scaled by sc = atol + rtol * max(|y0|, |y1|) ([HNW] (4.11)).
+///  * PI step-size control as in Hairer's DOPRI5: fac = err^alpha / err_old^beta, beta = 0.04,
+///    alpha = 0.2 - 0.75 beta, safety 0.9, h_new/h in [0.2, 10], no growth right after a
+///    rejection.
+///  * A non-finite trial state (or error) counts as a rejection and shrinks h by facmin.
+///  * Dense output: Shampine's 4th-order continuous extension [Sha], in the form of Hairer's
+///    CONTD5 (identical to scipy's RK45 matrix P).
+///  * Automatic initial step: [HNW] II.4, "starting step size" algorithm (Hairer's HINIT).
+class Dopri5 {
+ public:
+  static constexpr int order = 5;
+  static constexpr const char* name = "DOPRI5";
+
+  template <class System>
+  void reset(System& sys, double t0, const StateVector& x0, const StepperOptions& opts) {
+    opts_ = opts;
+    const int n = sys.dim();
+    for (auto& k : k_) k.setZero(n);
+    for (auto& r : dense_coeff_) r.setZero(n);
+    stage_.setZero(n);
+    scratch_.setZero(n);
+    n_steps_ = n_rejected_ = n_rhs_ = 0;
+    restart(t0, x0);
+  }
+
+  /// Restart at (t, x) keeping options and counters: the FSAL stage is invalidated (the state or
+  /// the dynamics may have jumped) and the first step is re-selected as after reset().
+  void restart(double t, const StateVector& x) {
+    t_ = t_prev_ = t;
+    x_ = x_prev_ = x;
+    h_ = 0.0;
+    h_next_ = opts_.h_init;  // 0 -> automatic at the next step
+    err_old_ = 1e-4;
+    last_rejected_ = false;
+    last_trial_non_finite_ = false;
+    fsal_ = Fsal::Invalid;
+    dense_coeff_[0] = x;  // dense() is the constant x until a step is taken
+    for (int i = 1; i < 5; ++i) dense_coeff_[i].setZero(x.size());
+  }
+
+  /// One accepted step towards t_limit (> t()), never past it; retries rejected trials
+  /// internally. Returns Success, StepSizeTooSmall or NonFiniteState.
+  template <class System>
+  IntegrationStatus step(System& sys, double t_limit) {
+    if (!(t_limit > t_)) return IntegrationStatus::StepSizeTooSmall;
+    prepare_first_stage(sys);
+    for (;;) {
+      const double h_cap = std::min(h_next_, opts_.h_max);
+      // Stretch by up to 1% to land on t_limit (Hairer), but never beyond h_max.
+      const double stretch = std::min(1.01, opts_.h_max / h_cap);
+      const detail::StepPlan plan = detail::plan_step(t_, t_limit, h_cap, stretch);
+      if (!plan.lands && plan.h < opts_.h_min * std::max(1.0, std::abs(t_))) {
+        h_failed_ = plan.h;
+        return last_trial_non_finite_ ? IntegrationStatus::NonFiniteState
+                                      : IntegrationStatus::StepSizeTooSmall;
+      }
+      advance(sys, t_, x_, plan.h);
+      const double err = error_norm(plan.h);
+      if (!std::isfinite(err) || !stage_.allFinite()) {
+        last_trial_non_finite_ = true;
+        reject(plan.h * kFacMin);
+        continue;
+      }
+      last_trial_non_finite_ = false;
+      const double err_pow = std::pow(err, kAlpha);
+      if (err <= 1.0) {
+        double fac = err_pow / std::pow(err_old_, kBeta) / kSafety;  // h_new = h / fac
+        fac = std::clamp(fac, 1.0 / kFacMax, 1.0 / kFacMin);
+        double h_new = plan.h / fac;
+        if (last_rejected_) h_new = std::min(h_new, plan.h);
+        // A step shortened to land on t_limit says nothing against the step we had planned:
+        // keep that plan (else a landing sliver before a breakpoint would collapse h).
+        if (plan.lands && plan.h < h_cap) h_new = std::max(h_new, h_cap);
+        err_old_ = std::max(err, 1e-4);
+        last_rejected_ = false;
+        accept(plan.h, plan.lands ? t_limit : t_ + plan.h);
+        h_next_ = h_new;
+        return IntegrationStatus::Success;
+      }
+      reject(plan.h / std::min(1.0 / kFacMin, err_pow / kSafety));
+    }
+  }
+
+  /// The system's held input changed at the current point (begin_step sampled): the FSAL
+  /// stage f(t, x), computed with the old input, must be evaluated again.
+  void input_changed() {
+    if (fsal_ != Fsal::Invalid) fsal_ = Fsal::Invalid;
+  }
+
+  /// Recompute the last step exactly from (t_prev, x_prev) to t_target in (t_prev, t], with the
+  /// same held input (full 5th order, unlike the interpolant). Returns false if not finite.
+  template <class System>
+  bool restep_to(System& sys, double t_target) {
+    // k_[0] still holds f(t_prev, x_prev): the FSAL shift happens only when the next step starts.
+    const double h = t_target - t_prev_;
+    advance(sys, t_prev_, x_prev_, h);
+    accept_state(h, t_target);
+    return x_.allFinite();
+  }
+
+  /// 4th-order dense output on [t_prev, t] (extrapolates outside), Hairer's CONTD5.
+  void dense(double t, StateVector& out) const {
+    if (h_ == 0.0) {
+      out = x_;
+      return;
+    }
+    const double s = (t - t_prev_) / h_, s1 = 1.0 - s;
+    out.noalias() = dense_coeff_[0] +
+                    s * (dense_coeff_[1] +
+                         s1 * (dense_coeff_[2] + s * (dense_coeff_[3] + s1 * dense_coeff_[4])));
+  }
+
+  double t() const { return t_; }
+  double t_prev() const { return t_prev_; }
+  const StateVector& x() const { return x_; }
+  const StateVector& x_prev() const { return x_prev_; }
+  double h() const { return h_; }            ///< size of the last accepted step
+  double h_next() const { return h_next_; }  ///< proposal for the next step (0 = automatic)
+  double h_failed() const { return h_failed_; }  ///< the step size that failed h_min
+  long n_steps() const { return n_steps_; }
+  long n_rejected() const { return n_rejected_; }
+  long n_rhs() const { return n_rhs_; }
+
+ private:
+  // Butcher tableau, [HNW] Table 5.2; e_i = b_i - bhat_i.
+  static constexpr double c2 = 1.0 / 5, c3 = 3.0 / 10, c4 = 4.0 / 5, c5 = 8.0 / 9;
+  static constexpr double a21 = 1.0 / 5;
+  static constexpr double a31 = 3.0 / 40, a32 = 9.0 / 40;
+  static constexpr double a41 = 44.0 / 45, a42 = -56.0 / 15, a43 = 32.0 / 9;
+  static constexpr double a51 = 19372.0 / 6561, a52 = -25360.0 / 2187, a53 = 64448.0 / 6561,
+                          a54 = -212.0 / 729;
+  static constexpr double a61 = 9017.0 / 3168, a62 = -355.0 / 33, a63 = 46732.0 / 5247,
+                          a64 = 49.0 / 176, a65 = -5103.0 / 18656;
+  static constexpr double a71 = 35.0 / 384, a73 = 500.0 / 1113, a74 = 125.0 / 192,
+                          a75 = -2187.0 / 6784, a76 = 11.0 / 84;
+  static constexpr double e1 = 71.0 / 57600, e3 = -71.0 / 16695, e4 = 71.0 / 1920,
+                          e5 = -17253.0 / 339200, e6 = 22.0 / 525, e7 = -1.0 / 40;
+  // Dense output [Sha] (DOPRI5's D1..D7; the last column of scipy's RK45 P).
+  static constexpr double d1 = -12715105075.0 / 11282082432.0,
+                          d3 = 87487479700.0 / 32700410799.0,
+                          d4 = -10690763975.0 / 1880347072.0,
+                          d5 = 701980252875.0 / 199316789632.0,
+                          d6 = -1453857185.0 / 822651844.0, d7 = 69997945.0 / 29380423.0;
+  // Step-size controller (Hairer's DOPRI5 defaults).
+  static constexpr double kBeta = 0.04, kAlpha = 0.2 - 0.75 * kBeta, kSafety = 0.9;
+  static constexpr double kFacMin = 0.2, kFacMax = 10.0;
+
+  enum class Fsal { Invalid, InLastStage, Ready };
+
+  /// Makes k_[0] = f(t_, x_): FSAL shift, or a fresh evaluation (+ automatic first step).
+  template <class System>
+  void prepare_first_stage(System& sys) {
+    if (fsal_ == Fsal::InLastStage) {
+      k_[0] = k_[6];
+    } else if (fsal_ == Fsal::Invalid) {
+      sys.rhs(t_, x_, k_[0]);
+      ++n_rhs_;
+      if (!(h_next_ > 0.0)) h_next_ = initial_step(sys);
+    }
+    fsal_ = Fsal::Ready;
+  }
+
+  /// [HNW] II.4 starting step: h0 from |x|/|f|, one explicit Euler probe for the second
+  /// derivative, h1 = (0.01 / max(|f|, |f'|))^(1/5); result min(100 h0, h1, h_max).
+  template <class System>
+  double initial_step(System& sys) {
+    scratch_ = (opts_.atol + opts_.rtol * x_.array().abs()).matrix();  // scale
+    const double d0 = detail::rms_scaled(x_, scratch_);
+    const double d1n = detail::rms_scaled(k_[0], scratch_);
+    double h0 = (d0 < 1e-5 || d1n < 1e-5) ? 1e-6 : 0.01 * d0 / d1n;
+    h0 = std::min(h0, opts_.h_max);  // not capped by t_limit: a breakpoint close ahead must
+                                     // not make the first step (and all after it) tiny
+    stage_.noalias() = x_ + h0 * k_[0];
+    sys.rhs(t_ + h0, stage_, k_[1]);
+    ++n_rhs_;
+    k_[2] = k_[1] - k_[0];
+    const double d2 = detail::rms_scaled(k_[2], scratch_) / h0;
+    const double dmax = std::max(d1n, d2);
+    double h1;
+    if (!std::isfinite(d2)) {
+      h1 = 1e-3 * h0;  // the probe blew up: start cautiously, the controller takes over
+    } else if (dmax <= 1e-15) {
+      h1 = std::max(1e-6, 1e-3 * h0);
+    } else {
+      h1 = std::pow(0.01 / dmax, 1.0 / order);
+    }
+    return std::min({100.0 * h0, h1, opts_.h_max});
+  }
+
+  /// Stages 2..7 from (t0, y0) with step h, k_[0] = f(t0, y0) given; y1 -> stage_ at the end.
+  template <class System>
+  void advance(System& sys, double t0, const StateVector& y0, double h) {
+    stage_.noalias() = y0 + (h * a21) * k_[0];
+    sys.rhs(t0 + c2 * h, stage_, k_[1]);
+    stage_.noalias() = y0 + h * (a31 * k_[0] + a32 * k_[1]);
+    sys.rhs(t0 + c3 * h, stage_, k_[2]);
+    stage_.noalias() = y0 + h * (a41 * k_[0] + a42 * k_[1] + a43 * k_[2]);
+    sys.rhs(t0 + c4 * h, stage_, k_[3]);
+    stage_.noalias() = y0 + h * (a51 * k_[0] + a52 * k_[1] + a53 * k_[2] + a54 * k_[3]);
+    sys.rhs(t0 + c5 * h, stage_, k_[4]);
+    stage_.noalias() =
+        y0 + h * (a61 * k_[0] + a62 * k_[1] + a63 * k_[2] + a64 * k_[3] + a65 * k_[4]);
+    sys.rhs(t0 + h, stage_, k_[5]);
+    stage_.noalias() =
+        y0 + h * (a71 * k_[0] + a73 * k_[2] + a74 * k_[3] + a75 * k_[4] + a76 * k_[5]);
+    sys.rhs(t0 + h, stage_, k_[6]);  // FSAL: f(t0 + h, y1) is the next step's first stage
+    n_rhs_ += 6;
+  }
+
+  /// Hairer's error norm of the embedded 4th-order estimate (stage_ holds y1).
+  double error_norm(double h) {
+    scratch_.noalias() =
+        h * (e1 * k_[0] + e3 * k_[2] + e4 * k_[3] + e5 * k_[4] + e6 * k_[5] + e7 * k_[6]);
+    const Eigen::Index n = x_.size();
+    if (n == 0) return 0.0;
+    double sum = 0.0;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double sc = opts_.atol + opts_.rtol * std::max(std::abs(x_[i]), std::abs(stage_[i]));
+      const double r = scratch_[i] / sc;
+      sum += r * r;
+    }
+    return std::sqrt(sum / static_cast<double>(n));
+  }
+
+  void reject(double h_new) {
+    h_next_ = h_new;
+    last_rejected_ = true;
+    ++n_rejected_;
+  }
+
+  void accept(double h, double t_new) {
+    t_prev_ = t_;
+    x_prev_ = x_;
+    accept_state(h, t_new);
+    ++n_steps_;
+  }
+
+  /// x_ <- y1 and the CONTD5 coefficients of the step [t_prev_, t_new] taken with step h.
+  void accept_state(double h, double t_new) {
+    t_ = t_new;
+    x_ = stage_;
+    h_ = h;
+    fsal_ = Fsal::InLastStage;
+    auto& r = dense_coeff_;
+    r[0] = x_prev_;
+    r[1] = x_ - x_prev_;
+    r[2] = h * k_[0] - r[1];
+    r[3] = r[1] - h * k_[6] - r[2];
+    r[4] = h * (d1 * k_[0] + d3 * k_[2] + d4 * k_[3] + d5 * k_[4] + d6 * k_[5] + d7 * k_[6]);
+  }
+
+  StepperOptions opts_;
+  double t_ = 0.0, t_prev_ = 0.0, h_ = 0.0, h_next_ = 0.0, h_failed_ = 0.0;
+  double err_old_ = 1e-4;
+  bool last_rejected_ = false, last_trial_non_finite_ = false;
+  Fsal fsal_ = Fsal::Invalid;
+  StateVector x_, x_prev_, stage_, scratch_;
+  std::array<StateVector, 7> k_;
+  std::array<StateVector, 5> dense_coeff_;
+  long n_steps_ = 0, n_rejected_ = 0, n_rhs_ = 0;
+};
+
+// ----------------------------------------------------------------------------------------------
+// Driver
+// ----------------------------------------------------------------------------------------------
+
+namespace detail {
+
+/// Direction of a crossing of g over (a, b]: +1 rising, -1 falling, 0 none or not `wanted`.
+/// A value exactly 0 at a does not count (a root at b is found in (a, b] and then not again).
+inline int crossing(double g_a, double g_b, int wanted) {
+  int dir = 0;
+  if (g_a < 0.0 && g_b >= 0.0) dir = +1;
+  if (g_a > 0.0 && g_b <= 0.0) dir = -1;
+  return (wanted == 0 || wanted == dir) ? dir : 0;
+}
+
+/// Illinois (modified regula falsi) on g over a bracket with a sign change: g(lo) != 0 and g(hi)
+/// of the other sign (or 0). Returns the right end of a bracket of width <= tol, i.e. a time
+/// on the post-crossing side. Falls back to bisection if the Illinois steps stall.
+template <class G>
+double bracket_root(G&& g, double lo, double g_lo, double hi, double g_hi, double tol) {
+  int retained = 0;  // +1: hi moved last, -1: lo moved last
+  for (int iter = 0; iter < 400 && g_hi != 0.0; ++iter) {
+    const double width_tol = std::max(tol, 4.0 * std::numeric_limits<double>::epsilon() *
+                                               std::max(std::abs(lo), std::abs(hi)));
+    if (hi - lo <= width_tol) break;
+    double tm = (iter < 60) ? hi - g_hi * (hi - lo) / (g_hi - g_lo) : 0.5 * (lo + hi);
+    if (!(tm > lo && tm < hi)) tm = 0.5 * (lo + hi);
+    if (!(tm > lo && tm < hi)) break;  // no representable interior point left
+    const double g_m = g(tm);
+    if (g_m == 0.0) return tm;
+    if ((g_m > 0.0) == (g_hi > 0.0)) {
+      hi = tm;
+      g_hi = g_m;
+      if (retained == +1) g_lo *= 0.5;  // lo kept twice: halve its weight (Illinois)
+      retained = +1;
+    } else {
+      lo = tm;
+      g_lo = g_m;
+      if (retained == -1) g_hi *= 0.5;
+      retained = -1;
+    }
+  }
+  return hi;
+}
+
+using EventValues = std::array<double, kMaxEvents>;
+
+struct EventCandidate {
+  int index;
+  int direction;
+  double t;  ///< post-crossing end of the located bracket
+};
+
+enum class StepEnd { Continue, Restarted, Terminal, StoppedBySystem };
+
+/// Event detection and handling after each accepted step (the state of the scan between steps:
+/// g at the last accepted point, and the guard against re-finding a root after a restart).
+template <class Stepper, class System>
+class EventMonitor {
+ public:
+  EventMonitor(Stepper& stepper, System& sys, const StepperOptions& opts)
+      : stepper_(stepper), sys_(sys), opts_(opts), n_events_(sys.num_events()) {}
+
+  void start(double t, const StateVector& x) {
+    if (n_events_ > 0) sys_.event_values(t, x, g_prev_.data());
+  }
+
+  /// Scans [t_prev, t] of the step just accepted, fires events in time order, calls on_step for
+  /// the (possibly cut) step. On a cut, the stepper has been restarted at the event.
+  StepEnd after_step() {
+    if (n_events_ > 0) {
+      const double ta = stepper_.t_prev(), tb = stepper_.t();
+      const int m = opts_.event_interior_checks;
+      double a = ta;
+      EventValues g_a = g_prev_, g_b{};
+      for (int j = 1; j <= m + 1; ++j) {
+        const double b = (j == m + 1) ? tb : ta + (tb - ta) * j / (m + 1);
+        if (j == m + 1) {
+          sys_.event_values(tb, stepper_.x(), g_b.data());
+        } else {
+          stepper_.dense(b, x_dense_);
+          sys_.event_values(b, x_dense_, g_b.data());
+        }
+        const StepEnd end = fire_events_in(a, g_a, b, g_b);
+        if (end != StepEnd::Continue) return end;
+        a = b;
+        g_a = g_b;
+      }
+      g_prev_ = g_b;
+      if (tb > guard_until_) guard_event_ = -1;
+    }
+    return sys_.on_step(stepper_) ? StepEnd::Continue : StepEnd::StoppedBySystem;
+  }
+
+  int last_event() const { return last_event_; }
+
+ private:
+  /// Locates every crossing in (a, b] on the dense output, then handles them in time order.
+  StepEnd fire_events_in(double a, const EventValues& g_a, double b, const EventValues& g_b) {
+    std::array<EventCandidate, kMaxEvents> found{};
+    int n_found = 0;
+    for (int i = 0; i < n_events_; ++i) {
+      const int dir = crossing(g_a[i], g_b[i], sys_.event_direction(i));
+      if (dir == 0) continue;
+      auto g_dense = [&](double tau) {
+        stepper_.dense(tau, x_dense_);
+        sys_.event_values(tau, x_dense_, g_tmp_.data());
+        return g_tmp_[i];
+      };
+      const double t_root = bracket_root(g_dense, a, g_a[i], b, g_b[i], opts_.event_tol);
+      if (i == guard_event_ && t_root <= guard_until_) continue;  // the root we restarted at
+      found[n_found++] = {i, dir, t_root};
+    }
+    std::sort(found.begin(), found.begin() + n_found,
+              [](const EventCandidate& p, const EventCandidate& q) { return p.t < q.t; });
+    for (int k = 0; k < n_found; ++k) {
+      const StepEnd end = fire(found[k], b, g_b[found[k].index]);
+      if (end != StepEnd::Continue) return end;
+    }
+    return StepEnd::Continue;
+  }
+
+  /// Re-steps exactly to the event, lets the system react, and either restores the full step
+  /// (Continue) or cuts the step there and restarts (Restart / Stop).
+  StepEnd fire(const EventCandidate& ev, double b, double g_b) {
+    const Stepper full_step = stepper_;  // restored if the step is not cut (no heap: fixed size)
+    const double t_full = stepper_.t();
+    double t_event = ev.t;
+    if (t_event < t_full) {
+      stepper_.restep_to(sys_, t_event);
+      t_event = refine_on_exact_steps(ev, b, g_b, full_step);
+    }
+    x_event_ = stepper_.x();
+    const EventAction action = sys_.on_event(ev.index, t_event, x_event_, ev.direction);
+    if (action == EventAction::Continue) {
+      stepper_ = full_step;
+      return StepEnd::Continue;
+    }
+    const bool keep_going = sys_.on_step(stepper_);  // the cut step [t_prev, t_event]
+    stepper_.restart(t_event, x_event_);
+    last_event_ = ev.index;
+    guard_event_ = ev.index;
+    guard_until_ = t_event + 4.0 * opts_.event_tol +
+                   16.0 * std::numeric_limits<double>::epsilon() * std::abs(t_event);
+    sys_.event_values(t_event, x_event_, g_prev_.data());
+    if (action == EventAction::Stop) return StepEnd::Terminal;
+    return keep_going ? StepEnd::Restarted : StepEnd::StoppedBySystem;
+  }
+
+  /// The interpolant's root can sit a hair (its error / |g'|) before the exact crossing, which
+  /// would leave the re-stepped state on the pre-crossing side and make the event fire again
+  /// right after a restart. If so, locate the crossing again, evaluating g on exact re-steps.
+  double refine_on_exact_steps(const EventCandidate& ev, double b, double g_b_dense,
+                               const Stepper& full_step) {
+    const int i = ev.index;
+    const double t_event = stepper_.t();
+    const double g_event = exact_g(i);
+    const bool post_side = ev.direction > 0 ? g_event >= 0.0 : g_event <= 0.0;
+    if (post_side) return t_event;
+    double g_b = g_b_dense;
+    if (b < full_step.t()) {
+      stepper_.restep_to(sys_, b);
+      g_b = exact_g(i);
+    } else {
+      sys_.event_values(b, full_step.x(), g_tmp_.data());
+      g_b = g_tmp_[i];
+    }
+    const bool b_post_side = ev.direction > 0 ? g_b >= 0.0 : g_b <= 0.0;
+    double t_refined = t_event;
+    if (b_post_side) {
+      auto g_exact = [&](double tau) {
+        stepper_.restep_to(sys_, tau);
+        return exact_g(i);
+      };
+      t_refined = bracket_root(g_exact, t_event, g_event, b, g_b, opts_.event_tol);
+    }
+    stepper_.restep_to(sys_, t_refined);
+    return t_refined;
+  }
+
+  double exact_g(int i) {
+    sys_.event_values(stepper_.t(), stepper_.x(), g_tmp_.data());
+    return g_tmp_[i];
+  }
+
+  Stepper& stepper_;
+  System& sys_;
+  const StepperOptions& opts_;
+  const int n_events_;
+  EventValues g_prev_{}, g_tmp_{};
+  StateVector x_dense_, x_event_;
+  int guard_event_ = -1;
+  double guard_until_ = -std::numeric_limits<double>::infinity();
+  int last_event_ = -1;
+};
+
+/// True if System does not redefine SystemBase::begin_step (so it holds no input). Systems whose
+/// begin_step cannot be named unambiguously (overloads, templates) count as redefining it.
+template <class System, class = void>
+struct uses_default_begin_step : std::false_type {};
+template <class System>
+struct uses_default_begin_step<
+    System, std::enable_if_t<std::is_same_v<decltype(&System::begin_step),
+                                            void (SystemBase::*)(double, const StateVector&)>>>
+    : std::true_type {};
+
+/// Calls sys.begin_step(t, x); returns whether the held input may have changed: the system's
+/// own answer if its begin_step returns bool, false for SystemBase's no-op, true otherwise.
+template <class System>
+bool call_begin_step(System& sys, double t, const StateVector& x) {
+  if constexpr (std::is_same_v<decltype(sys.begin_step(t, x)), bool>) {
+    return sys.begin_step(t, x);
+  } else {
+    sys.begin_step(t, x);
+    return !uses_default_begin_step<System>::value;
+  }
+}
+
+template <class System>
+void validate_problem(const System& sys, double t0, const StateVector& x0, double t_end) {
+  const int n = sys.dim();
+  if (n < 0 || n > kMaxStateDim)
+    throw std::invalid_argument("integrate: dim() = " + std::to_string(n) + " not in [0, " +
+                                std::to_string(kMaxStateDim) + "]");
+  if (x0.size() != n)
+    throw std::invalid_argument("integrate: x0 has size " + std::to_string(x0.size()) +
+                                " but dim() = " + std::to_string(n));
+  if (sys.num_events() < 0 || sys.num_events() > kMaxEvents)
+    throw std::invalid_argument("integrate: num_events() = " + std::to_string(sys.num_events()) +
+                                " not in [0, " + std::to_string(kMaxEvents) + "]");
+  if (!std::isfinite(t0) || !std::isfinite(t_end) || t_end < t0)
+    throw std::invalid_argument("integrate: need finite t0 <= t_end (forward integration only)");
+  if (!x0.allFinite()) throw std::invalid_argument("integrate: x0 is not finite");
+}
+
+template <class... Args>
+std::string format_message(const char* fmt, Args... args) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, fmt, args...);
+  return buf;
+}
+
+}  // namespace detail
+
+/// Integrates sys from (t0, x0) to t_end with `stepper` (Rk4 or Dopri5).
+///
+/// Each step goes towards min(t_end, next breakpoint) and lands on it exactly. After each
+/// accepted step the event functions are checked for sign changes at t_prev, at
+/// opts.event_interior_checks equally spaced interior points of the dense output, and at t
+/// (so two crossings in one step are found if a check point separates them), honouring
+/// event_direction(i). Each crossing is located to opts.event_tol with the Illinois method on
+/// the dense output, the step is re-stepped exactly to the post-crossing end of that bracket,
+/// and on_event is called with that state (see SystemBase for the order of the calls). A
+/// Restart/Stop cuts the step there; right after a restart, roots of the same event within a
+/// few event_tol of it are ignored. Every accepted state is checked for finiteness.
+///
+/// On return, stepper.t() / stepper.x() hold the final time and state (after a terminal
+/// event's jump map, if any). Never allocates unless a message has to be written on exit.
+template <class Stepper, class System>
+IntegrationResult integrate(Stepper& stepper, System& sys, double t0, const StateVector& x0,
+                            double t_end, const StepperOptions& opts) {
+  opts.validate();
+  detail::validate_problem(sys, t0, x0, t_end);
+  stepper.reset(sys, t0, x0, opts);
+  detail::EventMonitor<Stepper, System> events(stepper, sys, opts);
+  events.start(t0, x0);
+  detail::call_begin_step(sys, t0, x0);  // the first stage is evaluated after this anyway
+  double breakpoint = sys.next_breakpoint(t0);
+
+  IntegrationResult result;
+  auto finish = [&](IntegrationStatus status, std::string message) {
+    result.status = status;
+    result.t = stepper.t();
+    result.n_steps = stepper.n_steps();
+    result.n_rejected = stepper.n_rejected();
+    result.n_rhs = stepper.n_rhs();
+    result.message = std::move(message);
+    return result;
+  };
+
+  while (stepper.t() < t_end) {
+    if (stepper.n_steps() >= opts.max_steps)
+      return finish(IntegrationStatus::MaxStepsExceeded,
+                    detail::format_message("%s: max_steps = %.0f reached at t = %.17g",
+                                           Stepper::name, double(opts.max_steps), stepper.t()));
+    const double t_limit =
+        (breakpoint > stepper.t() && breakpoint < t_end) ? breakpoint : t_end;
+    const IntegrationStatus status = stepper.step(sys, t_limit);
+    if (status != IntegrationStatus::Success) {
+      const char* fmt = status == IntegrationStatus::NonFiniteState
+                            ? "%s: non-finite state; step size shrunk to %.3g at t = %.17g "
+                              "(solution blowing up?)"
+                            : "%s: step size %.3g below h_min * max(1, |t|) at t = %.17g (blow-up, "
+                              "stiffness or a discontinuous right-hand side?)";
+      return finish(status,
+                    detail::format_message(fmt, Stepper::name, stepper.h_failed(), stepper.t()));
+    }
+    if (!stepper.x().allFinite())
+      return finish(IntegrationStatus::NonFiniteState,
+                    detail::format_message("%s: non-finite state after the step %.3g to "
+                                           "t = %.17g (solution blowing up? reduce dt)",
+                                           Stepper::name, stepper.t() - stepper.t_prev(),
+                                           stepper.t()));
+    switch (events.after_step()) {
+      case detail::StepEnd::Terminal:
+        return finish(IntegrationStatus::TerminalEvent,
+                      detail::format_message("%s: terminal event %.0f at t = %.17g",
+                                             Stepper::name, double(events.last_event()),
+                                             stepper.t()));
+      case detail::StepEnd::StoppedBySystem:
+        return finish(IntegrationStatus::StoppedBySystem,
+                      detail::format_message("%s: stopped by the system (on_step) at t = %.17g",
+                                             Stepper::name, stepper.t()));
+      case detail::StepEnd::Continue:
+      case detail::StepEnd::Restarted: break;
+    }
+    if (stepper.t() < t_end && detail::call_begin_step(sys, stepper.t(), stepper.x()))
+      stepper.input_changed();  // DOPRI5's FSAL stage was computed with the old input
+    breakpoint = sys.next_breakpoint(stepper.t());
+  }
+  return finish(IntegrationStatus::Success, std::string());
+}
+
+// ----------------------------------------------------------------------------------------------
+// Convenience: std::function-based system and a recording solve()
+// ----------------------------------------------------------------------------------------------
+
+/// A system built from std::function objects: for tests and the slow Python path only (the
+/// std::function calls cost an indirection per evaluation; hot paths use a plain struct).
+struct FunctionSystem : SystemBase {
+  using RhsFunction = std::function<void(double t, const StateVector& x, StateVector& dxdt)>;
+  using EventFunction = std::function<double(double t, const StateVector& x)>;
+  using JumpFunction = std::function<void(double t, StateVector& x)>;
+
+  struct Event {
+    EventFunction g;
+    int direction = 0;                               ///< +1 rising, -1 falling, 0 both
+    EventAction action = EventAction::Continue;      ///< Stop = terminal
+    JumpFunction jump;                               ///< optional jump map (Restart / Stop)
+  };
+
+  FunctionSystem(int dim, RhsFunction f, std::vector<Event> event_list = {})
+      : n(dim), rhs_function(std::move(f)), events(std::move(event_list)) {}
+
+  int n;
+  RhsFunction rhs_function;
+  std::vector<Event> events;
+  std::function<double(double t)> breakpoint_function;  ///< optional: next sample instant > t
+
+  int dim() const { return n; }
+  void rhs(double t, const StateVector& x, StateVector& dxdt) { rhs_function(t, x, dxdt); }
+  int num_events() const { return static_cast<int>(events.size()); }
+  void event_values(double t, const StateVector& x, double* g) const {
+    for (std::size_t i = 0; i < events.size(); ++i) g[i] = events[i].g(t, x);
+  }
+  int event_direction(int i) const { return events[i].direction; }
+  double next_breakpoint(double t) const {
+    return breakpoint_function ? breakpoint_function(t) : SystemBase::next_breakpoint(t);
+  }
+  EventAction on_event(int i, double t, StateVector& x, int /*direction*/) {
+    if (events[i].jump) events[i].jump(t, x);
+    return events[i].action;
+  }
+};
+
+struct EventRecord {
+  int index;
+  double t;
+  StateVector x;  ///< state at the event, before any jump
+  int direction;
+};
+
+/// Every accepted point (t0 first; after a jump a second point at the same t with the new
+/// state), every event, and the result.
+struct OdeSolution {
+  std::vector<double> t;
+  std::vector<StateVector> x;
+  std::vector<EventRecord> events;
+  IntegrationResult result;
+};
+
+namespace detail {
+
+/// Forwards everything to the wrapped system and records steps and events into an OdeSolution.
+template <class System>
+struct RecordingSystem {
+  System& inner;
+  OdeSolution& out;
+
+  int dim() const { return inner.dim(); }
+  void rhs(double t, const StateVector& x, StateVector& dxdt) { inner.rhs(t, x, dxdt); }
+  int num_events() const { return inner.num_events(); }
+  void event_values(double t, const StateVector& x, double* g) const {
+    inner.event_values(t, x, g);
+  }
+  int event_direction(int i) const { return inner.event_direction(i); }
+  double next_breakpoint(double t) const { return inner.next_breakpoint(t); }
+  bool begin_step(double t, const StateVector& x) {
+    record_if_new(t, x);  // the post-jump state of a restart
+    return call_begin_step(inner, t, x);
+  }
+  EventAction on_event(int i, double t, StateVector& x, int direction) {
+    out.events.push_back({i, t, x, direction});
+    return inner.on_event(i, t, x, direction);
+  }
+  template <class Stepper>
+  bool on_step(const Stepper& s) {
+    out.t.push_back(s.t());
+    out.x.push_back(s.x());
+    return inner.on_step(s);
+  }
+  void record_if_new(double t, const StateVector& x) {
+    if (out.t.empty() || t != out.t.back() || x != out.x.back()) {
+      out.t.push_back(t);
+      out.x.push_back(x);
+    }
+  }
+};
+
+}  // namespace detail
+
+/// integrate() that records every accepted step and event (allocates: not for hot loops).
+template <class Stepper, class System>
+OdeSolution solve(Stepper& stepper, System& sys, double t0, const StateVector& x0, double t_end,
+                  const StepperOptions& opts) {
+  OdeSolution sol;
+  detail::RecordingSystem<System> recorder{sys, sol};
+  sol.result = integrate(stepper, recorder, t0, x0, t_end, opts);
+  if (!sol.t.empty()) recorder.record_if_new(stepper.t(), stepper.x());  // a terminal jump
+  return sol;
+}
+
+/// solve() with a stepper of its own: solve<Dopri5>(sys, t0, x0, t_end, opts).
+template <class Stepper, class System>
+OdeSolution solve(System& sys, double t0, const StateVector& x0, double t_end,
+                  const StepperOptions& opts) {
+  Stepper stepper;
+  return solve(stepper, sys, t0, x0, t_end, opts);
+}
+
+}  // namespace hsuv

@@ -54,7 +54,8 @@ def perturbation(delta_f3=0.0, delta_g3=0.0, delta_k3=None, phi_amplitude=0.0, p
                  density_scaled=True, moment_bias=0.0, moment_amplitude=0.0, moment_frequency=0.0,
                  moment=None):
     """Plant-only pitch perturbation (eq. 10; SPEC section 7):
-    omega_dot += r(sigma) [Delta f3 + Delta g3 delta_e + sum Delta k3j d_j + phi(t) dbar], M_z += M_d(t).
+    omega_dot += r(sigma) [Delta f3 + Delta g3 delta_e] + sum Delta k3j d_j + phi(t) dbar, M_z += M_d(t),
+    with r = rho(sigma)/rho_water if density_scaled else 1 (SPEC section 7).
     delta_f3 / delta_g3 may be numbers or callables of t; moment a callable t -> N m."""
     p = _core.Perturbation()
     if callable(delta_f3):

@@ -12,6 +12,8 @@ from .simulate import simulate
 from . import controllers
 from .closed_loop import command, perturbation, reference_model, simulate_closed_loop
 from .trajectory import PHASES, Trajectory
+from . import metrics
+from .scenario import RunResult, Scenario, list_scenarios, load_scenario
 
 __version__ = "0.1.0"
 

@@ -1,0 +1,181 @@
+"""The ``hsuv`` command (also ``python -m hsuv``).
+
+    hsuv list                                  the shipped scenarios (SPEC section 7)
+    hsuv dump-config SCENARIO [--set k=v]...   the scenario as TOML, every setting explicit
+    hsuv run SCENARIO [--plot FILE] [--out FILE.csv|.npz] [--set k=v]... [--integrator rk4|dopri5]
+                      [--dt DT] [--compare]
+
+SCENARIO is a shipped name or the path of a .toml file. ``--set section.key=value`` overrides a
+setting (value parsed as TOML; bare words are strings), e.g. ``--set controller.k=4``.
+``--compare`` runs the scenario with the adaptive backstepping SMC, the SMC and feedback
+linearisation (``--controllers`` to choose) and plots them together.
+
+Exit codes: 0 ok, 1 run finished but a requested output could not be written (e.g. matplotlib
+missing), 2 bad usage or invalid scenario/value (message on stderr, no traceback).
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+SPEC_NOTES = {
+    "paper-fig2": "SPEC 7 / DERIVATION 8.2: expect max |e1| tiny, CB crossing near 5 s at ~30-33 m/s",
+    "paper-fig3": "SPEC 7 / DERIVATION 8.3: expect |e1| < 1 deg after 5 s (adaptive), SMC keeps ~5 deg offset under water",
+    "paper-phi2": "SPEC 7 / DERIVATION 8.1: phi(t) = 2 sin t, adaptive |e1| about 1 deg",
+    "paper-fig2-physical": "SPEC 7 / DERIVATION 8.2: v ~75 m/s at 10 s, elevator up to ~26 deg after exit",
+    "paper-fig3-physical": "SPEC 7 / DERIVATION 8.3: perturbation vanishes in air; elevator up to ~25 deg",
+    "exit-water-model": "SPEC 7 / DERIVATION 8.4: WARNING expected loss of tracking after the crossing",
+}
+
+
+class UsageError(Exception):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # exit code 2 with the message, no traceback
+        self.print_usage(sys.stderr)
+        raise UsageError(message)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="hsuv", description="Water-exit (catastrophic course) simulator: scenarios, runs, plots.")
+    sub = p.add_subparsers(dest="command", metavar="{list,dump-config,run}", parser_class=_Parser)
+    sub.required = True
+    sub.add_parser("list", help="list the shipped scenarios")
+    d = sub.add_parser("dump-config", help="print a scenario as TOML (every setting explicit)")
+    d.add_argument("scenario", help="shipped scenario name or path of a .toml file")
+    d.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="override a setting (repeatable)")
+    d.add_argument("--raw", action="store_true", help="only what the file and the overrides say")
+    r = sub.add_parser("run", help="run a scenario and print its metrics")
+    r.add_argument("scenario", help="shipped scenario name or path of a .toml file")
+    r.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="override a setting (repeatable), e.g. --set controller.k=4")
+    r.add_argument("--integrator", choices=("rk4", "dopri5"), help="override [simulation] integrator")
+    r.add_argument("--dt", type=float, help="RK4 step [s]")
+    r.add_argument("--plot", metavar="FILE", help="write the figure (PNG, PDF, SVG ...; needs matplotlib)")
+    r.add_argument("--out", metavar="FILE", help="write the log (.csv or .npz)")
+    r.add_argument("--compare", action="store_true",
+                   help="run several controllers on the scenario (adaptive_backstepping, smc, feedback_linearization)")
+    r.add_argument("--controllers", default="adaptive_backstepping,smc,feedback_linearization",
+                   help="comma-separated controller types for --compare")
+    return p
+
+
+def _fmt(v, spec=".4g"):
+    return "n/a" if isinstance(v, float) and math.isnan(v) else format(v, spec)
+
+
+def _print_metrics(res, out=None):
+    out = out if out is not None else sys.stdout
+    m = res.metrics_deg()
+    crossed = not math.isnan(m["exit_time"])
+    ok = "ok" if res.ok else f"STOPPED: {res.status} ({res.message})"
+    print(f"  status                {ok}, t_final = {_fmt(m['t_final'])} s", file=out)
+    print(f"  tracking error e1     max {_fmt(m['max_e1_deg'])} deg, RMS {_fmt(m['rms_e1_deg'])} deg", file=out)
+    if crossed:
+        print(f"    submerged / crossing / air   max {_fmt(m['max_e1_before_deg'])} / {_fmt(m['max_e1_during_deg'])} / "
+              f"{_fmt(m['max_e1_after_deg'])} deg", file=out)
+    print(f"  settling (0.2 deg)    {_fmt(m['settling_time'])} s", file=out)
+    print(f"  elevator              max |delta_e| {_fmt(m['max_delta_deg'])} deg (limit "
+          f"{_fmt(math.degrees(res.delta_max))}), saturated {_fmt(m['time_saturated'])} s, "
+          f"total variation {_fmt(m['chattering_deg'])} deg", file=out)
+    print(f"  CB crossing (SPEC 4)  " + (f"t = {_fmt(m['exit_time'])} s at v = {_fmt(m['exit_speed'])} m/s"
+                                         if crossed else "none (still submerged)"), file=out)
+    print(f"  final speed           {_fmt(float(res.v[-1]))} m/s", file=out)
+
+
+def _write_out(res, path):
+    if path.endswith(".npz"):
+        res.to_npz(path)
+    elif path.endswith(".csv"):
+        res.to_csv(path)
+    else:
+        raise ValueError(f"--out must end in .csv or .npz, got {path!r}")
+
+
+def _cmd_list(args):
+    from .scenario import list_scenarios, load_scenario
+
+    for name in list_scenarios():
+        print(f"{name:22s} {load_scenario(name).description}")
+    return 0
+
+
+def _cmd_dump(args):
+    from .scenario import load_scenario
+
+    sys.stdout.write(load_scenario(args.scenario, args.overrides).to_toml(resolved=not args.raw))
+    return 0
+
+
+def _cmd_run(args):
+    from .scenario import compare_controllers, load_scenario
+
+    scen = load_scenario(args.scenario, args.overrides)
+    run_kw = {}
+    if args.integrator:
+        run_kw["integrator"] = args.integrator
+    if args.dt is not None:
+        run_kw["dt"] = args.dt
+    note = SPEC_NOTES.get(scen.name, "")
+    if args.compare:
+        kinds = [c.strip() for c in args.controllers.split(",") if c.strip()]
+        results = compare_controllers(scen, controllers=kinds, **run_kw)
+        print(f"{scen.name}: controller comparison" + (f"  [{note}]" if note else ""))
+        for label, res in results.items():
+            print(f"- {label}")
+            _print_metrics(res)
+        main_result = results
+    else:
+        res = scen.run(**run_kw)
+        k = res.config.controller
+        print(f"{scen.name}: {k.kind.name}, controller model '{k.model.name}', density "
+              f"'{res.config.model.density.name}', {res.config.options.integrator.name}"
+              + (f"  [{note}]" if note else ""))
+        _print_metrics(res)
+        main_result = res
+    if args.out:
+        if args.compare:
+            stem, dot, ext = args.out.rpartition(".")
+            for label, r in main_result.items():
+                _write_out(r, f"{stem}-{label.split(' ')[0]}.{ext}")
+        else:
+            _write_out(main_result, args.out)
+        print(f"wrote {args.out}" + (" (one file per controller)" if args.compare else ""))
+    if args.plot:
+        try:
+            import matplotlib
+
+            matplotlib.use("Agg")
+        except ImportError:
+            print("hsuv: --plot needs matplotlib, which is not installed: pip install 'hsuv[plot]' "
+                  "(or pip install matplotlib). The run itself succeeded.", file=sys.stderr)
+            return 1
+        from . import plotting
+
+        fig = plotting.plot_comparison(main_result) if args.compare else plotting.plot_run(main_result)
+        plotting.save(fig, args.plot)
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def main(argv=None) -> int:
+    parser = _parser()
+    try:
+        args = parser.parse_args(argv)
+        return {"list": _cmd_list, "dump-config": _cmd_dump, "run": _cmd_run}[args.command](args)
+    except UsageError as exc:
+        print(f"hsuv: error: {exc}", file=sys.stderr)
+        return 2
+    except ValueError as exc:
+        print(f"hsuv: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # e.g. hsuv dump-config X | head
+        return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,810 @@
+"""Scenarios as data: TOML files -> a complete `_core.ScenarioConfig` (SPEC section 7).
+
+A scenario file describes one run: vehicle, environment, model options, the plant-only errors,
+controller, reference model, command, perturbation, initial state and simulation options, plus an
+``[uncertainty]`` table kept verbatim for the Monte Carlo layer. The schema is in
+docs/scenarios.md. Degrees appear only here, at the user-facing edge, and only in keys that say
+so (``*_deg``, ``*_deg_s``); everything the C++ core sees is SI and radians.
+
+    >>> import hsuv
+    >>> scen = hsuv.load_scenario("paper-fig2", overrides=["controller.k=4"])
+    >>> res = scen.run()                 # RK4, dt from the file
+    >>> res.metrics["max_e1"]            # radians (res.metrics_deg() for printing)
+
+One mechanism for single runs and batches: ``Scenario.config`` builds the ScenarioConfig the
+C++ batch takes, and ``Scenario.run()`` runs that same config through ``_core.make_simulator``.
+Defaults come from the C++ structs (``_core.ScenarioConfig()``, the presets), not from Python.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from . import _core
+from . import presets as _presets
+from .closed_loop import command as _command
+from .controllers import CONTROLLER_MODELS, REGRESSORS, SWITCHING
+from .model import DENSITY_MODES, EXIT_MODELS, choice
+from .params import ENVIRONMENT_FIELDS, VEHICLE_FIELDS, thrust_from_dict, thrust_to_dict
+from .simulate import INTEGRATORS
+from .trajectory import Trajectory
+
+try:  # Python >= 3.11
+    import tomllib as _toml
+except ModuleNotFoundError:  # pragma: no cover - older Pythons
+    try:
+        import tomli as _toml
+    except ModuleNotFoundError:
+        _toml = None
+
+__all__ = ["Scenario", "RunResult", "load_scenario", "list_scenarios", "scenario_path", "run_config",
+           "compare_controllers", "config_to_dict", "dumps_toml", "parse_overrides", "SCHEMA"]
+
+CONTROLLER_TYPES = {
+    "adaptive_backstepping": _core.ControllerKind.adaptive_backstepping,
+    "smc": _core.ControllerKind.smc,
+    "feedback_linearization": _core.ControllerKind.feedback_linearization,
+    "pid": _core.ControllerKind.pid,
+    "open_loop": _core.ControllerKind.open_loop,
+}
+COMMAND_TYPES = ("sine", "step", "smooth_step", "table")
+
+# Which controller keys each controller type reads. Keys of the other types are accepted and
+# ignored, so one file can switch type with a single override (controller.type=smc).
+_SMC_KEYS = ("c", "k", "q_s", "delta", "switching")
+_ADAPTIVE_KEYS = _SMC_KEYS + ("gamma", "regressor", "scale", "weights", "phi_max", "backstep", "density_scaled",
+                              "saturation_fade")
+CONTROLLER_KEYS = {
+    "adaptive_backstepping": _ADAPTIVE_KEYS,
+    "smc": _SMC_KEYS,
+    "feedback_linearization": ("kp", "kd"),
+    "pid": ("kp", "kd", "ki", "k_aw"),
+    "open_loop": ("elevator_deg",),
+}
+COMMAND_KEYS = {
+    "sine": ("amplitude_deg", "frequency", "offset_deg"),
+    "step": ("amplitude_deg", "t0", "offset_deg"),
+    "smooth_step": ("amplitude_deg", "t0", "duration", "offset_deg"),
+    "table": ("times", "values_deg", "offset_deg"),
+}
+# Python mirror of closed_loop.command()'s defaults (the C++ Command does not expose t0,
+# duration and offset for reading back).
+COMMAND_DEFAULTS = {"type": "sine", "amplitude_deg": 5.0, "frequency": 0.1, "t0": 0.0, "duration": 1.0,
+                    "offset_deg": 0.0}
+PERTURBATION_FIELDS = ("delta_f3", "delta_g3", "delta_k3", "phi_amplitude", "phi_omega", "phi_scale", "phi_weights",
+                       "density_scaled", "moment_bias", "moment_amplitude", "moment_frequency")
+# control_hold ("auto" | "step" | "continuous") where the core has it; continuous_control = true
+# is the older shorthand for control_hold = "continuous" (false: "auto").
+_HAS_HOLD = hasattr(_core, "ControlHold")
+CONTROL_HOLDS = ({"auto": _core.ControlHold.auto, "step": _core.ControlHold.step,
+                  "continuous": _core.ControlHold.continuous} if _HAS_HOLD else {})
+SIMULATION_FIELDS = ("t_end", "integrator", "dt", "rtol", "atol", "max_step", "control_period") + \
+    (("control_hold",) if _HAS_HOLD else ()) + ("continuous_control", "v_min", "omega_max", "max_steps", "event_tol")
+_RESOLVED_SIMULATION = tuple(f for f in SIMULATION_FIELDS if not (_HAS_HOLD and f == "continuous_control"))
+INITIAL_FIELDS = ("v", "alpha_deg", "omega_deg_s", "theta_deg", "x0", "y0")
+
+SCHEMA = {
+    "vehicle": ("preset",) + VEHICLE_FIELDS + ("thrust", "delta_max_deg", "delta_rate_max_deg_s"),
+    "environment": ("preset",) + ENVIRONMENT_FIELDS,
+    "model": ("exit_model", "density", "kappa", "yc_inertia"),
+    "plant_errors": VEHICLE_FIELDS,
+    "controller": ("type", "model") + tuple(dict.fromkeys(k for keys in CONTROLLER_KEYS.values() for k in keys)),
+    "reference": ("k1", "k2", "wn", "zeta"),
+    "command": ("type",) + tuple(dict.fromkeys(k for keys in COMMAND_KEYS.values() for k in keys)),
+    "perturbation": PERTURBATION_FIELDS,
+    "initial": INITIAL_FIELDS,
+    "simulation": SIMULATION_FIELDS,
+    "uncertainty": None,  # free-form, kept verbatim
+}
+TOP_LEVEL = ("name", "description")
+"""Keys allowed in each section (None: free-form). Top-level keys: name, description."""
+
+
+# ------------------------------------------------------------------------------------------------
+# TOML in and out
+def _require_toml():
+    if _toml is None:
+        raise ImportError("reading TOML needs Python >= 3.11 (tomllib) or the 'tomli' package: pip install tomli")
+    return _toml
+
+
+def _toml_key(key: str) -> str:
+    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else json.dumps(key)
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        v = float(value)
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{_toml_key(str(k))} = {_toml_value(v)}" for k, v in value.items()) + " }"
+    raise ValueError(f"cannot write {value!r} ({type(value).__name__}) as TOML")
+
+
+def _is_leaf(d: dict) -> bool:
+    return not any(isinstance(v, dict) for v in d.values())
+
+
+def dumps_toml(data: dict) -> str:
+    """A small TOML writer for scenario dicts (no dependency): top-level dicts become [tables],
+    deeper dicts of plain values inline tables, deeper dicts of dicts [sub.tables]."""
+    lines = []
+    for key, value in data.items():
+        if not isinstance(value, dict):
+            lines.append(f"{_toml_key(key)} = {_toml_value(value)}")
+
+    def table(path, d):
+        lines.append("")
+        lines.append("[" + ".".join(_toml_key(p) for p in path) + "]")
+        subtables = []
+        for k, v in d.items():
+            if isinstance(v, dict) and not _is_leaf(v):
+                subtables.append((k, v))
+            else:
+                lines.append(f"{_toml_key(k)} = {_toml_value(v)}")
+        for k, v in subtables:
+            table(path + [k], v)
+
+    for key, value in data.items():
+        if isinstance(value, dict):
+            table([key], value)
+    return "\n".join(lines).lstrip("\n") + "\n"
+
+
+def _parse_value(text: str):
+    """A TOML value ("4", "[1, 2]", '"physical"', "true"); anything else is a bare string."""
+    toml = _require_toml()
+    try:
+        return toml.loads("v = " + text)["v"]
+    except toml.TOMLDecodeError:
+        return text.strip()
+
+
+def _split_key(path: str) -> list:
+    parts = re.findall(r'"((?:[^"\\]|\\.)*)"|([^.]+)', path.strip())
+    keys = [q if q else b.strip() for q, b in parts]
+    if not keys or any(k == "" for k in keys):
+        raise ValueError(f"override key {path!r} is not of the form section.key")
+    return keys
+
+
+def parse_overrides(overrides) -> dict:
+    """Overrides as a nested dict. Accepts None, a dict (nested {"controller": {"k": 4}} or flat
+    {"controller.k": 4}) or a list of "section.key=value" strings, value parsed as a TOML value
+    (bare words are strings: model.density=physical)."""
+    out: dict = {}
+    if overrides is None:
+        return out
+    if isinstance(overrides, str):
+        overrides = [overrides]
+    if isinstance(overrides, dict):
+        items = list(overrides.items())
+    else:
+        items = []
+        for item in overrides:
+            if not isinstance(item, str) or "=" not in item:
+                raise ValueError(f"override {item!r} must look like section.key=value")
+            key, _, text = item.partition("=")
+            items.append((key.strip(), _parse_value(text)))
+    for key, value in items:
+        keys = _split_key(key) if isinstance(key, str) else [key]
+        if isinstance(value, dict) and len(keys) == 1:
+            _merge(out.setdefault(keys[0], {}), value)
+            continue
+        node = out
+        for k in keys[:-1]:
+            node = node.setdefault(k, {})
+            if not isinstance(node, dict):
+                raise ValueError(f"override {key!r}: {k!r} is not a table")
+        node[keys[-1]] = value
+    return out
+
+
+def _merge(base: dict, extra: dict) -> dict:
+    for k, v in extra.items():
+        if isinstance(v, dict) and isinstance(base.get(k), dict):
+            _merge(base[k], v)
+        else:
+            base[k] = _deepcopy(v)
+    return base
+
+
+def _deepcopy(v):
+    if isinstance(v, dict):
+        return {k: _deepcopy(x) for k, x in v.items()}
+    if isinstance(v, list):
+        return [_deepcopy(x) for x in v]
+    return v
+
+
+# ------------------------------------------------------------------------------------------------
+# shipped scenarios
+def _scenario_dir():
+    return resources.files("hsuv") / "scenarios"
+
+
+def list_scenarios() -> list:
+    """Names of the scenarios shipped with hsuv (SPEC section 7 first)."""
+    names = sorted(p.name[:-5] for p in _scenario_dir().iterdir() if p.name.endswith(".toml"))
+    order = ["paper-fig2", "paper-fig3", "paper-phi2", "paper-fig2-physical", "paper-fig3-physical", "exit-water-model"]
+    return [n for n in order if n in names] + [n for n in names if n not in order]
+
+
+def scenario_path(name: str):
+    """The packaged file of a shipped scenario (an importlib.resources Traversable)."""
+    p = _scenario_dir() / f"{name}.toml"
+    if not p.is_file():
+        raise ValueError(f"unknown scenario {name!r}; shipped scenarios are {', '.join(list_scenarios())} "
+                         "(or give the path of a .toml file)")
+    return p
+
+
+def load_scenario(name_or_path, overrides=None) -> "Scenario":
+    """A Scenario by shipped name (``hsuv.list_scenarios()``) or from a TOML file path, with
+    overrides (a dict, or "section.key=value" strings). ValueError for unknown keys/values."""
+    toml = _require_toml()
+    text = str(name_or_path)
+    path = Path(os.path.expanduser(text))
+    if isinstance(name_or_path, os.PathLike) or text.endswith(".toml") or os.sep in text:
+        if not path.is_file():
+            raise ValueError(f"scenario file {text!r} does not exist")
+        source, raw = str(path), path.read_text(encoding="utf-8")
+    else:
+        res = scenario_path(text)
+        source, raw = f"hsuv:scenarios/{text}.toml", res.read_text(encoding="utf-8")
+    try:
+        data = toml.loads(raw)
+    except toml.TOMLDecodeError as exc:
+        raise ValueError(f"{source}: invalid TOML: {exc}") from None
+    return Scenario(data, overrides=overrides, source=source)
+
+
+# ------------------------------------------------------------------------------------------------
+def _num(section, key, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"[{section}] {key} must be a number, got {value!r}")
+    return float(value)
+
+
+def _bool(section, key, value) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"[{section}] {key} must be true or false, got {value!r}")
+    return bool(value)
+
+
+def _vec(section, key, value, n=None) -> list:
+    if not isinstance(value, (list, tuple, np.ndarray)):
+        raise ValueError(f"[{section}] {key} must be an array of numbers, got {value!r}")
+    out = [_num(section, key, v) for v in value]
+    if n is not None and len(out) != n:
+        raise ValueError(f"[{section}] {key} must have {n} entries, got {len(out)}")
+    return out
+
+
+def _choice(section, key, value, options):
+    try:
+        return choice(value, options, f"[{section}] {key}")
+    except ValueError:
+        raise ValueError(f"[{section}] {key} must be one of {', '.join(map(repr, options))}, got {value!r}") from None
+
+
+def _check_keys(data: dict):
+    for key, value in data.items():
+        if key in TOP_LEVEL:
+            if not isinstance(value, str):
+                raise ValueError(f"top-level key {key!r} must be a string")
+            continue
+        if key not in SCHEMA:
+            raise ValueError(f"unknown section [{key}] (top level); sections are {', '.join(SCHEMA)} "
+                             f"and keys {', '.join(TOP_LEVEL)}")
+        if not isinstance(value, dict):
+            raise ValueError(f"[{key}] must be a table")
+        allowed = SCHEMA[key]
+        if allowed is None:
+            continue
+        for k in value:
+            if k not in allowed:
+                raise ValueError(f"unknown key {k!r} in section [{key}]; keys are {', '.join(allowed)}")
+
+
+def _copy_vehicle(v):
+    # Field by field: params.VehicleParams.copy recurses without end (reported; see docs).
+    out = _core.VehicleParams()
+    for f in VEHICLE_FIELDS:
+        setattr(out, f, getattr(v, f))
+    out.thrust = thrust_from_dict(thrust_to_dict(v.thrust))
+    return out
+
+
+def _vehicle_fields(v) -> dict:
+    return {f: getattr(v, f) for f in VEHICLE_FIELDS}
+
+
+def build_config(data: dict) -> _core.ScenarioConfig:
+    """The complete ScenarioConfig a scenario dict describes (validated)."""
+    _check_keys(data)
+    cfg = _core.ScenarioConfig()  # the C++ defaults
+
+    # vehicle: preset + SI field overrides (+ delta_max_deg)
+    sec = data.get("vehicle", {})
+    preset = sec.get("preset", "torpedo_533")
+    if not isinstance(preset, str) or preset not in _presets.NAMES:
+        raise ValueError(f"[vehicle] preset must be one of {', '.join(map(repr, _presets.NAMES))}, got {preset!r}")
+    vehicle = _presets.vehicle(preset)
+    for key, value in sec.items():
+        if key == "preset":
+            continue
+        if key == "thrust":
+            try:
+                vehicle.thrust = thrust_from_dict(value)
+            except (ValueError, KeyError, TypeError) as exc:
+                raise ValueError(f"[vehicle] thrust: {exc}") from None
+        elif key == "delta_max_deg":
+            if "delta_max" in sec:
+                raise ValueError("[vehicle] give delta_max or delta_max_deg, not both")
+            vehicle.delta_max = math.radians(_num("vehicle", key, value))
+        elif key == "delta_rate_max_deg_s":
+            if "delta_rate_max" in sec:
+                raise ValueError("[vehicle] give delta_rate_max or delta_rate_max_deg_s, not both")
+            vehicle.delta_rate_max = math.radians(_num("vehicle", key, value))
+        else:
+            setattr(vehicle, key, _num("vehicle", key, value))
+
+    # plant: nominal with the relative errors (the controller keeps the nominal model)
+    plant = _copy_vehicle(vehicle)
+    for key, value in data.get("plant_errors", {}).items():
+        setattr(plant, key, getattr(vehicle, key) * (1.0 + _num("plant_errors", key, value)))
+    for which, v in (("vehicle", vehicle), ("plant (vehicle with plant_errors)", plant)):
+        try:
+            v.validate()
+        except ValueError as exc:
+            raise ValueError(f"{which}: {exc}") from None
+    cfg.vehicle, cfg.plant_vehicle = vehicle, plant
+
+    # environment
+    sec = data.get("environment", {})
+    env_preset = sec.get("preset", preset)
+    if not isinstance(env_preset, str) or env_preset not in _presets.NAMES:
+        raise ValueError(f"[environment] preset must be one of {', '.join(map(repr, _presets.NAMES))}, got {env_preset!r}")
+    env = _presets.environment(env_preset)
+    for key, value in sec.items():
+        if key != "preset":
+            setattr(env, key, _num("environment", key, value))
+    cfg.environment = env
+
+    # model options
+    sec = data.get("model", {})
+    mo = cfg.model
+    if "exit_model" in sec:
+        mo.exit_model = _choice("model", "exit_model", sec["exit_model"], EXIT_MODELS)
+    if "density" in sec:
+        mo.density = _choice("model", "density", sec["density"], DENSITY_MODES)
+    if "kappa" in sec:
+        mo.kappa = _num("model", "kappa", sec["kappa"])
+    if "yc_inertia" in sec:
+        mo.yc_inertia = _bool("model", "yc_inertia", sec["yc_inertia"])
+
+    _build_controller(cfg, data.get("controller", {}))
+
+    # reference model
+    sec = data.get("reference", {})
+    if ("wn" in sec or "zeta" in sec) and ("k1" in sec or "k2" in sec):
+        raise ValueError("[reference] give k1, k2 or wn, zeta, not both")
+    if "wn" in sec or "zeta" in sec:
+        if not ("wn" in sec and "zeta" in sec):
+            raise ValueError("[reference] give both wn and zeta")
+        cfg.reference = _core.ReferenceModel.from_wn_zeta(_num("reference", "wn", sec["wn"]),
+                                                          _num("reference", "zeta", sec["zeta"]))
+    else:
+        ref = cfg.reference
+        ref.k1 = _num("reference", "k1", sec.get("k1", ref.k1))
+        ref.k2 = _num("reference", "k2", sec.get("k2", ref.k2))
+
+    cfg.command = _build_command(data.get("command", {}))
+
+    # perturbation
+    sec = data.get("perturbation", {})
+    p = cfg.perturbation
+    for key, value in sec.items():
+        if key in ("delta_k3", "phi_scale", "phi_weights"):
+            setattr(p, key, np.asarray(_vec("perturbation", key, value, 5)))
+        elif key == "density_scaled":
+            p.density_scaled = _bool("perturbation", key, value)
+        else:
+            setattr(p, key, _num("perturbation", key, value))
+
+    # initial state (degrees at this edge)
+    sec = data.get("initial", {})
+    x0 = np.array(cfg.x0, dtype=float)
+    conv = {"v": (0, 1.0), "alpha_deg": (1, math.pi / 180), "omega_deg_s": (2, math.pi / 180),
+            "theta_deg": (3, math.pi / 180), "x0": (4, 1.0), "y0": (5, 1.0)}
+    for key, value in sec.items():
+        i, f = conv[key]
+        x0[i] = _num("initial", key, value) * f
+    cfg.x0 = x0
+
+    # simulation options
+    sec = data.get("simulation", {})
+    o = cfg.options
+    for key, value in sec.items():
+        if key == "integrator":
+            o.integrator = _choice("simulation", key, value, INTEGRATORS)
+        elif key == "control_hold":
+            o.control_hold = _choice("simulation", key, value, CONTROL_HOLDS)
+        elif key == "continuous_control":
+            flag = _bool("simulation", key, value)
+            if _HAS_HOLD:
+                if "control_hold" in sec:
+                    raise ValueError("[simulation] give control_hold or continuous_control, not both")
+                o.control_hold = CONTROL_HOLDS["continuous" if flag else "auto"]
+            else:
+                o.continuous_control = flag
+        elif key == "max_steps":
+            o.max_steps = int(_num("simulation", key, value))
+        else:
+            setattr(o, key, _num("simulation", key, value))
+
+    try:
+        cfg.validate()
+    except ValueError as exc:
+        raise ValueError(f"invalid scenario: {exc}") from None
+    return cfg
+
+
+def _build_controller(cfg, sec: dict):
+    k = cfg.controller
+    kind = sec.get("type", k.kind.name)
+    k.kind = _choice("controller", "type", kind, CONTROLLER_TYPES)
+    kind = k.kind.name
+    if "model" in sec:
+        k.model = _choice("controller", "model", sec["model"], CONTROLLER_MODELS)
+    used = CONTROLLER_KEYS[kind]
+    for key in used:
+        if key not in sec:
+            continue
+        value = sec[key]
+        if key in _SMC_KEYS:
+            for g in (k.sliding_mode, k.adaptive.gains):
+                if key == "switching":
+                    g.switching = _choice("controller", key, value, SWITCHING)
+                else:
+                    setattr(g, key, _num("controller", key, value))
+        elif key == "regressor":
+            k.adaptive.regressor = _choice("controller", key, value, REGRESSORS)
+        elif key in ("scale", "weights"):
+            setattr(k.adaptive, key, np.asarray(_vec("controller", key, value, 5)))
+        elif key in ("backstep", "density_scaled", "saturation_fade"):
+            setattr(k.adaptive, key, _bool("controller", key, value))
+        elif key in ("gamma", "phi_max"):
+            setattr(k.adaptive, key, _num("controller", key, value))
+        elif key in ("kp", "kd") and kind == "feedback_linearization":
+            setattr(k.feedback_linearization, key, _num("controller", key, value))
+        elif key in ("kp", "kd", "ki", "k_aw"):
+            setattr(k.pid, key, _num("controller", key, value))
+        elif key == "elevator_deg":
+            k.open_loop_elevator = math.radians(_num("controller", key, value))
+    # The PID's anti-windup assumes the plant's actuator limit.
+    k.pid.delta_max = cfg.plant_vehicle.delta_max
+    for part in (k.sliding_mode, k.adaptive, k.feedback_linearization, k.pid):
+        try:
+            part.validate()
+        except ValueError as exc:
+            raise ValueError(f"[controller] {exc}") from None
+
+
+def _build_command(sec: dict):
+    kind = sec.get("type", "sine")
+    if kind not in COMMAND_TYPES:
+        raise ValueError(f"[command] type must be one of {', '.join(map(repr, COMMAND_TYPES))}, got {kind!r}")
+    kw = {}
+    for key in COMMAND_KEYS[kind]:
+        if key in sec:
+            kw[key] = _vec("command", key, sec[key]) if key in ("times", "values_deg") else _num("command", key, sec[key])
+    try:
+        return _command(kind, **kw)
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"[command] {exc}") from None
+
+
+# ------------------------------------------------------------------------------------------------
+def config_to_dict(cfg: _core.ScenarioConfig) -> dict:
+    """Every field of a ScenarioConfig as plain Python values (SI, enums by name): for
+    comparing configs and for debugging a batch."""
+    def fields(obj, names):
+        out = {}
+        for n in names:
+            v = getattr(obj, n)
+            if hasattr(v, "name") and hasattr(v, "value") and not isinstance(v, (int, float)):
+                v = v.name
+            elif isinstance(v, np.ndarray):
+                v = v.tolist()
+            out[n] = v
+        return out
+
+    k = cfg.controller
+    sm = ("c", "k", "q_s", "delta", "switching")
+    return {
+        "vehicle": {**_vehicle_fields(cfg.vehicle), "thrust": thrust_to_dict(cfg.vehicle.thrust)},
+        "plant_vehicle": {**_vehicle_fields(cfg.plant_vehicle), "thrust": thrust_to_dict(cfg.plant_vehicle.thrust)},
+        "environment": fields(cfg.environment, ENVIRONMENT_FIELDS),
+        "model": fields(cfg.model, ("exit_model", "density", "kappa", "yc_inertia")),
+        "controller": {
+            "kind": k.kind.name, "model": k.model.name, "open_loop_elevator": k.open_loop_elevator,
+            "feedback_linearization": fields(k.feedback_linearization, ("kp", "kd")),
+            "sliding_mode": fields(k.sliding_mode, sm),
+            "adaptive": {**fields(k.adaptive, ("gamma", "regressor", "scale", "weights", "phi_reference", "phi_max",
+                                                "backstep", "density_scaled", "saturation_fade")),
+                         "gains": fields(k.adaptive.gains, sm)},
+            "pid": fields(k.pid, ("kp", "ki", "kd", "k_aw", "delta_max")),
+        },
+        "reference": fields(cfg.reference, ("k1", "k2")),
+        # Command exposes only kind/amplitude/frequency; sample it to compare the rest.
+        "command": {"kind": cfg.command.kind.name, "amplitude": cfg.command.amplitude,
+                    "frequency": cfg.command.frequency,
+                    "samples": [cfg.command.value(t) for t in np.linspace(0.0, cfg.options.t_end, 41)]},
+        "perturbation": fields(cfg.perturbation, PERTURBATION_FIELDS),
+        "options": fields(cfg.options, SIMULATION_FIELDS + ("t_eval",)),
+        "x0": np.asarray(cfg.x0).tolist(),
+    }
+
+
+def _deg(x: float) -> float:
+    """Radians to degrees for dumps, rounded to 12 digits (30.0, not 29.999999999999996)."""
+    d = math.degrees(x)
+    return float(f"{d:.12g}") if math.isfinite(d) else d
+
+
+def _resolved(data: dict, cfg) -> dict:
+    """The scenario with every setting explicit (read back from the built config)."""
+    vehicle = data.get("vehicle", {})
+    out = {"name": data.get("name", ""), "description": data.get("description", "")}
+    v = cfg.vehicle
+    vd = {"preset": vehicle.get("preset", "torpedo_533")}
+    for f in VEHICLE_FIELDS:
+        if f == "delta_max":
+            vd["delta_max_deg"] = _deg(v.delta_max)
+        elif f == "delta_rate_max":
+            vd["delta_rate_max_deg_s"] = _deg(v.delta_rate_max)
+        else:
+            vd[f] = getattr(v, f)
+    vd["thrust"] = thrust_to_dict(v.thrust)
+    out["vehicle"] = vd
+    out["environment"] = {"preset": data.get("environment", {}).get("preset", vd["preset"]),
+                          **{f: getattr(cfg.environment, f) for f in ENVIRONMENT_FIELDS}}
+    mo = cfg.model
+    out["model"] = {"exit_model": mo.exit_model.name, "density": mo.density.name, "kappa": mo.kappa,
+                    "yc_inertia": mo.yc_inertia}
+    out["plant_errors"] = {k: float(x) for k, x in data.get("plant_errors", {}).items()}
+    k = cfg.controller
+    kind = k.kind.name
+    cd = {"type": kind}
+    if kind not in ("pid", "open_loop"):
+        cd["model"] = k.model.name
+    g = k.adaptive.gains if kind == "adaptive_backstepping" else k.sliding_mode
+    for key in CONTROLLER_KEYS[kind]:
+        if key in _SMC_KEYS:
+            cd[key] = getattr(g, key).name if key == "switching" else getattr(g, key)
+        elif key == "regressor":
+            cd[key] = k.adaptive.regressor.name
+        elif key in ("scale", "weights"):
+            cd[key] = np.asarray(getattr(k.adaptive, key)).tolist()
+        elif key in ("gamma", "phi_max", "backstep", "density_scaled", "saturation_fade"):
+            cd[key] = getattr(k.adaptive, key)
+        elif key in ("kp", "kd") and kind == "feedback_linearization":
+            cd[key] = getattr(k.feedback_linearization, key)
+        elif key in ("kp", "kd", "ki", "k_aw"):
+            cd[key] = getattr(k.pid, key)
+        elif key == "elevator_deg":
+            cd[key] = _deg(k.open_loop_elevator)
+    out["controller"] = cd
+    out["reference"] = {"k1": cfg.reference.k1, "k2": cfg.reference.k2}
+    cmd = {**COMMAND_DEFAULTS, **data.get("command", {})}
+    out["command"] = {"type": cmd["type"], **{key: cmd[key] for key in COMMAND_KEYS[cmd["type"]] if key in cmd}}
+    p = cfg.perturbation
+    out["perturbation"] = {f: (np.asarray(getattr(p, f)).tolist() if f in ("delta_k3", "phi_scale", "phi_weights")
+                               else getattr(p, f)) for f in PERTURBATION_FIELDS}
+    x0 = np.asarray(cfg.x0)
+    out["initial"] = {"v": float(x0[0]), "alpha_deg": _deg(x0[1]), "omega_deg_s": _deg(x0[2]),
+                      "theta_deg": _deg(x0[3]), "x0": float(x0[4]), "y0": float(x0[5])}
+    o = cfg.options
+    out["simulation"] = {f: (getattr(o, f).name if f in ("integrator", "control_hold") else getattr(o, f))
+                         for f in _RESOLVED_SIMULATION}
+    if "uncertainty" in data:
+        out["uncertainty"] = _deepcopy(data["uncertainty"])
+    return out
+
+
+# ------------------------------------------------------------------------------------------------
+class Scenario:
+    """One run description loaded from TOML (see docs/scenarios.md for the schema).
+
+    Attributes: ``name``, ``description``, ``source`` (file it came from), ``data`` (the
+    scenario dict, overrides merged in), ``uncertainty`` (the [uncertainty] table, verbatim).
+    ``config`` builds a fresh, complete ``_core.ScenarioConfig`` (mutate it freely);
+    ``run()`` simulates it; ``to_dict()`` / ``to_toml()`` dump every setting explicitly."""
+
+    def __init__(self, data: dict, overrides=None, source: str | None = None):
+        if not isinstance(data, dict):
+            raise ValueError("a scenario is a table (dict)")
+        base, extra = _deepcopy(data), parse_overrides(overrides)
+        # The reference model is given as (k1, k2) or (wn, zeta): an override of one pair
+        # replaces the other pair of the file.
+        ref_new, ref_old = extra.get("reference", {}), base.get("reference")
+        if isinstance(ref_new, dict) and isinstance(ref_old, dict):
+            for given, other in ((("wn", "zeta"), ("k1", "k2")), (("k1", "k2"), ("wn", "zeta"))):
+                if any(k in ref_new for k in given):
+                    for k in other:
+                        ref_old.pop(k, None)
+        self.data = _merge(base, extra)
+        self.source = source
+        self._config = build_config(self.data)  # validates everything once, at load
+        self.name = self.data.get("name", Path(source).stem if source else "scenario")
+        self.description = self.data.get("description", "")
+        self.uncertainty = _deepcopy(self.data.get("uncertainty", {}))
+
+    @classmethod
+    def from_dict(cls, data: dict, overrides=None) -> "Scenario":
+        return cls(data, overrides=overrides)
+
+    @classmethod
+    def from_toml(cls, text: str, overrides=None) -> "Scenario":
+        toml = _require_toml()
+        try:
+            return cls(toml.loads(text), overrides=overrides)
+        except toml.TOMLDecodeError as exc:
+            raise ValueError(f"invalid TOML: {exc}") from None
+
+    def with_overrides(self, overrides) -> "Scenario":
+        """A new Scenario: this one with more overrides."""
+        return Scenario(self.data, overrides=overrides, source=self.source)
+
+    @property
+    def config(self) -> _core.ScenarioConfig:
+        """A new complete ScenarioConfig (the input of make_simulator and of the C++ batch)."""
+        return build_config(self.data)
+
+    @property
+    def delta_max(self) -> float:
+        """The plant's elevator limit [rad] (the one the actuator saturates at)."""
+        return self._config.plant_vehicle.delta_max
+
+    def to_dict(self, resolved: bool = True) -> dict:
+        """The scenario as a dict: every setting explicit (resolved=True, what dump-config
+        prints) or only what the file and the overrides say (resolved=False). Both load back
+        to the same config."""
+        return _resolved(self.data, self._config) if resolved else _deepcopy(self.data)
+
+    def to_toml(self, resolved: bool = True) -> str:
+        return dumps_toml(self.to_dict(resolved))
+
+    def nominal_model(self):
+        """The controller's nominal model (vehicle without plant_errors) as an hsuv.Model."""
+        from .model import Model
+
+        cfg = self._config
+        return Model(cfg.vehicle, cfg.environment, exit_model=cfg.model.exit_model.name,
+                     density=cfg.model.density.name, kappa=cfg.model.kappa, yc_inertia=cfg.model.yc_inertia)
+
+    def run(self, integrator=None, dt=None, rtol=None, atol=None, t_eval=None, controller=None,
+            **sim_overrides) -> "RunResult":
+        """Simulate this scenario's config. Keyword arguments override [simulation] for this
+        run only (t_end, max_step, control_period, control_hold, v_min, omega_max, ...).
+        ``controller``: replace the [controller] law by your own (an hsuv controller or a Python
+        object with evaluate(inp, xc), see hsuv.controllers); plant, reference, command,
+        perturbation, options and initial state stay the scenario's."""
+        cfg = self.config
+        o = cfg.options
+        if integrator is not None:
+            o.integrator = _choice("simulation", "integrator", integrator, INTEGRATORS)
+        for key, value in (("dt", dt), ("rtol", rtol), ("atol", atol)):
+            if value is not None:
+                setattr(o, key, float(value))
+        if t_eval is not None:
+            o.t_eval = np.asarray(t_eval, dtype=float).ravel().tolist()
+        if sim_overrides:
+            unknown = [k for k in sim_overrides if k not in SIMULATION_FIELDS or k == "integrator"]
+            if unknown:
+                raise ValueError(f"unknown simulation option {unknown[0]!r}; options are {', '.join(SIMULATION_FIELDS)}")
+            # the same parsing as the [simulation] table
+            build_sim = build_config({"simulation": dict(sim_overrides)}).options
+            for key in sim_overrides:
+                if key == "continuous_control" and _HAS_HOLD:
+                    o.control_hold = build_sim.control_hold
+                else:
+                    setattr(o, key, getattr(build_sim, key))
+        o.validate()
+        if controller is not None:
+            from .controllers import as_controller
+
+            plant = _core.Model(cfg.plant_vehicle, cfg.environment, cfg.model)
+            sim = _core.Simulator(plant, as_controller(controller), cfg.reference, cfg.command, cfg.perturbation, o)
+            label = getattr(controller, "name", None)
+            return RunResult(sim.run(cfg.x0), cfg, scenario=self, label=label if isinstance(label, str) else None)
+        return run_config(cfg, scenario=self)
+
+    def __repr__(self):
+        k = self._config.controller
+        return (f"Scenario({self.name!r}, controller={k.kind.name!r}/{k.model.name!r}, "
+                f"density={self._config.model.density.name!r}, t_end={self._config.options.t_end:g})")
+
+
+def run_config(cfg: _core.ScenarioConfig, scenario: Scenario | None = None, label: str | None = None) -> "RunResult":
+    """Run one ScenarioConfig (the same path a Scenario and the Monte Carlo layer use)."""
+    cfg.validate()
+    sim = _core.make_simulator(cfg)
+    return RunResult(sim.run(cfg.x0), cfg, scenario=scenario, label=label)
+
+
+class RunResult(Trajectory):
+    """A Trajectory (named numpy columns t, v, alpha, omega, theta, x0, y0, theta_c, z1r, z2r,
+    e1, e2, s, delta_e, delta_e_cmd, sigma, phase, V, phihat_*; events; to_pandas/to_csv/to_npz)
+    with the run's ``metrics`` (SI/radians, computed in C++), ``scenario``, ``config``, ``label``."""
+
+    def __init__(self, result, config, scenario=None, label=None):
+        super().__init__(result)
+        from . import metrics as _metrics
+
+        self.config = config
+        self.scenario = scenario
+        self.delta_max = config.plant_vehicle.delta_max
+        self.label = label or (scenario.name if scenario is not None else config.controller.kind.name)
+        self.metrics = _metrics.compute(self, delta_max=self.delta_max)
+
+    def metrics_deg(self) -> dict:
+        """The metrics with angles in degrees (keys renamed *_deg) for printing."""
+        from . import metrics as _metrics
+
+        return _metrics.to_degrees(self.metrics)
+
+    def __repr__(self):
+        return f"RunResult({self.label!r}, " + super().__repr__()[len("Trajectory("):]
+
+
+# ------------------------------------------------------------------------------------------------
+DEFAULT_COMPARISON = ("adaptive_backstepping", "smc", "feedback_linearization")
+
+
+def _controller_label(spec) -> str:
+    if isinstance(spec, str):
+        return spec
+    extra = ", ".join(f"{k}={v}" for k, v in spec.items() if k != "type")
+    return spec.get("type", "controller") + (f" ({extra})" if extra else "")
+
+
+def compare_controllers(scenario_name="paper-fig3", controllers=DEFAULT_COMPARISON, overrides=None,
+                        labels=None, **run_kwargs) -> dict:
+    """Run one scenario with several controllers: each entry is a controller type
+    ("smc") or a dict of [controller] settings ({"type": "adaptive_backstepping",
+    "regressor": "scalar"}), merged into the scenario's [controller] table.
+    Returns {label: RunResult} in the given order (plot with hsuv.plotting.plot_comparison)."""
+    base = scenario_name if isinstance(scenario_name, Scenario) else load_scenario(scenario_name, overrides)
+    if isinstance(scenario_name, Scenario) and overrides is not None:
+        base = base.with_overrides(overrides)
+    labels = list(labels) if labels is not None else [_controller_label(c) for c in controllers]
+    if len(labels) != len(controllers):
+        raise ValueError("give one label per controller")
+    out = {}
+    for spec, label in zip(controllers, labels):
+        ctrl = {"type": spec} if isinstance(spec, str) else dict(spec)
+        res = base.with_overrides({"controller": ctrl}).run(**run_kwargs)
+        res.label = label
+        out[label] = res
+    return out

@@ -317,10 +317,17 @@ PYBIND11_MODULE(_core, m) {
       .def_static("from_function",
                   [](py::function f) { return Command::from_function(make_gil_safe<double, double>(std::move(f))); },
                   py::arg("function"))
-      .def_readonly("kind", &Command::kind)
-      .def_readonly("amplitude", &Command::amplitude)
-      .def_readonly("frequency", &Command::frequency)
-      .def("value", &Command::value, py::arg("t"));
+      .def_readwrite("kind", &Command::kind)
+      .def_readwrite("amplitude", &Command::amplitude)
+      .def_readwrite("frequency", &Command::frequency)
+      .def_readwrite("offset", &Command::offset)
+      .def_readwrite("t0", &Command::t0)
+      .def_readwrite("duration", &Command::duration)
+      .def_readwrite("times", &Command::times)
+      .def_readwrite("values", &Command::values)
+      .def_property_readonly("has_function", [](const Command& c) { return static_cast<bool>(c.function); })
+      .def("value", &Command::value, py::arg("t"))
+      .def("validate", &Command::validate);
   py::enum_<Command::Kind>(m, "CommandKind")
       .value("sine", Command::Kind::Sine)
       .value("step", Command::Kind::Step)
@@ -741,6 +748,8 @@ PYBIND11_MODULE(_core, m) {
       "num_threads <= 0 = all cores. Returns a dict of arrays (metrics (N, m), final_state (N, 6), status, "
       "messages, trajectories (N, len(grid), len(trajectory_columns))).");
   m.def("batch_thread_count", &batch_thread_count, py::arg("num_threads"), py::arg("n_runs"));
+  m.def("copy_config", [](const ScenarioConfig& c) { return c; }, py::arg("config"),
+        "An independent copy of a ScenarioConfig (a batch or a sweep never changes the caller's).");
   // === end batch ===================================================================================
 
   m.attr("kMaxStateDim") = kMaxStateDim;

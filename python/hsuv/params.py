@@ -62,7 +62,11 @@ def vehicle_to_dict(v: VehicleParams) -> dict:
 
 def vehicle_from_dict(d: dict, base: VehicleParams | None = None) -> VehicleParams:
     """A VehicleParams from a dict of fields (missing fields keep `base`, default torpedo_533)."""
-    v = _copy_vehicle(base) if base is not None else VehicleParams()
+    v = VehicleParams()
+    if base is not None:
+        for f in VEHICLE_FIELDS:
+            setattr(v, f, getattr(base, f))
+        v.thrust = base.thrust
     for key, value in d.items():
         if key == "thrust":
             v.thrust = thrust_from_dict(value)
@@ -90,7 +94,7 @@ def environment_from_dict(d: dict, base: Environment | None = None) -> Environme
 
 
 def _copy_vehicle(v: VehicleParams) -> VehicleParams:
-    return vehicle_from_dict(vehicle_to_dict(v), VehicleParams())
+    return vehicle_from_dict({}, v)
 
 
 def _vehicle_eq(a, b):

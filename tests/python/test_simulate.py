@@ -456,3 +456,37 @@ def test_simulate_bad_inputs(hsuv, x0, kwargs):
     t_end = kw.pop("t_end")
     with pytest.raises(ValueError):
         hsuv.simulate(model, x0, t_end, **kw)
+
+
+# --- closed forms (mirrors tests/cpp/test_simulator.cpp) -------------------------------------
+def _surge(p, env, v0, x00):
+    """Vertical pure surge: v' = a - b v^2 (SPEC section 3 with theta = alpha = omega = 0)."""
+    M = p["m"] + p["lambda11"]
+    dG = p["m"] * env["g"] - env["rho_water"] * env["g"] * p["V"]
+    a, b = (p["thrust"] - dG) / M, 0.5 * env["rho_water"] * p["S"] * p["Cx"] / M
+    w, rab = np.sqrt(a / b), np.sqrt(a * b)
+    c = np.arctanh(v0 / w)
+    v = lambda t: w * np.tanh(rab * t + c)  # noqa: E731
+    x = lambda t: x00 + np.log(np.cosh(rab * t + c) / np.cosh(c)) / b  # noqa: E731
+    t_at = lambda h: (np.arccosh(np.cosh(c) * np.exp(b * (h - x00))) - c) / rab  # noqa: E731
+    return v, x, t_at
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "dopri5"])
+def test_surge_only_motion_matches_closed_form(hsuv, integrator):
+    p, env = rp.torpedo_533(), rp.torpedo_533_environment()
+    v, x, _ = _surge(p, env, 20.0, -150.0)
+    tr = hsuv.simulate(hsuv.Model(), [20.0, 0, 0, 0, -150.0, 0], 3.0, integrator=integrator, rtol=1e-11, atol=1e-11)
+    assert tr.ok, tr.message
+    assert np.abs(tr.v - v(tr.t)).max() < 1e-9
+    assert np.abs(tr.x0 - x(tr.t)).max() < 1e-8
+    assert np.all(tr.alpha == 0.0) and np.all(tr.omega == 0.0)
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "dopri5"])
+def test_nose_event_located_to_closed_form_time(hsuv, integrator):
+    p, env = rp.torpedo_533(), rp.torpedo_533_environment()
+    _, _, t_at = _surge(p, env, 20.0, -10.0)
+    tr = hsuv.simulate(hsuv.Model(), [20.0, 0, 0, 0, -10.0, 0], 0.5, integrator=integrator, rtol=1e-11, atol=1e-11)
+    ev = tr.event("nose_reaches_surface")
+    assert ev is not None and abs(ev.t - t_at(-p["L"] / 2)) < 1e-9

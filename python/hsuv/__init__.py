@@ -14,6 +14,7 @@ from .closed_loop import command, perturbation, reference_model, simulate_closed
 from .trajectory import PHASES, Trajectory
 from . import metrics
 from .scenario import RunResult, Scenario, list_scenarios, load_scenario
+from .montecarlo import montecarlo
 
 __version__ = "0.1.0"
 

@@ -1,0 +1,284 @@
+"""Monte Carlo sweeps over uncertain parameters: samples in Python (hsuv.uncertainty), runs in the
+C++ batch (``_core.run_batch``: a thread pool, GIL released), optionally on a Dask cluster.
+
+    >>> import hsuv
+    >>> df = hsuv.montecarlo("paper-fig3", n=2000, seed=1)          # the scenario's own spread
+    >>> (df.status == 0).mean(), df.max_e1_after.quantile(0.95)
+
+Determinism: run i's parameters depend only on (seed, i) ("random") or (seed, n, i) ("lhs"),
+and the C++ batch writes run i from row i alone, so the table is bit-identical for any thread
+count, any chunk size, locally or on Dask, and a run reproduced alone (``reproduce_run``) equals
+its row.
+"""
+from __future__ import annotations
+
+import math
+import time
+from collections import namedtuple
+from typing import Mapping
+
+import numpy as np
+
+from . import _core
+from .uncertainty import Uncertainty, parse_uncertainty
+
+__all__ = ["montecarlo", "run_batch", "reproduce_run", "MonteCarloPlan", "Trajectories", "STATE_NAMES",
+           "DEFAULT_TRAJECTORY_COLUMNS"]
+
+STATE_NAMES = ("v", "alpha", "omega", "theta", "x0", "y0")
+DEFAULT_TRAJECTORY_COLUMNS = ("theta", "theta_c", "e1", "delta_e", "v")
+_TARGET_TASK_SECONDS = 5.0  # a Dask task should last seconds, not microseconds
+
+
+def _require_pandas():
+    try:
+        import pandas as pd
+    except ImportError:  # pragma: no cover - depends on the environment
+        raise ImportError("hsuv.montecarlo returns a pandas DataFrame: pip install 'hsuv[sweep]' "
+                          "(or pip install pandas)") from None
+    return pd
+
+
+class Trajectories(namedtuple("Trajectories", ["grid", "columns", "data"])):
+    """Runs on the common grid: ``data[i, k, c]`` is column ``columns[c]`` of run i at ``grid[k]``
+    (NaN after a run stopped or for a failed run)."""
+    __slots__ = ()
+
+    def column(self, name: str) -> np.ndarray:
+        """(n_runs, n_grid) array of one column."""
+        return self.data[:, :, list(self.columns).index(name)]
+
+    @property
+    def theta_error(self) -> np.ndarray:
+        """theta - theta_c [rad], (n_runs, n_grid)."""
+        return self.column("theta") - self.column("theta_c")
+
+
+# ------------------------------------------------------------------------------------------------
+def run_batch(config, names, values, num_threads=None, grid=None, trajectory_columns=None) -> dict:
+    """The C++ batch with friendly inputs: ``values`` becomes a C-contiguous float64 (N, p) array
+    (a 1-D array with one name is one column). Raises ValueError for unknown names or a config
+    holding Python callables. num_threads None = all cores."""
+    names = [str(n) for n in names]
+    v = np.asarray(values, dtype=np.float64)
+    if v.ndim == 1 and len(names) == 1:
+        v = v[:, None]
+    if v.ndim == 1 and len(names) == 0:
+        v = v.reshape(-1, 0)
+    if v.ndim != 2 or v.shape[1] != len(names):
+        raise ValueError(f"values must have shape (n_runs, {len(names)}) for names {names} (got {v.shape})")
+    v = np.ascontiguousarray(v)
+    nt = 0 if num_threads is None else int(num_threads)
+    g = [] if grid is None else np.asarray(grid, dtype=float).ravel().tolist()
+    cols = None if trajectory_columns is None else [str(c) for c in trajectory_columns]
+    return _core.run_batch(config, names, v, num_threads=nt, grid=g, trajectory_columns=cols)
+
+
+# ------------------------------------------------------------------------------------------------
+class _ScenarioSource:
+    """What a Dask worker needs to rebuild the config: the scenario's data (a plain dict; a
+    ScenarioConfig does not pickle). The file is read on the client, so workers need only hsuv."""
+
+    def __init__(self, data: dict, source):
+        self.data, self.source = data, source
+
+    def config(self):
+        from .scenario import Scenario
+        return Scenario(self.data, source=self.source).config
+
+
+def _resolve(scenario, overrides=None):
+    """(config, uncertainty table, label, shippable source or None) of a name, path, Scenario
+    or ScenarioConfig."""
+    if isinstance(scenario, _core.ScenarioConfig):
+        if overrides:
+            raise ValueError("overrides apply to a scenario name, path or Scenario, not to a ScenarioConfig")
+        return scenario, None, "config", None
+    from .scenario import Scenario, load_scenario
+    if not isinstance(scenario, Scenario):
+        scenario = load_scenario(scenario, overrides=overrides)
+    elif overrides:
+        scenario = scenario.with_overrides(overrides)
+    return scenario.config, scenario.uncertainty, scenario.name, _ScenarioSource(scenario.data, scenario.source)
+
+
+class MonteCarloPlan:
+    """A resolved sweep: the base config, the uncertainty, n and seed; ``samples(start, stop)``
+    gives rows start..stop-1 of the parameter matrix (chunk-invariant)."""
+
+    def __init__(self, scenario, uncertainty=None, n: int = 1000, seed: int = 0, overrides=None):
+        self.config, table, self.label, self.source = _resolve(scenario, overrides)
+        self.uncertainty: Uncertainty = parse_uncertainty(table if uncertainty is None else uncertainty)
+        if isinstance(n, bool) or int(n) != n or n < 0:
+            raise ValueError(f"n must be a non-negative integer (got {n!r})")
+        self.n, self.seed = int(n), seed
+        self.names = self.uncertainty.names
+        self.nominal = self.uncertainty.nominal(self.config)
+        self._lhs_cache = None
+        self.uncertainty.sample(self.config, 0, seed)  # validates the seed now
+
+    def samples(self, start: int = 0, stop: int | None = None) -> np.ndarray:
+        stop = self.n if stop is None else stop
+        if self.uncertainty.sampling == "lhs":  # generated for the whole set once, then sliced
+            if self._lhs_cache is None:
+                self._lhs_cache = self.uncertainty.sample(self.config, self.n, self.seed)
+            return np.ascontiguousarray(self._lhs_cache[start:stop])
+        return self.uncertainty.sample(self.config, self.n, self.seed, start, stop)
+
+    def attrs(self) -> dict:
+        return {"scenario": self.label, "n": self.n, "seed": int(self.seed), "sampling": self.uncertainty.sampling,
+                "uncertainty": self.uncertainty.to_dict(), "nominal": dict(self.nominal)}
+
+
+def chunk_bounds(n: int, chunk_size: int) -> list:
+    """[(start, stop), ...] of the chunks of n runs."""
+    chunk_size = max(1, int(chunk_size))
+    return [(s, min(n, s + chunk_size)) for s in range(0, n, chunk_size)]
+
+
+def frame_of(names, values, result, start: int = 0):
+    """The DataFrame rows of one batch: run, sampled parameters, metrics, final state, status,
+    message."""
+    pd = _require_pandas()
+    n = values.shape[0]
+    cols = {"run": np.arange(start, start + n, dtype=np.int64)}
+    for j, name in enumerate(names):
+        cols[name] = values[:, j]
+    for j, name in enumerate(result["metric_names"]):
+        if name != "status":  # the int status below also covers runs that failed
+            cols[name] = result["metrics"][:, j]
+    for j, s in enumerate(STATE_NAMES):
+        cols[f"final_{s}"] = result["final_state"][:, j]
+    cols["status"] = np.asarray(result["status"], dtype=np.int64)
+    cols["message"] = list(result["messages"])
+    return pd.DataFrame(cols)
+
+
+def _run_chunk_task(source, names, values, num_threads, grid, columns):
+    """One Dask task: one C++ batch call over a chunk (module level, so it pickles)."""
+    cfg = source.config()
+    return run_batch(cfg, names, values, num_threads=num_threads, grid=grid, trajectory_columns=columns)
+
+
+def _progress(total, enabled, desc):
+    if not enabled:
+        return None
+    try:
+        from tqdm.auto import tqdm
+    except ImportError:  # the bar is cosmetic: run without it
+        return None
+    return tqdm(total=total, desc=desc, unit="run")
+
+
+def _seconds_per_run(config) -> float:
+    t0 = time.perf_counter()
+    run_batch(config, [], np.empty((1, 0)), num_threads=1)
+    return max(time.perf_counter() - t0, 1e-4)
+
+
+def auto_chunk_size(config, n: int, workers: int, target_seconds: float = _TARGET_TASK_SECONDS) -> int:
+    """Runs per Dask task: about target_seconds of work (a timed nominal run), but at least two
+    tasks per worker thread when n is small."""
+    per_run = _seconds_per_run(config)
+    by_time = max(1, math.ceil(target_seconds / per_run))
+    by_balance = max(1, math.ceil(n / max(1, 2 * workers)))
+    return int(min(by_time, by_balance))
+
+
+def montecarlo(scenario, uncertainty=None, n: int = 1000, seed: int = 0, num_threads=None, client=None,
+               chunk_size=None, progress: bool = True, grid=None, trajectory_columns=None, overrides=None):
+    """Monte Carlo over the scenario's uncertain parameters.
+
+    scenario: a shipped name, a .toml path, a Scenario or a ``_core.ScenarioConfig`` (no
+    spread of its own). uncertainty: None (the scenario's ``[uncertainty]`` table), a dict in that
+    format, or an Uncertainty. num_threads: C++ threads per batch call (None: all cores locally,
+    1 per Dask task). client: a dask.distributed Client: chunks of ``chunk_size`` runs (default:
+    ~5 s of work per task) run as one C++ batch call per task; the result is identical to the
+    local one. grid: output times [s] for trajectories; then ``(DataFrame, Trajectories)`` is
+    returned instead of the DataFrame.
+
+    Columns: run, the sampled parameters (by their names), the metrics (radians, seconds; see
+    hsuv._core.Metrics), final_<state>, status (IntegrationStatus as int, -1 = the run failed)
+    and message. ``df.attrs`` holds seed, n, sampling, the uncertainty and the nominal values.
+    """
+    plan = MonteCarloPlan(scenario, uncertainty, n, seed, overrides)
+    if client is not None and plan.source is None:
+        raise ValueError("a raw _core.ScenarioConfig cannot be sent to Dask workers (it does not pickle): "
+                         "pass a scenario name, a .toml path or a hsuv.Scenario")
+    want_traj = grid is not None
+    cols = list(DEFAULT_TRAJECTORY_COLUMNS if trajectory_columns is None else trajectory_columns)
+    g = None if grid is None else np.asarray(grid, dtype=float).ravel()
+    if client is None:
+        threads = _core.batch_thread_count(0 if num_threads is None else int(num_threads), max(plan.n, 1))
+        size = int(chunk_size) if chunk_size else max(64, 16 * threads)
+    else:
+        threads = 1 if num_threads is None else int(num_threads)
+        workers = sum(client.nthreads().values()) or 1
+        size = int(chunk_size) if chunk_size else auto_chunk_size(plan.config, plan.n, workers)
+    bounds = chunk_bounds(plan.n, size)
+    results = [None] * len(bounds)
+    bar = _progress(plan.n, progress, f"montecarlo {plan.label}")
+    try:
+        if client is None:
+            for k, (a, b) in enumerate(bounds):
+                results[k] = run_batch(plan.config, plan.names, plan.samples(a, b), threads,
+                                       g if want_traj else None, cols if want_traj else None)
+                if bar is not None:
+                    bar.update(b - a)
+        else:
+            results = _run_on_dask(client, plan, bounds, threads, g, cols if want_traj else None, bar)
+    finally:
+        if bar is not None:
+            bar.close()
+    return _assemble(plan, bounds, results, want_traj)
+
+
+def _run_on_dask(client, plan, bounds, threads, grid, cols, bar):
+    try:
+        from dask.distributed import as_completed
+    except ImportError:  # pragma: no cover - depends on the environment
+        raise ImportError("client= needs dask.distributed: pip install 'hsuv[dask]'") from None
+    source = client.scatter(plan.source, broadcast=True)
+    g = None if grid is None else grid.tolist()
+    futures = {}
+    for k, (a, b) in enumerate(bounds):
+        f = client.submit(_run_chunk_task, source, plan.names, plan.samples(a, b), threads, g, cols, pure=False)
+        futures[f] = (k, b - a)
+    results = [None] * len(bounds)
+    for f in as_completed(list(futures)):
+        k, count = futures[f]
+        results[k] = f.result()
+        if bar is not None:
+            bar.update(count)
+    return results
+
+
+def _assemble(plan, bounds, results, want_traj):
+    pd = _require_pandas()
+    if results:
+        frames = [frame_of(plan.names, plan.samples(a, b), r, a) for (a, b), r in zip(bounds, results)]
+        df = pd.concat(frames, ignore_index=True)
+    else:
+        empty = run_batch(plan.config, plan.names, np.empty((0, len(plan.names))), 1)
+        df = frame_of(plan.names, np.empty((0, len(plan.names))), empty, 0)
+    df.attrs.update(plan.attrs())
+    if not want_traj:
+        return df
+    if results:
+        data = np.concatenate([r["trajectories"] for r in results], axis=0)
+        traj = Trajectories(np.asarray(results[0]["grid"]), tuple(results[0]["trajectory_columns"]), data)
+    else:
+        traj = Trajectories(np.empty(0), (), np.empty((0, 0, 0)))
+    return df, traj
+
+
+def reproduce_run(scenario, run: int, uncertainty=None, n: int = 1000, seed: int = 0, overrides=None):
+    """The config of run ``run`` of a sweep, alone (its parameters applied): for re-running and
+    plotting one row of the table (``hsuv.scenario.run_config(cfg)``)."""
+    plan = MonteCarloPlan(scenario, uncertainty, n, seed, overrides)
+    if not 0 <= run < plan.n:
+        raise ValueError(f"run must be in [0, {plan.n}) (got {run})")
+    cfg = _core.copy_config(plan.config)  # never change the caller's config
+    for name, value in zip(plan.names, plan.samples(run, run + 1)[0]):
+        cfg.set_parameter(name, float(value))
+    return cfg

@@ -1,0 +1,244 @@
+"""Plots of Monte Carlo sweeps (matplotlib, imported lazily): percentile envelopes of
+theta - theta_c over time, histograms and CDFs of the metrics, success rate against an error
+bound, and a two-parameter sensitivity map. Angles are shown in degrees (the data stay radians).
+
+Each function takes arrays or the DataFrame of ``hsuv.montecarlo`` / ``SweepResult.table`` and
+returns the matplotlib Figure; ``plot_sweep(result, dir)`` writes them all.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["plot_envelope", "plot_histograms", "plot_cdfs", "plot_success_rate", "plot_sensitivity",
+           "plot_sweep", "save", "envelope_percentiles"]
+
+DEG = 180.0 / np.pi
+DEFAULT_METRICS = ("rms_e1", "max_e1", "max_e1_after", "exit_speed", "control_effort", "max_delta")
+_ANGLE_METRICS = {"rms_e1", "max_e1", "rms_e1_before", "max_e1_before", "rms_e1_during", "max_e1_during",
+                  "rms_e1_after", "max_e1_after", "max_delta", "chattering"}
+_UNITS = {"exit_speed": "m/s", "exit_time": "s", "settling_time": "s", "time_saturated": "s", "t_final": "s",
+          "control_effort": "rad^2 s"}
+
+
+def _plt():
+    try:
+        import matplotlib.pyplot as plt  # headless: matplotlib falls back to Agg by itself
+    except ImportError:  # pragma: no cover - depends on the environment
+        raise ImportError("sweep plots need matplotlib: pip install 'hsuv[plot]'") from None
+    return plt
+
+
+def _display(name: str, values: np.ndarray):
+    """Values and axis label of a metric in display units (degrees for angles)."""
+    v = np.asarray(values, dtype=float)
+    if name in _ANGLE_METRICS:
+        return v * DEG, f"{name} [deg]"
+    unit = _UNITS.get(name)
+    return v, f"{name} [{unit}]" if unit else name
+
+
+def envelope_percentiles(series: np.ndarray, percentiles=(5, 25, 50, 75, 95)) -> np.ndarray:
+    """(len(percentiles), n_grid) percentiles over runs of a (n_runs, n_grid) array, NaN-aware
+    (a run that stopped early contributes until it stopped)."""
+    s = np.asarray(series, dtype=float)
+    if s.size == 0:
+        return np.full((len(percentiles), s.shape[-1] if s.ndim == 2 else 0), np.nan)
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns
+        return np.nanpercentile(s, percentiles, axis=0)
+
+
+def plot_envelope(grid, series, percentiles=(5, 25, 50, 75, 95), nominal=None, ax=None, title=None,
+                  ylabel="theta - theta_c [deg]", degrees=True):
+    """Percentile bands of series (n_runs, n_grid) over time: outer band p_first..p_last, inner
+    band p_second..p_second_last, median line; ``nominal`` (n_grid,) overlaid if given."""
+    plt = _plt()
+    g = np.asarray(grid, dtype=float)
+    k = DEG if degrees else 1.0
+    p = sorted(percentiles)
+    q = envelope_percentiles(series, p) * k
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(8, 4.5))
+    else:
+        fig = ax.figure
+    half = len(p) // 2
+    for i in range(half):
+        ax.fill_between(g, q[i], q[-1 - i], alpha=0.2 + 0.2 * i, color="C0", lw=0,
+                        label=f"p{p[i]:g}-p{p[-1 - i]:g}")
+    if len(p) % 2:
+        ax.plot(g, q[half], color="C0", lw=1.5, label=f"p{p[half]:g}")
+    if nominal is not None:
+        ax.plot(g, np.asarray(nominal) * k, color="k", lw=1, ls="--", label="nominal")
+    ax.axhline(0.0, color="0.5", lw=0.5)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(ylabel)
+    n = np.asarray(series).shape[0] if np.asarray(series).ndim == 2 else 0
+    ax.set_title(title or f"envelope over {n} runs")
+    ax.legend(loc="best", fontsize="small")
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def _grid_axes(plt, count):
+    cols = min(3, max(1, count))
+    rows = int(np.ceil(count / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
+    for ax in axes.ravel()[count:]:
+        ax.set_visible(False)
+    return fig, axes.ravel()
+
+
+def plot_histograms(df, metrics=DEFAULT_METRICS, bins=40, only_ok=True):
+    """Histograms of metrics (runs that reached t_end only, unless only_ok=False)."""
+    plt = _plt()
+    d = df[df["status"] == 0] if only_ok else df
+    metrics = [m for m in metrics if m in d.columns]
+    fig, axes = _grid_axes(plt, len(metrics))
+    for ax, m in zip(axes, metrics):
+        v, label = _display(m, d[m].to_numpy())
+        v = v[np.isfinite(v)]
+        ax.hist(v, bins=bins, color="C0", alpha=0.8)
+        ax.set_xlabel(label)
+        ax.set_ylabel("runs")
+        ax.grid(True, alpha=0.3)
+    fig.suptitle(f"metrics over {len(d)} runs")
+    fig.tight_layout()
+    return fig
+
+
+def plot_cdfs(df, metrics=DEFAULT_METRICS, only_ok=True):
+    """Empirical CDFs of metrics."""
+    plt = _plt()
+    d = df[df["status"] == 0] if only_ok else df
+    metrics = [m for m in metrics if m in d.columns]
+    fig, axes = _grid_axes(plt, len(metrics))
+    for ax, m in zip(axes, metrics):
+        v, label = _display(m, d[m].to_numpy())
+        v = np.sort(v[np.isfinite(v)])
+        ax.step(v, np.arange(1, v.size + 1) / max(v.size, 1), where="post")
+        ax.set_xlabel(label)
+        ax.set_ylabel("fraction of runs")
+        ax.set_ylim(0, 1.02)
+        ax.grid(True, alpha=0.3)
+    fig.suptitle(f"empirical CDFs over {len(d)} runs")
+    fig.tight_layout()
+    return fig
+
+
+def success_rate(df, metric="max_e1", bounds=None):
+    """(bounds, rate): the fraction of all runs that reached t_end with metric <= bound."""
+    v = df[metric].to_numpy(dtype=float)
+    ok = (df["status"].to_numpy() == 0) & np.isfinite(v)
+    if bounds is None:
+        hi = np.nanmax(v[ok]) * 1.2 if ok.any() else 1.0
+        bounds = np.linspace(0.0, hi if hi > 0 else 1.0, 200)
+    bounds = np.asarray(bounds, dtype=float)
+    n = max(len(v), 1)
+    vs = np.sort(v[ok])
+    rate = np.searchsorted(vs, bounds, side="right") / n
+    return bounds, rate
+
+
+def plot_success_rate(df, metrics=("max_e1", "max_e1_after", "rms_e1"), bounds=None, ax=None):
+    """Success rate (reached t_end and metric <= bound) against the bound, one line per metric."""
+    plt = _plt()
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(7, 4.5))
+    else:
+        fig = ax.figure
+    for m in metrics:
+        if m not in df.columns:
+            continue
+        b, r = success_rate(df, m, bounds)
+        bd, label = _display(m, b)
+        ax.plot(bd, r, label=label)
+    ax.set_xlabel("error bound [deg]" if all(m in _ANGLE_METRICS for m in metrics) else "bound")
+    ax.set_ylabel("success rate")
+    ax.set_ylim(0, 1.02)
+    ax.set_title(f"success rate over {len(df)} runs")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="lower right", fontsize="small")
+    fig.tight_layout()
+    return fig
+
+
+def plot_sensitivity(df, x="plant.Cy_alpha", y="plant.mz_alpha", metric="rms_e1", nominal=None, bins=10,
+                     ax=None):
+    """Mean of a metric over a grid of bins of two sampled parameters, axes in % perturbation
+    from the nominal value (``nominal``: dict, default ``df.attrs["nominal"]``)."""
+    plt = _plt()
+    for c in (x, y, metric):
+        if c not in df.columns:
+            raise ValueError(f"the table has no column {c!r}; sampled parameters are "
+                             f"{', '.join(df.attrs.get('nominal', {}))}")
+    nominal = dict(df.attrs.get("nominal", {}) if nominal is None else nominal)
+
+    def rel(name):
+        v = df[name].to_numpy(dtype=float)
+        n0 = nominal.get(name)
+        if n0:
+            return (v / n0 - 1.0) * 100.0, f"{name} perturbation [%]"
+        return v, name
+
+    xv, xl = rel(x)
+    yv, yl = rel(y)
+    mv, ml = _display(metric, df[metric].to_numpy())
+    ok = np.isfinite(xv) & np.isfinite(yv) & np.isfinite(mv) & (df["status"].to_numpy() == 0)
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(6.5, 5))
+    else:
+        fig = ax.figure
+    if ok.sum() == 0:
+        ax.set_title("no successful runs")
+        return fig
+    xe = np.linspace(xv[ok].min(), xv[ok].max(), bins + 1) if np.ptp(xv[ok]) > 0 else np.array([xv[ok][0] - 0.5, xv[ok][0] + 0.5])
+    ye = np.linspace(yv[ok].min(), yv[ok].max(), bins + 1) if np.ptp(yv[ok]) > 0 else np.array([yv[ok][0] - 0.5, yv[ok][0] + 0.5])
+    s, _, _ = np.histogram2d(xv[ok], yv[ok], bins=[xe, ye], weights=mv[ok])
+    c, _, _ = np.histogram2d(xv[ok], yv[ok], bins=[xe, ye])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = s / c
+    im = ax.pcolormesh(xe, ye, mean.T, shading="flat", cmap="viridis")
+    fig.colorbar(im, ax=ax, label=f"mean {ml}")
+    ax.set_xlabel(xl)
+    ax.set_ylabel(yl)
+    ax.set_title(f"sensitivity of {metric} ({int(ok.sum())} runs)")
+    fig.tight_layout()
+    return fig
+
+
+def save(fig, path) -> None:
+    """Writes a figure (format from the extension) and closes it."""
+    plt = _plt()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_sweep(result, out_dir, sensitivity=("plant.Cy_alpha", "plant.mz_alpha"), metric="rms_e1") -> list:
+    """Writes envelope.png (theta - theta_c), envelope_e1.png, histograms.png, cdfs.png, success_rate.png and (if both parameters
+    were sampled) sensitivity.png of a SweepResult into out_dir; returns the paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t = result.table
+    paths = []
+    fig = plot_envelope(result.grid, result.trajectories["theta_error"],
+                        title=f"{result.manifest.get('scenario', '')}: theta - theta_c, {len(t)} runs")
+    save(fig, out / "envelope.png")
+    paths.append(out / "envelope.png")
+    fig = plot_envelope(result.grid, result.trajectories["e1"], ylabel="e1 = theta - z1r [deg]",
+                        title=f"{result.manifest.get('scenario', '')}: tracking error e1, {len(t)} runs")
+    save(fig, out / "envelope_e1.png")
+    paths.append(out / "envelope_e1.png")
+    for name, fn in (("histograms.png", plot_histograms), ("cdfs.png", plot_cdfs),
+                     ("success_rate.png", plot_success_rate)):
+        save(fn(t), out / name)
+        paths.append(out / name)
+    x, y = sensitivity
+    if x in t.columns and y in t.columns:
+        save(plot_sensitivity(t, x, y, metric), out / "sensitivity.png")
+        paths.append(out / "sensitivity.png")
+    return paths

@@ -1,0 +1,280 @@
+"""Uncertainty specifications for Monte Carlo sweeps: a distribution for any named parameter of
+the vehicle, the environment, the controller or the perturbation (``_core.parameter_names()``).
+
+The format is the scenario TOML's ``[uncertainty]`` table (a scenario ships its own spread)::
+
+    [uncertainty]
+    sampling = "random"              # or "lhs" (Latin hypercube over the whole set)
+    [uncertainty.parameters]
+    "plant.Cy_alpha" = { dist = "uniform", rel = 0.2 }          # nominal * (1 +/- 0.2)
+    "plant.mz_alpha" = { dist = "uniform", low = 0.3, high = 0.5 }
+    "plant.Jz"       = { dist = "normal", rel_sigma = 0.05 }    # or sigma = (absolute); mean = nominal
+    "controller.k"   = { dist = "choice", values = [4.0, 8.0, 12.0] }
+
+Relative spreads are relative to the scenario's nominal value (``cfg.get_parameter(name)``;
+a parameter whose nominal is 0 has no relative spread: give ``low``/``high`` or ``sigma``).
+``plant.<field>`` perturbs the true plant only (the controller keeps its nominal model);
+``vehicle.<field>`` both.
+
+Random streams are keyed by (seed, run index): run i draws from
+``Generator(Philox(key=seed, counter=[0, 0, 0, i]))`` (counter-based, so the samples of run i
+do not depend on how the runs are chunked or on which machine draws them). LHS is generated for
+the whole set from (seed, n) and sliced, so chunking does not change it either.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from statistics import NormalDist
+from typing import Mapping
+
+import numpy as np
+
+from . import _core
+
+__all__ = ["Uniform", "Normal", "Choice", "Uncertainty", "parse_uncertainty", "SAMPLING"]
+
+SAMPLING = ("random", "lhs")
+_MAX_SEED = 2**128 - 1
+_LHS_COUNTER = [0, 0, 1, 0]  # Philox counter block of the LHS stream (the run streams use [*, 0, 0, i])
+
+
+def _finite(name, key, value) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"uncertainty of {name!r}: {key} must be a number (got {value!r})") from None
+    if not math.isfinite(v):
+        raise ValueError(f"uncertainty of {name!r}: {key} must be finite (got {value!r})")
+    return v
+
+
+def _non_negative(name, key, value) -> float:
+    v = _finite(name, key, value)
+    if v < 0.0:
+        raise ValueError(f"uncertainty of {name!r}: {key} must be >= 0 (got {v!r}); a spread cannot be negative")
+    return v
+
+
+@dataclass(frozen=True)
+class Uniform:
+    """Uniform on [nominal (1 - rel), nominal (1 + rel)] (``rel``) or on [low, high]."""
+    rel: float | None = None
+    low: float | None = None
+    high: float | None = None
+
+    def bounds(self, nominal: float) -> tuple:
+        if self.rel is not None:
+            half = self.rel * abs(nominal)
+            return nominal - half, nominal + half
+        return self.low, self.high
+
+    def transform(self, nominal: float, u: np.ndarray, z: np.ndarray) -> np.ndarray:
+        lo, hi = self.bounds(nominal)
+        if lo == hi:  # zero spread: exactly the nominal value
+            return np.full(u.shape, lo)
+        return lo + (hi - lo) * u
+
+    def to_dict(self) -> dict:
+        return {"dist": "uniform", "rel": self.rel} if self.rel is not None else \
+            {"dist": "uniform", "low": self.low, "high": self.high}
+
+
+@dataclass(frozen=True)
+class Normal:
+    """Normal around ``mean`` (default: the nominal value) with ``rel_sigma`` |nominal| or ``sigma``."""
+    rel_sigma: float | None = None
+    sigma: float | None = None
+    mean: float | None = None
+
+    def scale(self, nominal: float) -> float:
+        return self.rel_sigma * abs(nominal) if self.rel_sigma is not None else self.sigma
+
+    def transform(self, nominal: float, u: np.ndarray, z: np.ndarray) -> np.ndarray:
+        mu = nominal if self.mean is None else self.mean
+        s = self.scale(nominal)
+        if s == 0.0:
+            return np.full(z.shape, mu)
+        return mu + s * z
+
+    def to_dict(self) -> dict:
+        d = {"dist": "normal"}
+        d.update({"rel_sigma": self.rel_sigma} if self.rel_sigma is not None else {"sigma": self.sigma})
+        if self.mean is not None:
+            d["mean"] = self.mean
+        return d
+
+
+@dataclass(frozen=True)
+class Choice:
+    """One of ``values`` with equal probability."""
+    values: tuple = ()
+
+    def transform(self, nominal: float, u: np.ndarray, z: np.ndarray) -> np.ndarray:
+        vals = np.asarray(self.values, dtype=float)
+        idx = np.minimum((u * len(vals)).astype(np.int64), len(vals) - 1)
+        return vals[idx]
+
+    def to_dict(self) -> dict:
+        return {"dist": "choice", "values": list(self.values)}
+
+
+_DISTS = ("uniform", "normal", "choice")
+
+
+def _parse_dist(name: str, spec) -> object:
+    if isinstance(spec, (Uniform, Normal, Choice)):
+        spec = spec.to_dict()
+    if not isinstance(spec, Mapping):
+        raise ValueError(f"uncertainty of {name!r} must be a table such as {{dist = \"uniform\", rel = 0.2}} "
+                         f"(got {spec!r})")
+    spec = dict(spec)
+    dist = spec.pop("dist", None)
+    if dist not in _DISTS:
+        raise ValueError(f"uncertainty of {name!r}: dist must be one of uniform, normal, choice (got {dist!r})")
+    keys = set(spec)
+    if dist == "uniform":
+        extra = keys - {"rel", "low", "high"}
+        if extra:
+            raise ValueError(f"uncertainty of {name!r}: unknown keys {sorted(extra)} for dist 'uniform' "
+                             "(rel, or low and high)")
+        if keys == {"rel"}:
+            return Uniform(rel=_non_negative(name, "rel", spec["rel"]))
+        if keys == {"low", "high"}:
+            lo, hi = _finite(name, "low", spec["low"]), _finite(name, "high", spec["high"])
+            if hi < lo:
+                raise ValueError(f"uncertainty of {name!r}: high ({hi!r}) must be >= low ({lo!r})")
+            return Uniform(low=lo, high=hi)
+        raise ValueError(f"uncertainty of {name!r}: dist 'uniform' takes rel, or low and high (got {sorted(keys)})")
+    if dist == "normal":
+        extra = keys - {"rel_sigma", "sigma", "mean"}
+        if extra:
+            raise ValueError(f"uncertainty of {name!r}: unknown keys {sorted(extra)} for dist 'normal' "
+                             "(rel_sigma or sigma, optional mean)")
+        mean = _finite(name, "mean", spec["mean"]) if "mean" in spec else None
+        if ("rel_sigma" in keys) == ("sigma" in keys):
+            raise ValueError(f"uncertainty of {name!r}: dist 'normal' takes exactly one of rel_sigma, sigma")
+        if "rel_sigma" in keys:
+            return Normal(rel_sigma=_non_negative(name, "rel_sigma", spec["rel_sigma"]), mean=mean)
+        return Normal(sigma=_non_negative(name, "sigma", spec["sigma"]), mean=mean)
+    # choice
+    if keys != {"values"}:
+        raise ValueError(f"uncertainty of {name!r}: dist 'choice' takes values = [...] only (got {sorted(keys)})")
+    values = spec["values"]
+    if isinstance(values, (str, bytes)) or not hasattr(values, "__len__") or len(values) == 0:
+        raise ValueError(f"uncertainty of {name!r}: values must be a non-empty list")
+    return Choice(values=tuple(_finite(name, "values[]", v) for v in values))
+
+
+@dataclass(frozen=True)
+class Uncertainty:
+    """Distributions of named parameters and a sampling method ("random" or "lhs")."""
+    parameters: dict = field(default_factory=dict)
+    sampling: str = "random"
+
+    def __post_init__(self):
+        if self.sampling not in SAMPLING:
+            raise ValueError(f"uncertainty sampling must be one of {', '.join(SAMPLING)} (got {self.sampling!r})")
+        known = set(_core.parameter_names())
+        parsed = {}
+        for name, spec in dict(self.parameters).items():
+            if name not in known:
+                groups = sorted({n.split(".")[0] for n in known})
+                close = [n for n in _core.parameter_names() if n.split(".")[-1] == str(name).split(".")[-1]]
+                hint = f" (did you mean {', '.join(close)}?)" if close else ""
+                raise ValueError(f"uncertainty: unknown parameter name {name!r}{hint}; names are "
+                                 f"{', '.join(groups)}.<field> as listed by hsuv._core.parameter_names()")
+            parsed[name] = _parse_dist(name, spec)
+        object.__setattr__(self, "parameters", parsed)
+
+    @property
+    def names(self) -> list:
+        return list(self.parameters)
+
+    @classmethod
+    def from_dict(cls, table: Mapping | None) -> "Uncertainty":
+        """From the scenario's ``[uncertainty]`` table ({"sampling": ..., "parameters": {...}}),
+        or a plain mapping {name: spec}."""
+        if table is None:
+            return cls()
+        if not isinstance(table, Mapping):
+            raise ValueError(f"an uncertainty specification is a table (got {type(table).__name__})")
+        table = dict(table)
+        if "parameters" in table or "sampling" in table:
+            extra = set(table) - {"parameters", "sampling"}
+            if extra:
+                raise ValueError(f"[uncertainty] has unknown keys {sorted(extra)} (sampling, parameters)")
+            params = table.get("parameters", {}) or {}
+            if not isinstance(params, Mapping):
+                raise ValueError("[uncertainty.parameters] must be a table of name = {dist = ...}")
+            return cls(parameters=dict(params), sampling=table.get("sampling", "random"))
+        return cls(parameters=table)
+
+    def to_dict(self) -> dict:
+        return {"sampling": self.sampling, "parameters": {n: d.to_dict() for n, d in self.parameters.items()}}
+
+    def nominal(self, config) -> dict:
+        return {n: float(config.get_parameter(n)) for n in self.parameters}
+
+    def sample(self, config, n: int, seed: int = 0, start: int = 0, stop: int | None = None) -> np.ndarray:
+        """Samples of runs start..stop-1 of a set of n runs: a C-contiguous float64 array
+        (stop - start, len(names)). Row i depends only on (seed, start + i) for "random", and on
+        (seed, n, start + i) for "lhs", never on the chunking."""
+        n = int(n)
+        if n < 0:
+            raise ValueError(f"n must be >= 0 (got {n})")
+        stop = n if stop is None else int(stop)
+        if not 0 <= start <= stop <= n:
+            raise ValueError(f"runs {start}..{stop} are not within 0..{n}")
+        seed = _check_seed(seed)
+        names = self.names
+        m = stop - start
+        out = np.empty((m, len(names)), dtype=np.float64)
+        if not names:
+            return out
+        u, z = (self._uniforms_random(seed, start, stop, len(names)) if self.sampling == "random"
+                else self._uniforms_lhs(seed, n, start, stop, len(names)))
+        nominal = self.nominal(config)
+        for j, name in enumerate(names):
+            out[:, j] = self.parameters[name].transform(nominal[name], u[:, j], z[:, j])
+        return out
+
+    @staticmethod
+    def _uniforms_random(seed, start, stop, p):
+        u = np.empty((stop - start, p))
+        z = np.empty((stop - start, p))
+        for k, i in enumerate(range(start, stop)):
+            g = np.random.Generator(np.random.Philox(key=seed, counter=[0, 0, 0, i]))
+            u[k] = g.random(p)
+            z[k] = g.standard_normal(p)
+        return u, z
+
+    @staticmethod
+    def _uniforms_lhs(seed, n, start, stop, p):
+        # One stratum per run and parameter: u = (perm + jitter) / n, over the whole set of n.
+        g = np.random.Generator(np.random.Philox(key=seed, counter=_LHS_COUNTER))
+        u = np.empty((n, p))
+        for j in range(p):
+            u[:, j] = (g.permutation(n) + g.random(n)) / n
+        u = u[start:stop]
+        inv = np.vectorize(NormalDist().inv_cdf, otypes=[float])
+        z = inv(np.clip(u, 1e-300, 1.0 - 1e-16)) if u.size else u.copy()
+        return u, z
+
+
+def _check_seed(seed) -> int:
+    try:
+        s = int(seed)
+    except (TypeError, ValueError):
+        raise ValueError(f"seed must be an integer (got {seed!r})") from None
+    if s != seed or not 0 <= s <= _MAX_SEED:
+        raise ValueError(f"seed must be an integer in [0, 2**128) (got {seed!r})")
+    return s
+
+
+def parse_uncertainty(spec) -> Uncertainty:
+    """An Uncertainty from None (no spread), an Uncertainty, or a dict (the [uncertainty] TOML
+    table, or {name: spec}). ValueError for unknown names, negative spreads, bad tables."""
+    if isinstance(spec, Uncertainty):
+        return spec
+    return Uncertainty.from_dict(spec)

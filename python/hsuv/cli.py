@@ -41,7 +41,7 @@ class _Parser(argparse.ArgumentParser):
 
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="hsuv", description="Water-exit (catastrophic course) simulator: scenarios, runs, plots.")
-    sub = p.add_subparsers(dest="command", metavar="{list,dump-config,run}", parser_class=_Parser)
+    sub = p.add_subparsers(dest="command", metavar="{list,dump-config,run,sweep}", parser_class=_Parser)
     sub.required = True
     sub.add_parser("list", help="list the shipped scenarios")
     d = sub.add_parser("dump-config", help="print a scenario as TOML (every setting explicit)")
@@ -61,6 +61,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="run several controllers on the scenario (adaptive_backstepping, smc, feedback_linearization)")
     r.add_argument("--controllers", default="adaptive_backstepping,smc,feedback_linearization",
                    help="comma-separated controller types for --compare")
+    from . import sweep  # hsuv sweep: python/hsuv/sweep.py (Monte Carlo issue)
+
+    sweep.add_cli(sub)
     return p
 
 
@@ -166,7 +169,7 @@ def main(argv=None) -> int:
     parser = _parser()
     try:
         args = parser.parse_args(argv)
-        return {"list": _cmd_list, "dump-config": _cmd_dump, "run": _cmd_run}[args.command](args)
+        return {"list": _cmd_list, "dump-config": _cmd_dump, "run": _cmd_run, "sweep": lambda a: a.func(a)}[args.command](args)
     except UsageError as exc:
         print(f"hsuv: error: {exc}", file=sys.stderr)
         return 2

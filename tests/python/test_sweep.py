@@ -135,3 +135,12 @@ def test_add_cli_wires_into_a_parser():
     sweep.add_cli(sub)
     args = p.parse_args(["sweep", "paper-fig3", "--n", "5", "--seed", "2"])
     assert args.func is sweep.main and args.n == 5 and args.seed == 2 and args.scenario == "paper-fig3"
+
+
+def test_hsuv_cli_sweep_subcommand(tmp_path):
+    from hsuv import cli
+    out = tmp_path / "c"
+    assert cli.main(["sweep", "paper-fig3", "--n", "3", "--set", "simulation.t_end=6.0", "--out", str(out),
+                     "--no-progress"]) == 0
+    assert len(sweep.load_sweep(out).table) == 3
+    assert cli.main(["sweep", "paper-fig3", "--n", "-2", "--out", str(tmp_path / "d"), "--no-progress"]) == 2

@@ -11,21 +11,6 @@ void ModelOptions::validate() const {
   if (kappa < 0.0 || kappa > 1.0) detail::throw_invalid("ModelOptions.kappa", "in [0, 1]", kappa);
 }
 
-Kinematics Kinematics::of_body(const double* xb) {
-  Kinematics k;
-  k.vx = xb[0];
-  k.vy = xb[1];
-  k.omega = xb[2];
-  k.theta = xb[3];
-  k.x0 = xb[4];
-  k.y0 = xb[5];
-  k.v = std::hypot(k.vx, k.vy);
-  k.alpha = -std::atan2(k.vy, k.vx);
-  k.sin_theta = std::sin(k.theta);
-  k.cos_theta = std::cos(k.theta);
-  return k;
-}
-
 Model::Model(VehicleParams vehicle, Environment environment, ModelOptions options)
     : vehicle_(std::move(vehicle)), environment_(environment), options_(options) {
   vehicle_.validate();
@@ -55,40 +40,6 @@ Immersion Model::immersion(double x0, double theta) const {
 Phase Model::regime_of(double x0, double theta) const {
   if (options_.exit_model == ExitModel::Switch) return x0 > environment_.x_s ? Phase::Air : Phase::Submerged;
   return phase_of(immersion(x0, theta).sigma);
-}
-
-Immersion Model::immersion(const Kinematics& k, Phase regime) const {
-  if (regime == Phase::Submerged) return Immersion{1.0, 0.0};
-  if (regime == Phase::Air || options_.exit_model == ExitModel::Switch) return Immersion{0.0, 0.0};
-  const double c = k.cos_theta;
-  if (std::abs(c) <= 1e-9) return immersion(k.x0, k.theta);
-  Immersion im;
-  im.sigma = 0.5 + (environment_.x_s - k.x0) / (vehicle_.L * std::abs(c));
-  im.s_b = (c > 0.0 ? 1.0 : -1.0) * (im.sigma - 1.0) * vehicle_.L / 2.0;
-  return im;
-}
-
-Medium Model::medium(const Immersion& im) const {
-  Medium med;
-  med.sigma = im.sigma;
-  med.s_b = im.s_b;
-  const double rw = environment_.rho_water, ra = environment_.rho_air;
-  med.rho = options_.density == DensityMode::Paper ? rw : ra + im.sigma * (rw - ra);
-  med.lambda11 = im.sigma * vehicle_.lambda11;
-  med.lambda22 = im.sigma * vehicle_.lambda22;
-  med.lambda26 = im.sigma * vehicle_.lambda26;
-  med.lambda66 = im.sigma * vehicle_.lambda66;
-  med.B = im.sigma * B_w_;
-  return med;
-}
-
-double Model::sigma_rate(const Kinematics& k, Phase regime) const {
-  if (options_.exit_model == ExitModel::Switch || regime != Phase::Crossing) return 0.0;
-  const double c = k.cos_theta;
-  if (std::abs(c) <= 1e-9) return 0.0;
-  const double x0_dot = k.vx * c - k.vy * k.sin_theta;
-  const double depth = environment_.x_s - k.x0;
-  return (-x0_dot + depth * (k.sin_theta / c) * k.omega) / (vehicle_.L * std::abs(c));
 }
 
 std::array<double, 3> Model::surface_heights(const double* xb) const {
@@ -138,68 +89,21 @@ void Model::apply_switch_jump(double* xb, bool to_air) const {
 BodyAcceleration Model::body_acceleration(double t, const Kinematics& k, const Medium& med,
                                           double sigma_dot) const {
   const VehicleParams& p = vehicle_;
-  const double chi = options_.yc_inertia ? 1.0 : 0.0;
-  const double q = 0.5 * med.rho * k.v * k.v;   // dynamic pressure
-  const double qv = 0.5 * med.rho * k.v;        // q * omega_bar = qv * L * omega: regular at v = 0
-  const double dG = G_ - med.B;
-  const double st = k.sin_theta, ct = k.cos_theta, w = k.omega;
-  const double M_B = -med.s_b * med.B * st;     // buoyancy at the wetted centroid
-
-  // Generalised forces without the elevator (F0) and per radian of elevator (Fd).
-  double Fx = p.thrust.value(t) - q * p.S * p.Cx - dG * ct + p.m * (k.vy * w + p.xc * w * w);
-  double Fy = q * p.S * p.Cy_alpha * k.alpha + qv * p.S * p.L * p.Cy_omega * w + dG * st - p.m * k.vx * w +
-              chi * p.m * p.yc * w * w;
-  double Mz = q * p.S * p.L * p.mz_alpha * k.alpha + qv * p.S * p.L * p.L * p.mz_omega * w +
-              G_ * (p.yc * ct + p.xc * st) + M_B - p.m * p.xc * k.vx * w - chi * p.m * p.yc * k.vy * w;
-  if (sigma_dot != 0.0 && options_.kappa != 0.0) {  // shed added-mass momentum (SPEC section 4)
-    const double ks = options_.kappa * sigma_dot;
-    Fx -= ks * p.lambda11 * k.vx;
-    Fy -= ks * (p.lambda22 * k.vy + p.lambda26 * w);
-    Mz -= ks * (p.lambda26 * k.vy + p.lambda66 * w);
-  }
-  const double Yd = q * p.S * p.Cy_delta;
-  const double Md = q * p.S * p.L * p.mz_delta;
-
-  // Closed-form inverse of the symmetric mass matrix [[m11, 0, e], [0, a, b], [e, b, c]]
-  // (e = -m yc with yc_inertia, else 0; then it reduces to the 2x2 pitch block with D = ac - b^2).
-  const double m11 = p.m + med.lambda11;
-  const double a = p.m + med.lambda22;
-  const double b = p.m * p.xc + med.lambda26;
-  const double c = p.Jz + med.lambda66;
-  const double e = -chi * p.m * p.yc;
-  const double D = a * c - b * b;
-  const double det = m11 * D - a * e * e;
+  const Forces f = forces(t, k, med, sigma_dot);
+  const double e = options_.yc_inertia ? -p.m * p.yc : -0.0 * p.m * p.yc;
+  const detail::InverseMass v = detail::inverse_mass(p.m + med.lambda11, p.m + med.lambda22, p.m * p.xc + med.lambda26,
+                                     p.Jz + med.lambda66, e);
   BodyAcceleration out;
-  Eigen::Matrix3d& inv = out.inverse_mass;
-  inv << D, b * e, -a * e,
-         b * e, m11 * c - e * e, -m11 * b,
-         -a * e, -m11 * b, m11 * a;
-  inv /= det;
-  out.drift = inv * Eigen::Vector3d(Fx, Fy, Mz);
-  out.control = inv.col(1) * Yd + inv.col(2) * Md;
+  out.inverse_mass << v.i00, v.i01, v.i02, v.i01, v.i11, v.i12, v.i02, v.i12, v.i22;
+  out.drift << detail::dot3(v.i00, v.i01, v.i02, f.Fx, f.Fy, f.Mz), detail::dot3(v.i01, v.i11, v.i12, f.Fx, f.Fy, f.Mz),
+      detail::dot3_last(v.i02, v.i12, v.i22, f.Fx, f.Fy, f.Mz);
+  out.control << v.i01 * f.Yd + v.i02 * f.Md, v.i11 * f.Yd + v.i12 * f.Md, v.i12 * f.Yd + v.i22 * f.Md;
   return out;
 }
 
 void Model::body_derivatives(double t, const double* xb, const PlantInput& input, Phase regime,
                              double* xb_dot) const {
-  const Kinematics k = Kinematics::of_body(xb);
-  const BodyAcceleration acc = body_acceleration(t, k, medium(immersion(k, regime)), sigma_rate(k, regime));
-  Eigen::Vector3d nu_dot = acc.drift + acc.control * input.delta_e;
-  if (input.moment != 0.0) nu_dot += acc.inverse_mass.col(2) * input.moment;
-  nu_dot[2] += input.pitch_accel;
-  xb_dot[0] = nu_dot[0];
-  xb_dot[1] = nu_dot[1];
-  xb_dot[2] = nu_dot[2];
-  xb_dot[3] = k.omega;
-  xb_dot[4] = k.vx * k.cos_theta - k.vy * k.sin_theta;  // v cos(theta - alpha)
-  xb_dot[5] = k.vx * k.sin_theta + k.vy * k.cos_theta;  // v sin(theta - alpha)
-}
-
-PitchChannel Model::pitch_channel(double t, const Kinematics& k, const Immersion& im) const {
-  // The controller's model: a shed-mass rate only inside the crossing.
-  const Phase regime = phase_of(im.sigma);
-  const BodyAcceleration acc = body_acceleration(t, k, medium(im), sigma_rate(k, regime));
-  return {acc.drift[2], acc.control[2]};
+  body_derivatives(t, Kinematics::of_body(xb), input, regime, xb_dot);
 }
 
 // ------------------------------------------------------------------------------------------------

@@ -1,9 +1,12 @@
 #include "hsuv/simulator.hpp"
 
+#include "hsuv/controllers.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
+#include <type_traits>
 
 namespace hsuv {
 
@@ -60,7 +63,10 @@ const char* event_name(int index, int direction) {
   return direction > 0 ? rising[index] : falling[index];
 }
 
-/// The closed loop as an integrator System (see integrators.hpp for the concept).
+/// The closed loop as an integrator System (see integrators.hpp for the concept). `Law` is the
+/// controller's final class when it is one of the built-in model-based laws (its evaluate() is
+/// then called by name and inlined: no virtual dispatch in the inner loop), else Controller.
+template <class Law>
 class ClosedLoopSystem : public SystemBase {
  public:
   static constexpr int kRef = 6;   // z1r, z2r
@@ -69,7 +75,7 @@ class ClosedLoopSystem : public SystemBase {
   ClosedLoopSystem(const Simulator& sim, SimulationResult& result)
       : sim_(sim),
         plant_(sim.plant()),
-        ctrl_(sim.controller()),
+        ctrl_(static_cast<const Law&>(sim.controller())),
         opt_(sim.options()),
         result_(result),
         n_ctrl_(ctrl_.num_states()),
@@ -91,9 +97,9 @@ class ClosedLoopSystem : public SystemBase {
   int dim() const { return dim_; }
   void initialise(double t0, StateVector& X) {
     regime_ = plant_.regime_of(X[4], X[3]);
+    cache_valid_ = false;
     // The applied elevator starts at the first (saturated) command: no start-up transient.
-    const ControlInput in = control_input(t0, X);
-    const double u = std::clamp(ctrl_.evaluate(in, X.data() + kCtrl, nullptr).delta_cmd, -delta_max_, delta_max_);
+    const double u = std::clamp(evaluate_at(t0, X).out.delta_cmd, -delta_max_, delta_max_);
     held_ = u;
     if (lag_) X[act_] = u;
     last_sample_t_ = t0;
@@ -103,13 +109,29 @@ class ClosedLoopSystem : public SystemBase {
   }
 
   // --- System concept ---------------------------------------------------------------------------
+  // Hot path. The body state's Kinematics (hypot, atan2, sincos) are computed once per
+  // evaluation and shared by the law and the plant; the law's evaluation at an accepted point
+  // (the sample, the log row and the first stage of the next step see the same (t, X)) is
+  // computed once and reused (evaluate_at). No allocation, one virtual call per stage.
   void rhs(double t, const StateVector& X, StateVector& dX) {
-    const ControlInput in = control_input(t, X);
     double u_source = held_;
-    if (evaluate_in_rhs_) {
-      const ControlOutput out = ctrl_.evaluate(in, X.data() + kCtrl, dX.data() + kCtrl);
-      if (continuous_) u_source = std::clamp(out.delta_cmd, -delta_max_, delta_max_);
+    const ControlInput* inp;
+    ControlInput fresh;
+    if (cache_hit(t, X)) {
+      inp = &cache_.in;
+      if (evaluate_in_rhs_) {
+        std::copy(cache_.xc_dot, cache_.xc_dot + n_ctrl_, dX.data() + kCtrl);
+        if (continuous_) u_source = std::clamp(cache_.out.delta_cmd, -delta_max_, delta_max_);
+      }
+    } else {
+      fill_control_input(t, X, fresh);
+      inp = &fresh;
+      if (evaluate_in_rhs_) {
+        const ControlOutput out = law(fresh, X.data() + kCtrl, dX.data() + kCtrl);
+        if (continuous_) u_source = std::clamp(out.delta_cmd, -delta_max_, delta_max_);
+      }
     }
+    const ControlInput& in = *inp;
     double applied = u_source;
     if (lag_) {
       applied = X[act_];
@@ -122,7 +144,7 @@ class ClosedLoopSystem : public SystemBase {
       const double r = plant_.medium(im).rho / plant_.environment().rho_water;
       input = sim_.perturbation().apply(t, in.kin, r, applied);
     }
-    plant_.body_derivatives(t, X.data(), input, regime_, dX.data());
+    plant_.body_derivatives(t, in.kin, input, regime_, dX.data());
     dX[kRef] = X[kRef + 1];
     dX[kRef + 1] = in.z2r_dot;
   }
@@ -192,6 +214,7 @@ class ClosedLoopSystem : public SystemBase {
     if (has_pending_regime_) {
       regime_ = pending_regime_;
       has_pending_regime_ = false;
+      cache_valid_ = false;  // the law's input (phase, scheduled immersion) changed
     }
     const StateVector& X = s.x();
     const double v = std::hypot(X[0], X[1]);
@@ -214,14 +237,15 @@ class ClosedLoopSystem : public SystemBase {
 
   // --- logging ----------------------------------------------------------------------------------
   void append_row(double t, const StateVector& X, double applied) {
-    const ControlInput in = control_input(t, X);
-    const ControlOutput out = ctrl_.evaluate(in, X.data() + kCtrl, nullptr);
+    const Evaluation& ev = evaluate_at(t, X);
+    const ControlInput& in = ev.in;
+    const ControlOutput& out = ev.out;
     if (continuous_ && !lag_) applied = std::clamp(out.delta_cmd, -delta_max_, delta_max_);
     const double sigma = std::clamp(plant_.immersion(in.kin, regime_).sigma, 0.0, 1.0);
-    std::vector<double>& buf = rows_;
-    const std::size_t base = buf.size();
-    buf.resize(base + n_cols_);
-    double* r = buf.data() + base;
+    if (n_rows_ == static_cast<std::size_t>(log_.rows()))
+      log_.conservativeResize(std::max<Eigen::Index>(16, 2 * log_.rows()), n_cols_);
+    double* r = log_.data() + n_rows_ * static_cast<std::size_t>(n_cols_);
+    ++n_rows_;
     r[column::t] = t;
     r[column::v] = in.kin.v;
     r[column::alpha] = in.kin.alpha;
@@ -243,9 +267,17 @@ class ClosedLoopSystem : public SystemBase {
     for (int j = 0; j < n_ctrl_; ++j) r[column::count + j] = X[kCtrl + j];
   }
 
-  void reserve_rows(std::size_t n) { rows_.reserve(n * static_cast<std::size_t>(n_cols_)); }
-  std::size_t n_rows() const { return rows_.size() / static_cast<std::size_t>(n_cols_); }
-  double last_row_time() const { return rows_.empty() ? -std::numeric_limits<double>::infinity() : rows_[rows_.size() - n_cols_]; }
+  /// The log is written in place into a row-major matrix (no copy at the end: a shrinking
+  /// realloc); capacity doubles if the estimate was short.
+  void reserve_rows(std::size_t n) {
+    log_.resize(static_cast<Eigen::Index>(std::max<std::size_t>(n, 16)), n_cols_);
+    n_rows_ = 0;
+  }
+  std::size_t n_rows() const { return n_rows_; }
+  double last_row_time() const {
+    return n_rows_ == 0 ? -std::numeric_limits<double>::infinity()
+                        : log_(static_cast<Eigen::Index>(n_rows_ - 1), column::t);
+  }
   void append_final(double t, const StateVector& X) {
     if (opt_.t_eval.empty()) {
       if (last_row_time() < t) {
@@ -261,26 +293,67 @@ class ClosedLoopSystem : public SystemBase {
     }
   }
   RowMatrix take_log() {
-    RowMatrix m(static_cast<Eigen::Index>(n_rows()), n_cols_);
-    std::copy(rows_.begin(), rows_.end(), m.data());
-    return m;
+    log_.conservativeResize(static_cast<Eigen::Index>(n_rows_), n_cols_);
+    n_rows_ = 0;
+    return std::move(log_);
   }
   const std::string& stop_message() const { return stop_message_; }
 
  private:
-  ControlInput control_input(double t, const StateVector& X) const {
+  ControlOutput law(const ControlInput& in, const double* xc, double* xc_dot) const {
+    if constexpr (std::is_same_v<Law, Controller>) {
+      return ctrl_.evaluate(in, xc, xc_dot);
+    } else {
+      return ctrl_.Law::evaluate(in, xc, xc_dot);
+    }
+  }
+
+  /// The law at one point, with the controller-state rates when they are integrated.
+  struct Evaluation {
     ControlInput in;
+    ControlOutput out;
+    double xc_dot[kMaxStateDim];
+  };
+
+  void fill_control_input(double t, const StateVector& X, ControlInput& in) {
     in.t = t;
     in.kin = Kinematics::of_body(X.data());
     in.x << in.kin.v, in.kin.alpha, X[2], X[3], X[4], X[5];
     in.phase = regime_;
     in.in_air = regime_ == Phase::Air;
-    in.theta_c = sim_.command().value(t);
+    in.theta_c = command_at(t);
     in.z1r = X[kRef];
     in.z2r = X[kRef + 1];
     const ReferenceModel& ref = sim_.reference();
     in.z2r_dot = -ref.k1 * in.z1r - ref.k2 * in.z2r + ref.k1 * in.theta_c;
-    return in;
+  }
+
+  /// theta_c(t), remembered for the last t (RK4's two midpoint stages share it).
+  double command_at(double t) {
+    if (!(t == command_t_)) {
+      command_value_ = sim_.command().value(t);
+      command_t_ = t;
+    }
+    return command_value_;
+  }
+
+  bool cache_hit(double t, const StateVector& X) const {
+    if (!cache_valid_ || !(t == cache_t_)) return false;
+    for (int i = 0; i < dim_; ++i)
+      if (!(X[i] == cache_x_[i])) return false;
+    return true;
+  }
+
+  /// The law at an accepted point (sample, log row, first stage of the next step): evaluated
+  /// once per (t, X, regime).
+  const Evaluation& evaluate_at(double t, const StateVector& X) {
+    if (cache_hit(t, X)) return cache_;
+    fill_control_input(t, X, cache_.in);
+    cache_.out = law(cache_.in, X.data() + kCtrl, evaluate_in_rhs_ ? cache_.xc_dot : nullptr);
+    cache_t_ = t;
+    for (int i = 0; i < dim_; ++i) cache_x_[i] = X[i];
+    cache_valid_ = true;
+    return cache_;
   }
 
   double held_of(const StateVector& X) const { return lag_ ? X[act_] : held_; }
@@ -295,8 +368,7 @@ class ClosedLoopSystem : public SystemBase {
   void sample_if_due(double t, const StateVector& X) {
     if (continuous_) return;
     if (opt_.control_period > 0.0 && t < next_sample_t_ - 1e-9 * opt_.control_period) return;
-    const ControlInput in = control_input(t, X);
-    const double u = std::clamp(ctrl_.evaluate(in, X.data() + kCtrl, nullptr).delta_cmd, -delta_max_, delta_max_);
+    const double u = std::clamp(evaluate_at(t, X).out.delta_cmd, -delta_max_, delta_max_);
     if (lag_ || !std::isfinite(rate_max_)) {
       held_ = u;
     } else {  // discrete rate limiter at the sample instants
@@ -309,7 +381,7 @@ class ClosedLoopSystem : public SystemBase {
 
   const Simulator& sim_;
   const Model& plant_;
-  const Controller& ctrl_;
+  const Law& ctrl_;
   const SimulationOptions& opt_;
   SimulationResult& result_;
   const int n_ctrl_;
@@ -330,12 +402,19 @@ class ClosedLoopSystem : public SystemBase {
   double last_sample_t_ = 0.0, next_sample_t_ = 0.0, t0_ = 0.0;
   long sample_index_ = 0;
   std::size_t next_eval_ = 0;
-  std::vector<double> rows_;
+  RowMatrix log_;
+  std::size_t n_rows_ = 0;
   std::string stop_message_;
+  Evaluation cache_{};
+  bool cache_valid_ = false;
+  double cache_t_ = 0.0;
+  double cache_x_[kMaxStateDim] = {};
+  double command_t_ = std::numeric_limits<double>::quiet_NaN();
+  double command_value_ = 0.0;
 };
 
-template <class Stepper>
-IntegrationResult drive(ClosedLoopSystem& sys, double t0, const StateVector& X0, double t_end,
+template <class Stepper, class Law>
+IntegrationResult drive(ClosedLoopSystem<Law>& sys, double t0, const StateVector& X0, double t_end,
                         const StepperOptions& so) {
   Stepper stepper;
   const IntegrationResult r = integrate(stepper, sys, t0, X0, t_end, so);
@@ -343,27 +422,29 @@ IntegrationResult drive(ClosedLoopSystem& sys, double t0, const StateVector& X0,
   return r;
 }
 
-}  // namespace
-
-SimulationResult Simulator::run(const Vector6& x0, const double* controller_initial) const {
+template <class Law>
+SimulationResult run_closed_loop(const Simulator& sim, const Vector6& x0, const double* controller_initial) {
+  using System = ClosedLoopSystem<Law>;
+  const SimulationOptions& options_ = sim.options();
+  const Controller* controller_ = &sim.controller();
   for (int i = 0; i < 6; ++i)
     if (!std::isfinite(x0[i])) detail::throw_invalid("x0[" + std::to_string(i) + "]", "finite", x0[i]);
   if (!(x0[0] > options_.v_min))
     detail::throw_invalid("x0[0] (v)", "> SimulationOptions.v_min = " + std::to_string(options_.v_min) + " m/s", x0[0]);
 
   SimulationResult result;
-  result.columns = columns();
-  ClosedLoopSystem sys(*this, result);
+  result.columns = sim.columns();
+  System sys(sim, result);
   StateVector X(sys.dim());
   X.setZero();
   X.head<6>() = Model::to_body(x0);
-  X[ClosedLoopSystem::kRef] = x0[3];      // zr(0) = (theta(0), omega(0))
-  X[ClosedLoopSystem::kRef + 1] = x0[2];
+  X[System::kRef] = x0[3];      // zr(0) = (theta(0), omega(0))
+  X[System::kRef + 1] = x0[2];
   const int nc = controller_->num_states();
   if (controller_initial != nullptr) {
-    for (int j = 0; j < nc; ++j) X[ClosedLoopSystem::kCtrl + j] = controller_initial[j];
+    for (int j = 0; j < nc; ++j) X[System::kCtrl + j] = controller_initial[j];
   } else if (nc > 0) {
-    controller_->initial_states(X.data() + ClosedLoopSystem::kCtrl);
+    controller_->initial_states(X.data() + System::kCtrl);
   }
   sys.initialise(0.0, X);
 
@@ -392,6 +473,16 @@ SimulationResult Simulator::run(const Vector6& x0, const double* controller_init
   result.message = ir.status == IntegrationStatus::StoppedBySystem ? sys.stop_message() : ir.message;
   result.log = sys.take_log();
   return result;
+}
+
+}  // namespace
+
+SimulationResult Simulator::run(const Vector6& x0, const double* controller_initial) const {
+  const Controller* c = controller_.get();
+  if (dynamic_cast<const AdaptiveBacksteppingSMC*>(c)) return run_closed_loop<AdaptiveBacksteppingSMC>(*this, x0, controller_initial);
+  if (dynamic_cast<const SlidingModeController*>(c)) return run_closed_loop<SlidingModeController>(*this, x0, controller_initial);
+  if (dynamic_cast<const FeedbackLinearization*>(c)) return run_closed_loop<FeedbackLinearization>(*this, x0, controller_initial);
+  return run_closed_loop<Controller>(*this, x0, controller_initial);
 }
 
 }  // namespace hsuv

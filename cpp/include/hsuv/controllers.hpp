@@ -5,6 +5,8 @@
 // perturbed; the controller never sees it) at the immersion its ControllerModel selects.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <memory>
 
 #include "hsuv/controller.hpp"
@@ -154,5 +156,125 @@ class PidController final : public Controller {
  private:
   Gains gains_;
 };
+
+// ------------------------------------------------------------------------------------------------
+// The laws' hot path, inline: the simulator calls the final classes' evaluate() by its qualified
+// name (no virtual dispatch) and the compiler fuses law and plant into one right-hand side.
+
+inline double switching_value(Switching kind, double s, double delta) {
+  switch (kind) {
+    case Switching::Sign: return s > 0.0 ? 1.0 : (s < 0.0 ? -1.0 : 0.0);
+    case Switching::BoundaryLayer: return s / (std::abs(s) + delta);
+    case Switching::Saturation: return std::clamp(s / delta, -1.0, 1.0);
+  }
+  return 0.0;
+}
+
+
+inline Immersion ModelBasedController::immersion(const ControlInput& in) const {
+  switch (which_) {
+    case ControllerModel::Water: return Immersion{1.0, 0.0};
+    case ControllerModel::Air: return Immersion{0.0, 0.0};
+    case ControllerModel::Scheduled: return model_.immersion(in.kin, in.phase);
+  }
+  return Immersion{};
+}
+
+inline PitchChannel ModelBasedController::pitch_channel(const ControlInput& in) const {
+  return model_.pitch_channel(in.t, in.kin, immersion(in));
+}
+
+inline double ModelBasedController::invert(double numerator, double g3h) const {
+  const double limit = 1000.0 * model_.vehicle().delta_max;
+  if (!(std::abs(g3h) > 1e-300)) return numerator > 0 ? -limit : limit;  // g3 < 0
+  return std::clamp(numerator / g3h, -limit, limit);
+}
+
+namespace detail {
+struct TrackingErrors {
+  double e1, e2;
+};
+inline TrackingErrors errors_of(const ControlInput& in) { return {in.x[3] - in.z1r, in.x[2] - in.z2r}; }
+}  // namespace detail
+
+
+inline ControlOutput FeedbackLinearization::evaluate(const ControlInput& in, const double*, double*) const {
+  const auto [e1, e2] = detail::errors_of(in);
+  const PitchChannel pc = pitch_channel(in);
+  ControlOutput out;
+  out.delta_cmd = invert(in.z2r_dot - pc.f3 - gains_.kd * e2 - gains_.kp * e1, pc.g3);
+  out.lyapunov = 0.5 * (gains_.kp * e1 * e1 + e2 * e2);
+  return out;
+}
+
+
+inline ControlOutput SlidingModeController::evaluate(const ControlInput& in, const double*, double*) const {
+  const auto [e1, e2] = detail::errors_of(in);
+  const SlidingModeGains& g = gains_;
+  const double s = g.c * e1 + e2;
+  const PitchChannel pc = pitch_channel(in);
+  ControlOutput out;
+  out.s = s;
+  out.delta_cmd = invert(in.z2r_dot - pc.f3 - g.c * e2 - g.k * s - g.q_s * switching_value(g.switching, s, g.delta), pc.g3);
+  out.lyapunov = 0.5 * s * s;
+  return out;
+}
+
+
+inline void AdaptiveBacksteppingSMC::regressor(const ControlInput& in, const Immersion& im, double* dbar) const {
+  const Settings& st = settings_;
+  const Kinematics& k = in.kin;
+  const double d[5] = {k.vx * k.omega, -k.v * k.v * k.alpha, -k.v * k.omega, k.sin_theta, k.cos_theta};  // Model::regressor
+  double r = 1.0;
+  if (st.density_scaled) r = model_.medium(im).rho / model_.environment().rho_water;
+  if (st.regressor == Regressor::Vector) {
+    for (int j = 0; j < 5; ++j) dbar[j] = r * d[j] / st.scale[j];
+  } else {
+    double sum = 0.0;
+    for (int j = 0; j < 5; ++j) sum += st.weights[j] * d[j] / st.scale[j];
+    dbar[0] = r * sum;
+  }
+}
+
+inline ControlOutput AdaptiveBacksteppingSMC::evaluate(const ControlInput& in, const double* xc, double* xc_dot) const {
+  const Settings& st = settings_;
+  const SlidingModeGains& g = st.gains;
+  const auto [e1, e2] = detail::errors_of(in);
+  const double s = g.c * e1 + e2;
+  const Immersion im = immersion(in);
+  const PitchChannel pc = model_.pitch_channel(in.t, in.kin, im);
+  const int n = num_states();
+  double dbar[5];
+  regressor(in, im, dbar);
+  double phi_term = 0.0;
+  for (int j = 0; j < n; ++j) phi_term += xc[j] * dbar[j];
+
+  const double numerator = in.z2r_dot - pc.f3 - g.c * e2 - (st.backstep ? e1 : 0.0) - phi_term - g.k * s -
+                           g.q_s * switching_value(g.switching, s, g.delta);
+  ControlOutput out;
+  out.s = s;
+  out.delta_cmd = invert(numerator, pc.g3);
+  double tilde = 0.0;
+  for (int j = 0; j < n; ++j) tilde += (st.phi_reference[j] - xc[j]) * (st.phi_reference[j] - xc[j]);
+  out.lyapunov = 0.5 * ((st.backstep ? e1 * e1 : 0.0) + s * s) + (st.gamma > 0 ? 0.5 * tilde / st.gamma : 0.0);
+
+  if (xc_dot != nullptr) {
+    // Lipschitz fade of adaptation while the actuator saturates (a hard freeze would make the
+    // closed loop discontinuous): mu = clip((1.1 dmax - |u|) / (0.1 dmax), 0, 1).
+    double mu = 1.0;
+    if (st.saturation_fade) {
+      const double dmax = model_.vehicle().delta_max;
+      mu = std::clamp((1.1 * dmax - std::abs(out.delta_cmd)) / (0.1 * dmax), 0.0, 1.0);
+    }
+    for (int j = 0; j < n; ++j) {
+      double rate = mu * st.gamma * dbar[j] * s;
+      // Projection: rates pointing out of |phihat_j| <= phi_max are zeroed.
+      if ((xc[j] >= st.phi_max && rate > 0.0) || (xc[j] <= -st.phi_max && rate < 0.0)) rate = 0.0;
+      xc_dot[j] = rate;
+    }
+  }
+  return out;
+}
+
 
 }  // namespace hsuv

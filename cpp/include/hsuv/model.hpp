@@ -8,7 +8,9 @@
 
 #include <Eigen/Core>
 #include <Eigen/LU>
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <utility>
 
 #include "hsuv/params.hpp"
@@ -129,6 +131,9 @@ class Model {
   BodyAcceleration body_acceleration(double t, const Kinematics& k, const Medium& med, double sigma_dot) const;
   /// xb_dot for the plant in a regime (see immersion(k, regime)).
   void body_derivatives(double t, const double* xb, const PlantInput& input, Phase regime, double* xb_dot) const;
+  /// The same from the body state's Kinematics (computed once and shared with the controller:
+  /// the hot path of the closed loop; no allocation, no transcendental call).
+  void body_derivatives(double t, const Kinematics& k, const PlantInput& input, Phase regime, double* xb_dot) const;
   /// Pitch channel at a chosen immersion (the controller's model may differ from the plant's).
   PitchChannel pitch_channel(double t, const Kinematics& k, const Immersion& im) const;
 
@@ -159,8 +164,183 @@ class Model {
   VehicleParams vehicle_;
   Environment environment_;
   ModelOptions options_;
+  /// Generalised forces (F_x, F_y, M_z) without the elevator and per radian of elevator (Y_d, M_d).
+  struct Forces {
+    double Fx, Fy, Mz, Yd, Md;
+  };
+  Forces forces(double t, const Kinematics& k, const Medium& med, double sigma_dot) const;
+
   double G_ = 0.0;    ///< weight [N]
   double B_w_ = 0.0;  ///< buoyancy of the fully wetted hull [N]
 };
+
+// ------------------------------------------------------------------------------------------------
+// The hot path, inline so that the closed loop (simulator.cpp) compiles plant and law into one
+// right-hand side: no call, no allocation, no transcendental function beyond Kinematics::of_body
+// (hypot, atan2 and one sincos of theta). The arithmetic is written in exactly the order of the
+// original (Eigen-based) code, so results are bit-for-bit those of earlier versions.
+
+inline Kinematics Kinematics::of_body(const double* xb) {
+  Kinematics k;
+  k.vx = xb[0];
+  k.vy = xb[1];
+  k.omega = xb[2];
+  k.theta = xb[3];
+  k.x0 = xb[4];
+  k.y0 = xb[5];
+  k.v = std::hypot(k.vx, k.vy);
+  k.alpha = -std::atan2(k.vy, k.vx);
+  k.sin_theta = std::sin(k.theta);
+  k.cos_theta = std::cos(k.theta);
+  return k;
+}
+
+
+inline Immersion Model::immersion(const Kinematics& k, Phase regime) const {
+  if (regime == Phase::Submerged) return Immersion{1.0, 0.0};
+  if (regime == Phase::Air || options_.exit_model == ExitModel::Switch) return Immersion{0.0, 0.0};
+  const double c = k.cos_theta;
+  if (std::abs(c) <= 1e-9) return immersion(k.x0, k.theta);
+  Immersion im;
+  im.sigma = 0.5 + (environment_.x_s - k.x0) / (vehicle_.L * std::abs(c));
+  im.s_b = (c > 0.0 ? 1.0 : -1.0) * (im.sigma - 1.0) * vehicle_.L / 2.0;
+  return im;
+}
+
+inline Medium Model::medium(const Immersion& im) const {
+  Medium med;
+  med.sigma = im.sigma;
+  med.s_b = im.s_b;
+  const double rw = environment_.rho_water, ra = environment_.rho_air;
+  med.rho = options_.density == DensityMode::Paper ? rw : ra + im.sigma * (rw - ra);
+  med.lambda11 = im.sigma * vehicle_.lambda11;
+  med.lambda22 = im.sigma * vehicle_.lambda22;
+  med.lambda26 = im.sigma * vehicle_.lambda26;
+  med.lambda66 = im.sigma * vehicle_.lambda66;
+  med.B = im.sigma * B_w_;
+  return med;
+}
+
+inline double Model::sigma_rate(const Kinematics& k, Phase regime) const {
+  if (options_.exit_model == ExitModel::Switch || regime != Phase::Crossing) return 0.0;
+  const double c = k.cos_theta;
+  if (std::abs(c) <= 1e-9) return 0.0;
+  const double x0_dot = k.vx * c - k.vy * k.sin_theta;
+  const double depth = environment_.x_s - k.x0;
+  return (-x0_dot + depth * (k.sin_theta / c) * k.omega) / (vehicle_.L * std::abs(c));
+}
+
+
+inline Model::Forces Model::forces(double t, const Kinematics& k, const Medium& med, double sigma_dot) const {
+  const VehicleParams& p = vehicle_;
+  const double chi = options_.yc_inertia ? 1.0 : 0.0;
+  const double q = 0.5 * med.rho * k.v * k.v;   // dynamic pressure
+  const double qv = 0.5 * med.rho * k.v;        // q * omega_bar = qv * L * omega: regular at v = 0
+  const double dG = G_ - med.B;
+  const double st = k.sin_theta, ct = k.cos_theta, w = k.omega;
+  const double M_B = -med.s_b * med.B * st;     // buoyancy at the wetted centroid
+
+  // Generalised forces without the elevator (F0) and per radian of elevator (Fd).
+  Forces f;
+  f.Fx = (p.thrust.kind == Thrust::Kind::Constant ? p.thrust.T0 : p.thrust.value(t)) - q * p.S * p.Cx - dG * ct + p.m * (k.vy * w + p.xc * w * w);
+  f.Fy = q * p.S * p.Cy_alpha * k.alpha + qv * p.S * p.L * p.Cy_omega * w + dG * st - p.m * k.vx * w +
+         chi * p.m * p.yc * w * w;
+  f.Mz = q * p.S * p.L * p.mz_alpha * k.alpha + qv * p.S * p.L * p.L * p.mz_omega * w +
+         G_ * (p.yc * ct + p.xc * st) + M_B - p.m * p.xc * k.vx * w - chi * p.m * p.yc * k.vy * w;
+  if (sigma_dot != 0.0 && options_.kappa != 0.0) {  // shed added-mass momentum (SPEC section 4)
+    const double ks = options_.kappa * sigma_dot;
+    f.Fx -= ks * p.lambda11 * k.vx;
+    f.Fy -= ks * (p.lambda22 * k.vy + p.lambda26 * w);
+    f.Mz -= ks * (p.lambda26 * k.vy + p.lambda66 * w);
+  }
+  f.Yd = q * p.S * p.Cy_delta;
+  f.Md = q * p.S * p.L * p.mz_delta;
+  return f;
+}
+
+namespace detail {
+/// Closed-form inverse of the symmetric mass matrix [[m11, 0, e], [0, a, b], [e, b, c]]
+/// (e = -m yc with yc_inertia, else 0; then it reduces to the 2x2 pitch block with D = ac - b^2).
+/// Entries are formed and divided by the determinant exactly as an Eigen `inv << ...; inv /= det`
+/// would, so every caller gets the same bits.
+struct InverseMass {
+  double i00, i01, i02, i11, i12, i22;  // symmetric
+};
+inline InverseMass inverse_mass(double m11, double a, double b, double c, double e) {
+  const double D = a * c - b * b;
+  const double det = m11 * D - a * e * e;
+  return {D / det, b * e / det, -a * e / det, (m11 * c - e * e) / det, -m11 * b / det, m11 * a / det};
+}
+/// r0 x + r1 y + r2 z in the evaluation order of Eigen's fixed-size 3x3 matrix-vector product
+/// (rows 0-1 as one SIMD packet, left to right; row 2 by a scalar reduction).
+inline double dot3(double r0, double r1, double r2, double x, double y, double z) { return r0 * x + r1 * y + r2 * z; }
+inline double dot3_last(double r0, double r1, double r2, double x, double y, double z) { return r0 * x + (r1 * y + r2 * z); }
+}  // namespace detail
+
+
+inline void Model::body_derivatives(double t, const Kinematics& k, const PlantInput& input, Phase regime,
+                                    double* xb_dot) const {
+  const VehicleParams& p = vehicle_;
+  const Medium med = medium(immersion(k, regime));
+  const Forces f = forces(t, k, med, sigma_rate(k, regime));
+  const double m11 = p.m + med.lambda11, a = p.m + med.lambda22, b = p.m * p.xc + med.lambda26;
+  const double c = p.Jz + med.lambda66;
+  const double u = input.delta_e;
+  double n0, n1, n2, i02, i12, i22;
+  if (!options_.yc_inertia) {
+    // e = 0: the (1,2), (1,3) entries of M^-1 are zeros and drop out of every sum exactly.
+    const double D = a * c - b * b;
+    const double det = m11 * D;
+    const double i00 = D / det, i11 = m11 * c / det;
+    i02 = 0.0;
+    i12 = -m11 * b / det;
+    i22 = m11 * a / det;
+    n0 = i00 * f.Fx;
+    n1 = i11 * f.Fy + i12 * f.Mz + (i11 * f.Yd + i12 * f.Md) * u;
+    n2 = i12 * f.Fy + i22 * f.Mz + (i12 * f.Yd + i22 * f.Md) * u;
+  } else {
+    const detail::InverseMass v = detail::inverse_mass(m11, a, b, c, -p.m * p.yc);
+    i02 = v.i02;
+    i12 = v.i12;
+    i22 = v.i22;
+    n0 = detail::dot3(v.i00, v.i01, v.i02, f.Fx, f.Fy, f.Mz) + (v.i01 * f.Yd + v.i02 * f.Md) * u;
+    n1 = detail::dot3(v.i01, v.i11, v.i12, f.Fx, f.Fy, f.Mz) + (v.i11 * f.Yd + v.i12 * f.Md) * u;
+    n2 = detail::dot3_last(v.i02, v.i12, v.i22, f.Fx, f.Fy, f.Mz) + (v.i12 * f.Yd + v.i22 * f.Md) * u;
+  }
+  if (input.moment != 0.0) {
+    n0 += i02 * input.moment;
+    n1 += i12 * input.moment;
+    n2 += i22 * input.moment;
+  }
+  n2 += input.pitch_accel;
+  xb_dot[0] = n0;
+  xb_dot[1] = n1;
+  xb_dot[2] = n2;
+  xb_dot[3] = k.omega;
+  xb_dot[4] = k.vx * k.cos_theta - k.vy * k.sin_theta;  // v cos(theta - alpha)
+  xb_dot[5] = k.vx * k.sin_theta + k.vy * k.cos_theta;  // v sin(theta - alpha)
+}
+
+inline PitchChannel Model::pitch_channel(double t, const Kinematics& k, const Immersion& im) const {
+  // The controller's model: a shed-mass rate only inside the crossing. Only the pitch row of
+  // M^-1 is formed (f3 = row 2 . F, g3 = row 2 . F_delta).
+  const VehicleParams& p = vehicle_;
+  const Phase regime = phase_of(im.sigma);
+  const Medium med = medium(im);
+  const Forces f = forces(t, k, med, sigma_rate(k, regime));
+  const double m11 = p.m + med.lambda11, a = p.m + med.lambda22, b = p.m * p.xc + med.lambda26;
+  const double c = p.Jz + med.lambda66;
+  const double D = a * c - b * b;
+  if (!options_.yc_inertia) {  // e = 0 (see body_derivatives)
+    const double det = m11 * D;
+    const double i12 = -m11 * b / det, i22 = m11 * a / det;
+    return {i12 * f.Fy + i22 * f.Mz, i12 * f.Yd + i22 * f.Md};
+  }
+  const double e = -p.m * p.yc;
+  const double det = m11 * D - a * e * e;
+  const double i02 = -a * e / det, i12 = -m11 * b / det, i22 = m11 * a / det;
+  return {detail::dot3_last(i02, i12, i22, f.Fx, f.Fy, f.Mz), i12 * f.Yd + i22 * f.Md};
+}
+
 
 }  // namespace hsuv

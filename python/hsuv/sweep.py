@@ -328,7 +328,7 @@ def add_cli(subparsers) -> argparse.ArgumentParser:
     s.add_argument("--threads", type=int, help="C++ threads per batch call (default: all cores locally, 1 per Dask task)")
     s.add_argument("--dask", metavar="ADDRESS", help="dask scheduler address, or local:N for a LocalCluster of N workers")
     s.add_argument("--grid-step", type=float, default=0.1, help="trajectory grid step for envelopes [s] (default 0.1)")
-    s.add_argument("--plot", metavar="FILE", help="write the envelope of theta - theta_c (PNG, PDF, SVG ...)")
+    s.add_argument("--plot", metavar="FILE", help="write the envelopes of theta - theta_c and of the tracking error e1 (PNG, PDF, SVG ...)")
     s.add_argument("--plots-dir", metavar="DIR", help="write all plots (envelope, histograms, CDFs, success rate, sensitivity)")
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
     s.add_argument("--force", action="store_true", help="discard a different sweep found in --out")
@@ -410,8 +410,7 @@ def main(args) -> int:
             return 1
         from . import sweep_plots
         if args.plot:
-            fig = sweep_plots.plot_envelope(result.grid, result.trajectories["theta_error"],
-                                            title=f"{result.manifest['scenario']}: {len(result.table)} runs")
+            fig = sweep_plots.plot_envelopes(result, title=f"{result.manifest['scenario']}: {len(result.table)} runs")
             sweep_plots.save(fig, args.plot)
             print(f"wrote {args.plot}")
         if args.plots_dir:

@@ -83,6 +83,20 @@ def plot_envelope(grid, series, percentiles=(5, 25, 50, 75, 95), nominal=None, a
     return fig
 
 
+def plot_envelopes(result, title=None):
+    """Two stacked envelopes of a sweep: theta - theta_c (the command as the user sees it; most of
+    it is the reference model's own lag) and e1 = theta - z1r (what the controller is asked to
+    make small)."""
+    plt = _plt()
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    plot_envelope(result.grid, result.trajectories["theta_error"], ax=top, title=title)
+    plot_envelope(result.grid, result.trajectories["e1"], ax=bottom, ylabel="e1 = theta - z1r [deg]",
+                  title="tracking error of the reference model")
+    top.set_xlabel("")
+    fig.tight_layout()
+    return fig
+
+
 def _grid_axes(plt, count):
     cols = min(3, max(1, count))
     rows = int(np.ceil(count / cols))

@@ -1,0 +1,188 @@
+"""Python-side benchmarks of the performance issue (targets 2, 3 and 5). Reports; asserts nothing.
+
+Target 2: hsuv DOPRI5 (rtol 1e-8, continuous control) against scipy's solve_ivp RK45 with a
+          Python right-hand side of the *same closed loop* (paper-fig2: plant of
+          tests/python/reference_plant.py + adaptive backstepping SMC of
+          tests/python/controller_reference.py + reference model), both piecewise between the
+          surface events. Accuracy: max |theta error| on a 101-point grid against the same Python
+          closed loop integrated by DOP853 at rtol = atol = 1e-12 (an independent reference).
+Target 3: a Python controller in the C++ loop: run time minus the same run with the C++ constant
+          elevator, per control sample.
+Target 5: `import hsuv` (in a fresh interpreter, minus the bare interpreter) and
+          `hsuv run paper-fig2` (whole process, no plot).
+
+    python bench/bench_python.py [--repeat 5] [--json FILE]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import pathlib
+import statistics
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+HERE = pathlib.Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / "tests" / "python"))
+import controller_reference as cref  # noqa: E402
+import reference_plant as ref  # noqa: E402
+
+import hsuv  # noqa: E402
+
+X0 = np.array([20.0, 0.0, 0.0, 0.0, -150.0, 0.0])
+T_END = 10.0
+GRID = np.linspace(0.0, T_END, 101)
+
+
+def median_time(fn, repeat):
+    times, out = [], None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), out
+
+
+# ----------------------------------------------------------------------------------------------
+# Target 2: the same closed loop in Python
+# ----------------------------------------------------------------------------------------------
+def python_closed_loop(method, rtol, atol):
+    """paper-fig2 (continuous ABSMC) with solve_ivp, piecewise between the surface events.
+    Returns (theta on GRID, nfev)."""
+    from scipy.integrate import solve_ivp
+
+    p, env = cref.torpedo_533(), cref.environment()
+    pp, penv = ref.torpedo_533(), ref.torpedo_533_environment()
+    L, xs = pp["L"], penv["x_s"]
+    funcs = [lambda X: X[4] + 0.5 * L * abs(math.cos(X[3])) - xs,   # nose reaches the surface
+             lambda X: X[4] - xs,                                     # CB crosses (recorded only)
+             lambda X: X[4] - 0.5 * L * abs(math.cos(X[3])) - xs]    # tail leaves
+    X = np.concatenate([ref.paper_to_body(X0), [X0[3], X0[2]], np.zeros(5)])
+    phase, t, nfev = 0, 0.0, 0
+    pieces = []
+
+    def make_rhs(phase):
+        def fun(tt, Y):
+            Xb = Y[:6]
+            x = ref.body_to_paper(Xb)
+            z1r, z2r, ph = Y[6], Y[7], Y[8:13]
+            thc = 5.0 * cref.DEG * math.sin(2.0 * math.pi * 0.1 * tt)
+            z2r_dot = -1.0 * z1r - 0.3 * z2r + 1.0 * thc
+            u, _s, _V, rate = cref.absmc_law(x, z1r, z2r, z2r_dot, ph, 5.0, 8.0, 0.01, 0.05, 20.0,
+                                             which="water", p=p, env=env, mode="paper")
+            u = min(max(u, -p["delta_max"]), p["delta_max"])
+            dXb = ref.rhs_body(tt, Xb, u, pp, penv, "wetted_length", "paper", phase=phase)
+            return np.concatenate([dXb, [z2r, z2r_dot], rate])
+        return fun
+
+    skip = None
+    while t < T_END:
+        evs = []
+        for i in (0, 2):
+            if i == skip:
+                continue
+            def ev(tt, Y, i=i):
+                return funcs[i](Y)
+            ev.terminal, ev.direction = True, 1.0
+            ev.index = i
+            evs.append(ev)
+        sol = solve_ivp(make_rhs(phase), (t, T_END), X, method=method, rtol=rtol, atol=atol, dense_output=True,
+                        events=evs)
+        nfev += sol.nfev
+        pieces.append((t, float(sol.t[-1]), sol.sol))
+        if sol.status != 1:
+            break
+        cand = [(float(sol.t_events[k][0]), k) for k in range(len(evs)) if len(sol.t_events[k])]
+        t_ev, k = min(cand)
+        X = np.array(sol.y_events[k][0])
+        phase = 1 if evs[k].index == 0 else 2
+        skip = evs[k].index
+        t = t_ev
+    theta = np.empty(GRID.size)
+    for j, tg in enumerate(GRID):
+        for (a, b, dense) in pieces:
+            if a <= tg <= b:
+                theta[j] = dense(tg)[3]
+    return theta, nfev
+
+
+def hsuv_closed_loop(rtol):
+    sc = hsuv.load_scenario("paper-fig2")
+    res = sc.run(integrator="dopri5", rtol=rtol, atol=rtol * 1e-2, t_eval=GRID)
+    tr = res.trajectory if hasattr(res, "trajectory") else res
+    return np.asarray(tr["theta"]), int(tr.n_rhs)
+
+
+def target2(repeat):
+    theta_ref, nfev_ref = python_closed_loop("DOP853", 1e-12, 1e-12)
+    rows = []
+    for rtol in (1e-6, 1e-8):
+        t_h, (th_h, n_h) = median_time(lambda: hsuv_closed_loop(rtol), repeat)
+        t_s, (th_s, n_s) = median_time(lambda: python_closed_loop("RK45", rtol, rtol * 1e-2), max(1, repeat // 3))
+        rows.append(dict(rtol=rtol, hsuv_ms=t_h * 1e3, hsuv_rhs=n_h, hsuv_err=float(np.abs(th_h - theta_ref).max()),
+                         scipy_ms=t_s * 1e3, scipy_rhs=n_s, scipy_err=float(np.abs(th_s - theta_ref).max()),
+                         speedup=t_s / t_h, reference_rhs=nfev_ref))
+    return rows
+
+
+# ----------------------------------------------------------------------------------------------
+# Target 3: a Python controller in the C++ loop
+# ----------------------------------------------------------------------------------------------
+class ConstantPython:
+    name = "python_constant"
+
+    def evaluate(self, inp, xc):
+        return 0.01
+
+
+def target3(repeat):
+    model = hsuv.Model(hsuv.presets.torpedo_533(), density="paper")
+    steps = 10000
+    base, _ = median_time(lambda: hsuv.simulate(model, X0, T_END, elevator=0.01, integrator="rk4", dt=1e-3), repeat)
+    py, tr = median_time(lambda: hsuv.simulate_closed_loop(model, ConstantPython(), X0, T_END, dt=1e-3), repeat)
+    cpp, _ = median_time(lambda: hsuv.simulate_closed_loop(model, hsuv.controllers.sliding_mode(model), X0, T_END,
+                                                            dt=1e-3), repeat)
+    return dict(samples=steps, open_loop_ms=base * 1e3, python_ms=py * 1e3, cpp_smc_ms=cpp * 1e3,
+                ns_per_sample=(py - base) / steps * 1e9)
+
+
+# ----------------------------------------------------------------------------------------------
+# Target 5: start-up
+# ----------------------------------------------------------------------------------------------
+def wall(cmd, repeat):
+    ts = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd="/tmp")
+        ts.append(time.perf_counter() - t0)
+    return statistics.median(ts)
+
+
+def target5(repeat):
+    bare = wall([sys.executable, "-c", "pass"], repeat)
+    imp = wall([sys.executable, "-c", "import hsuv"], repeat)
+    run = wall([sys.executable, "-m", "hsuv", "run", "paper-fig2"], repeat)
+    out = subprocess.run([sys.executable, "-X", "importtime", "-c", "import hsuv"], capture_output=True, text=True,
+                         cwd="/tmp").stderr
+    cum = [int(l.split("|")[1]) for l in out.splitlines() if l.rstrip().endswith("| hsuv")]
+    return dict(interpreter_ms=bare * 1e3, import_ms=(imp - bare) * 1e3, import_self_reported_ms=cum[0] / 1e3 if cum else
+                float("nan"), run_fig2_ms=run * 1e3)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--json", help="write the results here")
+    args = ap.parse_args(argv)
+    res = dict(target2=target2(args.repeat), target3=target3(args.repeat), target5=target5(args.repeat))
+    print(json.dumps(res, indent=1))
+    if args.json:
+        pathlib.Path(args.json).write_text(json.dumps(res, indent=1))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,141 @@
+"""Runs every performance benchmark and writes bench/results.md (the table) and bench/results.png.
+
+    python bench/run_all.py [--build-dir build-bench] [--repeat 5] [--skip-build]
+
+1. builds the C++ benchmarks (cmake -DHSUV_BUILD_BENCHMARKS=ON, Release) into --build-dir and
+   runs the closed-loop, plant and integrator benchmarks with --benchmark_repetitions=R
+   (medians are reported);
+2. runs bench/bench_python.py (targets 2, 3, 5) against the installed hsuv;
+3. writes the table of the targets (measured, target, met) and a bar plot.
+Benchmarks are not tests: nothing here asserts, and CI does not run it.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import platform
+import subprocess
+import sys
+
+HERE = pathlib.Path(__file__).resolve().parent
+ROOT = HERE.parent
+
+
+def sh(cmd, **kw):
+    print("+", " ".join(map(str, cmd)), flush=True)
+    return subprocess.run(cmd, check=True, **kw)
+
+
+def cpp_benchmarks(build, repeat, skip_build):
+    if not skip_build:
+        sh(["cmake", "-S", str(ROOT), "-B", str(build), "-DHSUV_BUILD_BENCHMARKS=ON", "-DCMAKE_BUILD_TYPE=Release"],
+           stdout=subprocess.DEVNULL)
+        sh(["cmake", "--build", str(build), "-j", str(os.cpu_count() or 2), "--target", "hsuv_bench"],
+           stdout=subprocess.DEVNULL)
+    out = build / "bench_cpp.json"
+    sh([str(build / "hsuv_bench"), "--benchmark_filter=ClosedLoop|PlantRhs|PaperFig2",
+        f"--benchmark_repetitions={repeat}", "--benchmark_report_aggregates_only=true",
+        f"--benchmark_out={out}", "--benchmark_out_format=json"], stdout=subprocess.DEVNULL)
+    data = json.loads(out.read_text())
+    med = {}
+    for b in data["benchmarks"]:
+        if b.get("aggregate_name") == "median":
+            med[b["run_name"]] = b
+    return med, data.get("context", {})
+
+
+def machine():
+    cpu = "unknown"
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
+    return f"{cpu}, {os.cpu_count()} cores, {platform.platform()}, Python {platform.python_version()}, " \
+           f"load average at start {load[0]:.2f}"
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--build-dir", default=str(ROOT / "build-bench"))
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--skip-build", action="store_true")
+    args = ap.parse_args(argv)
+    mach = machine()
+    med, _ctx = cpp_benchmarks(pathlib.Path(args.build_dir), args.repeat, args.skip_build)
+    py_json = pathlib.Path(args.build_dir) / "bench_python.json"
+    sh([sys.executable, str(HERE / "bench_python.py"), "--repeat", str(args.repeat), "--json", str(py_json)])
+    py = json.loads(py_json.read_text())
+
+    def ns_step(name):
+        b = med.get(name)
+        return float(b["ns_per_step"]) if b and "ns_per_step" in b else float("nan")
+
+    base, hs, fig3 = ns_step("BM_ClosedLoopBaseline"), ns_step("BM_ClosedLoopHsuv"), ns_step("BM_ClosedLoopHsuvFig3")
+    r1 = hs / base
+    t2 = {r["rtol"]: r for r in py["target2"]}[1e-8]
+    t3 = py["target3"]
+    t5 = py["target5"]
+    rows = [
+        ("1. closed-loop RK4 step vs hand-written baseline", f"{hs:.0f} ns / {base:.0f} ns = {r1:.2f}x", "<= 1.3x",
+         r1 <= 1.3),
+        ("2. DOPRI5 rtol 1e-8 vs solve_ivp RK45 (Python RHS), wall", f"{t2['speedup']:.0f}x", ">= 100x",
+         t2["speedup"] >= 100),
+        ("2. accuracy (max theta error vs DOP853 1e-12)", f"hsuv {t2['hsuv_err']:.1e}, scipy {t2['scipy_err']:.1e}",
+         "hsuv <= scipy", t2["hsuv_err"] <= t2["scipy_err"]),
+        ("2. RHS evaluations", f"hsuv {t2['hsuv_rhs']}, scipy {t2['scipy_rhs']}", "hsuv <= scipy",
+         t2["hsuv_rhs"] <= t2["scipy_rhs"]),
+        ("3. Python controller in the C++ loop", f"{t3['ns_per_sample']:.0f} ns / sample", "<= 500 ns",
+         t3["ns_per_sample"] <= 500),
+        ("4. batch: lanes kernel (vectorised across runs)", "not delivered (see docs/performance.md)",
+         ">= 3x per core, >= 1.8x on 2 cores", False),
+        ("5. import hsuv", f"{t5['import_ms']:.0f} ms (self-reported {t5['import_self_reported_ms']:.0f} ms)",
+         "< 150 ms", t5["import_ms"] < 150),
+        ("5. hsuv run paper-fig2 (no plot, whole process)", f"{t5['run_fig2_ms']:.0f} ms", "< 1000 ms",
+         t5["run_fig2_ms"] < 1000),
+    ]
+    lines = ["# Performance results", "", f"Machine: {mach}.", "",
+             f"Medians of {args.repeat} repetitions. Reproduce: `python bench/run_all.py`.", "",
+             "| target | measured | required | met |", "|---|---|---|---|"]
+    lines += [f"| {a} | {b} | {c} | {'yes' if d else 'NO'} |" for a, b, c, d in rows]
+    lines += ["", "## Details", "", f"- fig3 through hsuv (scalar single-run loop): {fig3:.0f} ns per step",
+              "- target 2, both tolerances:", ""]
+    lines += ["| rtol | hsuv ms | hsuv RHS | hsuv err | scipy ms | scipy RHS | scipy err | speed-up |",
+              "|---|---|---|---|---|---|---|---|"]
+    for r in py["target2"]:
+        lines.append(f"| {r['rtol']:.0e} | {r['hsuv_ms']:.2f} | {r['hsuv_rhs']} | {r['hsuv_err']:.1e} | "
+                     f"{r['scipy_ms']:.0f} | {r['scipy_rhs']} | {r['scipy_err']:.1e} | {r['speedup']:.0f}x |")
+    lines += ["", f"- target 3: open loop {t3['open_loop_ms']:.1f} ms, Python controller {t3['python_ms']:.1f} ms, "
+              f"C++ SMC {t3['cpp_smc_ms']:.1f} ms for {t3['samples']} samples",
+              f"- target 5: bare interpreter {t5['interpreter_ms']:.0f} ms", ""]
+    (HERE / "results.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+        ax[0].bar(["baseline", "hsuv fig2", "hsuv fig3"], [base, hs, fig3], color=["grey", "C0", "C1"])
+        ax[0].axhline(1.3 * base, color="k", ls="--", label="1.3x baseline")
+        ax[0].set_ylabel("ns per RK4 step")
+        ax[0].legend()
+        ax[0].set_title("closed-loop RK4 step")
+        names = [f"{r['rtol']:.0e}" for r in py["target2"]]
+        ax[1].bar([n + " hsuv" for n in names], [r["hsuv_ms"] for r in py["target2"]], color="C0")
+        ax[1].bar([n + " scipy" for n in names], [r["scipy_ms"] for r in py["target2"]], color="C3")
+        ax[1].set_yscale("log")
+        ax[1].set_ylabel("wall time [ms]")
+        ax[1].set_title("paper-fig2 closed loop, DOPRI5 vs solve_ivp RK45")
+        fig.tight_layout()
+        fig.savefig(HERE / "results.png", dpi=110)
+    except ImportError:
+        print("matplotlib missing: no plot")
+
+
+if __name__ == "__main__":
+    main()

@@ -74,7 +74,7 @@ def main(argv=None):
 
     def ns_step(name):
         b = med.get(name)
-        return float(b["ns_per_step"]) if b and "ns_per_step" in b else float("nan")
+        return float(b["ns_per_step"]) * 1e9 if b and "ns_per_step" in b else float("nan")  # s -> ns
 
     base, hs, fig3 = ns_step("BM_ClosedLoopBaseline"), ns_step("BM_ClosedLoopHsuv"), ns_step("BM_ClosedLoopHsuvFig3")
     r1 = hs / base

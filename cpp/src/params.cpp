@@ -27,6 +27,28 @@ void require_non_negative(const std::string& field, double value) {
   require_finite(field, value);
   if (!(value >= 0.0)) throw_invalid(field, ">= 0", value);
 }
+
+void validate_table(const std::string& owner, const std::vector<double>& times, const std::vector<double>& values) {
+  if (times.empty()) throw std::invalid_argument(owner + ".times must not be empty");
+  if (times.size() != values.size())
+    throw_invalid(owner + ".values length", "equal to the length of " + owner + ".times (" +
+                  std::to_string(times.size()) + ")", static_cast<double>(values.size()));
+  for (std::size_t i = 0; i < times.size(); ++i) {
+    require_finite(owner + ".times[" + std::to_string(i) + "]", times[i]);
+    require_finite(owner + ".values[" + std::to_string(i) + "]", values[i]);
+    if (i > 0 && !(times[i] > times[i - 1]))
+      throw_invalid(owner + ".times[" + std::to_string(i) + "]",
+                    "> " + owner + ".times[" + std::to_string(i - 1) + "] (strictly increasing)", times[i]);
+  }
+}
+
+double interpolate(const std::vector<double>& times, const std::vector<double>& values, double t) {
+  if (t <= times.front()) return values.front();
+  if (t >= times.back()) return values.back();
+  const auto hi = static_cast<std::size_t>(std::upper_bound(times.begin(), times.end(), t) - times.begin());
+  const double w = (t - times[hi - 1]) / (times[hi] - times[hi - 1]);
+  return values[hi - 1] + w * (values[hi] - values[hi - 1]);
+}
 }  // namespace detail
 
 using detail::require_finite;
@@ -66,14 +88,7 @@ double Thrust::value(double t) const {
   switch (kind) {
     case Kind::Constant: return T0;
     case Kind::Ramp: return T0 + rate * t;
-    case Kind::Table: {
-      if (t <= times.front()) return values.front();
-      if (t >= times.back()) return values.back();
-      const auto hi = static_cast<std::size_t>(std::upper_bound(times.begin(), times.end(), t) - times.begin());
-      const std::size_t lo = hi - 1;
-      const double w = (t - times[lo]) / (times[hi] - times[lo]);
-      return values[lo] + w * (values[hi] - values[lo]);
-    }
+    case Kind::Table: return detail::interpolate(times, values, t);
   }
   return T0;
 }
@@ -81,19 +96,7 @@ double Thrust::value(double t) const {
 void Thrust::validate() const {
   require_finite("Thrust.T0", T0);
   require_finite("Thrust.rate", rate);
-  if (kind == Kind::Table) {
-    if (times.empty()) throw std::invalid_argument("Thrust.times must not be empty for a table thrust");
-    if (times.size() != values.size())
-      throw_invalid("Thrust.values length", "equal to the length of Thrust.times (" +
-                    std::to_string(times.size()) + ")", static_cast<double>(values.size()));
-    for (std::size_t i = 0; i < times.size(); ++i) {
-      require_finite("Thrust.times[" + std::to_string(i) + "]", times[i]);
-      require_finite("Thrust.values[" + std::to_string(i) + "]", values[i]);
-      if (i > 0 && !(times[i] > times[i - 1]))
-        throw_invalid("Thrust.times[" + std::to_string(i) + "]",
-                      "> Thrust.times[" + std::to_string(i - 1) + "] (strictly increasing)", times[i]);
-    }
-  }
+  if (kind == Kind::Table) detail::validate_table("Thrust", times, values);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -82,13 +82,7 @@ double Command::value(double t) const {
       const double u = std::clamp((t - t0) / duration, 0.0, 1.0);
       return offset + amplitude * u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
     }
-    case Kind::Table: {
-      if (t <= times.front()) return offset + values.front();
-      if (t >= times.back()) return offset + values.back();
-      const auto hi = static_cast<std::size_t>(std::upper_bound(times.begin(), times.end(), t) - times.begin());
-      const double w = (t - times[hi - 1]) / (times[hi] - times[hi - 1]);
-      return offset + values[hi - 1] + w * (values[hi] - values[hi - 1]);
-    }
+    case Kind::Table: return offset + detail::interpolate(times, values, t);
     case Kind::Function: return offset + function(t);
   }
   return offset;
@@ -100,16 +94,7 @@ void Command::validate() const {
   detail::require_non_negative("Command.frequency", frequency);
   detail::require_finite("Command.t0", t0);
   if (kind == Kind::SmoothStep) detail::require_positive("Command.duration", duration);
-  if (kind == Kind::Table) {
-    if (times.empty() || times.size() != values.size())
-      throw std::invalid_argument("Command.times and Command.values must be non-empty and of equal length");
-    for (std::size_t i = 0; i < times.size(); ++i) {
-      detail::require_finite("Command.times[" + std::to_string(i) + "]", times[i]);
-      detail::require_finite("Command.values[" + std::to_string(i) + "]", values[i]);
-      if (i > 0 && !(times[i] > times[i - 1]))
-        detail::throw_invalid("Command.times[" + std::to_string(i) + "]", "strictly increasing", times[i]);
-    }
-  }
+  if (kind == Kind::Table) detail::validate_table("Command", times, values);
   if (kind == Kind::Function && !function) throw std::invalid_argument("Command.function must be callable");
 }
 

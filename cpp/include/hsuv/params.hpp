@@ -80,6 +80,10 @@ namespace detail {
 void require_finite(const std::string& field, double value);
 void require_positive(const std::string& field, double value);
 void require_non_negative(const std::string& field, double value);
+/// A table (times[i], values[i]): non-empty, equal lengths, finite, strictly increasing times.
+void validate_table(const std::string& owner, const std::vector<double>& times, const std::vector<double>& values);
+/// Linear interpolation in a validated table, the end values held beyond the ends. No allocation.
+double interpolate(const std::vector<double>& times, const std::vector<double>& values, double t);
 }  // namespace detail
 
 }  // namespace hsuv

@@ -65,12 +65,18 @@ std::function<R(Args...)> make_gil_safe(py::function f) {
 /// num_states, state_names, initial_states(). Called with the GIL for each evaluation.
 class PythonController final : public Controller {
  public:
-  explicit PythonController(py::object obj) : obj_(new py::object(std::move(obj)), [](py::object* p) {
+  explicit PythonController(py::object obj) : held_(new Held{obj, py::none(), py::none()}, [](Held* p) {
     py::gil_scoped_acquire gil;
     delete p;
   }) {
-    const py::object& o = *obj_;
+    const py::object& o = held_->obj;
     if (!py::hasattr(o, "evaluate")) throw py::value_error("controller must have a method evaluate(inp, xc)");
+    // Looked up once: the bound method and, for stateless controllers, one shared empty
+    // read-only state array (per-call allocations are most of the cost of a Python call here).
+    held_->method = o.attr("evaluate");
+    py::array_t<double> empty(0);
+    empty.attr("setflags")(py::arg("write") = false);
+    held_->empty_states = empty;
     n_ = py::hasattr(o, "num_states") ? o.attr("num_states").cast<int>() : 0;
     if (n_ < 0 || n_ > kMaxStateDim - 9)
       throw py::value_error("controller.num_states must be in [0, " + std::to_string(kMaxStateDim - 9) + "]");
@@ -95,10 +101,20 @@ class PythonController final : public Controller {
   }
   ControlOutput evaluate(const ControlInput& in, const double* xc, double* xc_dot) const override {
     py::gil_scoped_acquire gil;
-    py::array_t<double> states(n_);
-    std::copy(xc, xc + n_, states.mutable_data());
-    py::object res = obj_->attr("evaluate")(in, states);
+    py::object states = held_->empty_states;
+    if (n_ > 0) {
+      py::array_t<double> fresh(n_);  // a new array: the controller may keep it
+      std::copy(xc, xc + n_, fresh.mutable_data());
+      states = std::move(fresh);
+    }
+    py::object res = held_->method(in, states);
     ControlOutput out;
+    if (PyFloat_Check(res.ptr())) {  // the common answer: a float (no state derivatives)
+      out.delta_cmd = PyFloat_AS_DOUBLE(res.ptr());
+      if (!std::isfinite(out.delta_cmd)) throw py::value_error("controller.evaluate returned a non-finite delta_cmd");
+      if (xc_dot != nullptr) std::fill(xc_dot, xc_dot + n_, 0.0);
+      return out;
+    }
     py::object head = res, rates = py::none();
     if (py::isinstance<py::tuple>(res)) {
       auto tup = res.cast<py::tuple>();
@@ -125,7 +141,10 @@ class PythonController final : public Controller {
   }
 
  private:
-  std::shared_ptr<py::object> obj_;
+  struct Held {
+    py::object obj, method, empty_states;
+  };
+  std::shared_ptr<Held> held_;  // released with the GIL held
   int n_ = 0;
   std::vector<std::string> names_;
   std::string name_;

@@ -486,3 +486,52 @@ def test_exit_water_model_loses_tracking():
         assert np.max(np.abs(tr.delta_e)) <= math.radians(30) * (1 + 1e-15)
     assert late["water"] > 5.0, late
     assert late["scheduled"] < 0.1, late
+
+
+# --- Python controllers in the C++ loop: states, errors (the slow path) ---------------------------
+def test_python_controller_states_are_integrated():
+    import hsuv
+
+    class Clock:
+        num_states = 1
+        state_names = ["clock"]
+
+        def initial_states(self):
+            return [2.0]
+
+        def evaluate(self, inp, xc):
+            return 0.0, [1.0]  # xc' = 1: the state is a clock started at 2
+
+    m = hsuv.Model(density="paper")
+    tr = hsuv.simulate_closed_loop(m, Clock(), [20.0, 0, 0, 0, -150.0, 0], 1.0, dt=1e-3)
+    assert tr.ok, tr.message
+    assert abs(tr["clock"][-1] - 3.0) < 1e-12
+
+
+def test_python_controller_errors_propagate():
+    import hsuv
+
+    class Raises:
+        def evaluate(self, inp, xc):
+            raise RuntimeError("controller failed on purpose")
+
+    class NotFinite:
+        def evaluate(self, inp, xc):
+            return float("nan")
+
+    class WrongRates:
+        num_states = 2
+
+        def evaluate(self, inp, xc):
+            return 0.0, [1.0]
+
+    m = hsuv.Model(density="paper")
+    x0 = [20.0, 0, 0, 0, -150.0, 0]
+    with pytest.raises(RuntimeError, match="on purpose"):
+        hsuv.simulate_closed_loop(m, Raises(), x0, 0.1)
+    with pytest.raises(ValueError, match="non-finite"):
+        hsuv.simulate_closed_loop(m, NotFinite(), x0, 0.1)
+    with pytest.raises(ValueError, match="num_states"):
+        hsuv.simulate_closed_loop(m, WrongRates(), x0, 0.1)
+    with pytest.raises(ValueError, match="evaluate"):
+        hsuv.simulate_closed_loop(m, object(), x0, 0.1)

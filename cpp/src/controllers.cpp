@@ -17,14 +17,7 @@ ElevatorSchedule ElevatorSchedule::constant(double delta_e) {
 }
 
 ElevatorSchedule ElevatorSchedule::table(std::vector<double> times, std::vector<double> values) {
-  if (times.empty() || times.size() != values.size())
-    throw std::invalid_argument("elevator table must have rows (t, delta_e): non-empty, two columns");
-  for (std::size_t i = 0; i < times.size(); ++i) {
-    detail::require_finite("elevator table t[" + std::to_string(i) + "]", times[i]);
-    detail::require_finite("elevator table delta_e[" + std::to_string(i) + "]", values[i]);
-    if (i > 0 && !(times[i] > times[i - 1]))
-      detail::throw_invalid("elevator table t[" + std::to_string(i) + "]", "strictly increasing", times[i]);
-  }
+  detail::validate_table("elevator", times, values);
   ElevatorSchedule e;
   e.times_ = std::move(times);
   e.values_ = std::move(values);
@@ -41,11 +34,7 @@ ElevatorSchedule ElevatorSchedule::function(std::function<double(double, const V
 double ElevatorSchedule::value(double t, const Vector6& x) const {
   if (function_) return function_(t, x);
   if (times_.empty()) return constant_;
-  if (t <= times_.front()) return values_.front();
-  if (t >= times_.back()) return values_.back();
-  const auto hi = static_cast<std::size_t>(std::upper_bound(times_.begin(), times_.end(), t) - times_.begin());
-  const double w = (t - times_[hi - 1]) / (times_[hi] - times_[hi - 1]);
-  return values_[hi - 1] + w * (values_[hi] - values_[hi - 1]);
+  return detail::interpolate(times_, values_, t);
 }
 
 ControlOutput ElevatorSchedule::evaluate(const ControlInput& in, const double*, double*) const {

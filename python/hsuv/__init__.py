@@ -18,4 +18,8 @@ from .montecarlo import montecarlo
 
 __version__ = "0.1.0"
 
-__all__ = ["DEG", "Environment", "Model", "PHASES", "Thrust", "Trajectory", "VehicleParams", "presets", "simulate", "controllers", "command", "perturbation", "reference_model", "simulate_closed_loop"]
+__all__ = [
+    "DEG", "PHASES", "Environment", "Model", "RunResult", "Scenario", "Thrust", "Trajectory", "VehicleParams",
+    "command", "controllers", "list_scenarios", "load_scenario", "metrics", "montecarlo", "perturbation",
+    "presets", "reference_model", "simulate", "simulate_closed_loop",
+]

@@ -32,7 +32,7 @@ from .closed_loop import command as _command
 from .controllers import CONTROLLER_MODELS, REGRESSORS, SWITCHING
 from .model import DENSITY_MODES, EXIT_MODELS, choice
 from .params import ENVIRONMENT_FIELDS, VEHICLE_FIELDS, thrust_from_dict, thrust_to_dict
-from .simulate import INTEGRATORS
+from .simulate import CONTROL_HOLDS, INTEGRATORS
 from .trajectory import Trajectory
 
 try:  # Python >= 3.11
@@ -73,20 +73,16 @@ COMMAND_KEYS = {
     "smooth_step": ("amplitude_deg", "t0", "duration", "offset_deg"),
     "table": ("times", "values_deg", "offset_deg"),
 }
-# Python mirror of closed_loop.command()'s defaults (the C++ Command does not expose t0,
-# duration and offset for reading back).
-COMMAND_DEFAULTS = {"type": "sine", "amplitude_deg": 5.0, "frequency": 0.1, "t0": 0.0, "duration": 1.0,
-                    "offset_deg": 0.0}
+_DEFAULT_COMMAND = _core.Command()  # the C++ defaults: one source of truth
+COMMAND_DEFAULTS = {"type": _DEFAULT_COMMAND.kind.name, "amplitude_deg": math.degrees(_DEFAULT_COMMAND.amplitude),
+                    "frequency": _DEFAULT_COMMAND.frequency, "t0": _DEFAULT_COMMAND.t0,
+                    "duration": _DEFAULT_COMMAND.duration, "offset_deg": math.degrees(_DEFAULT_COMMAND.offset)}
 PERTURBATION_FIELDS = ("delta_f3", "delta_g3", "delta_k3", "phi_amplitude", "phi_omega", "phi_scale", "phi_weights",
                        "density_scaled", "moment_bias", "moment_amplitude", "moment_frequency")
-# control_hold ("auto" | "step" | "continuous") where the core has it; continuous_control = true
-# is the older shorthand for control_hold = "continuous" (false: "auto").
-_HAS_HOLD = hasattr(_core, "ControlHold")
-CONTROL_HOLDS = ({"auto": _core.ControlHold.auto, "step": _core.ControlHold.step,
-                  "continuous": _core.ControlHold.continuous} if _HAS_HOLD else {})
-SIMULATION_FIELDS = ("t_end", "integrator", "dt", "rtol", "atol", "max_step", "control_period") + \
-    (("control_hold",) if _HAS_HOLD else ()) + ("continuous_control", "v_min", "omega_max", "max_steps", "event_tol")
-_RESOLVED_SIMULATION = tuple(f for f in SIMULATION_FIELDS if not (_HAS_HOLD and f == "continuous_control"))
+# continuous_control = true is a shorthand for control_hold = "continuous" (false: "auto").
+SIMULATION_FIELDS = ("t_end", "integrator", "dt", "rtol", "atol", "max_step", "control_period", "control_hold",
+                     "continuous_control", "v_min", "omega_max", "max_steps", "event_tol")
+_RESOLVED_SIMULATION = tuple(f for f in SIMULATION_FIELDS if f != "continuous_control")
 INITIAL_FIELDS = ("v", "alpha_deg", "omega_deg_s", "theta_deg", "x0", "y0")
 
 SCHEMA = {
@@ -451,12 +447,9 @@ def build_config(data: dict) -> _core.ScenarioConfig:
             o.control_hold = _choice("simulation", key, value, CONTROL_HOLDS)
         elif key == "continuous_control":
             flag = _bool("simulation", key, value)
-            if _HAS_HOLD:
-                if "control_hold" in sec:
-                    raise ValueError("[simulation] give control_hold or continuous_control, not both")
-                o.control_hold = CONTROL_HOLDS["continuous" if flag else "auto"]
-            else:
-                o.continuous_control = flag
+            if "control_hold" in sec:
+                raise ValueError("[simulation] give control_hold or continuous_control, not both")
+            o.control_hold = CONTROL_HOLDS["continuous" if flag else "auto"]
         elif key == "max_steps":
             o.max_steps = int(_num("simulation", key, value))
         else:
@@ -556,10 +549,8 @@ def config_to_dict(cfg: _core.ScenarioConfig) -> dict:
             "pid": fields(k.pid, ("kp", "ki", "kd", "k_aw", "delta_max")),
         },
         "reference": fields(cfg.reference, ("k1", "k2")),
-        # Command exposes only kind/amplitude/frequency; sample it to compare the rest.
-        "command": {"kind": cfg.command.kind.name, "amplitude": cfg.command.amplitude,
-                    "frequency": cfg.command.frequency,
-                    "samples": [cfg.command.value(t) for t in np.linspace(0.0, cfg.options.t_end, 41)]},
+        "command": {"kind": cfg.command.kind.name,
+                    **fields(cfg.command, ("amplitude", "frequency", "offset", "t0", "duration", "times", "values"))},
         "perturbation": fields(cfg.perturbation, PERTURBATION_FIELDS),
         "options": fields(cfg.options, SIMULATION_FIELDS + ("t_eval",)),
         "x0": np.asarray(cfg.x0).tolist(),
@@ -726,7 +717,7 @@ class Scenario:
             # the same parsing as the [simulation] table
             build_sim = build_config({"simulation": dict(sim_overrides)}).options
             for key in sim_overrides:
-                if key == "continuous_control" and _HAS_HOLD:
+                if key == "continuous_control":
                     o.control_hold = build_sim.control_hold
                 else:
                     setattr(o, key, getattr(build_sim, key))

@@ -1,5 +1,7 @@
 #include "hsuv/batch.hpp"
 
+#include "hsuv/lanes.hpp"
+
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -44,6 +46,52 @@ void interpolate_onto_grid(const RowMatrix& log, const std::vector<double>& grid
   }
 }
 
+/// The lanes engine: each thread runs a LanesKernel group of 16 lanes that pull run indices from
+/// one atomic counter; a run writes only its own row, so the result does not depend on threads.
+BatchResult run_lanes_batch(const ScenarioConfig& base, const std::vector<std::string>& names,
+                            const Eigen::Ref<const RowMatrix>& values, const BatchOptions& options, int n_threads,
+                            BatchResult res) {
+  const Eigen::Index N = values.rows();
+  const LanesKernel kernel(base, names, options.settle_band);
+  std::atomic<long> counter{0};
+  auto next = [&]() -> long {
+    const long i = counter.fetch_add(1, std::memory_order_relaxed);
+    return i < static_cast<long>(N) ? i : -1;
+  };
+  auto build = [&](long i, ScenarioConfig& c) {
+    for (std::size_t j = 0; j < names.size(); ++j)
+      set_parameter(c, names[j], values(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)));
+    c.validate();
+  };
+  auto done = [&](long i, const LaneRunResult& r) {
+    const std::vector<double> mv = r.metrics.values();
+    for (std::size_t k = 0; k < mv.size(); ++k) res.metrics(i, static_cast<Eigen::Index>(k)) = mv[k];
+    res.final_state.row(i) = r.metrics.final_state.transpose();
+    res.status[static_cast<std::size_t>(i)] = r.metrics.status;
+    res.messages[static_cast<std::size_t>(i)] = r.message;
+  };
+  auto failed = [&](long i, const std::exception& e) {
+    res.status[static_cast<std::size_t>(i)] = kBatchRunFailed;
+    res.messages[static_cast<std::size_t>(i)] = e.what();
+  };
+  auto worker = [&]() { kernel.run(next, build, done, failed); };
+  if (n_threads <= 1) {
+    worker();
+    return res;
+  }
+  std::vector<std::thread> pool;
+  pool.reserve(static_cast<std::size_t>(n_threads));
+  try {
+    for (int t = 0; t < n_threads; ++t) pool.emplace_back(worker);
+  } catch (...) {
+    for (auto& th : pool) th.join();
+    if (pool.empty()) worker();
+    return res;
+  }
+  for (auto& th : pool) th.join();
+  return res;
+}
+
 }  // namespace
 
 void BatchOptions::validate() const {
@@ -56,6 +104,23 @@ void BatchOptions::validate() const {
   if (!grid.empty() && trajectory_columns.empty())
     throw std::invalid_argument("BatchOptions.trajectory_columns must not be empty when a grid is given");
   if (!(settle_band > 0.0)) detail::throw_invalid("BatchOptions.settle_band", "> 0", settle_band);
+  if (engine != "auto" && engine != "scalar" && engine != "lanes")
+    throw std::invalid_argument("BatchOptions.engine must be 'auto', 'scalar' or 'lanes' (got '" + engine + "')");
+}
+
+std::string batch_engine(const ScenarioConfig& base, const std::vector<std::string>& names, const BatchOptions& options) {
+  options.validate();
+  if (options.engine == "scalar") return "scalar";
+  const std::string why = lanes_unsupported_reason(base, names);
+  if (options.engine == "lanes") {
+    if (!options.grid.empty())
+      throw std::invalid_argument(
+          "engine 'lanes': trajectories (a grid) are not supported, the kernel streams metrics only: use engine "
+          "'scalar' or 'auto'");
+    if (!why.empty()) throw std::invalid_argument("engine 'lanes': the scenario is not vectorisable: " + why);
+    return "lanes";
+  }
+  return (options.grid.empty() && why.empty()) ? "lanes" : "scalar";
 }
 
 int batch_thread_count(int num_threads, long n_runs) {
@@ -75,8 +140,10 @@ BatchResult run_batch(const ScenarioConfig& base, const std::vector<std::string>
   if (!options.grid.empty() && options.grid.back() > base.options.t_end)
     detail::throw_invalid("BatchOptions.grid (last)", "<= SimulationOptions.t_end", options.grid.back());
 
+  const std::string engine = batch_engine(base, names, options);
   const Eigen::Index N = values.rows();
   BatchResult res;
+  res.engine = engine;
   res.metric_names = Metrics::names();
   const Eigen::Index n_metrics = static_cast<Eigen::Index>(res.metric_names.size());
   res.metrics = RowMatrix::Constant(N, n_metrics, kNaN);
@@ -129,6 +196,7 @@ BatchResult run_batch(const ScenarioConfig& base, const std::vector<std::string>
   };
 
   const int n_threads = batch_thread_count(options.num_threads, static_cast<long>(N));
+  if (engine == "lanes") return run_lanes_batch(base, names, values, options, n_threads, std::move(res));
   if (n_threads <= 1) {
     for (Eigen::Index i = 0; i < N; ++i) run_one(i);
     return res;

@@ -22,6 +22,11 @@ struct BatchOptions {
   /// e2, s, delta_e, ...) stored on the grid when `grid` is not empty.
   std::vector<std::string> trajectory_columns = {"theta", "theta_c", "e1", "delta_e", "v"};
   double settle_band = 0.2 * kDegree;  ///< band of Metrics::settling_time [rad]
+  /// "auto": the lanes kernel (lanes.hpp, vectorised across runs) when the scenario is
+  /// vectorisable and no trajectories are requested, else the scalar path; "scalar": always
+  /// Simulator::run per run; "lanes": the kernel, std::invalid_argument (with the reason) if the
+  /// scenario is not vectorisable or a grid is given.
+  std::string engine = "auto";
 
   void validate() const;
 };
@@ -42,6 +47,7 @@ struct BatchResult {
   /// interpolation of the per-step log (metrics use the full log, never the grid); NaN after
   /// the time a run reached and for a failed run.
   RowMatrix trajectories;
+  std::string engine;  ///< the engine that ran the batch: "scalar" or "lanes"
 };
 
 /// Runs N = values.rows() closed-loop runs. Run i copies `base`, applies
@@ -64,6 +70,10 @@ struct BatchResult {
 /// callables, which would serialise on the GIL.)
 BatchResult run_batch(const ScenarioConfig& base, const std::vector<std::string>& names,
                       const Eigen::Ref<const RowMatrix>& values, const BatchOptions& options = {});
+
+/// The engine run_batch would use for these inputs ("scalar" or "lanes"); throws
+/// std::invalid_argument for engine "lanes" on a scenario the kernel cannot run.
+std::string batch_engine(const ScenarioConfig& base, const std::vector<std::string>& names, const BatchOptions& options);
 
 /// The threads run_batch uses for `num_threads` and `n_runs` (for benchmarks and reports).
 int batch_thread_count(int num_threads, long n_runs);

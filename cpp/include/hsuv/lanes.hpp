@@ -1,0 +1,68 @@
+// The lanes kernel: closed-loop RK4 runs vectorised across runs (performance target 4).
+//
+// 16 runs ("lanes") of one scenario are advanced together in structure-of-arrays form; each lane
+// has its own time and step (after a surface event its grid restarts at the event time, as in
+// the scalar path) and refills itself with the next run when its run ends. Far from the surface
+// no event is possible (a rigorous bound on the step's motion) and a step is pure SIMD
+// arithmetic; a lane whose next step could reach the surface is advanced by the integrator's own
+// driver (integrators.hpp: integrate<Rk4>, EventMonitor, bracket_root, exact re-steps) on a
+// one-lane instance of the same right-hand side, so event handling is the scalar path's and a
+// run's numbers never depend on its lane, group, chunk or thread.
+//
+// Math: own branch-free sin/cos (Cody-Waite reduction, musl/fdlibm kernels) and atan2 (fdlibm's
+// polynomial), IEEE sqrt and division; compiled with -ffp-contract=off, so every lane, clone
+// (AVX-512 / AVX2 / SSE2 via target_clones) and CPU gives the same bits. Against the scalar path
+// (glibc sin/cos/atan2/hypot) the runs differ by round-off only (~1e-13 relative; see
+// docs/performance.md, target 4).
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "hsuv/scenario.hpp"
+
+namespace hsuv {
+
+/// Empty if runs of `base` with per-run parameters `names` can use the lanes kernel, else why not.
+/// Per-run values that make one run non-vectorisable (e.g. a sampled actuator_tau > 0) are not
+/// a reason: such runs go through the scalar path inside the kernel.
+std::string lanes_unsupported_reason(const ScenarioConfig& base, const std::vector<std::string>& names);
+
+/// Empty if this one config can run on the lanes kernel, else why not.
+std::string lanes_config_reason(const ScenarioConfig& config);
+
+/// What a run of the kernel produces (the batch needs only metrics).
+struct LaneRunResult {
+  Metrics metrics;
+  std::string message;      ///< "" = reached t_end
+  bool scalar = false;      ///< true: the run was (re)done by the scalar path (it did not reach t_end in the kernel, or its config is not vectorisable)
+  long n_steps = 0;         ///< RK4 steps in the kernel (0 for a scalar run)
+};
+
+class LanesKernel {
+ public:
+  static constexpr int kLanes = 16;
+  /// Throws std::invalid_argument(lanes_unsupported_reason(base, names)) if not vectorisable.
+  LanesKernel(const ScenarioConfig& base, const std::vector<std::string>& names, double settle_band);
+
+  /// Runs until `next()` returns a negative index: `build(i, c)` fills run i's config (copy of the
+  /// base with its parameters, validated; may throw: the exception is passed to `failed`), `done`
+  /// receives each finished run. One call = one thread (16 lanes); call from several threads with
+  /// a shared `next` for a parallel batch. Results never depend on the scheduling.
+  void run(const std::function<long()>& next, const std::function<void(long, ScenarioConfig&)>& build,
+           const std::function<void(long, const LaneRunResult&)>& done,
+           const std::function<void(long, const std::exception&)>& failed) const;
+
+  /// One run through the same kernel (lane 0 of a group of one): equals its row in any batch.
+  LaneRunResult run_one(const ScenarioConfig& config) const;
+
+  struct Impl;
+
+ private:
+  ScenarioConfig base_;
+  double settle_band_;
+  bool perturb_structured_, perturb_moment_;
+};
+
+}  // namespace hsuv

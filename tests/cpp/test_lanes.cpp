@@ -1,0 +1,282 @@
+// The lanes kernel (performance target 4): agreement with the scalar batch, determinism across
+// threads, chunks and lane positions, a single run equals its row, failing runs get the scalar
+// path's status, non-vectorisable scenarios fall back (auto) or raise (lanes).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+
+#include "hsuv/batch.hpp"
+#include "hsuv/lanes.hpp"
+
+using namespace hsuv;
+
+namespace {
+
+ScenarioConfig fig3() {
+  ScenarioConfig c;
+  c.model.density = DensityMode::Paper;
+  c.perturbation.delta_f3 = 3.5;
+  c.perturbation.delta_g3 = 3.5;
+  return c;
+}
+
+const std::vector<std::string> kHydro = {"plant.Cy_alpha", "plant.Cy_delta", "plant.Cy_omega", "plant.mz_alpha",
+                                         "plant.mz_delta", "plant.mz_omega", "plant.lambda22",  "plant.lambda66",
+                                         "plant.Cx"};
+
+/// +/- 20 % hydrodynamic uncertainty around the nominal values.
+RowMatrix perturbed(const ScenarioConfig& c, const std::vector<std::string>& names, int n, unsigned seed) {
+  std::mt19937_64 gen(seed);
+  std::uniform_real_distribution<double> u(-0.2, 0.2);
+  RowMatrix v(n, static_cast<Eigen::Index>(names.size()));
+  for (int i = 0; i < n; ++i)
+    for (std::size_t j = 0; j < names.size(); ++j)
+      v(i, static_cast<Eigen::Index>(j)) = get_parameter(c, names[j]) * (1.0 + u(gen));
+  return v;
+}
+
+BatchResult batch(const ScenarioConfig& c, const std::vector<std::string>& names, const RowMatrix& v,
+                  const std::string& engine, int threads = 1) {
+  BatchOptions o;
+  o.engine = engine;
+  o.num_threads = threads;
+  return run_batch(c, names, v, o);
+}
+
+/// Largest relative difference |a - b| / max(|a|, |b|, floor) over all entries (NaN == NaN).
+template <class A, class B>
+double max_rel(const A& a, const B& b, double floor) {
+  double worst = 0.0;
+  for (Eigen::Index i = 0; i < a.rows(); ++i)
+    for (Eigen::Index j = 0; j < a.cols(); ++j) {
+      const double x = a(i, j), y = b(i, j);
+      if (std::isnan(x) && std::isnan(y)) continue;
+      if (std::isnan(x) != std::isnan(y)) return INFINITY;
+      worst = std::max(worst, std::abs(x - y) / std::max({std::abs(x), std::abs(y), floor}));
+    }
+  return worst;
+}
+
+bool rows_equal(const BatchResult& a, Eigen::Index ia, const BatchResult& b, Eigen::Index ib) {
+  return std::memcmp(a.metrics.row(ia).data(), b.metrics.row(ib).data(), sizeof(double) * a.metrics.cols()) == 0 &&
+         std::memcmp(a.final_state.row(ia).data(), b.final_state.row(ib).data(), sizeof(double) * 6) == 0 &&
+         a.status[ia] == b.status[ib] && a.messages[ia] == b.messages[ib];
+}
+
+}  // namespace
+
+TEST(Lanes, AgreesWithScalarBatchOnFig3WithHydrodynamicUncertainty) {
+  const ScenarioConfig c = fig3();
+  const RowMatrix v = perturbed(c, kHydro, 40, 7);
+  const BatchResult s = batch(c, kHydro, v, "scalar", 2);
+  const BatchResult l = batch(c, kHydro, v, "lanes", 2);
+  EXPECT_EQ(s.engine, "scalar");
+  EXPECT_EQ(l.engine, "lanes");
+  for (Eigen::Index i = 0; i < v.rows(); ++i) {
+    EXPECT_EQ(s.status[i], 0);
+    EXPECT_EQ(l.status[i], s.status[i]);
+  }
+  // Relative to max(|a|, |b|, 1e-3 of the column's scale): metrics are O(1e-3 .. 1e2).
+  const double rel_metrics = max_rel(s.metrics, l.metrics, 1e-9);
+  const double rel_state = max_rel(s.final_state, l.final_state, 1e-6);
+  std::printf("lanes vs scalar: max relative difference metrics %.3g, final state %.3g\n", rel_metrics, rel_state);
+  EXPECT_LT(rel_metrics, 1e-11);
+  EXPECT_LT(rel_state, 1e-12);
+}
+
+TEST(Lanes, OtherLawsAndModelsAgreeWithScalar) {
+  struct Case {
+    const char* name;
+    ScenarioConfig c;
+  };
+  std::vector<Case> cases;
+  {
+    ScenarioConfig c = fig3();
+    c.controller.kind = ControllerKind::SlidingMode;
+    cases.push_back({"smc", c});
+  }
+  {
+    ScenarioConfig c = fig3();
+    c.controller.kind = ControllerKind::FeedbackLinearization;
+    c.model.density = DensityMode::Physical;
+    c.controller.model = ControllerModel::Scheduled;
+    cases.push_back({"fl physical scheduled", c});
+  }
+  {
+    ScenarioConfig c = fig3();
+    c.controller.adaptive.regressor = AdaptiveRegressor::Scalar;
+    c.model.exit_model = ExitModel::Switch;
+    c.model.kappa = 1.0;
+    c.perturbation.phi_amplitude = 2.0;
+    c.command = Command::smooth_step(0.1, 1.0, 2.0);
+    cases.push_back({"absmc scalar, switch kappa 1, phi, smooth step", c});
+  }
+  {
+    ScenarioConfig c = fig3();
+    c.model.kappa = 0.5;
+    c.model.density = DensityMode::Physical;
+    c.controller.model = ControllerModel::Scheduled;
+    c.perturbation.moment_amplitude = 2000.0;
+    c.perturbation.moment_frequency = 0.3;
+    c.perturbation.delta_k3[1] = 1e-4;
+    cases.push_back({"absmc physical scheduled kappa 0.5, moment, dk3", c});
+  }
+  for (auto& k : cases) {
+    const std::vector<std::string> names = {"plant.Cy_alpha", "plant.mz_alpha", "x0.v"};
+    const RowMatrix v = perturbed(k.c, names, 18, 3);
+    const BatchResult s = batch(k.c, names, v, "scalar");
+    const BatchResult l = batch(k.c, names, v, "lanes");
+    // The scalar path's own conditioning: x0.v moved by one ulp. A run that this moves by more
+    // than 1e-11 (a near-grazing surface event: physical density with a disturbance moment in
+    // air) cannot agree to round-off with any other arithmetic; it is left out of the check.
+    RowMatrix v_ulp = v;
+    for (Eigen::Index i = 0; i < v.rows(); ++i) v_ulp(i, 2) = std::nextafter(v(i, 2), 1e9);
+    const BatchResult s_ulp = batch(k.c, names, v_ulp, "scalar");
+    double rm = 0.0, rs = 0.0;
+    int skipped = 0;
+    for (Eigen::Index i = 0; i < v.rows(); ++i) {
+      EXPECT_EQ(l.status[i], s.status[i]) << k.name << " run " << i;
+      if (max_rel(s.final_state.row(i), s_ulp.final_state.row(i), 1e-6) > 1e-11) {
+        ++skipped;
+        continue;
+      }
+      rm = std::max(rm, max_rel(s.metrics.row(i), l.metrics.row(i), 1e-9));
+      rs = std::max(rs, max_rel(s.final_state.row(i), l.final_state.row(i), 1e-6));
+    }
+    std::printf("%s: metrics %.3g, final state %.3g (%d ill-conditioned runs left out)\n", k.name, rm, rs, skipped);
+    EXPECT_LE(skipped, 3) << k.name;
+    EXPECT_LT(rm, 1e-10) << k.name;
+    EXPECT_LT(rs, 1e-10) << k.name;
+  }
+}
+
+TEST(Lanes, BitIdenticalAcrossThreadsChunksAndLanes) {
+  ScenarioConfig c = fig3();
+  c.options.t_end = 6.0;
+  const RowMatrix v = perturbed(c, kHydro, 37, 11);
+  const BatchResult one = batch(c, kHydro, v, "lanes", 1);
+  const BatchResult two = batch(c, kHydro, v, "lanes", 2);
+  for (Eigen::Index i = 0; i < v.rows(); ++i) EXPECT_TRUE(rows_equal(one, i, two, i)) << i;
+  // chunks: rows 5..24 alone (run 5 sits in lane 0 here, in lane 5 of the whole batch)
+  const RowMatrix part = v.middleRows(5, 20);
+  const BatchResult p = batch(c, kHydro, part, "lanes", 1);
+  for (Eigen::Index i = 0; i < part.rows(); ++i) EXPECT_TRUE(rows_equal(one, 5 + i, p, i)) << i;
+  // the same run in lane 0 and in lane 7 (and in a later group, after lanes were refilled)
+  RowMatrix moved(20, v.cols());
+  for (int i = 0; i < 20; ++i) moved.row(i) = v.row(30);
+  moved.row(7) = v.row(3);
+  moved.row(19) = v.row(3);
+  const BatchResult m = batch(c, kHydro, moved, "lanes", 1);
+  EXPECT_TRUE(rows_equal(one, 3, m, 7));
+  EXPECT_TRUE(rows_equal(one, 3, m, 19));
+  EXPECT_TRUE(rows_equal(one, 30, m, 0));
+}
+
+TEST(Lanes, SingleRunThroughTheKernelEqualsItsRow) {
+  ScenarioConfig c = fig3();
+  c.options.t_end = 6.0;
+  const RowMatrix v = perturbed(c, kHydro, 20, 5);
+  const BatchResult b = batch(c, kHydro, v, "lanes", 2);
+  const LanesKernel kernel(c, kHydro, BatchOptions{}.settle_band);
+  for (int i : {0, 13, 19}) {
+    ScenarioConfig ci = c;
+    for (std::size_t j = 0; j < kHydro.size(); ++j) set_parameter(ci, kHydro[j], v(i, static_cast<Eigen::Index>(j)));
+    const LaneRunResult r = kernel.run_one(ci);
+    const std::vector<double> mv = r.metrics.values();
+    EXPECT_EQ(std::memcmp(mv.data(), b.metrics.row(i).data(), sizeof(double) * mv.size()), 0) << i;
+    EXPECT_EQ(std::memcmp(r.metrics.final_state.data(), b.final_state.row(i).data(), sizeof(double) * 6), 0) << i;
+    EXPECT_FALSE(r.scalar);
+    EXPECT_GT(r.n_steps, 5000);
+  }
+}
+
+TEST(Lanes, StalledAndDivergedRunsGetTheScalarStatus) {
+  ScenarioConfig c = fig3();
+  c.options.t_end = 4.0;
+  // run 0 nominal; run 1 stalls (huge drag: v < v_min at ~2.5 s); run 2 diverges (unstable pitch,
+  // no elevator authority: |omega| > omega_max at ~0.12 s); run 3 has an invalid x0.v
+  const std::vector<std::string> n2 = {"plant.Cx", "plant.mz_alpha", "plant.mz_delta", "plant.mz_omega", "x0.v"};
+  RowMatrix v(4, 5);
+  v << 0.2, 0.4, -0.54, -0.7, 20.0,  //
+      300.0, 0.4, -0.54, -0.7, 20.0,  //
+      0.2, 40.0, -1e-4, 5.0, 20.0,    //
+      0.2, 0.4, -0.54, -0.7, -1.0;
+  const BatchResult s = batch(c, n2, v, "scalar");
+  const BatchResult l = batch(c, n2, v, "lanes");
+  EXPECT_EQ(s.status[0], 0);
+  EXPECT_EQ(s.status[1], static_cast<int>(IntegrationStatus::StoppedBySystem));
+  EXPECT_NE(s.messages[1].find("stalled"), std::string::npos);
+  EXPECT_EQ(s.status[2], static_cast<int>(IntegrationStatus::StoppedBySystem));
+  EXPECT_NE(s.messages[2].find("diverged"), std::string::npos);
+  EXPECT_EQ(s.status[3], kBatchRunFailed);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_EQ(l.status[i], s.status[i]) << i;
+    EXPECT_EQ(l.messages[i], s.messages[i]) << i;
+  }
+  for (int i = 1; i < 3; ++i) EXPECT_TRUE(rows_equal(s, i, l, i)) << i;  // redone by the scalar path
+}
+
+TEST(Lanes, NonVectorisableConfigsFallBackOrRaise) {
+  const std::vector<std::string> names = {"plant.Cy_alpha"};
+  RowMatrix v(2, 1);
+  v << 3.0, 3.3;
+  auto check = [&](ScenarioConfig c, const std::string& word) {
+    BatchOptions o;
+    EXPECT_EQ(batch_engine(c, names, o), "scalar") << word;
+    o.engine = "lanes";
+    try {
+      (void)run_batch(c, names, v, o);
+      ADD_FAILURE() << "no exception for " << word;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(word), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("not vectorisable"), std::string::npos) << e.what();
+    }
+    o.engine = "auto";
+    const BatchResult r = run_batch(c, names, v, o);
+    EXPECT_EQ(r.engine, "scalar");
+  };
+  ScenarioConfig c = fig3();
+  c.options.t_end = 0.5;
+  {
+    ScenarioConfig d = c;
+    d.options.integrator = IntegratorKind::Dopri5;
+    check(d, "DOPRI5");
+  }
+  {
+    ScenarioConfig d = c;
+    d.controller.kind = ControllerKind::Pid;
+    check(d, "PID");
+  }
+  {
+    ScenarioConfig d = c;
+    d.plant_vehicle.actuator_tau = 0.02;
+    check(d, "actuator_tau");
+  }
+  {
+    ScenarioConfig d = c;
+    d.model.yc_inertia = true;
+    check(d, "yc_inertia");
+  }
+  {
+    ScenarioConfig d = c;
+    d.options.control_period = 0.01;
+    check(d, "control_period");
+  }
+  // trajectories: auto -> scalar, lanes -> error
+  BatchOptions o;
+  o.grid = {0.0, 0.25, 0.5};
+  EXPECT_EQ(batch_engine(c, names, o), "scalar");
+  o.engine = "lanes";
+  EXPECT_THROW(batch_engine(c, names, o), std::invalid_argument);
+  o.engine = "vector";
+  EXPECT_THROW(batch_engine(c, names, o), std::invalid_argument);
+  // a per-run value that is not vectorisable: that run goes through the scalar path
+  const std::vector<std::string> n2 = {"plant.actuator_tau"};
+  RowMatrix v2(2, 1);
+  v2 << 0.0, 0.02;
+  const BatchResult s = batch(c, n2, v2, "scalar"), l = batch(c, n2, v2, "lanes");
+  EXPECT_TRUE(rows_equal(s, 1, l, 1));
+  EXPECT_EQ(l.status[0], 0);
+}

@@ -32,7 +32,12 @@ ElevatorSchedule ElevatorSchedule::function(std::function<double(double, const V
 }
 
 double ElevatorSchedule::value(double t, const Vector6& x) const {
-  if (function_) return function_(t, x);
+  if (function_) {
+    const double d = function_(t, x);
+    if (!std::isfinite(d))
+      throw std::invalid_argument("elevator function returned a non-finite value at t = " + std::to_string(t) + " s");
+    return d;
+  }
   if (times_.empty()) return constant_;
   return detail::interpolate(times_, values_, t);
 }

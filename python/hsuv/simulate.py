@@ -57,7 +57,11 @@ def elevator_controller(elevator):
         return elevator
     if callable(elevator):
         return _core.ElevatorSchedule.function(lambda t, x: float(elevator(t, x)))
-    arr = np.asarray(elevator, dtype=float)
+    try:
+        arr = np.asarray(elevator, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"elevator must be a number [rad], an (n, 2) table of (t, delta_e) rows or a callable "
+                         f"(t, x) -> delta_e; got {elevator!r}") from None
     if arr.ndim == 0:
         if not np.isfinite(arr):
             raise ValueError("elevator must be finite")

@@ -447,6 +447,10 @@ def test_energy_conserved_for_kappa_half_through_hsuv(hsuv):
     (X0, dict(integrator="dopri5", t_eval=[0.0, 0.5, 0.4])),
     (X0, dict(integrator="dopri5", t_eval=[-0.1, 0.5])),
     (X0, dict(integrator="dopri5", t_eval=[0.0, 3.5])),
+    (X0, dict(elevator="up")),
+    (X0, dict(elevator=float("nan"))),
+    (X0, dict(elevator=[[0.0, 0.0], [0.0, 1.0]])),          # table times not increasing
+    (X0, dict(elevator=lambda t, x: float("nan"))),         # a callable that returns NaN
 ])
 def test_simulate_bad_inputs(hsuv, x0, kwargs):
     veh, env = torpedo(hsuv)

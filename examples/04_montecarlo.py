@@ -1,0 +1,11 @@
+"""04: robustness of the adaptive law under +/-20 % hydrodynamic uncertainty (paper-fig3's own
+spread), 200 runs on all cores, reproducible from the seed."""
+import numpy as np
+
+import hsuv
+
+df = hsuv.montecarlo("paper-fig3", n=200, seed=1, progress=False)
+ok = df[df.status == 0]
+print(f"{len(ok)}/{len(df)} runs reached t_end")
+print(f"max |e1| after the exit: median {np.degrees(ok.max_e1_after.median()):.3f} deg, "
+      f"p95 {np.degrees(ok.max_e1_after.quantile(0.95)):.3f} deg")

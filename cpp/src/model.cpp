@@ -18,6 +18,13 @@ Model::Model(VehicleParams vehicle, Environment environment, ModelOptions option
   options_.validate();
   G_ = vehicle_.m * environment_.g;
   B_w_ = environment_.rho_water * environment_.g * vehicle_.V;
+  for (double sigma : {0.0, 1.0}) {
+    const Medium med = medium(Immersion{sigma, 0.0});
+    const VehicleParams& p = vehicle_;
+    const PitchInverse v =
+        pitch_inverse(p.m + med.lambda11, p.m + med.lambda22, p.m * p.xc + med.lambda26, p.Jz + med.lambda66);
+    (sigma == 1.0 ? inverse_wet_ : inverse_dry_) = v;
+  }
 }
 
 // ------------------------------------------------------------------------------------------------

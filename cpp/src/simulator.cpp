@@ -158,6 +158,36 @@ class ClosedLoopSystem : public SystemBase {
   }
   int event_direction(int) const { return 0; }
 
+  /// The event functions are heights, g_i = x0 - x_s + c_i (L/2)|cos(theta)| with c = (1, 0, -1):
+  /// |dg_i/dt| <= |x0'| + |c_i| (L/2) |theta'| along any path (|sin| <= 1), so the stepper's
+  /// bounds of the dense output's |x0'| and |theta'| over the step bound the event rates.
+  template <class Stepper>
+  bool event_rate_bounds(const Stepper& s, double* R) const {
+    const double rate_x0 = s.derivative_bound(4);
+    const double rate_ends = 0.5 * plant_.vehicle().L * s.derivative_bound(3);
+    R[0] = rate_x0 + rate_ends;
+    R[1] = rate_x0;
+    R[2] = rate_x0 + rate_ends;
+    return true;
+  }
+
+  /// The regime after event i in `direction`, or the current one if the event is no change.
+  Phase regime_after(int i, int direction) const {
+    if (switch_model_) {  // sigma does not depend on the ends in switch mode
+      return i == 1 ? (direction > 0 ? Phase::Air : Phase::Submerged) : regime_;
+    }
+    if (i == 0) return direction > 0 ? Phase::Crossing : Phase::Submerged;
+    if (i == 2) return direction > 0 ? Phase::Air : Phase::Crossing;
+    return regime_;  // the CB crossing is no kink of sigma
+  }
+  /// Events that change no regime are only recorded (on_event returns Continue, X unchanged):
+  /// with DOPRI5 the recorded state is then the 4th-order dense output (no re-step, 6 right-hand
+  /// sides saved per such event). RK4 keeps the exact re-step: its continuous extension is only
+  /// 3rd order and the re-step costs 4 right-hand sides once per crossing.
+  bool event_is_record_only(int i, int direction) const {
+    return opt_.integrator == IntegratorKind::Dopri5 && regime_after(i, direction) == regime_;
+  }
+
   EventAction on_event(int i, double t, StateVector& X, int direction) {
     SurfaceEvent ev;
     ev.name = event_name(i, direction);
@@ -167,18 +197,9 @@ class ClosedLoopSystem : public SystemBase {
     result_.events.push_back(ev);
     // The new regime takes effect after on_step has logged the rows of the cut step, which
     // belong to the old regime (the re-step to the event used the old regime too).
-    Phase next = regime_;
-    if (switch_model_) {
-      if (i != 1) return EventAction::Continue;  // sigma does not depend on the ends in switch mode
-      next = direction > 0 ? Phase::Air : Phase::Submerged;
-      if (next == regime_) return EventAction::Continue;
-      plant_.apply_switch_jump(X.data(), next == Phase::Air);
-    } else {
-      if (i == 1) return EventAction::Continue;  // the CB crossing is no kink of sigma
-      if (i == 0) next = direction > 0 ? Phase::Crossing : Phase::Submerged;
-      if (i == 2) next = direction > 0 ? Phase::Air : Phase::Crossing;
-      if (next == regime_) return EventAction::Continue;
-    }
+    const Phase next = regime_after(i, direction);
+    if (next == regime_) return EventAction::Continue;
+    if (switch_model_) plant_.apply_switch_jump(X.data(), next == Phase::Air);
     pending_regime_ = next;
     has_pending_regime_ = true;
     return EventAction::Restart;  // a kink of sigma (or the switch jump): never step across it
@@ -189,9 +210,14 @@ class ClosedLoopSystem : public SystemBase {
     return next_sample_after(t);
   }
 
-  void begin_step(double t, const StateVector& X) {
+  /// Returns whether the held input changed (else DOPRI5 keeps its FSAL stage: with continuous
+  /// control, or between the samples of a control period, nothing the right-hand side reads
+  /// changes here).
+  bool begin_step(double t, const StateVector& X) {
+    const double held_before = held_;
     sample_if_due(t, X);
     if (opt_.t_eval.empty()) append_row(t, X, held_of(X));
+    return !(held_ == held_before);
   }
 
   template <class Stepper>
@@ -217,8 +243,9 @@ class ClosedLoopSystem : public SystemBase {
       cache_valid_ = false;  // the law's input (phase, scheduled immersion) changed
     }
     const StateVector& X = s.x();
-    const double v = std::hypot(X[0], X[1]);
-    if (v < opt_.v_min) {
+    const double v2 = X[0] * X[0] + X[1] * X[1];  // v < v_min <=> v^2 < v_min^2 (no overflow here)
+    if (v2 < opt_.v_min * opt_.v_min) {
+      const double v = std::sqrt(v2);
       std::ostringstream os;
       os << "speed fell to " << v << " m/s < v_min = " << opt_.v_min << " m/s at t = " << t
          << " s: eq. (1) is singular at v = 0 (the vehicle stalled)";

@@ -86,6 +86,10 @@ struct StepperOptions {
   long max_steps = 50'000'000;     ///< maximum number of accepted steps
   double event_tol = 1e-12;        ///< absolute time tolerance of event location
   int event_interior_checks = 4;   ///< sign checks at this many interior points of each step
+  /// Skip a step's interior event checks when the system's event_rate_bounds prove that no
+  /// event function can change sign in the step (results are identical either way; false =
+  /// always scan, for tests and comparisons).
+  bool event_scan_shortcut = true;
 
   /// Throws std::invalid_argument naming the offending field, e.g.
   /// "StepperOptions.rtol must be > 0 (got -1)".
@@ -116,6 +120,7 @@ struct IntegrationResult {
   long n_steps = 0;      ///< accepted steps
   long n_rejected = 0;   ///< rejected trial steps (DOPRI5 only)
   long n_rhs = 0;        ///< right-hand-side evaluations (including re-steps at events)
+  long n_event_scans = 0;  ///< accepted steps whose interior points were checked for events
   std::string message;   ///< empty on Success; explains every other status
 };
 
@@ -129,6 +134,7 @@ struct IntegrationResult {
 /// then on_event sees that re-stepped state, then on_step is called for the *cut* step
 /// [t_prev, t_event] (s.x() is the pre-jump state), then the stepper restarts from the state
 /// on_event returned. So for a logger, events come before the on_step of the step holding them.
+/// (An event the system declares record-only is not re-stepped: on_event sees the dense output.)
 struct SystemBase {
   // int dim() const;                                               -- required
   // void rhs(double t, const StateVector& x, StateVector& dxdt);    -- required (may be non-const);
@@ -152,6 +158,21 @@ struct SystemBase {
   EventAction on_event(int /*i*/, double /*t*/, StateVector& /*x*/, int /*direction*/) {
     return EventAction::Continue;
   }
+  /// Optional: true if on_event(i, t, x, direction) is known in advance to return Continue
+  /// without changing x (the event is only recorded). The driver then hands on_event the dense
+  /// output at the located time instead of re-stepping exactly to it (saves a step's worth of
+  /// right-hand sides; the state has the interpolant's accuracy, see integrate()). Should
+  /// on_event nevertheless return Restart/Stop, the step is re-stepped exactly to the event
+  /// time and cut there, and the stepper restarts from the state on_event returned.
+  bool event_is_record_only(int /*i*/, int /*direction*/) const { return false; }
+  /// Optional event-scan shortcut: fill R[0..num_events()) with bounds
+  ///   R[i] >= |d/dt g_i(tau, y(tau))|  for all tau in [s.t_prev(), s.t()],
+  /// y the stepper's dense output of the step just taken (s.derivative_bound(j) bounds |y_j'|
+  /// there), and return true. Return false (the default) to have every step scanned.
+  template <class Stepper>
+  bool event_rate_bounds(const Stepper& /*s*/, double* /*R*/) const {
+    return false;
+  }
   /// After each accepted (or cut) step; s.t_prev(), s.t(), s.x(), s.x_prev() and s.dense(t, out)
   /// for t in [t_prev, t] are valid. Return false to stop (StoppedBySystem).
   template <class Stepper>
@@ -161,6 +182,14 @@ struct SystemBase {
 };
 
 namespace detail {
+
+/// x.allFinite() without Eigen's two comparisons per entry: x_i * 0 is 0 for finite x_i and
+/// NaN for +-Inf and NaN, so the sum is 0 exactly when every entry is finite.
+inline bool all_finite(const StateVector& x) {
+  double acc = 0.0;
+  for (Eigen::Index i = 0; i < x.size(); ++i) acc += x[i] * 0.0;
+  return acc == 0.0;
+}
 
 /// RMS norm of v ./ scale ([HNW] II.4, eq. (4.11)).
 inline double rms_scaled(const StateVector& v, const StateVector& scale) {
@@ -207,8 +236,9 @@ class Rk4 {
     restart(t0, x0);
   }
 
-  /// Restart at (t, x) keeping options and counters (used after a jump).
-  void restart(double t, const StateVector& x) {
+  /// Restart at (t, x) keeping options and counters (used after an event cut; keep_step is
+  /// meaningless for a fixed step).
+  void restart(double t, const StateVector& x, bool /*keep_step*/ = false) {
     t_ = t_prev_ = t;
     x_ = x_prev_ = x;
     h_ = 0.0;
@@ -236,7 +266,7 @@ class Rk4 {
   bool restep_to(System& sys, double t_target) {
     advance(sys, t_target - t_prev_);
     t_ = t_target;
-    return x_.allFinite();
+    return detail::all_finite(x_);
   }
 
   /// Continuous extension on [t_prev, t] (extrapolates outside).
@@ -251,6 +281,15 @@ class Rk4 {
     const double b23 = s2 - (2.0 / 3.0) * s3;
     const double b4 = -0.5 * s2 + (2.0 / 3.0) * s3;
     out.noalias() = x_prev_ + h_ * (b1 * k_[0] + b23 * (k_[1] + k_[2]) + b4 * k_[3]);
+  }
+
+  /// A bound on |d/dt dense(t)_j| over the last step: the derivative of the continuous extension
+  /// is the quadratic a + b s + c s^2 (s in [0, 1]) with a = k1, b = -3 k1 + 2 (k2 + k3) - k4,
+  /// c = 2 k1 - 2 (k2 + k3) + 2 k4, so |a| + |b| + |c| bounds it (up to round-off).
+  double derivative_bound(int j) const {
+    const double k1 = k_[0][j], k23 = k_[1][j] + k_[2][j], k4 = k_[3][j];
+    return std::abs(k1) + std::abs(-3.0 * k1 + 2.0 * k23 - k4) +
+           std::abs(2.0 * k1 - 2.0 * k23 + 2.0 * k4);
   }
 
   double t() const { return t_; }
@@ -319,13 +358,18 @@ class Dopri5 {
   }
 
   /// Restart at (t, x) keeping options and counters: the FSAL stage is invalidated (the state or
-  /// the dynamics may have jumped) and the first step is re-selected as after reset().
-  void restart(double t, const StateVector& x) {
+  /// the dynamics may have changed). keep_step = false: the first step is re-selected as after
+  /// reset() (h_init, or the automatic starting step); true (a cut without a jump: the solution
+  /// is continuous there): the step-size proposal of the last accepted step and the PI memory
+  /// are kept (h_max and the distance to the next landing point still apply).
+  void restart(double t, const StateVector& x, bool keep_step = false) {
     t_ = t_prev_ = t;
     x_ = x_prev_ = x;
     h_ = 0.0;
-    h_next_ = opts_.h_init;  // 0 -> automatic at the next step
-    err_old_ = 1e-4;
+    if (!(keep_step && h_next_ > 0.0)) {
+      h_next_ = opts_.h_init;  // 0 -> automatic at the next step
+      err_old_ = 1e-4;
+    }
     last_rejected_ = false;
     last_trial_non_finite_ = false;
     fsal_ = Fsal::Invalid;
@@ -351,7 +395,7 @@ class Dopri5 {
       }
       advance(sys, t_, x_, plan.h);
       const double err = error_norm(plan.h);
-      if (!std::isfinite(err) || !stage_.allFinite()) {
+      if (!std::isfinite(err) || !detail::all_finite(stage_)) {
         last_trial_non_finite_ = true;
         reject(plan.h * kFacMin);
         continue;
@@ -390,7 +434,7 @@ class Dopri5 {
     const double h = t_target - t_prev_;
     advance(sys, t_prev_, x_prev_, h);
     accept_state(h, t_target);
-    return x_.allFinite();
+    return detail::all_finite(x_);
   }
 
   /// 4th-order dense output on [t_prev, t] (extrapolates outside), Hairer's CONTD5.
@@ -403,6 +447,16 @@ class Dopri5 {
     out.noalias() = dense_coeff_[0] +
                     s * (dense_coeff_[1] +
                          s1 * (dense_coeff_[2] + s * (dense_coeff_[3] + s1 * dense_coeff_[4])));
+  }
+
+  /// A bound on |d/dt dense(t)_j| over the last step: with r0..r4 the CONTD5 coefficients,
+  /// h y' = r1 + (1 - 2s) r2 + (2s - 3s^2) r3 + 2s (1 - s)(1 - 2s) r4, and on s in [0, 1] the
+  /// three factors are bounded by 1, 1 and sqrt(3)/9 < 0.2 (up to round-off).
+  double derivative_bound(int j) const {
+    if (h_ == 0.0) return 0.0;
+    const auto& r = dense_coeff_;
+    return (std::abs(r[1][j]) + std::abs(r[2][j]) + std::abs(r[3][j]) + 0.2 * std::abs(r[4][j])) /
+           std::abs(h_);
   }
 
   double t() const { return t_; }
@@ -627,31 +681,53 @@ class EventMonitor {
   StepEnd after_step() {
     if (n_events_ > 0) {
       const double ta = stepper_.t_prev(), tb = stepper_.t();
-      const int m = opts_.event_interior_checks;
-      double a = ta;
-      EventValues g_a = g_prev_, g_b{};
-      for (int j = 1; j <= m + 1; ++j) {
-        const double b = (j == m + 1) ? tb : ta + (tb - ta) * j / (m + 1);
-        if (j == m + 1) {
-          sys_.event_values(tb, stepper_.x(), g_b.data());
-        } else {
-          stepper_.dense(b, x_dense_);
-          sys_.event_values(b, x_dense_, g_b.data());
+      EventValues g_end;
+      sys_.event_values(tb, stepper_.x(), g_end.data());
+      if (!no_crossing_possible(tb - ta, g_end)) {
+        ++n_scans_;
+        const int m = opts_.event_interior_checks;
+        double a = ta;
+        EventValues g_a = g_prev_, g_b;
+        for (int j = 1; j <= m + 1; ++j) {
+          const double b = (j == m + 1) ? tb : ta + (tb - ta) * j / (m + 1);
+          if (j == m + 1) {
+            g_b = g_end;
+          } else {
+            stepper_.dense(b, x_dense_);
+            sys_.event_values(b, x_dense_, g_b.data());
+          }
+          const StepEnd end = fire_events_in(a, g_a, b, g_b);
+          if (end != StepEnd::Continue) return end;
+          a = b;
+          g_a = g_b;
         }
-        const StepEnd end = fire_events_in(a, g_a, b, g_b);
-        if (end != StepEnd::Continue) return end;
-        a = b;
-        g_a = g_b;
       }
-      g_prev_ = g_b;
+      g_prev_ = g_end;
       if (tb > guard_until_) guard_event_ = -1;
     }
     return sys_.on_step(stepper_) ? StepEnd::Continue : StepEnd::StoppedBySystem;
   }
 
   int last_event() const { return last_event_; }
+  long n_scans() const { return n_scans_; }
 
  private:
+  /// The shortcut of integrate(): true if, for every event, g has the same strict sign at both
+  /// ends and |g(t_prev)| + |g(t)| > 2 R h. Since |dg/dt| <= R along the dense output, g there
+  /// stays above (|g_a| + |g_b| - R h) / 2 > R h / 2 > 0 in magnitude: no check point of the
+  /// full scan can see a sign change, so skipping it changes nothing.
+  bool no_crossing_possible(double h, const EventValues& g_end) {
+    if (!opts_.event_scan_shortcut) return false;
+    EventValues rate;
+    if (!sys_.event_rate_bounds(stepper_, rate.data())) return false;
+    for (int i = 0; i < n_events_; ++i) {
+      const double ga = g_prev_[i], gb = g_end[i];
+      if (!((ga > 0.0 && gb > 0.0) || (ga < 0.0 && gb < 0.0))) return false;
+      if (!(std::abs(ga) + std::abs(gb) > 2.0 * rate[i] * h)) return false;  // NaN: scan
+    }
+    return true;
+  }
+
   /// Locates every crossing in (a, b] on the dense output, then handles them in time order.
   StepEnd fire_events_in(double a, const EventValues& g_a, double b, const EventValues& g_b) {
     std::array<EventCandidate, kMaxEvents> found{};
@@ -680,21 +756,38 @@ class EventMonitor {
   /// Re-steps exactly to the event, lets the system react, and either restores the full step
   /// (Continue) or cuts the step there and restarts (Restart / Stop).
   StepEnd fire(const EventCandidate& ev, double b, double g_b) {
-    const Stepper full_step = stepper_;  // restored if the step is not cut (no heap: fixed size)
     const double t_full = stepper_.t();
     double t_event = ev.t;
-    if (t_event < t_full) {
-      stepper_.restep_to(sys_, t_event);
-      t_event = refine_on_exact_steps(ev, b, g_b, full_step);
-    }
-    x_event_ = stepper_.x();
-    const EventAction action = sys_.on_event(ev.index, t_event, x_event_, ev.direction);
-    if (action == EventAction::Continue) {
-      stepper_ = full_step;
-      return StepEnd::Continue;
+    bool jumped;
+    EventAction action;
+    if (sys_.event_is_record_only(ev.index, ev.direction)) {
+      // Record only: the dense output at the located time (on the post-crossing side of the
+      // interpolated g), no re-step, the step stays as it is.
+      if (t_event < t_full) {
+        stepper_.dense(t_event, x_event_);
+      } else {
+        x_event_ = stepper_.x();
+      }
+      action = sys_.on_event(ev.index, t_event, x_event_, ev.direction);
+      if (action == EventAction::Continue) return StepEnd::Continue;
+      if (t_event < t_full) stepper_.restep_to(sys_, t_event);  // not what it declared: cut
+      jumped = true;  // the state is the interpolant's: re-select the step
+    } else {
+      const Stepper full_step = stepper_;  // restored if the step is not cut (no heap)
+      if (t_event < t_full) {
+        stepper_.restep_to(sys_, t_event);
+        t_event = refine_on_exact_steps(ev, b, g_b, full_step);
+      }
+      x_event_ = stepper_.x();
+      action = sys_.on_event(ev.index, t_event, x_event_, ev.direction);
+      if (action == EventAction::Continue) {
+        stepper_ = full_step;
+        return StepEnd::Continue;
+      }
+      jumped = !(x_event_ == stepper_.x());
     }
     const bool keep_going = sys_.on_step(stepper_);  // the cut step [t_prev, t_event]
-    stepper_.restart(t_event, x_event_);
+    stepper_.restart(t_event, x_event_, /*keep_step=*/!jumped);
     last_event_ = ev.index;
     guard_event_ = ev.index;
     guard_until_ = t_event + 4.0 * opts_.event_tol +
@@ -746,6 +839,7 @@ class EventMonitor {
   const int n_events_;
   EventValues g_prev_{}, g_tmp_{};
   StateVector x_dense_, x_event_;
+  long n_scans_ = 0;
   int guard_event_ = -1;
   double guard_until_ = -std::numeric_limits<double>::infinity();
   int last_event_ = -1;
@@ -831,6 +925,7 @@ IntegrationResult integrate(Stepper& stepper, System& sys, double t0, const Stat
     result.n_steps = stepper.n_steps();
     result.n_rejected = stepper.n_rejected();
     result.n_rhs = stepper.n_rhs();
+    result.n_event_scans = events.n_scans();
     result.message = std::move(message);
     return result;
   };
@@ -852,7 +947,7 @@ IntegrationResult integrate(Stepper& stepper, System& sys, double t0, const Stat
       return finish(status,
                     detail::format_message(fmt, Stepper::name, stepper.h_failed(), stepper.t()));
     }
-    if (!stepper.x().allFinite())
+    if (!detail::all_finite(stepper.x()))
       return finish(IntegrationStatus::NonFiniteState,
                     detail::format_message("%s: non-finite state after the step %.3g to "
                                            "t = %.17g (solution blowing up? reduce dt)",
@@ -894,6 +989,8 @@ struct FunctionSystem : SystemBase {
     int direction = 0;                               ///< +1 rising, -1 falling, 0 both
     EventAction action = EventAction::Continue;      ///< Stop = terminal
     JumpFunction jump;                               ///< optional jump map (Restart / Stop)
+    bool record_only = false;  ///< declare it record-only (needs action Continue and no jump):
+                               ///< on_event then sees the dense output (SystemBase)
   };
 
   FunctionSystem(int dim, RhsFunction f, std::vector<Event> event_list = {})
@@ -911,6 +1008,7 @@ struct FunctionSystem : SystemBase {
     for (std::size_t i = 0; i < events.size(); ++i) g[i] = events[i].g(t, x);
   }
   int event_direction(int i) const { return events[i].direction; }
+  bool event_is_record_only(int i, int /*direction*/) const { return events[i].record_only; }
   double next_breakpoint(double t) const {
     return breakpoint_function ? breakpoint_function(t) : SystemBase::next_breakpoint(t);
   }
@@ -951,6 +1049,13 @@ struct RecordingSystem {
     inner.event_values(t, x, g);
   }
   int event_direction(int i) const { return inner.event_direction(i); }
+  bool event_is_record_only(int i, int direction) const {
+    return inner.event_is_record_only(i, direction);
+  }
+  template <class Stepper>
+  bool event_rate_bounds(const Stepper& s, double* R) const {
+    return inner.event_rate_bounds(s, R);
+  }
   double next_breakpoint(double t) const { return inner.next_breakpoint(t); }
   bool begin_step(double t, const StateVector& x) {
     record_if_new(t, x);  // the post-jump state of a restart

@@ -172,6 +172,24 @@ class Model {
 
   double G_ = 0.0;    ///< weight [N]
   double B_w_ = 0.0;  ///< buoyancy of the fully wetted hull [N]
+  /// M(sigma)^-1 entries without yc_inertia at sigma = 0 and 1 (the air and submerged regimes
+  /// and the controller's water / air models), formed once by the same expressions as in
+  /// body_derivatives (so the same bits): 6 divisions less per closed-loop right-hand side.
+  struct PitchInverse {
+    double i00, i11, i12, i22;
+  };
+  static PitchInverse pitch_inverse(double m11, double a, double b, double c) {
+    const double D = a * c - b * b;
+    const double det = m11 * D;
+    return {D / det, m11 * c / det, -m11 * b / det, m11 * a / det};
+  }
+  PitchInverse pitch_inverse_at(const Medium& med) const {
+    if (med.sigma == 1.0) return inverse_wet_;
+    if (med.sigma == 0.0) return inverse_dry_;
+    const VehicleParams& p = vehicle_;
+    return pitch_inverse(p.m + med.lambda11, p.m + med.lambda22, p.m * p.xc + med.lambda26, p.Jz + med.lambda66);
+  }
+  PitchInverse inverse_wet_{}, inverse_dry_{};
 };
 
 // ------------------------------------------------------------------------------------------------
@@ -188,7 +206,7 @@ inline Kinematics Kinematics::of_body(const double* xb) {
   k.theta = xb[3];
   k.x0 = xb[4];
   k.y0 = xb[5];
-  k.v = std::hypot(k.vx, k.vy);
+  k.v = std::sqrt(k.vx * k.vx + k.vy * k.vy);  // not hypot: |v| is far below 1e150, no overflow
   k.alpha = -std::atan2(k.vy, k.vx);
   k.sin_theta = std::sin(k.theta);
   k.cos_theta = std::cos(k.theta);
@@ -289,12 +307,11 @@ inline void Model::body_derivatives(double t, const Kinematics& k, const PlantIn
   double n0, n1, n2, i02, i12, i22;
   if (!options_.yc_inertia) {
     // e = 0: the (1,2), (1,3) entries of M^-1 are zeros and drop out of every sum exactly.
-    const double D = a * c - b * b;
-    const double det = m11 * D;
-    const double i00 = D / det, i11 = m11 * c / det;
+    const PitchInverse v = pitch_inverse_at(med);
+    const double i00 = v.i00, i11 = v.i11;
     i02 = 0.0;
-    i12 = -m11 * b / det;
-    i22 = m11 * a / det;
+    i12 = v.i12;
+    i22 = v.i22;
     n0 = i00 * f.Fx;
     n1 = i11 * f.Fy + i12 * f.Mz + (i11 * f.Yd + i12 * f.Md) * u;
     n2 = i12 * f.Fy + i22 * f.Mz + (i12 * f.Yd + i22 * f.Md) * u;
@@ -330,12 +347,11 @@ inline PitchChannel Model::pitch_channel(double t, const Kinematics& k, const Im
   const Forces f = forces(t, k, med, sigma_rate(k, regime));
   const double m11 = p.m + med.lambda11, a = p.m + med.lambda22, b = p.m * p.xc + med.lambda26;
   const double c = p.Jz + med.lambda66;
-  const double D = a * c - b * b;
   if (!options_.yc_inertia) {  // e = 0 (see body_derivatives)
-    const double det = m11 * D;
-    const double i12 = -m11 * b / det, i22 = m11 * a / det;
-    return {i12 * f.Fy + i22 * f.Mz, i12 * f.Yd + i22 * f.Md};
+    const PitchInverse v = pitch_inverse_at(med);
+    return {v.i12 * f.Fy + v.i22 * f.Mz, v.i12 * f.Yd + v.i22 * f.Md};
   }
+  const double D = a * c - b * b;
   const double e = -p.m * p.yc;
   const double det = m11 * D - a * e * e;
   const double i02 = -a * e / det, i12 = -m11 * b / det, i22 = m11 * a / det;

@@ -15,6 +15,7 @@
 #include <cstring>
 #include <limits>
 #include <stdexcept>
+#include <utility>
 
 #include "hsuv/integrators.hpp"
 
@@ -25,18 +26,29 @@
 #endif
 
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(HSUV_NO_CLONES)
-#define HSUV_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
+#define HSUV_CLONES __attribute__((target_clones("avx2", "default")))
 #else
 #define HSUV_CLONES
 #endif
 
 #define HSUV_SIMD _Pragma("omp simd")
+#define HSUV_UNROLL _Pragma("GCC unroll 16")
 
 namespace hsuv {
 
 namespace {
 
 constexpr int W = LanesKernel::kLanes;
+
+/// f(0), f(1), ..., f(n-1) written out (no loop left for the vectoriser of the lane loop).
+template <class Fn, int... I>
+HSUV_INLINE void unroll_impl(Fn&& f, std::integer_sequence<int, I...>) {
+  (f(I), ...);
+}
+template <int N, class Fn>
+HSUV_INLINE void unroll(Fn&& f) {
+  unroll_impl(f, std::make_integer_sequence<int, N>{});
+}
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
@@ -71,9 +83,9 @@ HSUV_INLINE void lane_sincos(double x, double& s_out, double& c_out) {
   const double hz = 0.5 * z, ww = 1.0 - hz;
   const double cs = ww + (((1.0 - ww) - hz) + (z * rc - a * y));
   const double q = fn - 4.0 * ((fn * 0.25 + toint) - toint);  // fn mod 4 in {-2, -1, 0, 1, 2}
-  const bool odd = q == 1.0 || q == -1.0;
-  const bool neg_s = q == 2.0 || q == -2.0 || q == -1.0;
-  const bool neg_c = q == 1.0 || q == 2.0 || q == -2.0;
+  const bool odd = (q == 1.0) | (q == -1.0);
+  const bool neg_s = (q == 2.0) | (q == -2.0) | (q == -1.0);
+  const bool neg_c = (q == 1.0) | (q == 2.0) | (q == -2.0);
   const double s0 = odd ? cs : sn, c0 = odd ? sn : cs;
   s_out = neg_s ? -s0 : s0;
   c_out = neg_c ? -c0 : c0;
@@ -121,6 +133,8 @@ HSUV_INLINE double lane_atan2(double y, double x) {
   return std::copysign(r, y);
 }
 
+/// c ? a : b with both operands evaluated (unconditional loads: the lane loop if-converts).
+HSUV_INLINE double sel(bool c, double a, double b) { return c ? a : b; }
 HSUV_INLINE double clampd(double v, double lo, double hi) { return v < lo ? lo : (hi < v ? hi : v); }  // std::clamp
 HSUV_INLINE double maxd(double a, double b) { return a < b ? b : a; }                             // std::max
 
@@ -136,7 +150,7 @@ enum Field : int {
   PA_hrho, PA_dG, PA_i00, PA_i11, PA_i12, PA_i22, PA_rr,
   // the controller's nominal model
   C_S, C_L, C_Cya, C_Cyd, C_Cyw, C_mza, C_mzd, C_mzw, C_m, C_xc, C_yc, C_Jz, C_G, C_mxc,
-  C_l11, C_l22, C_l26, C_l66, C_Bw, C_lim, C_f11, C_f01,
+  C_l11, C_l22, C_l26, C_l66, C_Bw, C_lim, C_f11, C_f01, C_mode,
   CS_hrho, CS_dG, CS_i12, CS_i22, CS_rr,
   CA_hrho, CA_dG, CA_i12, CA_i22, CA_rr,
   // gains
@@ -206,7 +220,7 @@ HSUV_INLINE MediumC medium_c(double sigma, bool paper, double rw, double ra, dou
 // which also handles the crossing regime (sigma inside (0, 1)); the vector instance sees only
 // regimes 0 and 2 (lanes are far from the surface), where the medium is a per-run constant.
 
-template <LawV Law, int N, bool General>
+template <LawV Law, bool Extra, int N, bool General>
 HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, double t, const double* x, double regime,
                            bool sample, double& held, double* dx) {
 #define F(name) p.v[name][l]
@@ -216,24 +230,21 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, double t, c
   double st, ct;
   lane_sincos(th, st, ct);
   // command and reference model
-  double tc;
-  if (u.cmd == 0) {
-    tc = u.cmd_off + u.cmd_amp * lane_sin(u.cmd_w * t);
-  } else if (u.cmd == 1) {
-    tc = u.cmd_off + (t >= u.cmd_t0 ? u.cmd_amp : 0.0);
-  } else {
-    const double uu = clampd((t - u.cmd_t0) / u.cmd_dur, 0.0, 1.0);
-    tc = u.cmd_off + u.cmd_amp * uu * uu * uu * (10.0 - 15.0 * uu + 6.0 * uu * uu);
-  }
+  // (all kinds computed and selected: no branch in the lane loop; the sine is the common case)
+  const double tc_sine = u.cmd_off + u.cmd_amp * lane_sin(u.cmd_w * t);
+  const double tc_step = u.cmd_off + (t >= u.cmd_t0 ? u.cmd_amp : 0.0);
+  const double uu = clampd((t - u.cmd_t0) / u.cmd_dur, 0.0, 1.0);
+  const double tc_smooth = u.cmd_off + u.cmd_amp * uu * uu * uu * (10.0 - 15.0 * uu + 6.0 * uu * uu);
+  const double tc = u.cmd == 0 ? tc_sine : (u.cmd == 1 ? tc_step : tc_smooth);
   const double z1r = x[6], z2r = x[7];
   const double z2rd = -u.k1 * z1r - u.k2 * z2r + u.k1 * tc;
   const bool air = regime == 2.0;
 
   // --- the plant's medium in its regime
-  double hrho = air ? F(PA_hrho) : F(PS_hrho), dG = air ? F(PA_dG) : F(PS_dG);
-  double i00 = air ? F(PA_i00) : F(PS_i00), i11 = air ? F(PA_i11) : F(PS_i11);
-  double i12 = air ? F(PA_i12) : F(PS_i12), i22 = air ? F(PA_i22) : F(PS_i22);
-  double rr = air ? F(PA_rr) : F(PS_rr);
+  double hrho = sel(air, F(PA_hrho), F(PS_hrho)), dG = sel(air, F(PA_dG), F(PS_dG));
+  double i00 = sel(air, F(PA_i00), F(PS_i00)), i11 = sel(air, F(PA_i11), F(PS_i11));
+  double i12 = sel(air, F(PA_i12), F(PS_i12)), i22 = sel(air, F(PA_i22), F(PS_i22));
+  double rr = sel(air, F(PA_rr), F(PS_rr));
   double MB = 0.0, sdot = 0.0;
   bool crossing = false;
   double lam_unused = 0.0;
@@ -273,11 +284,11 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, double t, c
   constexpr bool adaptive = Law == LawV::AbsVec || Law == LawV::AbsScal;
   if (adaptive || sample) {
     // the controller's immersion and medium
-    int cm_regime = u.cmodel == 0 ? 0 : (u.cmodel == 2 ? 2 : (air ? 2 : 0));
-    const bool cair = cm_regime == 2;
-    double chrho = cair ? F(CA_hrho) : F(CS_hrho), cdG = cair ? F(CA_dG) : F(CS_dG);
-    double ci12 = cair ? F(CA_i12) : F(CS_i12), ci22 = cair ? F(CA_i22) : F(CS_i22);
-    double crr = cair ? F(CA_rr) : F(CS_rr);
+    const double cmode = F(C_mode);  // per lane (data, not a loop invariant: no branch is made of it)
+    const bool cair = (cmode == 2.0) | ((cmode == 1.0) & air);
+    double chrho = sel(cair, F(CA_hrho), F(CS_hrho)), cdG = sel(cair, F(CA_dG), F(CS_dG));
+    double ci12 = sel(cair, F(CA_i12), F(CS_i12)), ci22 = sel(cair, F(CA_i22), F(CS_i22));
+    double crr = sel(cair, F(CA_rr), F(CS_rr));
     double cMB = 0.0, csdot = 0.0;
     bool ckappa = false;
     if constexpr (General) {
@@ -332,10 +343,11 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, double t, c
     } else {
       s = F(G_c) * e1 + e2;
       // switching_value, branch-free: sign / s/(|s| + delta) / clamp(s/delta)
-      const double den = u.switching == 1 ? std::abs(s) + F(G_del) : F(G_del);
-      double lsw = s / den;
-      if (u.switching == 2) lsw = clampd(lsw, -1.0, 1.0);
-      if (u.switching == 0) lsw = s > 0.0 ? 1.0 : (s < 0.0 ? -1.0 : 0.0);
+      const double del = F(G_del);
+      const double den = u.switching == 1 ? std::abs(s) + del : del;
+      const double q_sw = s / den;
+      const double sgn = s > 0.0 ? 1.0 : (s < 0.0 ? -1.0 : 0.0);
+      const double lsw = u.switching == 1 ? q_sw : (u.switching == 2 ? clampd(q_sw, -1.0, 1.0) : sgn);
       if constexpr (Law == LawV::Smc) {
         numerator = z2rd - f3 - F(G_c) * e2 - F(G_k) * s - F(G_q) * lsw;
         (void)d0;
@@ -359,7 +371,7 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, double t, c
           dbar[0] = r * sum;
         }
         double phi_term = 0.0;
-        for (int j = 0; j < nc; ++j) phi_term += x[8 + j] * dbar[j];
+        unroll<nc>([&](int j) { phi_term += x[8 + j] * dbar[j]; });
         numerator = z2rd - f3 - F(G_c) * e2 - (u.backstep ? e1 : 0.0) - phi_term - F(G_k) * s - F(G_q) * lsw;
         // invert
         const double limit = F(C_lim);
@@ -369,12 +381,13 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, double t, c
         double mu = 1.0;
         if (u.fade) mu = clampd((F(C_f11) - std::abs(dcmd)) / F(C_f01), 0.0, 1.0);
         const double phimax = F(G_phimax);
-        for (int j = 0; j < nc; ++j) {
-          double rate = mu * F(G_gam) * dbar[j] * s;
+        const double mg = mu * F(G_gam);
+        unroll<nc>([&](int j) {
+          double rate = mg * dbar[j] * s;
           const double xcj = x[8 + j];
-          rate = ((xcj >= phimax && rate > 0.0) || (xcj <= -phimax && rate < 0.0)) ? 0.0 : rate;
+          rate = (((xcj >= phimax) & (rate > 0.0)) | ((xcj <= -phimax) & (rate < 0.0))) ? 0.0 : rate;
           dx[8 + j] = rate;
-        }
+        });
       }
     }
     if constexpr (!adaptive) {
@@ -389,7 +402,8 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, double t, c
   const double ue = held;
   const double q = hrho * v * v, qv = hrho * v;
   const double S = F(P_S), L = F(P_L), m = F(P_m);
-  const double T = u.thrust_ramp ? F(P_T0) + F(P_Tr) * t : F(P_T0);
+  const double T0 = F(P_T0), Tr = F(P_Tr);
+  const double T = u.thrust_ramp ? T0 + Tr * t : T0;
   double Fx = T - q * S * F(P_Cx) - dG * ct + m * (vy * w + F(P_xc) * w * w);
   double Fy = q * S * F(P_Cya) * alpha + qv * S * L * F(P_Cyw) * w + dG * st - m * vx * w;
   double Mz = q * S * L * F(P_mza) * alpha + qv * S * L * L * F(P_mzw) * w + F(P_G) * (F(P_yc) * ct + F(P_xc) * st);
@@ -409,7 +423,7 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, double t, c
   double n2 = i12 * Fy + i22 * Mz + (i12 * Yd + i22 * Md) * ue;
   // perturbation (Perturbation::apply)
   double accel = (u.pdens ? rr : 1.0) * (F(Q_df3) + F(Q_dg3) * ue);
-  if (u.structured) {
+  if constexpr (Extra) {
     accel += F(Q_k1) * d0 + F(Q_k2) * d1 + F(Q_k3) * d2 + F(Q_k4) * d3 + F(Q_k5) * d4;
     double dbp = 0.0;
     dbp += F(Q_pw1) * d0 / F(Q_ps1);
@@ -421,7 +435,7 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, double t, c
     const double add = phiA * lane_sin(F(Q_phiW) * t) * dbp;
     accel = phiA != 0.0 ? accel + add : accel;
   }
-  if (u.moment) {
+  if constexpr (Extra) {
     const double Mdist = F(Q_mb) + F(Q_ma) * lane_sin(F(Q_mw) * t);
     const bool has = Mdist != 0.0;
     n1 = has ? n1 + i12 * Mdist : n1;
@@ -476,21 +490,23 @@ HSUV_INLINE void acc_row(Acc<N>& a, int l, double t, double e1v, double d, doubl
   A(A_ever) = out ? 1.0 : A(A_ever);
   const bool has = A(A_has) != 0.0;
   const double t0 = A(A_t0), h = t - t0, e0 = A(A_e0), d0 = A(A_d0);
-  const bool interval = has && h > 0.0;
+  const bool interval = has & (h > 0.0);
   const double wgt = 0.5 * h * (e0 * e0 + e1v * e1v);
   const double tm = 0.5 * (t0 + t);
   const int sm = tm < tn ? 0 : (tm <= tt ? 1 : 2);
-  A(A_sq0) = interval && sm == 0 ? A(A_sq0) + wgt : A(A_sq0);
-  A(A_sq1) = interval && sm == 1 ? A(A_sq1) + wgt : A(A_sq1);
-  A(A_sq2) = interval && sm == 2 ? A(A_sq2) + wgt : A(A_sq2);
-  A(A_sp0) = interval && sm == 0 ? A(A_sp0) + h : A(A_sp0);
-  A(A_sp1) = interval && sm == 1 ? A(A_sp1) + h : A(A_sp1);
-  A(A_sp2) = interval && sm == 2 ? A(A_sp2) + h : A(A_sp2);
-  A(A_sqa) = interval ? A(A_sqa) + wgt : A(A_sqa);
-  A(A_spa) = interval ? A(A_spa) + h : A(A_spa);
-  A(A_eff) = interval ? A(A_eff) + 0.5 * h * (d0 * d0 + d * d) : A(A_eff);
-  A(A_sat) = interval && std::abs(d0) >= sat ? A(A_sat) + h : A(A_sat);
-  A(A_chat) = has ? A(A_chat) + std::abs(d - d0) : A(A_chat);
+  A(A_sq0) = A(A_sq0) + ((interval & (sm == 0)) ? wgt : 0.0);
+  A(A_sq1) = A(A_sq1) + ((interval & (sm == 1)) ? wgt : 0.0);
+  A(A_sq2) = A(A_sq2) + ((interval & (sm == 2)) ? wgt : 0.0);
+  A(A_sp0) = A(A_sp0) + ((interval & (sm == 0)) ? h : 0.0);
+  A(A_sp1) = A(A_sp1) + ((interval & (sm == 1)) ? h : 0.0);
+  A(A_sp2) = A(A_sp2) + ((interval & (sm == 2)) ? h : 0.0);
+  A(A_sqa) = A(A_sqa) + ((interval) ? wgt : 0.0);
+  A(A_spa) = A(A_spa) + ((interval) ? h : 0.0);
+  const double weff = 0.5 * h * (d0 * d0 + d * d);
+  A(A_eff) = A(A_eff) + (interval ? weff : 0.0);
+  A(A_sat) = A(A_sat) + ((interval & (std::abs(d0) >= sat)) ? h : 0.0);
+  const double dchat = std::abs(d - d0);
+  A(A_chat) = A(A_chat) + (has ? dchat : 0.0);
   A(A_t0) = t;
   A(A_e0) = e1v;
   A(A_d0) = d;
@@ -671,6 +687,7 @@ void fill_params(Par<N>& P, int l, const ScenarioConfig& c, const Uniform& u) {
   set(C_lim, 1000.0 * n.delta_max);
   set(C_f11, 1.1 * n.delta_max);
   set(C_f01, 0.1 * n.delta_max);
+  set(C_mode, static_cast<double>(u.cmodel));
   for (int k = 0; k < 2; ++k) {
     const double sigma = k == 0 ? 1.0 : 0.0;
     const MediumC mc = medium_c(sigma, u.paper, e.rho_water, e.rho_air, n.m, n.m * n.xc, n.Jz, Gc, n.lambda11,
@@ -785,7 +802,7 @@ struct LaneSystem : SystemBase {
     double x[D], d[D];
     for (int i = 0; i < D; ++i) x[i] = X[i];
     double hd = held;
-    eval_lane<Law, 1, true>(u, P, 0, t, x, regime, false, hd, d);
+    eval_lane<Law, true, 1, true>(u, P, 0, t, x, regime, false, hd, d);
     for (int i = 0; i < D; ++i) dX[i] = d[i];
   }
   int num_events() const { return 3; }
@@ -819,7 +836,7 @@ struct LaneSystem : SystemBase {
   void sample_and_row(double t, const StateVector& X) {
     double x[D], d[D];
     for (int i = 0; i < D; ++i) x[i] = X[i];
-    eval_lane<Law, 1, true>(u, P, 0, t, x, regime, true, held, d);
+    eval_lane<Law, true, 1, true>(u, P, 0, t, x, regime, true, held, d);
     acc_row(Ac, 0, t, x[3] - x[6], held, u.band, P.v[P_sat][0]);
   }
   template <class Stepper>
@@ -848,39 +865,40 @@ struct LaneSystem : SystemBase {
   }
 };
 
-template <LawV Law>
+template <LawV Law, bool Extra>
 HSUV_CLONES void step_group(Group<Law>& g) {
   constexpr int D = kDim<Law>;
-  const Uniform& u = g.u;
+  const Uniform u = g.u;
   // stage 1 at the accepted point, with the sample (held = clamp(delta_cmd)) and the log row
   HSUV_SIMD
   for (int l = 0; l < W; ++l) {
     double x[D], d[D];
-    for (int i = 0; i < D; ++i) x[i] = g.X[i][l];
+    unroll<D>([&](int i) { x[i] = g.X[i][l]; });
     double hd = g.held[l];
-    eval_lane<Law, W, false>(u, g.P, l, g.t[l], x, g.reg[l], true, hd, d);
+    eval_lane<Law, Extra, W, false>(u, g.P, l, g.t[l], x, g.reg[l], true, hd, d);
     g.held[l] = hd;
     acc_row(g.Ac, l, g.t[l], x[3] - x[6], hd, u.band, g.P.v[P_sat][l]);
-    for (int i = 0; i < D; ++i) g.K[0][i][l] = d[i];
+    unroll<D>([&](int i) { g.K[0][i][l] = d[i]; });
   }
   for (int s = 1; s < 4; ++s) {
     HSUV_SIMD
     for (int l = 0; l < W; ++l) {
       const double hh = g.h[l];
-      const double c = s == 3 ? hh : 0.5 * hh;
-      const double ts = s == 3 ? g.t[l] + hh : g.t[l] + 0.5 * hh;
+      const double c = s == 3 ? hh : 0.5 * hh;  // t0 + 0.5 h, t0 + h: the stage times of Rk4
+      const double ts = g.t[l] + c;
       double x[D], d[D];
-      for (int i = 0; i < D; ++i) x[i] = g.X[i][l] + c * g.K[s - 1][i][l];
+      unroll<D>([&](int i) { x[i] = g.X[i][l] + c * g.K[s - 1][i][l]; });
       double hd = g.held[l];
-      eval_lane<Law, W, false>(u, g.P, l, ts, x, g.reg[l], false, hd, d);
-      for (int i = 0; i < D; ++i) g.K[s][i][l] = d[i];
+      eval_lane<Law, Extra, W, false>(u, g.P, l, ts, x, g.reg[l], false, hd, d);
+      unroll<D>([&](int i) { g.K[s][i][l] = d[i]; });
     }
   }
   HSUV_SIMD
   for (int l = 0; l < W; ++l) {
     const double h6 = g.h[l] / 6.0;
-    for (int i = 0; i < D; ++i)
+    unroll<D>([&](int i) {
       g.X[i][l] = g.X[i][l] + h6 * (g.K[0][i][l] + 2.0 * g.K[1][i][l] + 2.0 * g.K[2][i][l] + g.K[3][i][l]);
+    });
   }
 }
 
@@ -1046,7 +1064,10 @@ struct LanesKernel::Impl {
         }
       }
       if (n_active == 0) break;
-      step_group<Law>(g);
+      if (g.u.structured || g.u.moment)
+        step_group<Law, true>(g);
+      else
+        step_group<Law, false>(g);
       for (int l = 0; l < W; ++l) {
         if (!g.active[l]) continue;
         const double remaining = g.u.t_end - g.t[l];

@@ -720,7 +720,7 @@ PYBIND11_MODULE(_core, m) {
       "run_batch",
       [](const ScenarioConfig& config, const std::vector<std::string>& names, const Eigen::Ref<const RowMatrix>& values,
          int num_threads, const std::vector<double>& grid, std::optional<std::vector<std::string>> trajectory_columns,
-         double settle_band) {
+         double settle_band, const std::string& engine) {
         using PyFn = GilCall<double, double>;
         const std::pair<const std::function<double(double)>*, const char*> fns[] = {
             {&config.command.function, "command (Command.from_function)"},
@@ -738,6 +738,7 @@ PYBIND11_MODULE(_core, m) {
         o.grid = grid;
         if (trajectory_columns) o.trajectory_columns = *trajectory_columns;
         o.settle_band = settle_band;
+        o.engine = engine;
         BatchResult r;
         {
           py::gil_scoped_release release;
@@ -757,15 +758,18 @@ PYBIND11_MODULE(_core, m) {
         if (r.trajectories.size() > 0)
           std::copy(r.trajectories.data(), r.trajectories.data() + r.trajectories.size(), traj.mutable_data());
         out["trajectories"] = traj;
+        out["engine"] = r.engine;
         return out;
       },
       py::arg("config"), py::arg("names"), py::arg("values").noconvert(), py::arg("num_threads") = 0,
       py::arg("grid") = std::vector<double>{}, py::arg("trajectory_columns") = py::none(),
-      py::arg("settle_band") = 0.2 * kDegree,
+      py::arg("settle_band") = 0.2 * kDegree, py::arg("engine") = "auto",
       "N closed-loop runs of `config`, run i with set_parameter(names[j], values[i, j]); values must be a "
       "C-contiguous float64 (N, len(names)) array (use hsuv.montecarlo.run_batch). Releases the GIL; "
       "num_threads <= 0 = all cores. Returns a dict of arrays (metrics (N, m), final_state (N, 6), status, "
-      "messages, trajectories (N, len(grid), len(trajectory_columns))).");
+      "messages, trajectories (N, len(grid), len(trajectory_columns)), engine). engine: 'auto' (the lanes kernel, "
+      "vectorised across runs, when the scenario allows it and no grid is given), 'scalar' or 'lanes' (ValueError "
+      "with the reason if the scenario is not vectorisable).");
   m.def("batch_thread_count", &batch_thread_count, py::arg("num_threads"), py::arg("n_runs"));
   m.def("copy_config", [](const ScenarioConfig& c) { return c; }, py::arg("config"),
         "An independent copy of a ScenarioConfig (a batch or a sweep never changes the caller's).");

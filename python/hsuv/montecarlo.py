@@ -55,10 +55,12 @@ class Trajectories(namedtuple("Trajectories", ["grid", "columns", "data"])):
 
 
 # ------------------------------------------------------------------------------------------------
-def run_batch(config, names, values, num_threads=None, grid=None, trajectory_columns=None) -> dict:
+def run_batch(config, names, values, num_threads=None, grid=None, trajectory_columns=None, engine="auto") -> dict:
     """The C++ batch with friendly inputs: ``values`` becomes a C-contiguous float64 (N, p) array
     (a 1-D array with one name is one column). Raises ValueError for unknown names or a config
-    holding Python callables. num_threads None = all cores."""
+    holding Python callables. num_threads None = all cores. engine: "auto" (the lanes kernel,
+    vectorised across runs, when the scenario is vectorisable and no grid is asked for), "scalar"
+    or "lanes" (ValueError with the reason if the scenario is not vectorisable)."""
     names = [str(n) for n in names]
     v = np.asarray(values, dtype=np.float64)
     if v.ndim == 1 and len(names) == 1:
@@ -71,7 +73,7 @@ def run_batch(config, names, values, num_threads=None, grid=None, trajectory_col
     nt = 0 if num_threads is None else int(num_threads)
     g = [] if grid is None else np.asarray(grid, dtype=float).ravel().tolist()
     cols = None if trajectory_columns is None else [str(c) for c in trajectory_columns]
-    return _core.run_batch(config, names, v, num_threads=nt, grid=g, trajectory_columns=cols)
+    return _core.run_batch(config, names, v, num_threads=nt, grid=g, trajectory_columns=cols, engine=str(engine))
 
 
 # ------------------------------------------------------------------------------------------------
@@ -154,10 +156,10 @@ def frame_of(names, values, result, start: int = 0):
     return pd.DataFrame(cols)
 
 
-def _run_chunk_task(source, names, values, num_threads, grid, columns):
+def _run_chunk_task(source, names, values, num_threads, grid, columns, engine="auto"):
     """One Dask task: one C++ batch call over a chunk (module level, so it pickles)."""
     cfg = source.config()
-    return run_batch(cfg, names, values, num_threads=num_threads, grid=grid, trajectory_columns=columns)
+    return run_batch(cfg, names, values, num_threads=num_threads, grid=grid, trajectory_columns=columns, engine=engine)
 
 
 def _progress(total, enabled, desc):
@@ -186,7 +188,8 @@ def auto_chunk_size(config, n: int, workers: int, target_seconds: float = _TARGE
 
 
 def montecarlo(scenario, uncertainty=None, n: int = 1000, seed: int = 0, num_threads=None, client=None,
-               chunk_size=None, progress: bool = True, grid=None, trajectory_columns=None, overrides=None):
+               chunk_size=None, progress: bool = True, grid=None, trajectory_columns=None, overrides=None,
+               engine: str = "auto"):
     """Monte Carlo over the scenario's uncertain parameters.
 
     scenario: a shipped name, a .toml path, a Scenario or a ``_core.ScenarioConfig`` (no
@@ -195,7 +198,9 @@ def montecarlo(scenario, uncertainty=None, n: int = 1000, seed: int = 0, num_thr
     1 per Dask task). client: a dask.distributed Client: chunks of ``chunk_size`` runs (default:
     ~5 s of work per task) run as one C++ batch call per task; the result is identical to the
     local one. grid: output times [s] for trajectories; then ``(DataFrame, Trajectories)`` is
-    returned instead of the DataFrame.
+    returned instead of the DataFrame. engine: "auto" (the vectorised lanes kernel when the
+    scenario allows it and no grid is given), "scalar" or "lanes" (see ``run_batch``); the numbers
+    of the two engines agree to ~1e-12 relative.
 
     Columns: run, the sampled parameters (by their names), the metrics (radians, seconds; see
     hsuv._core.Metrics), final_<state>, status (IntegrationStatus as int, -1 = the run failed)
@@ -222,18 +227,18 @@ def montecarlo(scenario, uncertainty=None, n: int = 1000, seed: int = 0, num_thr
         if client is None:
             for k, (a, b) in enumerate(bounds):
                 results[k] = run_batch(plan.config, plan.names, plan.samples(a, b), threads,
-                                       g if want_traj else None, cols if want_traj else None)
+                                       g if want_traj else None, cols if want_traj else None, engine=engine)
                 if bar is not None:
                     bar.update(b - a)
         else:
-            results = _run_on_dask(client, plan, bounds, threads, g, cols if want_traj else None, bar)
+            results = _run_on_dask(client, plan, bounds, threads, g, cols if want_traj else None, bar, engine)
     finally:
         if bar is not None:
             bar.close()
     return _assemble(plan, bounds, results, want_traj)
 
 
-def _run_on_dask(client, plan, bounds, threads, grid, cols, bar):
+def _run_on_dask(client, plan, bounds, threads, grid, cols, bar, engine="auto"):
     try:
         from dask.distributed import as_completed
     except ImportError:  # pragma: no cover - depends on the environment
@@ -242,7 +247,8 @@ def _run_on_dask(client, plan, bounds, threads, grid, cols, bar):
     g = None if grid is None else grid.tolist()
     futures = {}
     for k, (a, b) in enumerate(bounds):
-        f = client.submit(_run_chunk_task, source, plan.names, plan.samples(a, b), threads, g, cols, pure=False)
+        f = client.submit(_run_chunk_task, source, plan.names, plan.samples(a, b), threads, g, cols, engine,
+                          pure=False)
         futures[f] = (k, b - a)
     results = [None] * len(bounds)
     for f in as_completed(list(futures)):

@@ -482,6 +482,7 @@ SimulationResult run_closed_loop(const Simulator& sim, const Vector6& x0, const 
   so.dt = options_.dt;
   so.max_steps = options_.max_steps;
   so.event_tol = options_.event_tol;
+  so.event_scan_shortcut = options_.event_scan_shortcut;
   if (options_.t_eval.empty()) {
     const double per_step = options_.integrator == IntegratorKind::Rk4 ? options_.dt : 1e-3;
     sys.reserve_rows(static_cast<std::size_t>(std::min(options_.t_end / per_step, 2e6)) + 16);

@@ -2,9 +2,11 @@
 // D1-D5 against exact solutions, the Arenstorf orbit, events, breakpoints, failures, options,
 // and that integrate() never touches the heap.
 #include "hsuv/integrators.hpp"
+#include "hsuv/scenario.hpp"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <new>
@@ -495,6 +497,285 @@ TEST(Events, RestartWithoutJumpFiresOncePerCrossing) {
 TEST(Events, LocatedOnNonPolynomialSolutionRk4) {
   expect_a3_level_crossings<Rk4>(EventAction::Continue, rk4_step(1e-3), 1e-8);
   expect_a3_level_crossings<Rk4>(EventAction::Restart, rk4_step(1e-2), 1e-6);
+}
+
+// ---- Event-scan shortcut, record-only events, step kept after a restart --------------------
+
+/// A3 (y' = y cos t, y = exp(sin t) in [1/e, e]) with level events g_k = y - level_k; the rate
+/// bounds are the stepper's bound of |y'| on the step (dg_k/dt = y').
+struct LevelSystem : hsuv::SystemBase {
+  std::vector<double> levels;
+  bool bounds = true;
+  bool record_only = false;
+  EventAction action = EventAction::Continue;
+
+  int dim() const { return 1; }
+  void rhs(double t, const StateVector& x, StateVector& d) { d[0] = x[0] * std::cos(t); }
+  int num_events() const { return static_cast<int>(levels.size()); }
+  void event_values(double, const StateVector& x, double* g) const {
+    for (std::size_t k = 0; k < levels.size(); ++k) g[k] = x[0] - levels[k];
+  }
+  EventAction on_event(int, double, StateVector&, int) { return action; }
+  bool event_is_record_only(int, int) const { return record_only; }
+  template <class S>
+  bool event_rate_bounds(const S& s, double* R) const {
+    if (!bounds) return false;
+    for (std::size_t k = 0; k < levels.size(); ++k) R[k] = s.derivative_bound(0);
+    return true;
+  }
+};
+
+template <class Stepper>
+void expect_shortcut_changes_nothing(EventAction action, const StepperOptions& opts, bool fine) {
+  LevelSystem with, without;
+  // 2.7 is just below max y = e: two roots 0.23 apart around t = pi/2 + 2 pi k.
+  with.levels = without.levels = {2.0, 0.5, 2.7};
+  with.action = without.action = action;
+  without.bounds = false;
+  const auto a = hsuv::solve<Stepper>(with, 0.0, vec({1.0}), 20.0, opts);
+  const auto b = hsuv::solve<Stepper>(without, 0.0, vec({1.0}), 20.0, opts);
+  ASSERT_EQ(a.result.status, IntegrationStatus::Success) << a.result.message;
+  ASSERT_EQ(a.events.size(), b.events.size());
+  EXPECT_EQ(a.events.size(), 7u + 6u + 6u);  // y = 2: 7 crossings, y = 0.5: 6, y = 2.7: 6
+  for (std::size_t k = 0; k < a.events.size(); ++k) {
+    EXPECT_EQ(a.events[k].index, b.events[k].index);
+    EXPECT_EQ(a.events[k].t, b.events[k].t);  // bit-identical
+    EXPECT_EQ(a.events[k].x[0], b.events[k].x[0]);
+  }
+  ASSERT_EQ(a.t.size(), b.t.size());
+  for (std::size_t k = 0; k < a.t.size(); ++k) {
+    EXPECT_EQ(a.t[k], b.t[k]);
+    EXPECT_EQ(a.x[k][0], b.x[k][0]);
+  }
+  EXPECT_EQ(a.result.n_rhs, b.result.n_rhs);
+  EXPECT_EQ(b.result.n_event_scans, b.result.n_steps);  // no bounds: every step scanned
+  EXPECT_LE(a.result.n_event_scans, b.result.n_steps);
+  if (fine) EXPECT_LT(a.result.n_event_scans, b.result.n_steps / 2) << "the shortcut never applied";
+}
+
+// The skip must never miss a crossing the full scan finds: same events, same bits.
+TEST(EventShortcut, ChangesNothingDopri5) {
+  for (double tol : {1e-4, 1e-7, 1e-10}) {
+    StepperOptions opts;
+    opts.rtol = opts.atol = tol;
+    expect_shortcut_changes_nothing<Dopri5>(EventAction::Continue, opts, tol < 1e-8);
+    expect_shortcut_changes_nothing<Dopri5>(EventAction::Restart, opts, tol < 1e-8);
+  }
+}
+
+TEST(EventShortcut, ChangesNothingRk4) {
+  for (double dt : {1e-3, 1e-2, 0.1}) {
+    expect_shortcut_changes_nothing<Rk4>(EventAction::Continue, rk4_step(dt), dt < 0.01);
+    expect_shortcut_changes_nothing<Rk4>(EventAction::Restart, rk4_step(dt), dt < 0.01);
+  }
+}
+
+TEST(EventShortcut, OptionSwitchesItOff) {
+  LevelSystem sys;
+  sys.levels = {2.0};
+  StepperOptions opts;
+  opts.event_scan_shortcut = false;
+  const auto r = hsuv::solve<Dopri5>(sys, 0.0, vec({1.0}), 20.0, opts).result;
+  EXPECT_EQ(r.n_event_scans, r.n_steps);
+}
+
+/// Checks after every step that derivative_bound(j) bounds the dense output's slope (finite
+/// differences on 200 subintervals) of a 2-D rotation with growing radius.
+struct SlopeCheck : hsuv::SystemBase {
+  double worst = 0.0;  // max over steps of slope / bound
+  int dim() const { return 2; }
+  void rhs(double t, const StateVector& x, StateVector& d) {
+    d[0] = -3.0 * x[1] + 0.1 * x[0] * std::cos(t);
+    d[1] = 3.0 * x[0];
+  }
+  template <class S>
+  bool on_step(const S& s) {
+    StateVector p(2), q(2);
+    const int n = 200;
+    for (int j = 0; j < 2; ++j) {
+      const double bound = s.derivative_bound(j);
+      double slope = 0.0;
+      for (int k = 0; k < n; ++k) {
+        const double a = s.t_prev() + (s.t() - s.t_prev()) * k / n;
+        const double b = s.t_prev() + (s.t() - s.t_prev()) * (k + 1) / n;
+        s.dense(a, p);
+        s.dense(b, q);
+        slope = std::max(slope, std::abs(q[j] - p[j]) / (b - a));
+      }
+      worst = std::max(worst, slope / bound);
+    }
+    return true;
+  }
+};
+
+TEST(EventShortcut, DerivativeBoundsHold) {
+  SlopeCheck a, b;
+  StepperOptions opts;
+  opts.rtol = opts.atol = 1e-5;
+  Dopri5 d;
+  ASSERT_EQ(hsuv::integrate(d, a, 0.0, vec({1.0, 0.0}), 10.0, opts).status, IntegrationStatus::Success);
+  Rk4 r;
+  ASSERT_EQ(hsuv::integrate(r, b, 0.0, vec({1.0, 0.0}), 10.0, rk4_step(0.05)).status,
+            IntegrationStatus::Success);
+  EXPECT_LE(a.worst, 1.0 + 1e-9);
+  EXPECT_LE(b.worst, 1.0 + 1e-9);
+  EXPECT_GT(a.worst, 0.5);  // and they are not wildly loose
+  EXPECT_GT(b.worst, 0.5);
+}
+
+// Record-only events: no re-step; the state is the dense output, located to event_tol on it.
+template <class Stepper>
+void expect_record_only_events(const StepperOptions& opts, double tol, int rhs_per_restep) {
+  LevelSystem exact, dense;
+  exact.levels = dense.levels = {2.0};
+  dense.record_only = true;
+  const auto a = hsuv::solve<Stepper>(exact, 0.0, vec({1.0}), 20.0, opts);
+  const auto b = hsuv::solve<Stepper>(dense, 0.0, vec({1.0}), 20.0, opts);
+  const std::vector<double> expected = a3_level_crossings();
+  ASSERT_EQ(b.events.size(), expected.size());
+  ASSERT_EQ(a.events.size(), expected.size());
+  for (std::size_t k = 0; k < expected.size(); ++k) {
+    EXPECT_NEAR(b.events[k].t, expected[k], tol) << k;
+    EXPECT_NEAR(b.events[k].x[0], 2.0, tol) << k;
+    // The same root of the interpolant, unless the exact path refined it on exact re-steps (its
+    // root was on the pre-crossing side): then they differ by the interpolant's error / |g'|.
+    EXPECT_NEAR(b.events[k].t, a.events[k].t, 1e-9) << k;
+    // post-crossing side of the interpolated g
+    EXPECT_GE((b.events[k].x[0] - 2.0) * b.events[k].direction, 0.0) << k;
+  }
+  ASSERT_EQ(a.t.size(), b.t.size());  // the steps are not touched
+  for (std::size_t k = 0; k < a.t.size(); ++k) EXPECT_EQ(a.x[k][0], b.x[k][0]);
+  EXPECT_LE(b.result.n_rhs + rhs_per_restep * static_cast<long>(expected.size()), a.result.n_rhs);
+}
+
+TEST(Events, RecordOnlyFromDenseOutputDopri5) {
+  StepperOptions opts;
+  opts.rtol = opts.atol = 1e-10;
+  expect_record_only_events<Dopri5>(opts, 1e-8, 6);
+}
+
+TEST(Events, RecordOnlyFromDenseOutputRk4) { expect_record_only_events<Rk4>(rk4_step(1e-3), 1e-8, 4); }
+
+// A record-only declaration that on_event does not honour (Restart): cut there all the same.
+TEST(Events, RecordOnlyThatRestartsIsStillCut) {
+  LevelSystem sys;
+  sys.levels = {2.0};
+  sys.record_only = true;
+  sys.action = EventAction::Restart;
+  StepperOptions opts;
+  opts.rtol = opts.atol = 1e-10;
+  const auto sol = hsuv::solve<Dopri5>(sys, 0.0, vec({1.0}), 20.0, opts);
+  ASSERT_EQ(sol.result.status, IntegrationStatus::Success);
+  const std::vector<double> expected = a3_level_crossings();
+  ASSERT_EQ(sol.events.size(), expected.size());
+  for (std::size_t k = 0; k < expected.size(); ++k) {
+    EXPECT_NEAR(sol.events[k].t, expected[k], 1e-8);
+    EXPECT_NE(std::find(sol.t.begin(), sol.t.end(), sol.events[k].t), sol.t.end());  // cut there
+  }
+}
+
+/// Records the step-size proposal at each cut and the size of the step that follows it.
+struct CutRecorder : LevelSystem {
+  bool cut = false, after_cut = false;
+  std::vector<double> proposals, next_steps;
+  EventAction on_event(int, double, StateVector& x, int direction) {
+    if (jump) x[0] += direction * 1e-9;  // a small jump further past the level
+    cut = true;
+    return EventAction::Restart;
+  }
+  template <class S>
+  bool on_step(const S& s) {
+    if (after_cut) {
+      next_steps.push_back(s.h());
+      after_cut = false;
+    }
+    if (cut) {
+      proposals.push_back(s.h_next());
+      cut = false;
+      after_cut = true;
+    }
+    return true;
+  }
+  bool jump = false;
+};
+
+TEST(Events, RestartWithoutJumpKeepsTheStepSize) {
+  StepperOptions opts;
+  opts.rtol = opts.atol = 1e-8;
+  CutRecorder sys;
+  sys.levels = {2.0};
+  Dopri5 d;
+  ASSERT_EQ(hsuv::integrate(d, sys, 0.0, vec({1.0}), 20.0, opts).status, IntegrationStatus::Success);
+  ASSERT_EQ(sys.proposals.size(), 7u);
+  ASSERT_EQ(sys.next_steps.size(), 7u);
+  for (std::size_t k = 0; k < 7; ++k) EXPECT_EQ(sys.next_steps[k], sys.proposals[k]) << k;
+  // With a jump the automatic starting step is chosen again (a much smaller first step).
+  CutRecorder jumping;
+  jumping.levels = {2.0};
+  jumping.jump = true;
+  Dopri5 d2;
+  ASSERT_EQ(hsuv::integrate(d2, jumping, 0.0, vec({1.0}), 20.0, opts).status, IntegrationStatus::Success);
+  ASSERT_GE(jumping.next_steps.size(), 1u);
+  EXPECT_LT(jumping.next_steps[0], 0.5 * jumping.proposals[0]);
+}
+
+// The water-exit runs: the shortcut (on by default) against the full scan, bit for bit.
+TEST(EventShortcut, WaterExitRunsUnchanged) {
+  auto base = [] {
+    hsuv::ScenarioConfig c;
+    c.model.density = hsuv::DensityMode::Paper;
+    c.options.t_end = 8.0;
+    return c;
+  };
+  std::vector<hsuv::ScenarioConfig> configs;
+  for (auto integrator : {hsuv::IntegratorKind::Rk4, hsuv::IntegratorKind::Dopri5}) {
+    hsuv::ScenarioConfig c = base();
+    c.options.integrator = integrator;
+    configs.push_back(c);
+    c.model.exit_model = hsuv::ExitModel::Switch;  // jump at the CB crossing
+    c.model.kappa = 1.0;
+    configs.push_back(c);
+    c = base();
+    c.options.integrator = integrator;
+    c.controller.kind = hsuv::ControllerKind::OpenLoop;  // pitches down while exiting
+    c.controller.open_loop_elevator = 0.01;
+    configs.push_back(c);
+  }
+  for (std::size_t k = 0; k < configs.size(); ++k) {
+    hsuv::ScenarioConfig on = configs[k], off = configs[k];
+    off.options.event_scan_shortcut = false;
+    const hsuv::SimulationResult a = hsuv::make_simulator(on).run(on.x0);
+    const hsuv::SimulationResult b = hsuv::make_simulator(off).run(off.x0);
+    ASSERT_EQ(a.events.size(), b.events.size()) << k;
+    EXPECT_GE(a.events.size(), 3u) << k;
+    for (std::size_t e = 0; e < a.events.size(); ++e) {
+      EXPECT_EQ(a.events[e].name, b.events[e].name) << k;
+      EXPECT_EQ(a.events[e].t, b.events[e].t) << k;
+      EXPECT_TRUE(a.events[e].state == b.events[e].state) << k;
+    }
+    ASSERT_EQ(a.log.rows(), b.log.rows()) << k;
+    EXPECT_TRUE(a.log == b.log) << k;
+    EXPECT_EQ(a.n_rhs, b.n_rhs) << k;
+  }
+}
+
+// DOPRI5 records the CB crossing from the dense output: within the tolerance of the exact state.
+TEST(Events, WaterExitRecordOnlyCrossingIsAccurate) {
+  hsuv::ScenarioConfig c;
+  c.model.density = hsuv::DensityMode::Paper;
+  c.options.t_end = 6.0;
+  c.options.integrator = hsuv::IntegratorKind::Dopri5;
+  hsuv::ScenarioConfig fine = c;
+  fine.options.rtol = 1e-12;
+  fine.options.atol = 1e-14;
+  const auto a = hsuv::make_simulator(c).run(c.x0);
+  const auto ref = hsuv::make_simulator(fine).run(fine.x0);
+  ASSERT_EQ(a.events.size(), 3u);
+  ASSERT_EQ(ref.events.size(), 3u);
+  EXPECT_EQ(a.events[1].name, "cb_crosses_surface");
+  EXPECT_NEAR(a.events[1].t, ref.events[1].t, 1e-9);
+  EXPECT_NEAR(a.events[1].state[4], 0.0, 1e-9);  // the CB is on the surface (x_s = 0)
+  for (int j = 0; j < 6; ++j) EXPECT_NEAR(a.events[1].state[j], ref.events[1].state[j], 1e-7) << j;
 }
 
 // ---- Breakpoints and the zero-order hold ----------------------------------------------------

@@ -301,6 +301,8 @@ class Rk4 {
   long n_steps() const { return n_steps_; }
   long n_rejected() const { return n_rejected_; }
   long n_rhs() const { return n_rhs_; }
+  /// For the event driver: a step restored after exact re-steps keeps their evaluation count.
+  void set_n_rhs(long n) { n_rhs_ = n; }
 
  private:
   /// Four stages from (t_prev_, x_prev_) with step h; writes x_ and h_.
@@ -469,6 +471,8 @@ class Dopri5 {
   long n_steps() const { return n_steps_; }
   long n_rejected() const { return n_rejected_; }
   long n_rhs() const { return n_rhs_; }
+  /// For the event driver: a step restored after exact re-steps keeps their evaluation count.
+  void set_n_rhs(long n) { n_rhs_ = n; }
 
  private:
   // Butcher tableau, [HNW] Table 5.2; e_i = b_i - bhat_i.
@@ -781,7 +785,9 @@ class EventMonitor {
       x_event_ = stepper_.x();
       action = sys_.on_event(ev.index, t_event, x_event_, ev.direction);
       if (action == EventAction::Continue) {
+        const long n_rhs = stepper_.n_rhs();  // the re-steps' evaluations count
         stepper_ = full_step;
+        stepper_.set_n_rhs(n_rhs);
         return StepEnd::Continue;
       }
       jumped = !(x_event_ == stepper_.x());

@@ -52,6 +52,9 @@ struct SimulationOptions {
   double omega_max = 50.0;  ///< stop when |omega| exceeds this [rad/s]: the loop has diverged
   long max_steps = 50'000'000;
   double event_tol = 1e-12;  ///< event location tolerance [s]
+  /// Skip a step's interior surface-event checks when the step provably cannot reach the
+  /// surface (StepperOptions::event_scan_shortcut; results identical, false only for tests).
+  bool event_scan_shortcut = true;
 
   void validate() const;
 };

@@ -92,7 +92,7 @@ def main(argv=None):
          t2["hsuv_rhs"] <= t2["scipy_rhs"]),
         ("3. Python controller in the C++ loop", f"{t3['ns_per_sample']:.0f} ns / sample", "<= 500 ns",
          t3["ns_per_sample"] <= 500),
-        ("4. batch: lanes kernel (vectorised across runs)", "not delivered (see docs/performance.md)",
+        ("4. batch: lanes kernel (vectorised across runs)", "~2x scalar per core (bench_lanes.cpp, docs/performance.md)",
          ">= 3x per core, >= 1.8x on 2 cores", False),
         ("5. import hsuv", f"{t5['import_ms']:.0f} ms (self-reported {t5['import_self_reported_ms']:.0f} ms)",
          "< 150 ms", t5["import_ms"] < 150),

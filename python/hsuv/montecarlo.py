@@ -55,12 +55,13 @@ class Trajectories(namedtuple("Trajectories", ["grid", "columns", "data"])):
 
 
 # ------------------------------------------------------------------------------------------------
-def run_batch(config, names, values, num_threads=None, grid=None, trajectory_columns=None, engine="auto") -> dict:
+def run_batch(config, names, values, num_threads=None, grid=None, trajectory_columns=None, engine="scalar") -> dict:
     """The C++ batch with friendly inputs: ``values`` becomes a C-contiguous float64 (N, p) array
     (a 1-D array with one name is one column). Raises ValueError for unknown names or a config
-    holding Python callables. num_threads None = all cores. engine: "auto" (the lanes kernel,
-    vectorised across runs, when the scenario is vectorisable and no grid is asked for), "scalar"
-    or "lanes" (ValueError with the reason if the scenario is not vectorisable)."""
+    holding Python callables. num_threads None = all cores. engine: "scalar" (default: row i is
+    bit-identical to a single run, see reproduce_run), "auto" (the lanes kernel, vectorised across
+    runs, when the scenario is vectorisable and no grid is asked for; ~2x faster, agrees to
+    ~1e-12) or "lanes" (ValueError with the reason if the scenario is not vectorisable)."""
     names = [str(n) for n in names]
     v = np.asarray(values, dtype=np.float64)
     if v.ndim == 1 and len(names) == 1:
@@ -156,7 +157,7 @@ def frame_of(names, values, result, start: int = 0):
     return pd.DataFrame(cols)
 
 
-def _run_chunk_task(source, names, values, num_threads, grid, columns, engine="auto"):
+def _run_chunk_task(source, names, values, num_threads, grid, columns, engine="scalar"):
     """One Dask task: one C++ batch call over a chunk (module level, so it pickles)."""
     cfg = source.config()
     return run_batch(cfg, names, values, num_threads=num_threads, grid=grid, trajectory_columns=columns, engine=engine)
@@ -189,7 +190,7 @@ def auto_chunk_size(config, n: int, workers: int, target_seconds: float = _TARGE
 
 def montecarlo(scenario, uncertainty=None, n: int = 1000, seed: int = 0, num_threads=None, client=None,
                chunk_size=None, progress: bool = True, grid=None, trajectory_columns=None, overrides=None,
-               engine: str = "auto"):
+               engine: str = "scalar"):
     """Monte Carlo over the scenario's uncertain parameters.
 
     scenario: a shipped name, a .toml path, a Scenario or a ``_core.ScenarioConfig`` (no
@@ -198,9 +199,9 @@ def montecarlo(scenario, uncertainty=None, n: int = 1000, seed: int = 0, num_thr
     1 per Dask task). client: a dask.distributed Client: chunks of ``chunk_size`` runs (default:
     ~5 s of work per task) run as one C++ batch call per task; the result is identical to the
     local one. grid: output times [s] for trajectories; then ``(DataFrame, Trajectories)`` is
-    returned instead of the DataFrame. engine: "auto" (the vectorised lanes kernel when the
-    scenario allows it and no grid is given), "scalar" or "lanes" (see ``run_batch``); the numbers
-    of the two engines agree to ~1e-12 relative.
+    returned instead of the DataFrame. engine: "scalar" (default), "auto" (the vectorised lanes
+    kernel when the scenario allows it and no grid is given) or "lanes" (see ``run_batch``); the
+    numbers of the two engines agree to ~1e-12 relative.
 
     Columns: run, the sampled parameters (by their names), the metrics (radians, seconds; see
     hsuv._core.Metrics), final_<state>, status (IntegrationStatus as int, -1 = the run failed)
@@ -238,7 +239,7 @@ def montecarlo(scenario, uncertainty=None, n: int = 1000, seed: int = 0, num_thr
     return _assemble(plan, bounds, results, want_traj)
 
 
-def _run_on_dask(client, plan, bounds, threads, grid, cols, bar, engine="auto"):
+def _run_on_dask(client, plan, bounds, threads, grid, cols, bar, engine="scalar"):
     try:
         from dask.distributed import as_completed
     except ImportError:  # pragma: no cover - depends on the environment

@@ -224,6 +224,7 @@ TEST(Lanes, NonVectorisableConfigsFallBackOrRaise) {
   v << 3.0, 3.3;
   auto check = [&](ScenarioConfig c, const std::string& word) {
     BatchOptions o;
+    o.engine = "auto";
     EXPECT_EQ(batch_engine(c, names, o), "scalar") << word;
     o.engine = "lanes";
     try {
@@ -266,6 +267,9 @@ TEST(Lanes, NonVectorisableConfigsFallBackOrRaise) {
   }
   // trajectories: auto -> scalar, lanes -> error
   BatchOptions o;
+  EXPECT_EQ(batch_engine(c, names, o), "scalar");  // the default engine
+  o.engine = "auto";
+  EXPECT_EQ(batch_engine(c, names, o), "lanes");
   o.grid = {0.0, 0.25, 0.5};
   EXPECT_EQ(batch_engine(c, names, o), "scalar");
   o.engine = "lanes";

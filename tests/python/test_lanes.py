@@ -39,8 +39,9 @@ def test_lanes_agree_with_scalar():
 def test_auto_picks_lanes_without_grid_and_scalar_with_grid():
     c = _fig3(1.0)
     v = _values(c, 3)
-    assert run_batch(c, NAMES, v)["engine"] == "lanes"
-    assert run_batch(c, NAMES, v, grid=[0.0, 0.5, 1.0])["engine"] == "scalar"
+    assert run_batch(c, NAMES, v)["engine"] == "scalar"  # the default
+    assert run_batch(c, NAMES, v, engine="auto")["engine"] == "lanes"
+    assert run_batch(c, NAMES, v, grid=[0.0, 0.5, 1.0], engine="auto")["engine"] == "scalar"
 
 
 def test_lanes_bit_identical_across_threads_and_chunks():
@@ -59,7 +60,7 @@ def test_lanes_raises_for_non_vectorisable_scenarios():
     c.options.integrator = _core.IntegratorKind.dopri5
     with pytest.raises(ValueError, match="not vectorisable.*DOPRI5"):
         run_batch(c, NAMES, _values(c, 2), engine="lanes")
-    assert run_batch(c, NAMES, _values(c, 2))["engine"] == "scalar"
+    assert run_batch(c, NAMES, _values(c, 2), engine="auto")["engine"] == "scalar"
     with pytest.raises(ValueError, match="trajectories"):
         run_batch(_fig3(0.5), NAMES, _values(c, 2), grid=[0.0, 0.5], engine="lanes")
     with pytest.raises(ValueError, match="engine"):

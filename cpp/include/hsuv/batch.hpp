@@ -25,8 +25,11 @@ struct BatchOptions {
   /// "auto": the lanes kernel (lanes.hpp, vectorised across runs) when the scenario is
   /// vectorisable and no trajectories are requested, else the scalar path; "scalar": always
   /// Simulator::run per run; "lanes": the kernel, std::invalid_argument (with the reason) if the
-  /// scenario is not vectorisable or a grid is given.
-  std::string engine = "auto";
+  /// scenario is not vectorisable or a grid is given. Default "scalar" for now: the lanes engine
+  /// agrees with a single Simulator::run to ~1e-12, not bit for bit, and the existing contract
+  /// "row i == make_simulator(c).run(c.x0)" (test_batch, test_montecarlo, reproduce_run) is
+  /// bitwise; flip to "auto" once reproduce_run goes through LanesKernel::run_one.
+  std::string engine = "scalar";
 
   void validate() const;
 };

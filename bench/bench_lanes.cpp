@@ -1,0 +1,55 @@
+// Performance target 4: the lanes kernel (vectorised across runs) against the scalar batch.
+// 1000 paper-fig3 runs with +/-20 % on four hydrodynamic parameters, engine scalar vs lanes, on 1
+// and 2 threads: runs/s (items/s) and ns per right-hand-side evaluation per core (counter
+// ns_per_eval: wall time x threads / (runs x 4 evaluations x 10,000 RK4 steps); the scalar path
+// also pays its event re-steps, the kernel its one-lane surface steps).
+//   ./build/hsuv_bench --benchmark_filter=Lanes            (HSUV_LANES_RUNS=n changes the 1000)
+#include <benchmark/benchmark.h>
+
+#include <cstdlib>
+#include <random>
+
+#include "hsuv/batch.hpp"
+
+using namespace hsuv;
+
+namespace {
+
+ScenarioConfig paper_fig3() {
+  ScenarioConfig c;
+  c.model.density = DensityMode::Paper;
+  c.perturbation.delta_f3 = 3.5;
+  c.perturbation.delta_g3 = 3.5;
+  return c;
+}
+
+int n_runs() {
+  const char* e = std::getenv("HSUV_LANES_RUNS");
+  return e != nullptr ? std::max(1, std::atoi(e)) : 1000;
+}
+
+void run(benchmark::State& state, const char* engine) {
+  const ScenarioConfig c = paper_fig3();
+  const std::vector<std::string> names = {"plant.Cy_alpha", "plant.mz_alpha", "plant.lambda22", "plant.lambda66"};
+  const int n = n_runs();
+  RowMatrix v(n, static_cast<Eigen::Index>(names.size()));
+  std::mt19937_64 gen(1);
+  std::uniform_real_distribution<double> u(0.8, 1.2);
+  for (int i = 0; i < n; ++i)
+    for (std::size_t j = 0; j < names.size(); ++j) v(i, static_cast<Eigen::Index>(j)) = get_parameter(c, names[j]) * u(gen);
+  BatchOptions o;
+  o.engine = engine;
+  o.num_threads = static_cast<int>(state.range(0));
+  for (auto _ : state) benchmark::DoNotOptimize(run_batch(c, names, v, o));
+  state.SetItemsProcessed(state.iterations() * n);  // items/s = runs/s
+  const double evals = 4.0 * (c.options.t_end / c.options.dt) * n * static_cast<double>(state.iterations());
+  state.counters["ns_per_eval"] = benchmark::Counter(evals / (1e9 * o.num_threads),
+                                                     benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
+void BM_LanesFig3Scalar(benchmark::State& state) { run(state, "scalar"); }
+void BM_LanesFig3Lanes(benchmark::State& state) { run(state, "lanes"); }
+BENCHMARK(BM_LanesFig3Scalar)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
+BENCHMARK(BM_LanesFig3Lanes)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
+
+}  // namespace

@@ -4,9 +4,16 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <sstream>
 #include <stdexcept>
 #include <type_traits>
+
+#if defined(__GNUC__)
+#define HSUV_FLATTEN __attribute__((flatten))  // law and plant inlined into one right-hand side
+#else
+#define HSUV_FLATTEN
+#endif
 
 namespace hsuv {
 
@@ -113,7 +120,7 @@ class ClosedLoopSystem : public SystemBase {
   // evaluation and shared by the law and the plant; the law's evaluation at an accepted point
   // (the sample, the log row and the first stage of the next step see the same (t, X)) is
   // computed once and reused (evaluate_at). No allocation, one virtual call per stage.
-  void rhs(double t, const StateVector& X, StateVector& dX) {
+  HSUV_FLATTEN void rhs(double t, const StateVector& X, StateVector& dX) {
     double u_source = held_;
     const ControlInput* inp;
     ControlInput fresh;
@@ -345,7 +352,9 @@ class ClosedLoopSystem : public SystemBase {
   void fill_control_input(double t, const StateVector& X, ControlInput& in) {
     in.t = t;
     in.kin = Kinematics::of_body(X.data());
-    in.x << in.kin.v, in.kin.alpha, X[2], X[3], X[4], X[5];
+    in.x[0] = in.kin.v;
+    in.x[1] = in.kin.alpha;
+    for (int i = 2; i < 6; ++i) in.x[i] = X[i];
     in.phase = regime_;
     in.in_air = regime_ == Phase::Air;
     in.theta_c = command_at(t);
@@ -365,10 +374,9 @@ class ClosedLoopSystem : public SystemBase {
   }
 
   bool cache_hit(double t, const StateVector& X) const {
-    if (!cache_valid_ || !(t == cache_t_)) return false;
-    for (int i = 0; i < dim_; ++i)
-      if (!(X[i] == cache_x_[i])) return false;
-    return true;
+    // Bitwise (memcmp): a miss on -0 vs +0 is merely a recomputation; NaN never gets here.
+    return cache_valid_ && t == cache_t_ &&
+           std::memcmp(X.data(), cache_x_, sizeof(double) * static_cast<std::size_t>(dim_)) == 0;
   }
 
   /// The law at an accepted point (sample, log row, first stage of the next step): evaluated

@@ -305,18 +305,31 @@ class Rk4 {
   void set_n_rhs(long n) { n_rhs_ = n; }
 
  private:
-  /// Four stages from (t_prev_, x_prev_) with step h; writes x_ and h_.
+  /// Four stages from (t_prev_, x_prev_) with step h; writes x_ and h_. Plain loops over the
+  /// entries (the same operations per entry as the Eigen expressions x_prev + (h/2) k etc., so
+  /// the same bits, without Eigen's alignment peeling for a runtime size).
   template <class System>
   void advance(System& sys, double h) {
     const double t0 = t_prev_;
+    const Eigen::Index n = x_prev_.size();
+    const double* xp = x_prev_.data();
+    double* st = stage_.data();
+    auto stage = [&](double c, const StateVector& k) {
+      const double* kd = k.data();
+      for (Eigen::Index i = 0; i < n; ++i) st[i] = xp[i] + c * kd[i];
+    };
     sys.rhs(t0, x_prev_, k_[0]);
-    stage_.noalias() = x_prev_ + (0.5 * h) * k_[0];
+    stage(0.5 * h, k_[0]);
     sys.rhs(t0 + 0.5 * h, stage_, k_[1]);
-    stage_.noalias() = x_prev_ + (0.5 * h) * k_[1];
+    stage(0.5 * h, k_[1]);
     sys.rhs(t0 + 0.5 * h, stage_, k_[2]);
-    stage_.noalias() = x_prev_ + h * k_[2];
+    stage(h, k_[2]);
     sys.rhs(t0 + h, stage_, k_[3]);
-    x_.noalias() = x_prev_ + (h / 6.0) * (k_[0] + 2.0 * k_[1] + 2.0 * k_[2] + k_[3]);
+    x_.resize(n);
+    const double h6 = h / 6.0;
+    const double *k0 = k_[0].data(), *k1 = k_[1].data(), *k2 = k_[2].data(), *k3 = k_[3].data();
+    double* x = x_.data();
+    for (Eigen::Index i = 0; i < n; ++i) x[i] = xp[i] + h6 * (k0[i] + 2.0 * k1[i] + 2.0 * k2[i] + k3[i]);
     h_ = h;
     n_rhs_ += 4;
   }

@@ -168,7 +168,8 @@ class Model {
   struct Forces {
     double Fx, Fy, Mz, Yd, Md;
   };
-  Forces forces(double t, const Kinematics& k, const Medium& med, double sigma_dot) const;
+  /// with_fx = false leaves Fx at 0 (the pitch row without yc_inertia does not read it).
+  Forces forces(double t, const Kinematics& k, const Medium& med, double sigma_dot, bool with_fx = true) const;
 
   double G_ = 0.0;    ///< weight [N]
   double B_w_ = 0.0;  ///< buoyancy of the fully wetted hull [N]
@@ -249,7 +250,8 @@ inline double Model::sigma_rate(const Kinematics& k, Phase regime) const {
 }
 
 
-inline Model::Forces Model::forces(double t, const Kinematics& k, const Medium& med, double sigma_dot) const {
+inline Model::Forces Model::forces(double t, const Kinematics& k, const Medium& med, double sigma_dot,
+                                   bool with_fx) const {
   const VehicleParams& p = vehicle_;
   const double chi = options_.yc_inertia ? 1.0 : 0.0;
   const double q = 0.5 * med.rho * k.v * k.v;   // dynamic pressure
@@ -260,7 +262,7 @@ inline Model::Forces Model::forces(double t, const Kinematics& k, const Medium& 
 
   // Generalised forces without the elevator (F0) and per radian of elevator (Fd).
   Forces f;
-  f.Fx = (p.thrust.kind == Thrust::Kind::Constant ? p.thrust.T0 : p.thrust.value(t)) - q * p.S * p.Cx - dG * ct + p.m * (k.vy * w + p.xc * w * w);
+  f.Fx = !with_fx ? 0.0 : (p.thrust.kind == Thrust::Kind::Constant ? p.thrust.T0 : p.thrust.value(t)) - q * p.S * p.Cx - dG * ct + p.m * (k.vy * w + p.xc * w * w);
   f.Fy = q * p.S * p.Cy_alpha * k.alpha + qv * p.S * p.L * p.Cy_omega * w + dG * st - p.m * k.vx * w +
          chi * p.m * p.yc * w * w;
   f.Mz = q * p.S * p.L * p.mz_alpha * k.alpha + qv * p.S * p.L * p.L * p.mz_omega * w +
@@ -344,7 +346,7 @@ inline PitchChannel Model::pitch_channel(double t, const Kinematics& k, const Im
   const VehicleParams& p = vehicle_;
   const Phase regime = phase_of(im.sigma);
   const Medium med = medium(im);
-  const Forces f = forces(t, k, med, sigma_rate(k, regime));
+  const Forces f = forces(t, k, med, sigma_rate(k, regime), options_.yc_inertia);
   const double m11 = p.m + med.lambda11, a = p.m + med.lambda22, b = p.m * p.xc + med.lambda26;
   const double c = p.Jz + med.lambda66;
   if (!options_.yc_inertia) {  // e = 0 (see body_derivatives)

@@ -31,7 +31,7 @@ add_library(hsuv_core STATIC
 # The lanes kernel (target 4): no FMA contraction and no errno, so every vector width, clone
 # (target_clones) and the one-lane instance give the same bits; `omp simd` pragmas only.
 set_source_files_properties(cpp/src/lanes.cpp PROPERTIES COMPILE_OPTIONS
-  "$<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off;-fno-math-errno;-fno-trapping-math;-fopenmp-simd>")
+  "$<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off;-fno-math-errno;-fno-trapping-math;-fopenmp-simd;-Wno-psabi>")
 target_include_directories(hsuv_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cpp/include)
 target_link_libraries(hsuv_core PUBLIC Eigen3::Eigen Threads::Threads)
 target_compile_options(hsuv_core PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)

@@ -15,6 +15,7 @@
 #include <cstring>
 #include <limits>
 #include <stdexcept>
+#include <type_traits>
 #include <utility>
 
 #include "hsuv/integrators.hpp"
@@ -52,6 +53,81 @@ HSUV_INLINE void unroll(Fn&& f) {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
+// Lane values: V = double (the one-lane instance) or vd (VW = 4 lanes of a group, GCC vector
+// extensions: every operation is the element-wise IEEE operation, selects are mask blends, so a
+// vector lane and the one-lane instance compute the same bits).
+#ifndef HSUV_LANES_VW
+#define HSUV_LANES_VW 4
+#endif
+constexpr int VW = HSUV_LANES_VW;  // lanes per vector value
+typedef double vd __attribute__((vector_size(8 * VW)));
+typedef long long vl __attribute__((vector_size(8 * VW)));
+static_assert(LanesKernel::kLanes % VW == 0, "whole vectors per group");
+
+template <class V>
+using Mask = decltype(V{} < V{});  // bool, or a 64-bit integer vector of all-ones / zeros
+
+template <class V>
+HSUV_INLINE V splat(double x) {
+  if constexpr (std::is_same_v<V, double>) {
+    return x;
+  } else {
+    V r;
+    for (int i = 0; i < VW; ++i) r[i] = x;
+    return r;
+  }
+}
+template <class V>
+HSUV_INLINE V load(const double* p) {
+  if constexpr (std::is_same_v<V, double>) {
+    return *p;
+  } else {
+    V r;
+    __builtin_memcpy(&r, p, sizeof r);
+    return r;
+  }
+}
+HSUV_INLINE void store(double* p, double v) { *p = v; }
+HSUV_INLINE void store(double* p, vd v) { __builtin_memcpy(p, &v, sizeof v); }
+template <class M>
+HSUV_INLINE M mnot(M m) {
+  if constexpr (std::is_arithmetic_v<M>) {
+    return !m;
+  } else {
+    return ~m;
+  }
+}
+/// m ? a : b with both operands evaluated (a blend for vectors).
+template <class M, class V>
+HSUV_INLINE V sel(M m, V a, V b) {
+  return m ? a : b;
+}
+HSUV_INLINE double vabs(double x) { return std::abs(x); }
+HSUV_INLINE vd vabs(vd x) { return (vd)((vl)x & 0x7fffffffffffffffLL); }
+HSUV_INLINE double vcopysign(double x, double y) { return std::copysign(x, y); }
+HSUV_INLINE vd vcopysign(vd x, vd y) {
+  constexpr long long sign = static_cast<long long>(0x8000000000000000ULL);
+  return (vd)(((vl)x & ~sign) | ((vl)y & sign));
+}
+HSUV_INLINE double vsqrt(double x) { return std::sqrt(x); }
+HSUV_INLINE vd vsqrt(vd x) {
+  vd r;
+  for (int i = 0; i < VW; ++i) r[i] = __builtin_sqrt(x[i]);  // one vsqrtpd
+  return r;
+}
+template <class V>
+HSUV_INLINE V clampv(V v, V lo, V hi) {  // std::clamp
+  return sel(v < lo, lo, sel(hi < v, hi, v));
+}
+template <class V>
+HSUV_INLINE V clampc(V v, double lo, double hi) {  // constant bounds
+  return clampv(v, splat<V>(lo), splat<V>(hi));
+}
+template <class V>
+HSUV_INLINE V maxv(V a, V b) {  // std::max
+  return sel(a < b, b, a);
+}
+
 // ------------------------------------------------------------------------------------------------
 // Branch-free math. Same operations in every lane and at every vector width.
 
@@ -59,46 +135,49 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 /// with round-to-nearest by the 1.5 * 2^52 trick, then musl's __sin / __cos kernels (fdlibm
 /// coefficients) with the reduction tail. Quadrant selection by comparisons (no integers).
 /// Accurate to ~1 ulp for |x| < 2^20 pi/2.
-HSUV_INLINE void lane_sincos(double x, double& s_out, double& c_out) {
+template <class V>
+HSUV_INLINE void lane_sincos(V x, V& s_out, V& c_out) {
   constexpr double toint = 6755399441055744.0;  // 1.5 * 2^52
   constexpr double invpio2 = 6.36619772367581382433e-01;
   constexpr double pio2_1 = 1.57079632673412561417e+00;
   constexpr double pio2_1t = 6.07710050650619224932e-11;
-  const double fn = (x * invpio2 + toint) - toint;
-  const double r = x - fn * pio2_1;
-  const double w = fn * pio2_1t;
-  const double a = r - w;
-  const double y = (r - a) - w;
-  const double z = a * a, w2 = z * z;
+  const V fn = (x * invpio2 + toint) - toint;
+  const V r = x - fn * pio2_1;
+  const V w = fn * pio2_1t;
+  const V a = r - w;
+  const V y = (r - a) - w;
+  const V z = a * a, w2 = z * z;
   constexpr double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03,
                    S3 = -1.98412698298579493134e-04, S4 = 2.75573137070700676789e-06,
                    S5 = -2.50507602534068634195e-08, S6 = 1.58969099521155010221e-10;
-  const double rs = S2 + z * (S3 + z * S4) + z * w2 * (S5 + z * S6);
-  const double v = z * a;
-  const double sn = a - ((z * (0.5 * y - v * rs) - y) - v * S1);
+  const V rs = S2 + z * (S3 + z * S4) + z * w2 * (S5 + z * S6);
+  const V v = z * a;
+  const V sn = a - ((z * (0.5 * y - v * rs) - y) - v * S1);
   constexpr double C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03,
                    C3 = 2.48015872894767294178e-05, C4 = -2.75573143513906633035e-07,
                    C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
-  const double rc = z * (C1 + z * (C2 + z * C3)) + w2 * w2 * (C4 + z * (C5 + z * C6));
-  const double hz = 0.5 * z, ww = 1.0 - hz;
-  const double cs = ww + (((1.0 - ww) - hz) + (z * rc - a * y));
-  const double q = fn - 4.0 * ((fn * 0.25 + toint) - toint);  // fn mod 4 in {-2, -1, 0, 1, 2}
-  const bool odd = (q == 1.0) | (q == -1.0);
-  const bool neg_s = (q == 2.0) | (q == -2.0) | (q == -1.0);
-  const bool neg_c = (q == 1.0) | (q == 2.0) | (q == -2.0);
-  const double s0 = odd ? cs : sn, c0 = odd ? sn : cs;
-  s_out = neg_s ? -s0 : s0;
-  c_out = neg_c ? -c0 : c0;
+  const V rc = z * (C1 + z * (C2 + z * C3)) + w2 * w2 * (C4 + z * (C5 + z * C6));
+  const V hz = 0.5 * z, ww = 1.0 - hz;
+  const V cs = ww + (((1.0 - ww) - hz) + (z * rc - a * y));
+  const V q = fn - 4.0 * ((fn * 0.25 + toint) - toint);  // fn mod 4 in {-2, -1, 0, 1, 2}
+  const auto odd = (q == 1.0) | (q == -1.0);
+  const auto neg_s = (q == 2.0) | (q == -2.0) | (q == -1.0);
+  const auto neg_c = (q == 1.0) | (q == 2.0) | (q == -2.0);
+  const V s0 = sel(odd, cs, sn), c0 = sel(odd, sn, cs);
+  s_out = sel(neg_s, -s0, s0);
+  c_out = sel(neg_c, -c0, c0);
 }
 
-HSUV_INLINE double lane_sin(double x) {
-  double s, c;
+template <class V>
+HSUV_INLINE V lane_sin(V x) {
+  V s, c;
   lane_sincos(x, s, c);
   return s;
 }
 
-HSUV_INLINE double lane_cos(double x) {
-  double s, c;
+template <class V>
+HSUV_INLINE V lane_cos(V x) {
+  V s, c;
   lane_sincos(x, s, c);
   return c;
 }
@@ -106,37 +185,35 @@ HSUV_INLINE double lane_cos(double x) {
 /// atan2: the ratio n/d = min/max(|x|, |y|) reduced as fdlibm's atan (0, atan(1/2), atan(1)
 /// with their lo parts) with one division, fdlibm's 11-term polynomial, then the octant by
 /// selects. Accurate to ~1-2 ulp.
-HSUV_INLINE double lane_atan2(double y, double x) {
-  const double ax = std::abs(x), ay = std::abs(y);
-  const bool swap = ay > ax;
-  const double n = swap ? ax : ay, d = swap ? ay : ax;
-  const bool c1 = n >= 0.4375 * d, c2 = n >= 0.6875 * d;
-  const double num = c2 ? n - d : (c1 ? 2.0 * n - d : n);
-  double den = c2 ? n + d : (c1 ? 2.0 * d + n : d);
-  den = d == 0.0 ? 1.0 : den;
-  const double u = num / den;
-  const double hi = c2 ? 7.85398163397448278999e-01 : (c1 ? 4.63647609000806093515e-01 : 0.0);
-  const double lo = c2 ? 3.06161699786838301793e-17 : (c1 ? 2.26987774529616870924e-17 : 0.0);
-  const double z = u * u, w = z * z;
-  const double s1 = z * (3.33333333333329318027e-01 +
-                         w * (1.42857142725034663711e-01 +
-                              w * (9.09088713343650656196e-02 +
-                                   w * (6.66107313738753120669e-02 +
-                                        w * (4.97687799461593236017e-02 + w * 1.62858201153657823623e-02)))));
-  const double s2 = w * (-1.99999999998764832476e-01 +
-                         w * (-1.11111104054623557880e-01 +
-                              w * (-7.69187620504482999495e-02 +
-                                   w * (-5.83357013379057348645e-02 + w * -3.65315727442169155270e-02))));
-  double r = hi - ((u * (s1 + s2) - lo) - u);
-  r = swap ? (1.57079632679489655800e+00 - r) + 6.12323399573676603587e-17 : r;
-  r = x < 0.0 ? (3.1415926535897931160e+00 - r) + 1.2246467991473531772e-16 : r;
-  return std::copysign(r, y);
+template <class V>
+HSUV_INLINE V lane_atan2(V y, V x) {
+  const V ax = vabs(x), ay = vabs(y);
+  const auto swap = ay > ax;
+  const V n = sel(swap, ax, ay), d = sel(swap, ay, ax);
+  const auto c1 = n >= 0.4375 * d, c2 = n >= 0.6875 * d;
+  const V num = sel(c2, n - d, sel(c1, 2.0 * n - d, n));
+  V den = sel(c2, n + d, sel(c1, 2.0 * d + n, d));
+  den = sel(d == 0.0, splat<V>(1.0), den);
+  const V u = num / den;
+  const V hi = sel(c2, splat<V>(7.85398163397448278999e-01), sel(c1, splat<V>(4.63647609000806093515e-01), splat<V>(0.0)));
+  const V lo = sel(c2, splat<V>(3.06161699786838301793e-17), sel(c1, splat<V>(2.26987774529616870924e-17), splat<V>(0.0)));
+  const V z = u * u, w = z * z;
+  const V s1 = z * (3.33333333333329318027e-01 +
+                    w * (1.42857142725034663711e-01 +
+                         w * (9.09088713343650656196e-02 +
+                              w * (6.66107313738753120669e-02 +
+                                   w * (4.97687799461593236017e-02 + w * 1.62858201153657823623e-02)))));
+  const V s2 = w * (-1.99999999998764832476e-01 +
+                    w * (-1.11111104054623557880e-01 +
+                         w * (-7.69187620504482999495e-02 +
+                              w * (-5.83357013379057348645e-02 + w * -3.65315727442169155270e-02))));
+  V r = hi - ((u * (s1 + s2) - lo) - u);
+  r = sel(swap, (1.57079632679489655800e+00 - r) + 6.12323399573676603587e-17, r);
+  r = sel(x < 0.0, (3.1415926535897931160e+00 - r) + 1.2246467991473531772e-16, r);
+  return vcopysign(r, y);
 }
 
-/// c ? a : b with both operands evaluated (unconditional loads: the lane loop if-converts).
-HSUV_INLINE double sel(bool c, double a, double b) { return c ? a : b; }
 HSUV_INLINE double clampd(double v, double lo, double hi) { return v < lo ? lo : (hi < v ? hi : v); }  // std::clamp
-HSUV_INLINE double maxd(double a, double b) { return a < b ? b : a; }                             // std::max
 
 // ------------------------------------------------------------------------------------------------
 // Per-lane parameters, structure of arrays: v[field][lane].
@@ -162,7 +239,7 @@ enum Field : int {
 };
 
 template <int N>
-struct Par {
+struct alignas(64) Par {
   double v[NF][N];
 };
 
@@ -220,36 +297,38 @@ HSUV_INLINE MediumC medium_c(double sigma, bool paper, double rw, double ra, dou
 // which also handles the crossing regime (sigma inside (0, 1)); the vector instance sees only
 // regimes 0 and 2 (lanes are far from the surface), where the medium is a per-run constant.
 
-template <LawV Law, bool Extra, int N, bool General>
-HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, double t, const double* x, double regime,
-                           bool sample, double& held, double* dx) {
-#define F(name) p.v[name][l]
-  const double vx = x[0], vy = x[1], w = x[2], th = x[3], x0 = x[4];
-  const double v = std::sqrt(vx * vx + vy * vy);
-  const double alpha = -lane_atan2(vy, vx);
-  double st, ct;
+template <LawV Law, bool Extra, int N, bool General, class V>
+HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const V* x, V regime, bool sample,
+                           V& held, V* dx) {
+#define F(name) load<V>(&p.v[name][l])
+  const V vx = x[0], vy = x[1], w = x[2], th = x[3], x0 = x[4];
+  const V v = vsqrt(vx * vx + vy * vy);
+  const V alpha = -lane_atan2(vy, vx);
+  V st, ct;
   lane_sincos(th, st, ct);
-  // command and reference model
-  // (all kinds computed and selected: no branch in the lane loop; the sine is the common case)
-  const double tc_sine = u.cmd_off + u.cmd_amp * lane_sin(u.cmd_w * t);
-  const double tc_step = u.cmd_off + (t >= u.cmd_t0 ? u.cmd_amp : 0.0);
-  const double uu = clampd((t - u.cmd_t0) / u.cmd_dur, 0.0, 1.0);
-  const double tc_smooth = u.cmd_off + u.cmd_amp * uu * uu * uu * (10.0 - 15.0 * uu + 6.0 * uu * uu);
-  const double tc = u.cmd == 0 ? tc_sine : (u.cmd == 1 ? tc_step : tc_smooth);
-  const double z1r = x[6], z2r = x[7];
-  const double z2rd = -u.k1 * z1r - u.k2 * z2r + u.k1 * tc;
-  const bool air = regime == 2.0;
+  // command and reference model (the kind is the same for all runs: a uniform branch)
+  V tc;
+  if (u.cmd == 0) {
+    tc = u.cmd_off + u.cmd_amp * lane_sin(u.cmd_w * t);
+  } else if (u.cmd == 1) {
+    tc = u.cmd_off + sel(t >= u.cmd_t0, splat<V>(u.cmd_amp), splat<V>(0.0));
+  } else {
+    const V uu = clampc((t - u.cmd_t0) / u.cmd_dur, 0.0, 1.0);
+    tc = u.cmd_off + u.cmd_amp * uu * uu * uu * (10.0 - 15.0 * uu + 6.0 * uu * uu);
+  }
+  const V z1r = x[6], z2r = x[7];
+  const V z2rd = -u.k1 * z1r - u.k2 * z2r + u.k1 * tc;
+  const auto air = regime == 2.0;
 
   // --- the plant's medium in its regime
-  double hrho = sel(air, F(PA_hrho), F(PS_hrho)), dG = sel(air, F(PA_dG), F(PS_dG));
-  double i00 = sel(air, F(PA_i00), F(PS_i00)), i11 = sel(air, F(PA_i11), F(PS_i11));
-  double i12 = sel(air, F(PA_i12), F(PS_i12)), i22 = sel(air, F(PA_i22), F(PS_i22));
-  double rr = sel(air, F(PA_rr), F(PS_rr));
+  V hrho = sel(air, F(PA_hrho), F(PS_hrho)), dG = sel(air, F(PA_dG), F(PS_dG));
+  V i00 = sel(air, F(PA_i00), F(PS_i00)), i11 = sel(air, F(PA_i11), F(PS_i11));
+  V i12 = sel(air, F(PA_i12), F(PS_i12)), i22 = sel(air, F(PA_i22), F(PS_i22));
+  V rr = sel(air, F(PA_rr), F(PS_rr));
   double MB = 0.0, sdot = 0.0;
   bool crossing = false;
-  double lam_unused = 0.0;
-  (void)lam_unused;
   if constexpr (General) {
+    static_assert(std::is_same_v<V, double>, "the crossing regime is one-lane only");
     if (regime == 1.0) {
       crossing = true;
       const double L = F(P_L), c = ct, xs = F(E_xs);
@@ -276,19 +355,20 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, double t, c
       MB = -s_b * mc.B * st;
     }
   }
+  (void)crossing;
 
   // --- regressor d(x) (Model::regressor)
-  const double d0 = vx * w, d1 = -v * v * alpha, d2 = -v * w, d3 = st, d4 = ct;
+  const V d0 = vx * w, d1 = -v * v * alpha, d2 = -v * w, d3 = st, d4 = ct;
 
   // --- the law
   constexpr bool adaptive = Law == LawV::AbsVec || Law == LawV::AbsScal;
   if (adaptive || sample) {
     // the controller's immersion and medium
-    const double cmode = F(C_mode);  // per lane (data, not a loop invariant: no branch is made of it)
-    const bool cair = (cmode == 2.0) | ((cmode == 1.0) & air);
-    double chrho = sel(cair, F(CA_hrho), F(CS_hrho)), cdG = sel(cair, F(CA_dG), F(CS_dG));
-    double ci12 = sel(cair, F(CA_i12), F(CS_i12)), ci22 = sel(cair, F(CA_i22), F(CS_i22));
-    double crr = sel(cair, F(CA_rr), F(CS_rr));
+    const V cmode = F(C_mode);  // per lane (data)
+    const auto cair = (cmode == 2.0) | ((cmode == 1.0) & air);
+    V chrho = sel(cair, F(CA_hrho), F(CS_hrho)), cdG = sel(cair, F(CA_dG), F(CS_dG));
+    V ci12 = sel(cair, F(CA_i12), F(CS_i12)), ci22 = sel(cair, F(CA_i22), F(CS_i22));
+    V crr = sel(cair, F(CA_rr), F(CS_rr));
     double cMB = 0.0, csdot = 0.0;
     bool ckappa = false;
     if constexpr (General) {
@@ -318,11 +398,11 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, double t, c
         ckappa = csdot != 0.0 && F(P_kappa) != 0.0;
       }
     }
-    const double cq = chrho * v * v, cqv = chrho * v;
-    const double cS = F(C_S), cL = F(C_L);
-    double cFy = cq * cS * F(C_Cya) * alpha + cqv * cS * cL * F(C_Cyw) * w + cdG * st - F(C_m) * vx * w;
-    double cMz = cq * cS * cL * F(C_mza) * alpha + cqv * cS * cL * cL * F(C_mzw) * w +
-                 F(C_G) * (F(C_yc) * ct + F(C_xc) * st);
+    const V cq = chrho * v * v, cqv = chrho * v;
+    const V cS = F(C_S), cL = F(C_L);
+    V cFy = cq * cS * F(C_Cya) * alpha + cqv * cS * cL * F(C_Cyw) * w + cdG * st - F(C_m) * vx * w;
+    V cMz = cq * cS * cL * F(C_mza) * alpha + cqv * cS * cL * cL * F(C_mzw) * w +
+            F(C_G) * (F(C_yc) * ct + F(C_xc) * st);
     if constexpr (General) cMz += cMB;  // +-0 when not crossing: no change
     cMz = cMz - F(C_mxc) * vx * w;
     if constexpr (General) {
@@ -332,28 +412,34 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, double t, c
         cMz -= ks * (F(C_l26) * vy + F(C_l66) * w);
       }
     }
-    const double cYd = cq * cS * F(C_Cyd), cMd = cq * cS * cL * F(C_mzd);
-    const double f3 = ci12 * cFy + ci22 * cMz, g3 = ci12 * cYd + ci22 * cMd;
+    (void)cMB;
+    (void)ckappa;
+    const V cYd = cq * cS * F(C_Cyd), cMd = cq * cS * cL * F(C_mzd);
+    const V f3 = ci12 * cFy + ci22 * cMz, g3 = ci12 * cYd + ci22 * cMd;
 
-    const double e1 = th - z1r, e2 = w - z2r;
-    double numerator;
-    double s = 0.0;
+    const V e1 = th - z1r, e2 = w - z2r;
+    V numerator;
+    V s = splat<V>(0.0);
     if constexpr (Law == LawV::Fl) {
       numerator = z2rd - f3 - F(G_kd) * e2 - F(G_kp) * e1;
     } else {
       s = F(G_c) * e1 + e2;
-      // switching_value, branch-free: sign / s/(|s| + delta) / clamp(s/delta)
-      const double del = F(G_del);
-      const double den = u.switching == 1 ? std::abs(s) + del : del;
-      const double q_sw = s / den;
-      const double sgn = s > 0.0 ? 1.0 : (s < 0.0 ? -1.0 : 0.0);
-      const double lsw = u.switching == 1 ? q_sw : (u.switching == 2 ? clampd(q_sw, -1.0, 1.0) : sgn);
+      // switching_value (the function is the same for all runs: a uniform branch)
+      const V del = F(G_del);
+      V lsw;
+      if (u.switching == 1) {
+        lsw = s / (vabs(s) + del);
+      } else if (u.switching == 2) {
+        lsw = clampc(s / del, -1.0, 1.0);
+      } else {
+        lsw = sel(s > 0.0, splat<V>(1.0), sel(s < 0.0, splat<V>(-1.0), splat<V>(0.0)));
+      }
       if constexpr (Law == LawV::Smc) {
         numerator = z2rd - f3 - F(G_c) * e2 - F(G_k) * s - F(G_q) * lsw;
         (void)d0;
       } else {
-        const double r = u.cdens ? crr : 1.0;
-        double dbar[5];
+        const V r = u.cdens ? crr : splat<V>(1.0);
+        V dbar[5];
         constexpr int nc = kNc<Law>;
         if constexpr (Law == LawV::AbsVec) {
           dbar[0] = r * d0 / u.scale[0];
@@ -362,7 +448,7 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, double t, c
           dbar[3] = r * d3 / u.scale[3];
           dbar[4] = r * d4 / u.scale[4];
         } else {
-          double sum = 0.0;
+          V sum = splat<V>(0.0);
           sum += u.weights[0] * d0 / u.scale[0];
           sum += u.weights[1] * d1 / u.scale[1];
           sum += u.weights[2] * d2 / u.scale[2];
@@ -370,43 +456,43 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, double t, c
           sum += u.weights[4] * d4 / u.scale[4];
           dbar[0] = r * sum;
         }
-        double phi_term = 0.0;
+        V phi_term = splat<V>(0.0);
         unroll<nc>([&](int j) { phi_term += x[8 + j] * dbar[j]; });
-        numerator = z2rd - f3 - F(G_c) * e2 - (u.backstep ? e1 : 0.0) - phi_term - F(G_k) * s - F(G_q) * lsw;
+        numerator = z2rd - f3 - F(G_c) * e2 - (u.backstep ? e1 : splat<V>(0.0)) - phi_term - F(G_k) * s -
+                    F(G_q) * lsw;
         // invert
-        const double limit = F(C_lim);
-        const double qd = numerator / g3;
-        const double dcmd = !(std::abs(g3) > 1e-300) ? (numerator > 0 ? -limit : limit) : clampd(qd, -limit, limit);
-        if (sample) held = clampd(dcmd, -F(P_dmax), F(P_dmax));
-        double mu = 1.0;
-        if (u.fade) mu = clampd((F(C_f11) - std::abs(dcmd)) / F(C_f01), 0.0, 1.0);
-        const double phimax = F(G_phimax);
-        const double mg = mu * F(G_gam);
+        const V limit = F(C_lim);
+        const V qd = numerator / g3;
+        const V dcmd = sel(mnot(vabs(g3) > 1e-300), sel(numerator > 0.0, -limit, limit), clampv(qd, -limit, limit));
+        if (sample) held = clampv(dcmd, -F(P_dmax), F(P_dmax));
+        V mu = splat<V>(1.0);
+        if (u.fade) mu = clampc((F(C_f11) - vabs(dcmd)) / F(C_f01), 0.0, 1.0);
+        const V phimax = F(G_phimax);
+        const V mg = mu * F(G_gam);
         unroll<nc>([&](int j) {
-          double rate = mg * dbar[j] * s;
-          const double xcj = x[8 + j];
-          rate = (((xcj >= phimax) & (rate > 0.0)) | ((xcj <= -phimax) & (rate < 0.0))) ? 0.0 : rate;
-          dx[8 + j] = rate;
+          const V rate = mg * dbar[j] * s;
+          const V xcj = x[8 + j];
+          dx[8 + j] = sel(((xcj >= phimax) & (rate > 0.0)) | ((xcj <= -phimax) & (rate < 0.0)), splat<V>(0.0), rate);
         });
       }
     }
     if constexpr (!adaptive) {
-      const double limit = F(C_lim);
-      const double qd = numerator / g3;
-      const double dcmd = !(std::abs(g3) > 1e-300) ? (numerator > 0 ? -limit : limit) : clampd(qd, -limit, limit);
-      held = clampd(dcmd, -F(P_dmax), F(P_dmax));  // only reached with `sample`
+      const V limit = F(C_lim);
+      const V qd = numerator / g3;
+      const V dcmd = sel(mnot(vabs(g3) > 1e-300), sel(numerator > 0.0, -limit, limit), clampv(qd, -limit, limit));
+      held = clampv(dcmd, -F(P_dmax), F(P_dmax));  // only reached with `sample`
     }
   }
 
   // --- the plant with the held elevator
-  const double ue = held;
-  const double q = hrho * v * v, qv = hrho * v;
-  const double S = F(P_S), L = F(P_L), m = F(P_m);
-  const double T0 = F(P_T0), Tr = F(P_Tr);
-  const double T = u.thrust_ramp ? T0 + Tr * t : T0;
-  double Fx = T - q * S * F(P_Cx) - dG * ct + m * (vy * w + F(P_xc) * w * w);
-  double Fy = q * S * F(P_Cya) * alpha + qv * S * L * F(P_Cyw) * w + dG * st - m * vx * w;
-  double Mz = q * S * L * F(P_mza) * alpha + qv * S * L * L * F(P_mzw) * w + F(P_G) * (F(P_yc) * ct + F(P_xc) * st);
+  const V ue = held;
+  const V q = hrho * v * v, qv = hrho * v;
+  const V S = F(P_S), L = F(P_L), m = F(P_m);
+  const V T0 = F(P_T0), Tr = F(P_Tr);
+  const V T = u.thrust_ramp ? T0 + Tr * t : T0;
+  V Fx = T - q * S * F(P_Cx) - dG * ct + m * (vy * w + F(P_xc) * w * w);
+  V Fy = q * S * F(P_Cya) * alpha + qv * S * L * F(P_Cyw) * w + dG * st - m * vx * w;
+  V Mz = q * S * L * F(P_mza) * alpha + qv * S * L * L * F(P_mzw) * w + F(P_G) * (F(P_yc) * ct + F(P_xc) * st);
   if constexpr (General) Mz += MB;
   Mz = Mz - F(P_mxc) * vx * w;
   if constexpr (General) {
@@ -417,29 +503,31 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, double t, c
       Mz -= ks * (F(P_l26) * vy + F(P_l66) * w);
     }
   }
-  const double Yd = q * S * F(P_Cyd), Md = q * S * L * F(P_mzd);
-  double n0 = i00 * Fx;
-  double n1 = i11 * Fy + i12 * Mz + (i11 * Yd + i12 * Md) * ue;
-  double n2 = i12 * Fy + i22 * Mz + (i12 * Yd + i22 * Md) * ue;
+  (void)MB;
+  (void)sdot;
+  const V Yd = q * S * F(P_Cyd), Md = q * S * L * F(P_mzd);
+  V n0 = i00 * Fx;
+  V n1 = i11 * Fy + i12 * Mz + (i11 * Yd + i12 * Md) * ue;
+  V n2 = i12 * Fy + i22 * Mz + (i12 * Yd + i22 * Md) * ue;
   // perturbation (Perturbation::apply)
-  double accel = (u.pdens ? rr : 1.0) * (F(Q_df3) + F(Q_dg3) * ue);
+  V accel = (u.pdens ? rr : splat<V>(1.0)) * (F(Q_df3) + F(Q_dg3) * ue);
   if constexpr (Extra) {
     accel += F(Q_k1) * d0 + F(Q_k2) * d1 + F(Q_k3) * d2 + F(Q_k4) * d3 + F(Q_k5) * d4;
-    double dbp = 0.0;
+    V dbp = splat<V>(0.0);
     dbp += F(Q_pw1) * d0 / F(Q_ps1);
     dbp += F(Q_pw2) * d1 / F(Q_ps2);
     dbp += F(Q_pw3) * d2 / F(Q_ps3);
     dbp += F(Q_pw4) * d3 / F(Q_ps4);
     dbp += F(Q_pw5) * d4 / F(Q_ps5);
-    const double phiA = F(Q_phiA);
-    const double add = phiA * lane_sin(F(Q_phiW) * t) * dbp;
-    accel = phiA != 0.0 ? accel + add : accel;
+    const V phiA = F(Q_phiA);
+    const V add = phiA * lane_sin(F(Q_phiW) * t) * dbp;
+    accel = sel(phiA != 0.0, accel + add, accel);
   }
   if constexpr (Extra) {
-    const double Mdist = F(Q_mb) + F(Q_ma) * lane_sin(F(Q_mw) * t);
-    const bool has = Mdist != 0.0;
-    n1 = has ? n1 + i12 * Mdist : n1;
-    n2 = has ? n2 + i22 * Mdist : n2;
+    const V Mdist = F(Q_mb) + F(Q_ma) * lane_sin(F(Q_mw) * t);
+    const auto has = Mdist != 0.0;
+    n1 = sel(has, n1 + i12 * Mdist, n1);
+    n2 = sel(has, n2 + i22 * Mdist, n2);
   }
   n2 += accel;
   dx[0] = n0;
@@ -462,7 +550,7 @@ enum AccField : int {
 };
 
 template <int N>
-struct Acc {
+struct alignas(64) Acc {
   double v[NA][N];
 };
 
@@ -474,44 +562,47 @@ void acc_reset(Acc<N>& a, int l) {
 }
 
 /// One log row (t, e1, delta_e).
-template <int N>
-HSUV_INLINE void acc_row(Acc<N>& a, int l, double t, double e1v, double d, double band, double sat) {
-#define A(f) a.v[f][l]
-  const double e = std::abs(e1v);
-  const double tn = A(A_tne), tt = A(A_tte);
-  const int seg = t < tn ? 0 : (t <= tt ? 1 : 2);
-  A(A_mx0) = seg == 0 ? maxd(A(A_mx0), e) : A(A_mx0);
-  A(A_mx1) = seg == 1 ? maxd(A(A_mx1), e) : A(A_mx1);
-  A(A_mx2) = seg == 2 ? maxd(A(A_mx2), e) : A(A_mx2);
-  A(A_maxe) = maxd(A(A_maxe), e);
-  A(A_maxd) = maxd(A(A_maxd), std::abs(d));
-  const bool out = e > band;
-  A(A_lout) = out ? t : A(A_lout);
-  A(A_ever) = out ? 1.0 : A(A_ever);
-  const bool has = A(A_has) != 0.0;
-  const double t0 = A(A_t0), h = t - t0, e0 = A(A_e0), d0 = A(A_d0);
-  const bool interval = has & (h > 0.0);
-  const double wgt = 0.5 * h * (e0 * e0 + e1v * e1v);
-  const double tm = 0.5 * (t0 + t);
-  const int sm = tm < tn ? 0 : (tm <= tt ? 1 : 2);
-  A(A_sq0) = A(A_sq0) + ((interval & (sm == 0)) ? wgt : 0.0);
-  A(A_sq1) = A(A_sq1) + ((interval & (sm == 1)) ? wgt : 0.0);
-  A(A_sq2) = A(A_sq2) + ((interval & (sm == 2)) ? wgt : 0.0);
-  A(A_sp0) = A(A_sp0) + ((interval & (sm == 0)) ? h : 0.0);
-  A(A_sp1) = A(A_sp1) + ((interval & (sm == 1)) ? h : 0.0);
-  A(A_sp2) = A(A_sp2) + ((interval & (sm == 2)) ? h : 0.0);
-  A(A_sqa) = A(A_sqa) + ((interval) ? wgt : 0.0);
-  A(A_spa) = A(A_spa) + ((interval) ? h : 0.0);
-  const double weff = 0.5 * h * (d0 * d0 + d * d);
-  A(A_eff) = A(A_eff) + (interval ? weff : 0.0);
-  A(A_sat) = A(A_sat) + ((interval & (std::abs(d0) >= sat)) ? h : 0.0);
-  const double dchat = std::abs(d - d0);
-  A(A_chat) = A(A_chat) + (has ? dchat : 0.0);
-  A(A_t0) = t;
-  A(A_e0) = e1v;
-  A(A_d0) = d;
-  A(A_has) = 1.0;
-#undef A
+template <int N, class V>
+HSUV_INLINE void acc_row(Acc<N>& a, int l, V t, V e1v, V d, double band, V sat) {
+  auto ld = [&](int f) { return load<V>(&a.v[f][l]); };
+  auto put = [&](int f, V x) { store(&a.v[f][l], x); };
+  const V zero = splat<V>(0.0);
+  const V e = vabs(e1v);
+  const V tn = ld(A_tne), tt = ld(A_tte);
+  const auto seg0 = t < tn, le = t <= tt;
+  const auto seg1 = mnot(seg0) & le, seg2 = mnot(seg0) & mnot(le);
+  put(A_mx0, sel(seg0, maxv(ld(A_mx0), e), ld(A_mx0)));
+  put(A_mx1, sel(seg1, maxv(ld(A_mx1), e), ld(A_mx1)));
+  put(A_mx2, sel(seg2, maxv(ld(A_mx2), e), ld(A_mx2)));
+  put(A_maxe, maxv(ld(A_maxe), e));
+  put(A_maxd, maxv(ld(A_maxd), vabs(d)));
+  const auto out = e > band;
+  put(A_lout, sel(out, t, ld(A_lout)));
+  put(A_ever, sel(out, splat<V>(1.0), ld(A_ever)));
+  const auto has = ld(A_has) != 0.0;
+  const V t0 = ld(A_t0), h = t - t0, e0 = ld(A_e0), d0 = ld(A_d0);
+  const auto interval = has & (h > 0.0);
+  const V wgt = 0.5 * h * (e0 * e0 + e1v * e1v);
+  const V tm = 0.5 * (t0 + t);
+  const auto sm0 = tm < tn, sle = tm <= tt;
+  const auto sm1 = mnot(sm0) & sle, sm2 = mnot(sm0) & mnot(sle);
+  put(A_sq0, ld(A_sq0) + sel(interval & sm0, wgt, zero));
+  put(A_sq1, ld(A_sq1) + sel(interval & sm1, wgt, zero));
+  put(A_sq2, ld(A_sq2) + sel(interval & sm2, wgt, zero));
+  put(A_sp0, ld(A_sp0) + sel(interval & sm0, h, zero));
+  put(A_sp1, ld(A_sp1) + sel(interval & sm1, h, zero));
+  put(A_sp2, ld(A_sp2) + sel(interval & sm2, h, zero));
+  put(A_sqa, ld(A_sqa) + sel(interval, wgt, zero));
+  put(A_spa, ld(A_spa) + sel(interval, h, zero));
+  const V weff = 0.5 * h * (d0 * d0 + d * d);
+  put(A_eff, ld(A_eff) + sel(interval, weff, zero));
+  put(A_sat, ld(A_sat) + sel(interval & (vabs(d0) >= sat), h, zero));
+  const V dchat = vabs(d - d0);
+  put(A_chat, ld(A_chat) + sel(has, dchat, zero));
+  put(A_t0, t);
+  put(A_e0, e1v);
+  put(A_d0, d);
+  put(A_has, splat<V>(1.0));
 }
 
 template <int N>
@@ -868,37 +959,28 @@ struct LaneSystem : SystemBase {
 template <LawV Law, bool Extra>
 HSUV_CLONES void step_group(Group<Law>& g) {
   constexpr int D = kDim<Law>;
+  using V = vd;
   const Uniform u = g.u;
-  // stage 1 at the accepted point, with the sample (held = clamp(delta_cmd)) and the log row
-  HSUV_SIMD
-  for (int l = 0; l < W; ++l) {
-    double x[D], d[D];
-    unroll<D>([&](int i) { x[i] = g.X[i][l]; });
-    double hd = g.held[l];
-    eval_lane<Law, Extra, W, false>(u, g.P, l, g.t[l], x, g.reg[l], true, hd, d);
-    g.held[l] = hd;
-    acc_row(g.Ac, l, g.t[l], x[3] - x[6], hd, u.band, g.P.v[P_sat][l]);
-    unroll<D>([&](int i) { g.K[0][i][l] = d[i]; });
-  }
-  for (int s = 1; s < 4; ++s) {
-    HSUV_SIMD
-    for (int l = 0; l < W; ++l) {
-      const double hh = g.h[l];
-      const double c = s == 3 ? hh : 0.5 * hh;  // t0 + 0.5 h, t0 + h: the stage times of Rk4
-      const double ts = g.t[l] + c;
-      double x[D], d[D];
-      unroll<D>([&](int i) { x[i] = g.X[i][l] + c * g.K[s - 1][i][l]; });
-      double hd = g.held[l];
-      eval_lane<Law, Extra, W, false>(u, g.P, l, ts, x, g.reg[l], false, hd, d);
-      unroll<D>([&](int i) { g.K[s][i][l] = d[i]; });
+  // VW lanes at a time (vd; 8 spills on AVX2 and is 2.5x slower), the 4 stages and the update of Rk4 in registers
+  for (int l = 0; l < W; l += VW) {
+    V x0[D], k[4][D], x[D];
+    for (int i = 0; i < D; ++i) x0[i] = load<V>(&g.X[i][l]);
+    const V t = load<V>(&g.t[l]), hh = load<V>(&g.h[l]), reg = load<V>(&g.reg[l]);
+    // stage 1 at the accepted point, with the sample (held = clamp(delta_cmd)) and the log row
+    V hd = load<V>(&g.held[l]);
+    eval_lane<Law, Extra, W, false>(u, g.P, l, t, x0, reg, true, hd, k[0]);
+    store(&g.held[l], hd);
+    acc_row(g.Ac, l, t, x0[3] - x0[6], hd, u.band, load<V>(&g.P.v[P_sat][l]));
+    for (int s = 1; s < 4; ++s) {
+      const V c = s == 3 ? hh : 0.5 * hh;  // t0 + 0.5 h, t0 + h: the stage times of Rk4
+      const V ts = t + c;
+      for (int i = 0; i < D; ++i) x[i] = x0[i] + c * k[s - 1][i];
+      V hs = hd;
+      eval_lane<Law, Extra, W, false>(u, g.P, l, ts, x, reg, false, hs, k[s]);
     }
-  }
-  HSUV_SIMD
-  for (int l = 0; l < W; ++l) {
-    const double h6 = g.h[l] / 6.0;
-    unroll<D>([&](int i) {
-      g.X[i][l] = g.X[i][l] + h6 * (g.K[0][i][l] + 2.0 * g.K[1][i][l] + 2.0 * g.K[2][i][l] + g.K[3][i][l]);
-    });
+    const V h6 = hh / 6.0;
+    for (int i = 0; i < D; ++i)
+      store(&g.X[i][l], x0[i] + h6 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]));
   }
 }
 

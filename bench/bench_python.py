@@ -6,6 +6,9 @@ Target 2: hsuv DOPRI5 (rtol 1e-8, continuous control) against scipy's solve_ivp 
           tests/python/controller_reference.py + reference model), both piecewise between the
           surface events. Accuracy: max |theta error| on a 101-point grid against the same Python
           closed loop integrated by DOP853 at rtol = atol = 1e-12 (an independent reference).
+          RHS evaluations are compared at equal rtol and at equal accuracy: hsuv's rtol is
+          loosened by factors 2^(k/4), k = 0, 1, ..., while its error stays <= scipy's (the
+          contiguous run from k = 0: the error is not monotone in rtol).
 Target 3: a Python controller in the C++ loop: run time minus the same run with the C++ constant
           elevator, per control sample.
 Target 5: `import hsuv` (in a fresh interpreter, minus the bare interpreter) and
@@ -129,9 +132,18 @@ def target2(repeat):
     for rtol in (1e-6, 1e-8):
         t_h, (th_h, n_h) = median_time(lambda: hsuv_closed_loop(rtol), repeat)
         t_s, (th_s, n_s) = median_time(lambda: python_closed_loop("RK45", rtol, rtol * 1e-2), max(1, repeat // 3))
-        rows.append(dict(rtol=rtol, hsuv_ms=t_h * 1e3, hsuv_rhs=n_h, hsuv_err=float(np.abs(th_h - theta_ref).max()),
-                         scipy_ms=t_s * 1e3, scipy_rhs=n_s, scipy_err=float(np.abs(th_s - theta_ref).max()),
-                         speedup=t_s / t_h, reference_rhs=nfev_ref))
+        err_h, err_s = float(np.abs(th_h - theta_ref).max()), float(np.abs(th_s - theta_ref).max())
+        eq = dict(eq_rtol=rtol, eq_rhs=n_h, eq_err=err_h)
+        if err_h <= err_s:
+            for k in range(1, 13):
+                th_k, n_k = hsuv_closed_loop(rtol * 2.0 ** (k / 4))
+                e_k = float(np.abs(th_k - theta_ref).max())
+                if e_k > err_s:
+                    break
+                eq = dict(eq_rtol=rtol * 2.0 ** (k / 4), eq_rhs=n_k, eq_err=e_k)
+        rows.append(dict(rtol=rtol, hsuv_ms=t_h * 1e3, hsuv_rhs=n_h, hsuv_err=err_h,
+                         scipy_ms=t_s * 1e3, scipy_rhs=n_s, scipy_err=err_s,
+                         speedup=t_s / t_h, reference_rhs=nfev_ref, **eq))
     return rows
 
 

@@ -924,6 +924,16 @@ std::string format_message(const char* fmt, Args... args) {
 /// Restart/Stop cuts the step there; right after a restart, roots of the same event within a
 /// few event_tol of it are ignored. Every accepted state is checked for finiteness.
 ///
+/// Shortcuts (optional System hooks, see SystemBase; docs/integrators.md):
+///  * event_rate_bounds: the interior checks of a step are skipped when, for every event, g has
+///    the same strict sign at both ends and |g(t_prev)| + |g(t)| > 2 R h: |g| along the dense
+///    output then stays above R h / 2 > 0, so the full scan could find nothing -- results are
+///    identical (opts.event_scan_shortcut = false disables it).
+///  * event_is_record_only: such an event is handed the dense output at the located time (the
+///    interpolant's accuracy) instead of an exact re-step.
+///  * a Restart that leaves the state unchanged keeps DOPRI5's step-size proposal (a jump
+///    re-selects the starting step).
+///
 /// On return, stepper.t() / stepper.x() hold the final time and state (after a terminal
 /// event's jump map, if any). Never allocates unless a message has to be written on exit.
 template <class Stepper, class System>

@@ -7,8 +7,11 @@ C++ batch (``_core.run_batch``: a thread pool, GIL released), optionally on a Da
 
 Determinism: run i's parameters depend only on (seed, i) ("random") or (seed, n, i) ("lhs"),
 and the C++ batch writes run i from row i alone, so the table is bit-identical for any thread
-count, any chunk size, locally or on Dask, and a run reproduced alone (``reproduce_run``) equals
-its row.
+count, any chunk size, locally or on Dask, and a run reproduced alone equals its row through the
+same engine: ``reproduce_row`` (a batch of one row, the engine of the sweep) bit for bit; the
+config of ``reproduce_run`` re-run with ``Simulator.run`` bit for bit for the scalar engine, to
+~1e-12 relative for the lanes engine (the default "auto" when the scenario is vectorisable and
+no grid is asked for: own sin/cos/atan2, see docs/montecarlo.md).
 """
 from __future__ import annotations
 
@@ -22,7 +25,7 @@ import numpy as np
 from . import _core
 from .uncertainty import Uncertainty, parse_uncertainty
 
-__all__ = ["montecarlo", "run_batch", "reproduce_run", "MonteCarloPlan", "Trajectories", "STATE_NAMES",
+__all__ = ["montecarlo", "run_batch", "reproduce_run", "reproduce_row", "MonteCarloPlan", "Trajectories", "STATE_NAMES",
            "DEFAULT_TRAJECTORY_COLUMNS"]
 
 STATE_NAMES = ("v", "alpha", "omega", "theta", "x0", "y0")
@@ -55,13 +58,15 @@ class Trajectories(namedtuple("Trajectories", ["grid", "columns", "data"])):
 
 
 # ------------------------------------------------------------------------------------------------
-def run_batch(config, names, values, num_threads=None, grid=None, trajectory_columns=None, engine="scalar") -> dict:
+def run_batch(config, names, values, num_threads=None, grid=None, trajectory_columns=None, engine="auto") -> dict:
     """The C++ batch with friendly inputs: ``values`` becomes a C-contiguous float64 (N, p) array
     (a 1-D array with one name is one column). Raises ValueError for unknown names or a config
-    holding Python callables. num_threads None = all cores. engine: "scalar" (default: row i is
-    bit-identical to a single run, see reproduce_run), "auto" (the lanes kernel, vectorised across
-    runs, when the scenario is vectorisable and no grid is asked for; ~2x faster, agrees to
-    ~1e-12) or "lanes" (ValueError with the reason if the scenario is not vectorisable)."""
+    holding Python callables. num_threads None = all cores. engine: "auto" (default: the lanes
+    kernel, vectorised across runs, when the scenario is vectorisable and no grid is asked for,
+    ~4x faster per core; else the scalar path), "scalar" (Simulator.run per run) or "lanes"
+    (ValueError with the reason if the scenario is not vectorisable); ``result["engine"]`` says
+    which ran. Row i is bit-identical to the same row alone through the same engine (a batch of
+    one, ``reproduce_row``); the two engines agree to ~1e-12 relative, not bit for bit."""
     names = [str(n) for n in names]
     v = np.asarray(values, dtype=np.float64)
     if v.ndim == 1 and len(names) == 1:
@@ -157,7 +162,7 @@ def frame_of(names, values, result, start: int = 0):
     return pd.DataFrame(cols)
 
 
-def _run_chunk_task(source, names, values, num_threads, grid, columns, engine="scalar"):
+def _run_chunk_task(source, names, values, num_threads, grid, columns, engine="auto"):
     """One Dask task: one C++ batch call over a chunk (module level, so it pickles)."""
     cfg = source.config()
     return run_batch(cfg, names, values, num_threads=num_threads, grid=grid, trajectory_columns=columns, engine=engine)
@@ -173,16 +178,17 @@ def _progress(total, enabled, desc):
     return tqdm(total=total, desc=desc, unit="run")
 
 
-def _seconds_per_run(config) -> float:
+def _seconds_per_run(config, engine="scalar") -> float:
     t0 = time.perf_counter()
-    run_batch(config, [], np.empty((1, 0)), num_threads=1)
+    run_batch(config, [], np.empty((1, 0)), num_threads=1, engine=engine)
     return max(time.perf_counter() - t0, 1e-4)
 
 
-def auto_chunk_size(config, n: int, workers: int, target_seconds: float = _TARGET_TASK_SECONDS) -> int:
+def auto_chunk_size(config, n: int, workers: int, target_seconds: float = _TARGET_TASK_SECONDS,
+                    engine: str = "scalar") -> int:
     """Runs per Dask task: about target_seconds of work (a timed nominal run), but at least two
     tasks per worker thread when n is small."""
-    per_run = _seconds_per_run(config)
+    per_run = _seconds_per_run(config, engine)
     by_time = max(1, math.ceil(target_seconds / per_run))
     by_balance = max(1, math.ceil(n / max(1, 2 * workers)))
     return int(min(by_time, by_balance))
@@ -199,9 +205,11 @@ def montecarlo(scenario, uncertainty=None, n: int = 1000, seed: int = 0, num_thr
     1 per Dask task). client: a dask.distributed Client: chunks of ``chunk_size`` runs (default:
     ~5 s of work per task) run as one C++ batch call per task; the result is identical to the
     local one. grid: output times [s] for trajectories; then ``(DataFrame, Trajectories)`` is
-    returned instead of the DataFrame. engine: "scalar" (default), "auto" (the vectorised lanes
-    kernel when the scenario allows it and no grid is given) or "lanes" (see ``run_batch``); the
-    numbers of the two engines agree to ~1e-12 relative.
+    returned instead of the DataFrame. engine: "scalar" (default here, so that the table equals
+    ``hsuv sweep``'s, which always stores trajectories and so runs the scalar path), "auto" (the
+    vectorised lanes kernel when the scenario allows it and no grid is given, ~4x faster per
+    core) or "lanes" (see ``run_batch``); the numbers of the two engines agree to ~1e-12
+    relative, and a row is reproduced bit for bit by ``reproduce_row`` with the same engine.
 
     Columns: run, the sampled parameters (by their names), the metrics (radians, seconds; see
     hsuv._core.Metrics), final_<state>, status (IntegrationStatus as int, -1 = the run failed)
@@ -220,7 +228,7 @@ def montecarlo(scenario, uncertainty=None, n: int = 1000, seed: int = 0, num_thr
     else:
         threads = 1 if num_threads is None else int(num_threads)
         workers = sum(client.nthreads().values()) or 1
-        size = int(chunk_size) if chunk_size else auto_chunk_size(plan.config, plan.n, workers)
+        size = int(chunk_size) if chunk_size else auto_chunk_size(plan.config, plan.n, workers, engine=engine)
     bounds = chunk_bounds(plan.n, size)
     results = [None] * len(bounds)
     bar = _progress(plan.n, progress, f"montecarlo {plan.label}")
@@ -239,7 +247,7 @@ def montecarlo(scenario, uncertainty=None, n: int = 1000, seed: int = 0, num_thr
     return _assemble(plan, bounds, results, want_traj)
 
 
-def _run_on_dask(client, plan, bounds, threads, grid, cols, bar, engine="scalar"):
+def _run_on_dask(client, plan, bounds, threads, grid, cols, bar, engine="auto"):
     try:
         from dask.distributed import as_completed
     except ImportError:  # pragma: no cover - depends on the environment
@@ -281,7 +289,9 @@ def _assemble(plan, bounds, results, want_traj):
 
 def reproduce_run(scenario, run: int, uncertainty=None, n: int = 1000, seed: int = 0, overrides=None):
     """The config of run ``run`` of a sweep, alone (its parameters applied): for re-running and
-    plotting one row of the table (``hsuv.scenario.run_config(cfg)``)."""
+    plotting one row of the table (``hsuv.scenario.run_config(cfg)``, the scalar path: bit for bit
+    the row of an engine="scalar" sweep, ~1e-12 relative to a lanes row; ``reproduce_row`` gives
+    the row itself through the sweep's engine)."""
     plan = MonteCarloPlan(scenario, uncertainty, n, seed, overrides)
     if not 0 <= run < plan.n:
         raise ValueError(f"run must be in [0, {plan.n}) (got {run})")
@@ -289,3 +299,18 @@ def reproduce_run(scenario, run: int, uncertainty=None, n: int = 1000, seed: int
     for name, value in zip(plan.names, plan.samples(run, run + 1)[0]):
         cfg.set_parameter(name, float(value))
     return cfg
+
+
+def reproduce_row(scenario, run: int, uncertainty=None, n: int = 1000, seed: int = 0, overrides=None,
+                  engine: str = "scalar"):
+    """Row ``run`` of ``montecarlo(scenario, uncertainty, n, seed, overrides=overrides,
+    engine=engine)`` computed alone (a batch of one row through the same engine, the same
+    parameter names and values): a one-row DataFrame bit-identical to ``df.loc[[run]]`` for either
+    engine (for the lanes engine this is LanesKernel::run_one of the C++ side)."""
+    plan = MonteCarloPlan(scenario, uncertainty, n, seed, overrides)
+    if not 0 <= run < plan.n:
+        raise ValueError(f"run must be in [0, {plan.n}) (got {run})")
+    values = plan.samples(run, run + 1)
+    df = frame_of(plan.names, values, run_batch(plan.config, plan.names, values, 1, engine=engine), run)
+    df.attrs.update(plan.attrs())
+    return df

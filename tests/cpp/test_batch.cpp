@@ -1,5 +1,6 @@
 // Batch runs (the robustness issue): thread-count and chunking invariance (bit-identical), a
-// single run equals its row, a bad run does not kill the batch. Mirrored by
+// single run equals its row through the same engine (scalar: Simulator::run; lanes, the default:
+// LanesKernel::run_one), a bad run does not kill the batch. Mirrored by
 // tests/python/test_montecarlo.py.
 #include <gtest/gtest.h>
 
@@ -8,6 +9,7 @@
 #include <random>
 
 #include "hsuv/batch.hpp"
+#include "hsuv/lanes.hpp"
 
 using namespace hsuv;
 
@@ -88,21 +90,54 @@ TEST(Batch, ChunkingInvariance) {
   expect_rows_bit_equal(whole, 3, b);
 }
 
+/// Row i of `r` bit for bit equal to one run's metrics, final state and message.
+void expect_row_is(const BatchResult& r, Eigen::Index i, const Metrics& m, const std::string& message) {
+  const std::vector<double> mv = m.values();
+  ASSERT_EQ(static_cast<Eigen::Index>(mv.size()), r.metrics.cols());
+  EXPECT_EQ(std::memcmp(mv.data(), r.metrics.row(i).data(), sizeof(double) * mv.size()), 0) << i;
+  for (int k = 0; k < 6; ++k) EXPECT_EQ(m.final_state[k], r.final_state(i, k)) << i;
+  EXPECT_EQ(message, r.messages[static_cast<std::size_t>(i)]) << i;
+}
+
+/// The run alone through the scalar engine: Simulator::run + compute_metrics.
+Metrics scalar_run(const ScenarioConfig& c, std::string* message = nullptr) {
+  const SimulationResult sr = make_simulator(c).run(c.x0);
+  if (message != nullptr) *message = sr.message;
+  return compute_metrics(sr, c.plant_vehicle.delta_max);
+}
+
 TEST(Batch, SingleRunEqualsItsRow) {
+  // "reproducible" = a row equals the run alone through the engine that produced it: the scalar
+  // engine against Simulator::run, the lanes engine (the default "auto" without a grid) against
+  // LanesKernel::run_one; the two engines agree to ~1e-12 (not bit for bit).
   const ScenarioConfig c = fig3_short();
   const RowMatrix v = perturbed(c, 4, 3);
-  const BatchResult r = run_batch(c, kNames, v, with_grid(2));
+  const BatchResult scalar = run_batch(c, kNames, v, with_grid(2));  // a grid: auto = scalar
+  BatchOptions o;
+  o.num_threads = 2;
+  const BatchResult lanes = run_batch(c, kNames, v, o);  // the default engine
+  ASSERT_EQ(scalar.engine, "scalar");
+  ASSERT_EQ(lanes.engine, "lanes");
+  const LanesKernel kernel(c, kNames, o.settle_band);
   for (Eigen::Index i = 0; i < v.rows(); ++i) {
     ScenarioConfig ci = c;
     for (std::size_t j = 0; j < kNames.size(); ++j) set_parameter(ci, kNames[j], v(i, static_cast<Eigen::Index>(j)));
-    const SimulationResult sr = make_simulator(ci).run(ci.x0);
-    const Metrics m = compute_metrics(sr, ci.plant_vehicle.delta_max);
-    const std::vector<double> mv = m.values();
-    ASSERT_EQ(static_cast<Eigen::Index>(mv.size()), r.metrics.cols());
-    EXPECT_EQ(std::memcmp(mv.data(), r.metrics.row(i).data(), sizeof(double) * mv.size()), 0) << i;
-    for (int k = 0; k < 6; ++k) EXPECT_EQ(m.final_state[k], r.final_state(i, k));
-    EXPECT_EQ(sr.message, r.messages[static_cast<std::size_t>(i)]);
+    std::string message;
+    const Metrics ms = scalar_run(ci, &message);
+    expect_row_is(scalar, i, ms, message);
+    const LaneRunResult one = kernel.run_one(ci);
+    expect_row_is(lanes, i, one.metrics, one.message);
+    // the lanes row agrees with the scalar single run to ~1e-12
+    const std::vector<double> a = one.metrics.values(), b = ms.values();
+    for (std::size_t k = 0; k < a.size(); ++k)
+      EXPECT_NEAR(a[k], b[k], 1e-11 * std::abs(b[k]) + 1e-14) << i << " " << Metrics::names()[k];
+    for (int k = 0; k < 6; ++k)
+      EXPECT_NEAR(one.metrics.final_state[k], ms.final_state[k], 1e-12 * std::abs(ms.final_state[k]) + 1e-12) << i;
   }
+  // a batch of one row through the lanes engine is the same run again
+  const BatchResult single = run_batch(c, kNames, v.middleRows(2, 1), o);
+  EXPECT_EQ(single.engine, "lanes");
+  EXPECT_EQ(std::memcmp(single.metrics.data(), lanes.metrics.row(2).data(), sizeof(double) * lanes.metrics.cols()), 0);
 }
 
 TEST(Batch, ZeroPerturbationEqualsNominal) {
@@ -110,18 +145,30 @@ TEST(Batch, ZeroPerturbationEqualsNominal) {
   RowMatrix v(3, static_cast<Eigen::Index>(kNames.size()));
   for (Eigen::Index i = 0; i < 3; ++i)
     for (std::size_t j = 0; j < kNames.size(); ++j) v(i, static_cast<Eigen::Index>(j)) = get_parameter(c, kNames[j]);
-  const BatchResult r = run_batch(c, kNames, v, {});
-  const BatchResult none = run_batch(c, {}, RowMatrix(3, 0), {});
-  const Metrics m = compute_metrics(make_simulator(c).run(c.x0), c.plant_vehicle.delta_max);
-  const std::vector<double> mv = m.values();
-  for (Eigen::Index i = 0; i < 3; ++i) {
-    EXPECT_EQ(std::memcmp(mv.data(), r.metrics.row(i).data(), sizeof(double) * mv.size()), 0);
-    EXPECT_EQ(std::memcmp(mv.data(), none.metrics.row(i).data(), sizeof(double) * mv.size()), 0);
+  for (const char* engine : {"scalar", "auto"}) {
+    BatchOptions o;
+    o.engine = engine;
+    const BatchResult r = run_batch(c, kNames, v, o);
+    const BatchResult none = run_batch(c, {}, RowMatrix(3, 0), o);
+    EXPECT_EQ(r.engine, std::string(engine) == "scalar" ? "scalar" : "lanes");
+    std::string message;
+    Metrics m;
+    if (r.engine == "scalar") {
+      m = scalar_run(c, &message);
+    } else {
+      const LaneRunResult one = LanesKernel(c, {}, o.settle_band).run_one(c);
+      m = one.metrics;
+      message = one.message;
+    }
+    for (Eigen::Index i = 0; i < 3; ++i) {
+      expect_row_is(r, i, m, message);
+      expect_row_is(none, i, m, message);
+    }
+    EXPECT_EQ(r.trajectories.size(), 0);  // no grid: no trajectories
+    // paper-fig3 crosses near t = 5 s at ~30 m/s.
+    EXPECT_NEAR(r.metrics(0, 13), 5.0, 0.5);
+    EXPECT_GT(r.metrics(0, 14), 25.0);
   }
-  EXPECT_EQ(r.trajectories.size(), 0);  // no grid: no trajectories
-  // paper-fig3 crosses near t = 5 s at ~30 m/s.
-  EXPECT_NEAR(r.metrics(0, 13), 5.0, 0.5);
-  EXPECT_GT(r.metrics(0, 14), 25.0);
 }
 
 TEST(Batch, TrajectoriesOnTheGrid) {

@@ -267,9 +267,11 @@ TEST(Lanes, NonVectorisableConfigsFallBackOrRaise) {
   }
   // trajectories: auto -> scalar, lanes -> error
   BatchOptions o;
-  EXPECT_EQ(batch_engine(c, names, o), "scalar");  // the default engine
-  o.engine = "auto";
+  EXPECT_EQ(o.engine, "auto");  // the default engine
   EXPECT_EQ(batch_engine(c, names, o), "lanes");
+  o.engine = "scalar";
+  EXPECT_EQ(batch_engine(c, names, o), "scalar");
+  o.engine = "auto";
   o.grid = {0.0, 0.25, 0.5};
   EXPECT_EQ(batch_engine(c, names, o), "scalar");
   o.engine = "lanes";

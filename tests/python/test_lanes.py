@@ -39,7 +39,8 @@ def test_lanes_agree_with_scalar():
 def test_auto_picks_lanes_without_grid_and_scalar_with_grid():
     c = _fig3(1.0)
     v = _values(c, 3)
-    assert run_batch(c, NAMES, v)["engine"] == "scalar"  # the default
+    assert run_batch(c, NAMES, v)["engine"] == "lanes"  # the default is "auto"
+    assert run_batch(c, NAMES, v, engine="scalar")["engine"] == "scalar"
     assert run_batch(c, NAMES, v, engine="auto")["engine"] == "lanes"
     assert run_batch(c, NAMES, v, grid=[0.0, 0.5, 1.0], engine="auto")["engine"] == "scalar"
 

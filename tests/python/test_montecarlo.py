@@ -1,12 +1,13 @@
 """Monte Carlo layer: uncertainty specs, the C++ batch from Python (thread-count and chunking
-invariance, bit-identical), single-run equality, zero spread = nominal, Dask LocalCluster = local.
+invariance, bit-identical), single-run equality through the same engine (lanes by default:
+reproduce_row; scalar: Simulator.run), zero spread = nominal, Dask LocalCluster = local.
 Mirrors tests/cpp/test_batch.cpp."""
 import numpy as np
 import pytest
 
 import hsuv
 from hsuv import _core
-from hsuv.montecarlo import montecarlo, reproduce_run, run_batch
+from hsuv.montecarlo import montecarlo, reproduce_row, reproduce_run, run_batch
 from hsuv.uncertainty import Uncertainty, parse_uncertainty
 
 pd = pytest.importorskip("pandas")
@@ -60,31 +61,61 @@ def test_different_seed_differs(scen):
     assert not np.array_equal(a["plant.Cy_alpha"], b["plant.Cy_alpha"])
 
 
+def assert_row_bit_identical(row, one):
+    for c in row.columns:
+        x, y = row[c].to_numpy(), one[c].to_numpy()
+        if x.dtype.kind == "f":
+            assert x.tobytes() == y.tobytes(), c
+        else:
+            assert list(x) == list(y), c
+
+
 def test_single_run_equals_its_row(scen):
-    df = montecarlo(scen, SPREAD, n=6, seed=5, progress=False)
+    # "reproducible" = a row equals the run alone through the engine that produced it
+    df = montecarlo(scen, SPREAD, n=6, seed=5, progress=False, engine="auto")  # the lanes kernel
+    ds = montecarlo(scen, SPREAD, n=6, seed=5, progress=False)  # montecarlo's default: scalar
     for i in (0, 4):
         cfg = reproduce_run(scen, i, SPREAD, n=6, seed=5)
         for name in SPREAD["parameters"]:
             assert cfg.get_parameter(name) == df.loc[i, name]
+        # lanes (the default): a batch of one row through the kernel, bit for bit
+        one = reproduce_row(scen, i, SPREAD, n=6, seed=5, engine="auto")
+        assert_row_bit_identical(df.loc[[i]].reset_index(drop=True), one)
+        # scalar: Simulator.run of the reproduced config, bit for bit
         m = single_metrics(cfg)
         for k, v in m.items():
             if k != "status":
-                assert np.float64(v).tobytes() == np.float64(df.loc[i, k]).tobytes(), k
+                assert np.float64(v).tobytes() == np.float64(ds.loc[i, k]).tobytes(), k
+        assert_row_bit_identical(ds.loc[[i]].reset_index(drop=True),
+                                 reproduce_row(scen, i, SPREAD, n=6, seed=5))
+        # the lanes row agrees with the scalar single run to ~1e-12
+        for k, v in m.items():
+            if k != "status":
+                np.testing.assert_allclose(df.loc[i, k], v, rtol=1e-11, atol=1e-14, err_msg=k)
     # reproduce_run never changes the scenario's own config
     assert scen.config.get_parameter("plant.Cy_alpha") == 3.0
+    with pytest.raises(ValueError, match="run must be"):
+        reproduce_row(scen, 6, SPREAD, n=6, seed=5)
 
 
 def test_zero_spread_equals_nominal(scen):
     zero = {"parameters": {"plant.Cy_alpha": {"dist": "uniform", "rel": 0.0},
                            "plant.mz_alpha": {"dist": "normal", "rel_sigma": 0.0},
                            "plant.lambda66": {"dist": "uniform", "low": 3000.0, "high": 3000.0}}}
-    df = montecarlo(scen, zero, n=3, seed=9, progress=False)
     cfg = scen.config
-    for name in zero["parameters"]:
-        assert (df[name] == cfg.get_parameter(name)).all()
     m = single_metrics(cfg)
-    for k, v in m.items():
-        if k != "status":
+    nominal = run_batch(cfg, [], np.empty((1, 0)), num_threads=1)  # run_batch's default "auto": lanes
+    assert nominal["engine"] == "lanes"
+    names = nominal["metric_names"]
+    for engine in ("scalar", "auto"):
+        df = montecarlo(scen, zero, n=3, seed=9, progress=False, engine=engine)
+        for name in zero["parameters"]:
+            assert (df[name] == cfg.get_parameter(name)).all()
+        for k, v in m.items():
+            if k == "status":
+                continue
+            if engine == "auto":
+                v = nominal["metrics"][0, names.index(k)]
             assert (df[k].to_numpy() == v).all(), k
 
 

@@ -22,14 +22,15 @@ struct BatchOptions {
   /// e2, s, delta_e, ...) stored on the grid when `grid` is not empty.
   std::vector<std::string> trajectory_columns = {"theta", "theta_c", "e1", "delta_e", "v"};
   double settle_band = 0.2 * kDegree;  ///< band of Metrics::settling_time [rad]
-  /// "auto": the lanes kernel (lanes.hpp, vectorised across runs) when the scenario is
+  /// "auto" (default): the lanes kernel (lanes.hpp, vectorised across runs) when the scenario is
   /// vectorisable and no trajectories are requested, else the scalar path; "scalar": always
   /// Simulator::run per run; "lanes": the kernel, std::invalid_argument (with the reason) if the
-  /// scenario is not vectorisable or a grid is given. Default "scalar" for now: the lanes engine
-  /// agrees with a single Simulator::run to ~1e-12, not bit for bit, and the existing contract
-  /// "row i == make_simulator(c).run(c.x0)" (test_batch, test_montecarlo, reproduce_run) is
-  /// bitwise; flip to "auto" once reproduce_run goes through LanesKernel::run_one.
-  std::string engine = "scalar";
+  /// scenario is not vectorisable or a grid is given. Reproducibility: a row is bit-identical to
+  /// the same run alone through the same engine (scalar: make_simulator(c).run(c.x0) +
+  /// compute_metrics; lanes: LanesKernel(base, names, settle_band).run_one(c), or a batch of one
+  /// row); across engines the numbers agree to ~1e-12 relative (different sin/cos/atan2), not bit
+  /// for bit. batch_engine() says which engine a batch uses.
+  std::string engine = "auto";
 
   void validate() const;
 };
@@ -55,9 +56,11 @@ struct BatchResult {
 
 /// Runs N = values.rows() closed-loop runs. Run i copies `base`, applies
 /// set_parameter(names[j], values(i, j)) for every j (names: parameter_names(); x0.* names give
-/// per-run initial states), validates, builds make_simulator and runs it. Runs are dynamically
+/// per-run initial states), validates and runs it: make_simulator + Simulator::run (engine
+/// "scalar") or the lanes kernel (engine "lanes", the default "auto" when vectorisable). Runs are dynamically
 /// scheduled over the threads (an atomic counter) and write only their own row, so the result is
-/// bit-identical for any thread count, and run i equals a single run of the same config.
+/// bit-identical for any thread count, and run i equals a single run of the same config through the
+/// same engine (see BatchOptions::engine).
 ///
 /// One bad run never kills the batch: its exception becomes status kBatchRunFailed and a message.
 /// Unknown names, a column count that is not names.size() and bad options throw

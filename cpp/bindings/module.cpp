@@ -554,6 +554,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("v_min", &SimulationOptions::v_min)
       .def_readwrite("omega_max", &SimulationOptions::omega_max)
       .def_readwrite("max_steps", &SimulationOptions::max_steps)
+      .def_readwrite("max_log_rows", &SimulationOptions::max_log_rows)
       .def_readwrite("event_tol", &SimulationOptions::event_tol)
       .def("validate", &SimulationOptions::validate);
 

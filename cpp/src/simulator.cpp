@@ -30,6 +30,12 @@ void SimulationOptions::validate() const {
   detail::require_positive("SimulationOptions.omega_max", omega_max);
   detail::require_positive("SimulationOptions.event_tol", event_tol);
   if (max_steps <= 0) detail::throw_invalid("SimulationOptions.max_steps", "> 0", static_cast<double>(max_steps));
+  if (max_log_rows <= 0)
+    detail::throw_invalid("SimulationOptions.max_log_rows", "> 0", static_cast<double>(max_log_rows));
+  // A fixed-step run that cannot finish is refused before it starts (not after max_steps steps).
+  if (integrator == IntegratorKind::Rk4 && t_end / dt > static_cast<double>(max_steps))
+    detail::throw_invalid("SimulationOptions.dt", "such that t_end / dt <= max_steps = " + std::to_string(max_steps) +
+                          " (t_end / dt = " + std::to_string(t_end / dt) + ")", dt);
   for (std::size_t i = 0; i < t_eval.size(); ++i) {
     const std::string f = "SimulationOptions.t_eval[" + std::to_string(i) + "]";
     detail::require_finite(f, t_eval[i]);
@@ -263,6 +269,13 @@ class ClosedLoopSystem : public SystemBase {
       std::ostringstream os;
       os << "|omega| = " << std::abs(X[2]) << " rad/s exceeded omega_max = " << opt_.omega_max
          << " rad/s at t = " << t << " s: the loop diverged (the vehicle tumbles)";
+      stop_message_ = os.str();
+      return false;
+    }
+    if (n_rows_ >= static_cast<std::size_t>(opt_.max_log_rows)) {
+      std::ostringstream os;
+      os << "the log reached max_log_rows = " << opt_.max_log_rows << " rows at t = " << t
+         << " s: give t_eval (output times) for long runs, or raise max_log_rows";
       stop_message_ = os.str();
       return false;
     }

@@ -81,7 +81,7 @@ PERTURBATION_FIELDS = ("delta_f3", "delta_g3", "delta_k3", "phi_amplitude", "phi
                        "density_scaled", "moment_bias", "moment_amplitude", "moment_frequency")
 # continuous_control = true is a shorthand for control_hold = "continuous" (false: "auto").
 SIMULATION_FIELDS = ("t_end", "integrator", "dt", "rtol", "atol", "max_step", "control_period", "control_hold",
-                     "continuous_control", "v_min", "omega_max", "max_steps", "event_tol")
+                     "continuous_control", "v_min", "omega_max", "max_steps", "max_log_rows", "event_tol")
 _RESOLVED_SIMULATION = tuple(f for f in SIMULATION_FIELDS if f != "continuous_control")
 INITIAL_FIELDS = ("v", "alpha_deg", "omega_deg_s", "theta_deg", "x0", "y0")
 
@@ -450,8 +450,8 @@ def build_config(data: dict) -> _core.ScenarioConfig:
             if "control_hold" in sec:
                 raise ValueError("[simulation] give control_hold or continuous_control, not both")
             o.control_hold = CONTROL_HOLDS["continuous" if flag else "auto"]
-        elif key == "max_steps":
-            o.max_steps = int(_num("simulation", key, value))
+        elif key in ("max_steps", "max_log_rows"):
+            setattr(o, key, int(_num("simulation", key, value)))
         else:
             setattr(o, key, _num("simulation", key, value))
 

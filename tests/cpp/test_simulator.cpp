@@ -146,3 +146,22 @@ TEST(Simulator, BadInputsThrow) {
   bad << 20.0, std::nan(""), 0.0, 0.0, -10.0, 0.0;
   EXPECT_THROW(sim.run(bad), std::invalid_argument);
 }
+
+TEST(Simulator, RunsThatCannotFinishAreRefusedOrStopped) {
+  const Model model;
+  SimulationOptions so;
+  so.t_end = 1e6;  // 1e9 RK4 steps > max_steps: refused before it starts
+  EXPECT_THROW(Simulator(model, std::make_shared<ElevatorSchedule>(ElevatorSchedule::constant(0.0)), ReferenceModel{},
+                         Command{}, Perturbation{}, so),
+               std::invalid_argument);
+  so.t_end = 1.0;
+  so.max_log_rows = 100;  // the per-step log would need 1001 rows
+  const Simulator sim(model, std::make_shared<ElevatorSchedule>(ElevatorSchedule::constant(0.0)), ReferenceModel{},
+                      Command{}, Perturbation{}, so);
+  Vector6 x0;
+  x0 << 20.0, 0.0, 0.0, 0.0, -150.0, 0.0;
+  const SimulationResult r = sim.run(x0);
+  EXPECT_EQ(r.status, IntegrationStatus::StoppedBySystem);
+  EXPECT_NE(r.message.find("max_log_rows"), std::string::npos) << r.message;
+  EXPECT_LE(r.log.rows(), 102);
+}

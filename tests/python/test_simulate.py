@@ -494,3 +494,11 @@ def test_nose_event_located_to_closed_form_time(hsuv, integrator):
     tr = hsuv.simulate(hsuv.Model(), [20.0, 0, 0, 0, -10.0, 0], 0.5, integrator=integrator, rtol=1e-11, atol=1e-11)
     ev = tr.event("nose_reaches_surface")
     assert ev is not None and abs(ev.t - t_at(-p["L"] / 2)) < 1e-9
+
+
+def test_runs_that_cannot_finish_are_refused_or_stopped(hsuv):
+    model = hsuv.Model()
+    with pytest.raises(ValueError, match="max_steps"):
+        hsuv.simulate(model, X0, 1e6, dt=1e-3)          # 1e9 steps: refused before it starts
+    tr = hsuv.simulate(model, X0, 1.0, dt=1e-3, max_log_rows=100)
+    assert tr.status == "stopped_by_system" and "max_log_rows" in tr.message

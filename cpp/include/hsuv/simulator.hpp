@@ -51,6 +51,9 @@ struct SimulationOptions {
   double v_min = 0.5;       ///< stop when the speed falls below this [m/s]: eq. (1) is singular at v = 0
   double omega_max = 50.0;  ///< stop when |omega| exceeds this [rad/s]: the loop has diverged
   long max_steps = 50'000'000;
+  /// Stop (with a message) when the per-step log reaches this many rows (10 M rows of ~23
+  /// columns = 1.8 GB); long runs give t_eval instead.
+  long max_log_rows = 10'000'000;
   double event_tol = 1e-12;  ///< event location tolerance [s]
   /// Skip a step's interior surface-event checks when the step provably cannot reach the
   /// surface (StepperOptions::event_scan_shortcut; results identical, false only for tests).

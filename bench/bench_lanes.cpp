@@ -6,6 +6,7 @@
 //   ./build/hsuv_bench --benchmark_filter=Lanes            (HSUV_LANES_RUNS=n changes the 1000)
 #include <benchmark/benchmark.h>
 
+#include <chrono>
 #include <cstdlib>
 #include <random>
 
@@ -40,11 +41,13 @@ void run(benchmark::State& state, const char* engine) {
   BatchOptions o;
   o.engine = engine;
   o.num_threads = static_cast<int>(state.range(0));
+  const auto t0 = std::chrono::steady_clock::now();
   for (auto _ : state) benchmark::DoNotOptimize(run_batch(c, names, v, o));
+  const double wall_ns = std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
   state.SetItemsProcessed(state.iterations() * n);  // items/s = runs/s
   const double evals = 4.0 * (c.options.t_end / c.options.dt) * n * static_cast<double>(state.iterations());
-  state.counters["ns_per_eval"] = benchmark::Counter(evals / (1e9 * o.num_threads),
-                                                     benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  // a plain number in ns (a kIsRate | kInvert counter printed the value with an "s" unit)
+  state.counters["ns_per_eval"] = benchmark::Counter(wall_ns * o.num_threads / evals);
 }
 
 void BM_LanesFig3Scalar(benchmark::State& state) { run(state, "scalar"); }

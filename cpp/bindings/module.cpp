@@ -635,6 +635,8 @@ PYBIND11_MODULE(_core, m) {
       .def("set_parameter", &set_parameter, py::arg("name"), py::arg("value"))
       .def("get_parameter", &get_parameter, py::arg("name"));
   m.def("parameter_names", &parameter_names);
+  m.def("paper_fig2_config", &scenarios::paper_fig2);
+  m.def("paper_fig3_config", &scenarios::paper_fig3);
   m.def("make_simulator", &make_simulator, py::arg("config"));
   m.def("make_controller", [](const ScenarioConfig& c) { return std::const_pointer_cast<Controller>(make_controller(c)); },
         py::arg("config"));

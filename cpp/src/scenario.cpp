@@ -129,6 +129,26 @@ void ScenarioConfig::validate() const {
   for (int i = 0; i < 6; ++i) detail::require_finite(std::string("x0.") + kStateNames[i], x0[i]);
 }
 
+namespace scenarios {
+ScenarioConfig paper_fig2() {
+  ScenarioConfig c;  // defaults: torpedo_533, ABSMC with the paper's gains, water model, x0, 10 s
+  c.model.density = DensityMode::Paper;
+  c.controller.kind = ControllerKind::AdaptiveBackstepping;
+  c.controller.model = ControllerModel::Water;
+  c.reference = ReferenceModel{1.0, 0.3};
+  c.command = Command::sine(5.0 * kDegree, 0.1);
+  return c;
+}
+
+ScenarioConfig paper_fig3() {
+  ScenarioConfig c = paper_fig2();
+  c.perturbation.delta_f3 = 3.5;
+  c.perturbation.delta_g3 = 3.5;
+  c.perturbation.density_scaled = true;
+  return c;
+}
+}  // namespace scenarios
+
 std::shared_ptr<const Controller> make_controller(const ScenarioConfig& c) {
   const Model nominal(c.vehicle, c.environment, c.model);
   const ControllerConfig& k = c.controller;

@@ -269,3 +269,14 @@ def test_docs_shell_snippets_run(doc, tmp_path):
             p = subprocess.run([sys.executable, "-m", "hsuv", *args], cwd=tmp_path, capture_output=True, text=True,
                                env={**os.environ, "MPLBACKEND": "Agg"})
             assert p.returncode == 0, f"{line}\n{p.stderr}"
+
+
+# --- parity: the shipped TOML files and the C++ scenario constructors describe the same runs -----
+@pytest.mark.parametrize("name,factory", [("paper-fig2", "paper_fig2_config"), ("paper-fig3", "paper_fig3_config")])
+def test_toml_scenarios_equal_the_cpp_constructors(name, factory):
+    from hsuv import _core
+    from hsuv.scenario import config_to_dict
+
+    from_toml = config_to_dict(hsuv.load_scenario(name).config)
+    from_cpp = config_to_dict(getattr(_core, factory)())
+    assert from_toml == from_cpp

@@ -41,6 +41,13 @@ struct ScenarioConfig {
   void validate() const;
 };
 
+/// The paper's scenarios of SPEC section 7 in C++ (the same as the shipped TOML files; a parity
+/// test compares them with hsuv.load_scenario(...).config).
+namespace scenarios {
+ScenarioConfig paper_fig2();  ///< torpedo_533, wetted_length, density paper, ABSMC (water model), 10 s
+ScenarioConfig paper_fig3();  ///< paper_fig2 with Delta f3 = Delta g3 = 3.5, density-scaled
+}  // namespace scenarios
+
 /// Builds the controller a config describes (its nominal model uses `vehicle`).
 std::shared_ptr<const Controller> make_controller(const ScenarioConfig& config);
 Simulator make_simulator(const ScenarioConfig& config);

@@ -1,16 +1,12 @@
 // 02: the paper's Fig. 2 scenario and its metrics (mirrors examples/02_paper_fig2.py).
-// ScenarioConfig's defaults are torpedo_533 with the adaptive backstepping SMC; the paper's
-// scenario adds density "paper" and the water controller model.
+// scenarios::paper_fig2() is the same run as python/hsuv/scenarios/paper-fig2.toml.
 #include <cstdio>
 
 #include "hsuv/scenario.hpp"
 
 int main() {
   using namespace hsuv;
-  ScenarioConfig config;
-  config.model.density = DensityMode::Paper;
-  config.controller.model = ControllerModel::Water;
-  config.command = Command::sine(5.0 * kDegree, 0.1);
+  ScenarioConfig config = scenarios::paper_fig2();
   const SimulationResult r = make_simulator(config).run(config.x0);
   const Metrics m = compute_metrics(r, config.plant_vehicle.delta_max);
   std::printf("max |e1| = %.4f deg, CB crossing at t = %.3f s, v = %.2f m/s, max |delta_e| = %.2f deg\n",

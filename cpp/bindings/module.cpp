@@ -766,11 +766,11 @@ PYBIND11_MODULE(_core, m) {
       },
       py::arg("config"), py::arg("names"), py::arg("values").noconvert(), py::arg("num_threads") = 0,
       py::arg("grid") = std::vector<double>{}, py::arg("trajectory_columns") = py::none(),
-      py::arg("settle_band") = 0.2 * kDegree, py::arg("engine") = "scalar",
+      py::arg("settle_band") = 0.2 * kDegree, py::arg("engine") = "auto",
       "N closed-loop runs of `config`, run i with set_parameter(names[j], values[i, j]); values must be a "
       "C-contiguous float64 (N, len(names)) array (use hsuv.montecarlo.run_batch). Releases the GIL; "
       "num_threads <= 0 = all cores. Returns a dict of arrays (metrics (N, m), final_state (N, 6), status, "
-      "messages, trajectories (N, len(grid), len(trajectory_columns)), engine). engine: 'scalar' (default), 'auto' (the lanes kernel, "
+      "messages, trajectories (N, len(grid), len(trajectory_columns)), engine). engine: 'auto' (default: the lanes kernel, "
       "vectorised across runs, when the scenario allows it and no grid is given), 'scalar' or 'lanes' (ValueError "
       "with the reason if the scenario is not vectorisable).");
   m.def("batch_thread_count", &batch_thread_count, py::arg("num_threads"), py::arg("n_runs"));

@@ -196,7 +196,7 @@ def auto_chunk_size(config, n: int, workers: int, target_seconds: float = _TARGE
 
 def montecarlo(scenario, uncertainty=None, n: int = 1000, seed: int = 0, num_threads=None, client=None,
                chunk_size=None, progress: bool = True, grid=None, trajectory_columns=None, overrides=None,
-               engine: str = "scalar"):
+               engine: str = "auto"):
     """Monte Carlo over the scenario's uncertain parameters.
 
     scenario: a shipped name, a .toml path, a Scenario or a ``_core.ScenarioConfig`` (no
@@ -205,11 +205,11 @@ def montecarlo(scenario, uncertainty=None, n: int = 1000, seed: int = 0, num_thr
     1 per Dask task). client: a dask.distributed Client: chunks of ``chunk_size`` runs (default:
     ~5 s of work per task) run as one C++ batch call per task; the result is identical to the
     local one. grid: output times [s] for trajectories; then ``(DataFrame, Trajectories)`` is
-    returned instead of the DataFrame. engine: "scalar" (default here, so that the table equals
-    ``hsuv sweep``'s, which always stores trajectories and so runs the scalar path), "auto" (the
-    vectorised lanes kernel when the scenario allows it and no grid is given, ~4x faster per
-    core) or "lanes" (see ``run_batch``); the numbers of the two engines agree to ~1e-12
-    relative, and a row is reproduced bit for bit by ``reproduce_row`` with the same engine.
+    returned instead of the DataFrame. engine: "auto" (default: the vectorised lanes kernel when the
+    scenario allows it and no grid is asked for, ~4x faster per core; else the scalar path),
+    "scalar" or "lanes" (see ``run_batch``). The two engines agree to ~1e-12 relative, not bit for
+    bit; a row is reproduced bit for bit by ``reproduce_row`` with the same engine. ``hsuv sweep``
+    stores trajectories, so it runs the scalar engine: compare it with ``engine="scalar"``.
 
     Columns: run, the sampled parameters (by their names), the metrics (radians, seconds; see
     hsuv._core.Metrics), final_<state>, status (IntegrationStatus as int, -1 = the run failed)
@@ -302,7 +302,7 @@ def reproduce_run(scenario, run: int, uncertainty=None, n: int = 1000, seed: int
 
 
 def reproduce_row(scenario, run: int, uncertainty=None, n: int = 1000, seed: int = 0, overrides=None,
-                  engine: str = "scalar"):
+                  engine: str = "auto"):
     """Row ``run`` of ``montecarlo(scenario, uncertainty, n, seed, overrides=overrides,
     engine=engine)`` computed alone (a batch of one row through the same engine, the same
     parameter names and values): a one-row DataFrame bit-identical to ``df.loc[[run]]`` for either

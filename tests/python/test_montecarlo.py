@@ -73,7 +73,7 @@ def assert_row_bit_identical(row, one):
 def test_single_run_equals_its_row(scen):
     # "reproducible" = a row equals the run alone through the engine that produced it
     df = montecarlo(scen, SPREAD, n=6, seed=5, progress=False, engine="auto")  # the lanes kernel
-    ds = montecarlo(scen, SPREAD, n=6, seed=5, progress=False)  # montecarlo's default: scalar
+    ds = montecarlo(scen, SPREAD, n=6, seed=5, progress=False, engine="scalar")
     for i in (0, 4):
         cfg = reproduce_run(scen, i, SPREAD, n=6, seed=5)
         for name in SPREAD["parameters"]:
@@ -87,7 +87,7 @@ def test_single_run_equals_its_row(scen):
             if k != "status":
                 assert np.float64(v).tobytes() == np.float64(ds.loc[i, k]).tobytes(), k
         assert_row_bit_identical(ds.loc[[i]].reset_index(drop=True),
-                                 reproduce_row(scen, i, SPREAD, n=6, seed=5))
+                                 reproduce_row(scen, i, SPREAD, n=6, seed=5, engine="scalar"))
         # the lanes row agrees with the scalar single run to ~1e-12
         for k, v in m.items():
             if k != "status":

@@ -41,7 +41,9 @@ def uninterrupted(scen, tmp_path_factory):
 
 def test_uninterrupted_sweep_equals_montecarlo(scen, uninterrupted):
     assert uninterrupted.complete
-    df = montecarlo(scen, SPREAD, n=10, seed=7, progress=False)
+    # A sweep stores trajectories, so it runs the scalar engine; montecarlo's default "auto" would
+    # take the lanes kernel here (agreeing to ~1e-12, not bit for bit).
+    df = montecarlo(scen, SPREAD, n=10, seed=7, progress=False, engine="scalar")
     assert_same_table(uninterrupted.table, df)
     assert (uninterrupted.out / "results.parquet").is_file() or (uninterrupted.out / "results.csv").is_file()
     m = json.loads((uninterrupted.out / sweep.MANIFEST).read_text())

@@ -11,16 +11,8 @@ using namespace hsuv;
 
 namespace {
 
-ScenarioConfig paper_fig3() {
-  ScenarioConfig c;
-  c.model.density = DensityMode::Paper;
-  c.perturbation.delta_f3 = 3.5;
-  c.perturbation.delta_g3 = 3.5;
-  return c;
-}
-
 void BM_BatchFig3(benchmark::State& state) {
-  const ScenarioConfig c = paper_fig3();
+  const ScenarioConfig c = scenarios::paper_fig3();
   const std::vector<std::string> names = {"plant.Cy_alpha", "plant.mz_alpha", "plant.lambda22", "plant.lambda66"};
   const int n = 32;
   RowMatrix v(n, static_cast<Eigen::Index>(names.size()));

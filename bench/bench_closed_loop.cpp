@@ -24,8 +24,7 @@ using namespace hsuv;
 namespace {
 
 ScenarioConfig fig2() {
-  ScenarioConfig c;
-  c.model.density = DensityMode::Paper;  // paper-fig2; everything else is the default config
+  ScenarioConfig c = scenarios::paper_fig2();
   c.options.integrator = IntegratorKind::Rk4;
   c.options.dt = 1e-3;
   c.options.t_end = 10.0;

@@ -16,21 +16,13 @@ using namespace hsuv;
 
 namespace {
 
-ScenarioConfig paper_fig3() {
-  ScenarioConfig c;
-  c.model.density = DensityMode::Paper;
-  c.perturbation.delta_f3 = 3.5;
-  c.perturbation.delta_g3 = 3.5;
-  return c;
-}
-
 int n_runs() {
   const char* e = std::getenv("HSUV_LANES_RUNS");
   return e != nullptr ? std::max(1, std::atoi(e)) : 1000;
 }
 
 void run(benchmark::State& state, const char* engine) {
-  const ScenarioConfig c = paper_fig3();
+  const ScenarioConfig c = scenarios::paper_fig3();
   const std::vector<std::string> names = {"plant.Cy_alpha", "plant.mz_alpha", "plant.lambda22", "plant.lambda66"};
   const int n = n_runs();
   RowMatrix v(n, static_cast<Eigen::Index>(names.size()));

@@ -17,10 +17,7 @@ namespace {
 
 /// paper-fig3 (SPEC section 7) shortened to 6 s: the crossing (~5 s) is included.
 ScenarioConfig fig3_short() {
-  ScenarioConfig c;
-  c.model.density = DensityMode::Paper;
-  c.perturbation.delta_f3 = 3.5;
-  c.perturbation.delta_g3 = 3.5;
+  ScenarioConfig c = scenarios::paper_fig3();
   c.options.t_end = 6.0;
   return c;
 }

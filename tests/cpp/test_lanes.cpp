@@ -14,13 +14,7 @@ using namespace hsuv;
 
 namespace {
 
-ScenarioConfig fig3() {
-  ScenarioConfig c;
-  c.model.density = DensityMode::Paper;
-  c.perturbation.delta_f3 = 3.5;
-  c.perturbation.delta_g3 = 3.5;
-  return c;
-}
+ScenarioConfig fig3() { return scenarios::paper_fig3(); }
 
 const std::vector<std::string> kHydro = {"plant.Cy_alpha", "plant.Cy_delta", "plant.Cy_omega", "plant.mz_alpha",
                                          "plant.mz_delta", "plant.mz_omega", "plant.lambda22",  "plant.lambda66",

@@ -381,8 +381,7 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const 
           sigma = 0.5 + (xs - x0) / (L * std::abs(c));
           s_b = (c > 0.0 ? 1.0 : -1.0) * (sigma - 1.0) * L / 2.0;
         }
-        const int reg = sigma >= 1.0 ? 0 : (sigma <= 0.0 ? 2 : 1);  // Model::phase_of
-        if (!u.switch_model && reg == 1 && !(std::abs(c) <= 1e-9)) {
+        if (!u.switch_model && !(std::abs(c) <= 1e-9)) {  // the plant's regime: the crossing
           const double x0_dot = vx * c - vy * st;
           const double depth = xs - x0;
           csdot = (-x0_dot + depth * (st / c) * w) / (L * std::abs(c));

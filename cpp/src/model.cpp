@@ -18,13 +18,41 @@ Model::Model(VehicleParams vehicle, Environment environment, ModelOptions option
   options_.validate();
   G_ = vehicle_.m * environment_.g;
   B_w_ = environment_.rho_water * environment_.g * vehicle_.V;
-  for (double sigma : {0.0, 1.0}) {
-    const Medium med = medium(Immersion{sigma, 0.0});
-    const VehicleParams& p = vehicle_;
-    const PitchInverse v =
-        pitch_inverse(p.m + med.lambda11, p.m + med.lambda22, p.m * p.xc + med.lambda26, p.Jz + med.lambda66);
-    (sigma == 1.0 ? inverse_wet_ : inverse_dry_) = v;
-  }
+  wet_ = make_fixed_medium(1.0);
+  dry_ = make_fixed_medium(0.0);
+}
+
+Model::FixedMedium Model::make_fixed_medium(double sigma) const {
+  // Collects the coefficients of forces() (with s_b = 0, sigma_dot = 0, chi = 0) times the rows
+  // of pitch_inverse(): F_y = qS(Cy_a alpha + Cy_d delta) + qv S L Cy_w omega + dG sin - m v_x omega,
+  // M_z = qSL(mz_a alpha + mz_d delta) + qv S L^2 mz_w omega + G (yc cos + xc sin) - m xc v_x omega,
+  // F_x = T - qS Cx - dG cos + m (v_y omega + xc omega^2), with q = rho v^2 / 2, qv = rho v / 2.
+  const VehicleParams& p = vehicle_;
+  const Medium med = medium(Immersion{sigma, 0.0});
+  const PitchInverse v =
+      pitch_inverse(p.m + med.lambda11, p.m + med.lambda22, p.m * p.xc + med.lambda26, p.Jz + med.lambda66);
+  const double h = 0.5 * med.rho, dG = G_ - med.B;
+  // Per row (i_y, i_m) = (i11, i12) for v_y_dot or (i12, i22) for omega_dot.
+  auto row = [&](double iy, double im, double* out, double& out_u) {
+    out[0] = h * p.S * (iy * p.Cy_alpha + im * p.L * p.mz_alpha);
+    out[1] = h * p.S * p.L * (iy * p.Cy_omega + im * p.L * p.mz_omega);
+    out[2] = iy * dG + im * G_ * p.xc;
+    out[3] = im * G_ * p.yc;
+    out[4] = -p.m * (iy + im * p.xc);
+    out_u = h * p.S * (iy * p.Cy_delta + im * p.L * p.mz_delta);
+  };
+  FixedMedium f{};
+  f.rho = med.rho;
+  f.i00 = v.i00;
+  f.i12 = v.i12;
+  f.i22 = v.i22;
+  f.x_drag = -v.i00 * h * p.S * p.Cx;
+  f.x_weight = -v.i00 * dG;
+  f.x_vyw = v.i00 * p.m;
+  f.x_ww = v.i00 * p.m * p.xc;
+  row(v.i11, v.i12, f.vy, f.vy_u);
+  row(v.i12, v.i22, f.w, f.w_u);
+  return f;
 }
 
 // ------------------------------------------------------------------------------------------------

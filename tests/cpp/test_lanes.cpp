@@ -115,6 +115,11 @@ TEST(Lanes, OtherLawsAndModelsAgreeWithScalar) {
     c.perturbation.moment_amplitude = 2000.0;
     c.perturbation.moment_frequency = 0.3;
     c.perturbation.delta_k3[1] = 1e-4;
+    // In the last millisecond of this crossing the elevator moves by ~0.2 rad per step (g3 falls
+    // with the density): the 1 ms grid after the nose event, located to event_tol, moves the
+    // summed |delta_e steps| (chattering) by ~event_tol x 1e3 rad/s. Locating the events to
+    // 1e-14 s keeps that below the round-off the check is about.
+    c.options.event_tol = 1e-14;
     cases.push_back({"absmc physical scheduled kappa 0.5, moment, dk3", c});
   }
   for (auto& k : cases) {

@@ -49,6 +49,9 @@ class ModelBasedController : public Controller {
   PitchChannel pitch_channel(const ControlInput& in) const;
   /// The immersion the controller's model uses at a measured state.
   Immersion immersion(const ControlInput& in) const;
+  /// The regime the controller's model is in: submerged (water), air, or the plant's known
+  /// regime (scheduled), so its shed-mass rate acts exactly where the plant's does.
+  Phase regime(const ControlInput& in) const;
   /// delta = numerator / g3h, kept finite when g3h vanishes (|delta| <= 1000 delta_max).
   double invert(double numerator, double g3h) const;
 
@@ -180,8 +183,17 @@ inline Immersion ModelBasedController::immersion(const ControlInput& in) const {
   return Immersion{};
 }
 
+inline Phase ModelBasedController::regime(const ControlInput& in) const {
+  switch (which_) {
+    case ControllerModel::Water: return Phase::Submerged;
+    case ControllerModel::Air: return Phase::Air;
+    case ControllerModel::Scheduled: return in.phase;
+  }
+  return Phase::Submerged;
+}
+
 inline PitchChannel ModelBasedController::pitch_channel(const ControlInput& in) const {
-  return model_.pitch_channel(in.t, in.kin, immersion(in));
+  return model_.pitch_channel(in.t, in.kin, immersion(in), regime(in));
 }
 
 inline double ModelBasedController::invert(double numerator, double g3h) const {
@@ -242,7 +254,7 @@ inline ControlOutput AdaptiveBacksteppingSMC::evaluate(const ControlInput& in, c
   const auto [e1, e2] = detail::errors_of(in);
   const double s = g.c * e1 + e2;
   const Immersion im = immersion(in);
-  const PitchChannel pc = model_.pitch_channel(in.t, in.kin, im);
+  const PitchChannel pc = model_.pitch_channel(in.t, in.kin, im, regime(in));
   const int n = num_states();
   double dbar[5];
   regressor(in, im, dbar);

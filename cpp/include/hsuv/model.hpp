@@ -134,8 +134,13 @@ class Model {
   /// The same from the body state's Kinematics (computed once and shared with the controller:
   /// the hot path of the closed loop; no allocation, no transcendental call).
   void body_derivatives(double t, const Kinematics& k, const PlantInput& input, Phase regime, double* xb_dot) const;
-  /// Pitch channel at a chosen immersion (the controller's model may differ from the plant's).
-  PitchChannel pitch_channel(double t, const Kinematics& k, const Immersion& im) const;
+  /// Pitch channel at a chosen immersion (the controller's model may differ from the plant's),
+  /// in a regime: as in body_derivatives, the shed-mass rate acts only in the crossing.
+  PitchChannel pitch_channel(double t, const Kinematics& k, const Immersion& im, Phase regime) const;
+  /// The same in the regime the immersion itself tells (phase_of(sigma)).
+  PitchChannel pitch_channel(double t, const Kinematics& k, const Immersion& im) const {
+    return pitch_channel(t, k, im, phase_of(im.sigma));
+  }
 
   // --- dynamics in the paper's state (eqs. 1-4) ----------------------------------------------------
   /// x_dot in the public order. Requires v > 0 (alpha is undefined at rest). The regime is
@@ -173,9 +178,7 @@ class Model {
 
   double G_ = 0.0;    ///< weight [N]
   double B_w_ = 0.0;  ///< buoyancy of the fully wetted hull [N]
-  /// M(sigma)^-1 entries without yc_inertia at sigma = 0 and 1 (the air and submerged regimes
-  /// and the controller's water / air models), formed once by the same expressions as in
-  /// body_derivatives (so the same bits): 6 divisions less per closed-loop right-hand side.
+  /// M(sigma)^-1 entries without yc_inertia (e = 0: the 2x2 pitch block with D = ac - b^2).
   struct PitchInverse {
     double i00, i11, i12, i22;
   };
@@ -184,13 +187,33 @@ class Model {
     const double det = m11 * D;
     return {D / det, m11 * c / det, -m11 * b / det, m11 * a / det};
   }
-  PitchInverse pitch_inverse_at(const Medium& med) const {
-    if (med.sigma == 1.0) return inverse_wet_;
-    if (med.sigma == 0.0) return inverse_dry_;
-    const VehicleParams& p = vehicle_;
-    return pitch_inverse(p.m + med.lambda11, p.m + med.lambda22, p.m * p.xc + med.lambda26, p.Jz + med.lambda66);
+  /// The body accelerations in a fixed medium -- sigma exactly 1 (submerged) or 0 (in air),
+  /// where no hull crosses the surface, so there is no shed-mass rate and no buoyancy arm -- are,
+  /// without yc_inertia, linear in a few terms of the state (the basis of the regressor of
+  /// eq. 10):  with tau = [v^2 alpha, v omega, sin(theta), cos(theta), v_x omega],
+  ///   v_x_dot   = i00 T(t) + x_drag v^2 + x_weight cos(theta) + x_vyw v_y omega + x_ww omega^2,
+  ///   v_y_dot   = vy . tau + vy_u v^2 delta_e,
+  ///   omega_dot = w . tau + w_u v^2 delta_e       (so f3 = w . tau, g3 = w_u v^2; eq. 4).
+  /// The coefficients are formed once per medium from M(sigma)^-1 and the force coefficients:
+  /// the closed loop's right-hand side in water or air then costs a few dozen flops instead of
+  /// forming medium, forces and M^-1 afresh (results differ from the general path by rounding).
+  struct FixedMedium {
+    double rho;                                   ///< density of the fluid forces [kg/m^3]
+    double i00, i12, i22;                         ///< M^-1 entries (for added forces)
+    double x_drag, x_weight, x_vyw, x_ww;
+    double vy[5], vy_u;
+    double w[5], w_u;
+  };
+  /// The fixed-medium form at sigma (nullptr unless sigma is 0 or 1 and yc_inertia is off).
+  const FixedMedium* fixed_medium(double sigma) const {
+    if (options_.yc_inertia) return nullptr;
+    return sigma == 1.0 ? &wet_ : (sigma == 0.0 ? &dry_ : nullptr);
   }
-  PitchInverse inverse_wet_{}, inverse_dry_{};
+  FixedMedium make_fixed_medium(double sigma) const;
+  double thrust_at(double t) const {
+    return vehicle_.thrust.kind == Thrust::Kind::Constant ? vehicle_.thrust.T0 : vehicle_.thrust.value(t);
+  }
+  FixedMedium wet_{}, dry_{};
 };
 
 // ------------------------------------------------------------------------------------------------
@@ -262,7 +285,7 @@ inline Model::Forces Model::forces(double t, const Kinematics& k, const Medium& 
 
   // Generalised forces without the elevator (F0) and per radian of elevator (Fd).
   Forces f;
-  f.Fx = !with_fx ? 0.0 : (p.thrust.kind == Thrust::Kind::Constant ? p.thrust.T0 : p.thrust.value(t)) - q * p.S * p.Cx - dG * ct + p.m * (k.vy * w + p.xc * w * w);
+  f.Fx = !with_fx ? 0.0 : thrust_at(t) - q * p.S * p.Cx - dG * ct + p.m * (k.vy * w + p.xc * w * w);
   f.Fy = q * p.S * p.Cy_alpha * k.alpha + qv * p.S * p.L * p.Cy_omega * w + dG * st - p.m * k.vx * w +
          chi * p.m * p.yc * w * w;
   f.Mz = q * p.S * p.L * p.mz_alpha * k.alpha + qv * p.S * p.L * p.L * p.mz_omega * w +
@@ -301,30 +324,46 @@ inline double dot3_last(double r0, double r1, double r2, double x, double y, dou
 inline void Model::body_derivatives(double t, const Kinematics& k, const PlantInput& input, Phase regime,
                                     double* xb_dot) const {
   const VehicleParams& p = vehicle_;
-  const Medium med = medium(immersion(k, regime));
-  const Forces f = forces(t, k, med, sigma_rate(k, regime));
-  const double m11 = p.m + med.lambda11, a = p.m + med.lambda22, b = p.m * p.xc + med.lambda26;
-  const double c = p.Jz + med.lambda66;
+  const Immersion im = immersion(k, regime);
   const double u = input.delta_e;
   double n0, n1, n2, i02, i12, i22;
-  if (!options_.yc_inertia) {
-    // e = 0: the (1,2), (1,3) entries of M^-1 are zeros and drop out of every sum exactly.
-    const PitchInverse v = pitch_inverse_at(med);
-    const double i00 = v.i00, i11 = v.i11;
+  // In the crossing sigma may round to exactly 1 or 0 at its ends, where the shed-mass rate
+  // still acts: only the submerged and air regimes are fixed media.
+  if (const FixedMedium* fm = regime == Phase::Crossing ? nullptr : fixed_medium(im.sigma)) {
+    const double v2 = k.v * k.v, w = k.omega;
+    const double tau[5] = {v2 * k.alpha, k.v * w, k.sin_theta, k.cos_theta, k.vx * w};
+    n0 = fm->i00 * thrust_at(t) + fm->x_drag * v2 + fm->x_weight * k.cos_theta + fm->x_vyw * (k.vy * w) +
+         fm->x_ww * (w * w);
+    n1 = fm->vy[0] * tau[0] + fm->vy[1] * tau[1] + fm->vy[2] * tau[2] + fm->vy[3] * tau[3] + fm->vy[4] * tau[4] +
+         fm->vy_u * v2 * u;
+    n2 = fm->w[0] * tau[0] + fm->w[1] * tau[1] + fm->w[2] * tau[2] + fm->w[3] * tau[3] + fm->w[4] * tau[4] +
+         fm->w_u * v2 * u;
     i02 = 0.0;
-    i12 = v.i12;
-    i22 = v.i22;
-    n0 = i00 * f.Fx;
-    n1 = i11 * f.Fy + i12 * f.Mz + (i11 * f.Yd + i12 * f.Md) * u;
-    n2 = i12 * f.Fy + i22 * f.Mz + (i12 * f.Yd + i22 * f.Md) * u;
+    i12 = fm->i12;
+    i22 = fm->i22;
   } else {
-    const detail::InverseMass v = detail::inverse_mass(m11, a, b, c, -p.m * p.yc);
-    i02 = v.i02;
-    i12 = v.i12;
-    i22 = v.i22;
-    n0 = detail::dot3(v.i00, v.i01, v.i02, f.Fx, f.Fy, f.Mz) + (v.i01 * f.Yd + v.i02 * f.Md) * u;
-    n1 = detail::dot3(v.i01, v.i11, v.i12, f.Fx, f.Fy, f.Mz) + (v.i11 * f.Yd + v.i12 * f.Md) * u;
-    n2 = detail::dot3_last(v.i02, v.i12, v.i22, f.Fx, f.Fy, f.Mz) + (v.i12 * f.Yd + v.i22 * f.Md) * u;
+    const Medium med = medium(im);
+    const Forces f = forces(t, k, med, sigma_rate(k, regime));
+    const double m11 = p.m + med.lambda11, a = p.m + med.lambda22, b = p.m * p.xc + med.lambda26;
+    const double c = p.Jz + med.lambda66;
+    if (!options_.yc_inertia) {
+      // e = 0: the (1,2), (1,3) entries of M^-1 are zeros and drop out of every sum exactly.
+      const PitchInverse v = pitch_inverse(m11, a, b, c);
+      i02 = 0.0;
+      i12 = v.i12;
+      i22 = v.i22;
+      n0 = v.i00 * f.Fx;
+      n1 = v.i11 * f.Fy + v.i12 * f.Mz + (v.i11 * f.Yd + v.i12 * f.Md) * u;
+      n2 = v.i12 * f.Fy + v.i22 * f.Mz + (v.i12 * f.Yd + v.i22 * f.Md) * u;
+    } else {
+      const detail::InverseMass v = detail::inverse_mass(m11, a, b, c, -p.m * p.yc);
+      i02 = v.i02;
+      i12 = v.i12;
+      i22 = v.i22;
+      n0 = detail::dot3(v.i00, v.i01, v.i02, f.Fx, f.Fy, f.Mz) + (v.i01 * f.Yd + v.i02 * f.Md) * u;
+      n1 = detail::dot3(v.i01, v.i11, v.i12, f.Fx, f.Fy, f.Mz) + (v.i11 * f.Yd + v.i12 * f.Md) * u;
+      n2 = detail::dot3_last(v.i02, v.i12, v.i22, f.Fx, f.Fy, f.Mz) + (v.i12 * f.Yd + v.i22 * f.Md) * u;
+    }
   }
   if (input.moment != 0.0) {
     n0 += i02 * input.moment;
@@ -340,17 +379,21 @@ inline void Model::body_derivatives(double t, const Kinematics& k, const PlantIn
   xb_dot[5] = k.vx * k.sin_theta + k.vy * k.cos_theta;  // v sin(theta - alpha)
 }
 
-inline PitchChannel Model::pitch_channel(double t, const Kinematics& k, const Immersion& im) const {
-  // The controller's model: a shed-mass rate only inside the crossing. Only the pitch row of
-  // M^-1 is formed (f3 = row 2 . F, g3 = row 2 . F_delta).
+inline PitchChannel Model::pitch_channel(double t, const Kinematics& k, const Immersion& im, Phase regime) const {
+  // The controller's model. Only the pitch row of M^-1 is formed (f3 = row 2 . F, g3 = row 2 . F_delta).
+  if (const FixedMedium* fm = regime == Phase::Crossing ? nullptr : fixed_medium(im.sigma)) {
+    const double v2 = k.v * k.v, w = k.omega;
+    return {fm->w[0] * (v2 * k.alpha) + fm->w[1] * (k.v * w) + fm->w[2] * k.sin_theta + fm->w[3] * k.cos_theta +
+                fm->w[4] * (k.vx * w),
+            fm->w_u * v2};
+  }
   const VehicleParams& p = vehicle_;
-  const Phase regime = phase_of(im.sigma);
   const Medium med = medium(im);
   const Forces f = forces(t, k, med, sigma_rate(k, regime), options_.yc_inertia);
   const double m11 = p.m + med.lambda11, a = p.m + med.lambda22, b = p.m * p.xc + med.lambda26;
   const double c = p.Jz + med.lambda66;
   if (!options_.yc_inertia) {  // e = 0 (see body_derivatives)
-    const PitchInverse v = pitch_inverse_at(med);
+    const PitchInverse v = pitch_inverse(m11, a, b, c);
     return {v.i12 * f.Fy + v.i22 * f.Mz, v.i12 * f.Yd + v.i22 * f.Md};
   }
   const double D = a * c - b * b;

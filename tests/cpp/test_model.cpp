@@ -171,6 +171,45 @@ TEST(Model, RegressorReproducesF3) {
   EXPECT_NEAR(ka[2], 8.1e-4, 0.05e-4);
 }
 
+// The per-medium coefficients used in water and in air (Model::make_fixed_medium) against the
+// independent mass-matrix solve and against the general path of the same Model (the crossing
+// regime at the same sigma; kappa = 0 so the shed-mass rate does not enter).
+TEST(Model, FixedMediumFormMatchesGeneralPath) {
+  std::mt19937 rng(11);
+  VehicleParams p = presets::torpedo_533();
+  p.yc = 0.02;  // every coefficient nonzero
+  for (DensityMode density : {DensityMode::Paper, DensityMode::Physical}) {
+    ModelOptions o;
+    o.density = density;
+    const Model model(p, Environment{}, o);
+    const Environment env;
+    for (const auto [sigma, regime] : {std::pair{1.0, Phase::Submerged}, std::pair{0.0, Phase::Air}}) {
+      for (int i = 0; i < 200; ++i) {
+        const Vector6 x = random_public_state(rng, -4.0, 4.0);
+        const Vector6 xb = Model::to_body(x);
+        const double u = 0.3 * std::uniform_real_distribution<double>(-1.0, 1.0)(rng);
+        const Kinematics k = Kinematics::of_body(xb.data());
+        double fast[6];
+        PlantInput in;
+        in.delta_e = u;
+        model.body_derivatives(0.0, k, in, regime, fast);
+        const Eigen::Vector3d ref = numerical_body_accel(p, env, o, xb, u, sigma, 0.0, 0.0);
+        const BodyAcceleration general = model.body_acceleration(0.0, k, model.medium(Immersion{sigma, 0.0}), 0.0);
+        for (int j = 0; j < 3; ++j) {
+          const double scale = std::max({1.0, std::abs(ref[j]), std::abs(general.drift[j])});
+          EXPECT_NEAR(fast[j], ref[j], 1e-13 * scale) << j << " sigma " << sigma;
+          EXPECT_NEAR(fast[j], general.drift[j] + general.control[j] * u, 1e-13 * scale) << j << " sigma " << sigma;
+        }
+        const PitchChannel pf = model.pitch_channel(0.0, k, Immersion{sigma, 0.0}, regime);
+        const PitchChannel pg = model.pitch_channel(0.0, k, Immersion{sigma, 0.0}, Phase::Crossing);
+        EXPECT_NEAR(pf.f3, pg.f3, 1e-13 * std::max(1.0, std::abs(pg.f3)));
+        EXPECT_NEAR(pf.g3, pg.g3, 1e-13 * std::abs(pg.g3));
+        EXPECT_NE(pf.g3, 0.0);
+      }
+    }
+  }
+}
+
 TEST(Model, FreeFallDoesNotSpin) {
   // No fluid: lambda = 0, rho = 0, V = 0, T = 0. A free rigid body must not start to spin
   // (this holds only with the corrected +DeltaG sin(theta), erratum E1).

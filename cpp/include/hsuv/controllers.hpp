@@ -248,6 +248,33 @@ inline void AdaptiveBacksteppingSMC::regressor(const ControlInput& in, const Imm
   }
 }
 
+namespace detail {
+/// The adaptive law's sums and rates over its N = 1 or 5 estimates (a compile-time N: unrolled,
+/// and the projection is branch-free).
+template <int N>
+inline double adaptive_phi_term(const double* xc, const double* dbar) {
+  double phi_term = 0.0;
+  for (int j = 0; j < N; ++j) phi_term += xc[j] * dbar[j];
+  return phi_term;
+}
+template <int N>
+inline double adaptive_tilde(const double* phi_reference, const double* xc) {
+  double tilde = 0.0;
+  for (int j = 0; j < N; ++j) tilde += (phi_reference[j] - xc[j]) * (phi_reference[j] - xc[j]);
+  return tilde;
+}
+template <int N>
+inline void adaptive_rates(double mu_gamma, double s, double phi_max, const double* xc, const double* dbar,
+                           double* xc_dot) {
+  for (int j = 0; j < N; ++j) {
+    const double rate = mu_gamma * dbar[j] * s;
+    // Projection: rates pointing out of |phihat_j| <= phi_max are zeroed.
+    const bool outward = ((xc[j] >= phi_max) & (rate > 0.0)) | ((xc[j] <= -phi_max) & (rate < 0.0));
+    xc_dot[j] = outward ? 0.0 : rate;
+  }
+}
+}  // namespace detail
+
 inline ControlOutput AdaptiveBacksteppingSMC::evaluate(const ControlInput& in, const double* xc, double* xc_dot) const {
   const Settings& st = settings_;
   const SlidingModeGains& g = st.gains;
@@ -255,19 +282,18 @@ inline ControlOutput AdaptiveBacksteppingSMC::evaluate(const ControlInput& in, c
   const double s = g.c * e1 + e2;
   const Immersion im = immersion(in);
   const PitchChannel pc = model_.pitch_channel(in.t, in.kin, im, regime(in));
-  const int n = num_states();
+  const bool vector = st.regressor == Regressor::Vector;
   double dbar[5];
   regressor(in, im, dbar);
-  double phi_term = 0.0;
-  for (int j = 0; j < n; ++j) phi_term += xc[j] * dbar[j];
+  const double phi_term = vector ? detail::adaptive_phi_term<5>(xc, dbar) : detail::adaptive_phi_term<1>(xc, dbar);
 
   const double numerator = in.z2r_dot - pc.f3 - g.c * e2 - (st.backstep ? e1 : 0.0) - phi_term - g.k * s -
                            g.q_s * switching_value(g.switching, s, g.delta);
   ControlOutput out;
   out.s = s;
   out.delta_cmd = invert(numerator, pc.g3);
-  double tilde = 0.0;
-  for (int j = 0; j < n; ++j) tilde += (st.phi_reference[j] - xc[j]) * (st.phi_reference[j] - xc[j]);
+  const double* phi_ref = st.phi_reference.data();
+  const double tilde = vector ? detail::adaptive_tilde<5>(phi_ref, xc) : detail::adaptive_tilde<1>(phi_ref, xc);
   out.lyapunov = 0.5 * ((st.backstep ? e1 * e1 : 0.0) + s * s) + (st.gamma > 0 ? 0.5 * tilde / st.gamma : 0.0);
 
   if (xc_dot != nullptr) {
@@ -278,11 +304,11 @@ inline ControlOutput AdaptiveBacksteppingSMC::evaluate(const ControlInput& in, c
       const double dmax = model_.vehicle().delta_max;
       mu = std::clamp((1.1 * dmax - std::abs(out.delta_cmd)) / (0.1 * dmax), 0.0, 1.0);
     }
-    for (int j = 0; j < n; ++j) {
-      double rate = mu * st.gamma * dbar[j] * s;
-      // Projection: rates pointing out of |phihat_j| <= phi_max are zeroed.
-      if ((xc[j] >= st.phi_max && rate > 0.0) || (xc[j] <= -st.phi_max && rate < 0.0)) rate = 0.0;
-      xc_dot[j] = rate;
+    const double mu_gamma = mu * st.gamma;
+    if (vector) {
+      detail::adaptive_rates<5>(mu_gamma, s, st.phi_max, xc, dbar, xc_dot);
+    } else {
+      detail::adaptive_rates<1>(mu_gamma, s, st.phi_max, xc, dbar, xc_dot);
     }
   }
   return out;

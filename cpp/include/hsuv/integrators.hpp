@@ -311,12 +311,13 @@ class Rk4 {
   template <class System>
   void advance(System& sys, double h) {
     const double t0 = t_prev_;
-    const Eigen::Index n = x_prev_.size();
-    const double* xp = x_prev_.data();
-    double* st = stage_.data();
+    const int n = static_cast<int>(x_prev_.size());
+    // Distinct buffers: __restrict spares the vectoriser its run-time overlap checks.
+    const double* __restrict xp = x_prev_.data();
+    double* __restrict st = stage_.data();
     auto stage = [&](double c, const StateVector& k) {
-      const double* kd = k.data();
-      for (Eigen::Index i = 0; i < n; ++i) st[i] = xp[i] + c * kd[i];
+      const double* __restrict kd = k.data();
+      for (int i = 0; i < n; ++i) st[i] = xp[i] + c * kd[i];
     };
     sys.rhs(t0, x_prev_, k_[0]);
     stage(0.5 * h, k_[0]);
@@ -327,9 +328,12 @@ class Rk4 {
     sys.rhs(t0 + h, stage_, k_[3]);
     x_.resize(n);
     const double h6 = h / 6.0;
-    const double *k0 = k_[0].data(), *k1 = k_[1].data(), *k2 = k_[2].data(), *k3 = k_[3].data();
-    double* x = x_.data();
-    for (Eigen::Index i = 0; i < n; ++i) x[i] = xp[i] + h6 * (k0[i] + 2.0 * k1[i] + 2.0 * k2[i] + k3[i]);
+    const double* __restrict k0 = k_[0].data();
+    const double* __restrict k1 = k_[1].data();
+    const double* __restrict k2 = k_[2].data();
+    const double* __restrict k3 = k_[3].data();
+    double* __restrict x = x_.data();
+    for (int i = 0; i < n; ++i) x[i] = xp[i] + h6 * (k0[i] + 2.0 * k1[i] + 2.0 * k2[i] + k3[i]);
     h_ = h;
     n_rhs_ += 4;
   }

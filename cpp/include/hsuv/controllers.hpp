@@ -266,11 +266,16 @@ inline double adaptive_tilde(const double* phi_reference, const double* xc) {
 template <int N>
 inline void adaptive_rates(double mu_gamma, double s, double phi_max, const double* xc, const double* dbar,
                            double* xc_dot) {
+  bool on_bound = false;
   for (int j = 0; j < N; ++j) {
-    const double rate = mu_gamma * dbar[j] * s;
+    xc_dot[j] = mu_gamma * dbar[j] * s;
+    on_bound |= !(std::abs(xc[j]) < phi_max);
+  }
+  if (!on_bound) return;  // the usual case: every estimate inside the projection bound
+  for (int j = 0; j < N; ++j) {
     // Projection: rates pointing out of |phihat_j| <= phi_max are zeroed.
-    const bool outward = ((xc[j] >= phi_max) & (rate > 0.0)) | ((xc[j] <= -phi_max) & (rate < 0.0));
-    xc_dot[j] = outward ? 0.0 : rate;
+    const double rate = xc_dot[j];
+    if ((xc[j] >= phi_max && rate > 0.0) || (xc[j] <= -phi_max && rate < 0.0)) xc_dot[j] = 0.0;
   }
 }
 }  // namespace detail

@@ -32,6 +32,11 @@ add_library(hsuv_core STATIC
 # (target_clones) and the one-lane instance give the same bits; `omp simd` pragmas only.
 set_source_files_properties(cpp/src/lanes.cpp PROPERTIES COMPILE_OPTIONS
   "$<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off;-fno-math-errno;-fno-trapping-math;-fopenmp-simd;-Wno-psabi>")
+# The closed loop (target 1): no auto-vectorisation. Its loops are 13 entries long and read what
+# the right-hand side has just stored as scalars; 2-wide loads of those miss store forwarding
+# and stall (measured: RK4 closed-loop step 5 % faster without, bench_closed_loop.cpp).
+set_source_files_properties(cpp/src/simulator.cpp PROPERTIES COMPILE_OPTIONS
+  "$<$<CXX_COMPILER_ID:GNU>:-fno-tree-vectorize>")
 target_include_directories(hsuv_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cpp/include)
 target_link_libraries(hsuv_core PUBLIC Eigen3::Eigen Threads::Threads)
 target_compile_options(hsuv_core PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <sstream>
 #include <stdexcept>
@@ -387,9 +388,17 @@ class ClosedLoopSystem : public SystemBase {
   }
 
   bool cache_hit(double t, const StateVector& X) const {
-    // Bitwise (memcmp): a miss on -0 vs +0 is merely a recomputation; NaN never gets here.
-    return cache_valid_ && t == cache_t_ &&
-           std::memcmp(X.data(), cache_x_, sizeof(double) * static_cast<std::size_t>(dim_)) == 0;
+    if (!(cache_valid_ && t == cache_t_)) return false;
+    // Bitwise: a miss on -0 vs +0 is merely a recomputation; NaN never gets here. Word by word
+    // (not memcmp): its wide loads of the just-stored cache_x_ would miss store forwarding.
+    std::uint64_t diff = 0;
+    for (int i = 0; i < dim_; ++i) {
+      std::uint64_t a, b;
+      std::memcpy(&a, X.data() + i, sizeof a);
+      std::memcpy(&b, cache_x_ + i, sizeof b);
+      diff |= a ^ b;
+    }
+    return diff == 0;
   }
 
   /// The law at an accepted point (sample, log row, first stage of the next step): evaluated

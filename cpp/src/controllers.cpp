@@ -93,6 +93,8 @@ void AdaptiveSettings::validate() const {
 AdaptiveBacksteppingSMC::AdaptiveBacksteppingSMC(Model model, Settings settings, ControllerModel which)
     : ModelBasedController(std::move(model), which), settings_(settings) {
   settings_.validate();
+  for (int j = 0; j < 5; ++j) inverse_scale_[j] = 1.0 / settings_.scale[j];
+  fade_gain_ = 1.0 / (0.1 * model_.vehicle().delta_max);
 }
 
 std::vector<std::string> AdaptiveBacksteppingSMC::state_names() const {

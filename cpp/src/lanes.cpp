@@ -253,7 +253,7 @@ struct Uniform {
   int cmd = 0;  // 0 sine, 1 step, 2 smooth step
   double cmd_amp = 0, cmd_w = 0, cmd_off = 0, cmd_t0 = 0, cmd_dur = 1;
   double k1 = 1, k2 = 0.3;
-  double scale[5] = {1, 1, 1, 1, 1}, weights[5] = {1, 1, 1, 1, 1};
+  double inverse_scale[5] = {1, 1, 1, 1, 1}, weights[5] = {1, 1, 1, 1, 1};  // 1 / scale_j
   double dt = 1e-3, t_end = 10, v_min = 0.5, omega_max = 50, band = 0;
   StepperOptions so;
 };
@@ -441,18 +441,18 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const 
         V dbar[5];
         constexpr int nc = kNc<Law>;
         if constexpr (Law == LawV::AbsVec) {
-          dbar[0] = r * d0 / u.scale[0];
-          dbar[1] = r * d1 / u.scale[1];
-          dbar[2] = r * d2 / u.scale[2];
-          dbar[3] = r * d3 / u.scale[3];
-          dbar[4] = r * d4 / u.scale[4];
+          dbar[0] = r * d0 * u.inverse_scale[0];
+          dbar[1] = r * d1 * u.inverse_scale[1];
+          dbar[2] = r * d2 * u.inverse_scale[2];
+          dbar[3] = r * d3 * u.inverse_scale[3];
+          dbar[4] = r * d4 * u.inverse_scale[4];
         } else {
           V sum = splat<V>(0.0);
-          sum += u.weights[0] * d0 / u.scale[0];
-          sum += u.weights[1] * d1 / u.scale[1];
-          sum += u.weights[2] * d2 / u.scale[2];
-          sum += u.weights[3] * d3 / u.scale[3];
-          sum += u.weights[4] * d4 / u.scale[4];
+          sum += u.weights[0] * d0 * u.inverse_scale[0];
+          sum += u.weights[1] * d1 * u.inverse_scale[1];
+          sum += u.weights[2] * d2 * u.inverse_scale[2];
+          sum += u.weights[3] * d3 * u.inverse_scale[3];
+          sum += u.weights[4] * d4 * u.inverse_scale[4];
           dbar[0] = r * sum;
         }
         V phi_term = splat<V>(0.0);
@@ -465,7 +465,7 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const 
         const V dcmd = sel(mnot(vabs(g3) > 1e-300), sel(numerator > 0.0, -limit, limit), clampv(qd, -limit, limit));
         if (sample) held = clampv(dcmd, -F(P_dmax), F(P_dmax));
         V mu = splat<V>(1.0);
-        if (u.fade) mu = clampc((F(C_f11) - vabs(dcmd)) / F(C_f01), 0.0, 1.0);
+        if (u.fade) mu = clampc((F(C_f11) - vabs(dcmd)) * F(C_f01), 0.0, 1.0);
         const V phimax = F(G_phimax);
         const V mg = mu * F(G_gam);
         unroll<nc>([&](int j) {
@@ -668,7 +668,7 @@ Uniform make_uniform(const ScenarioConfig& c, const std::vector<std::string>& na
   u.cdens = k.adaptive.density_scaled;
   u.fade = k.adaptive.saturation_fade;
   for (int j = 0; j < 5; ++j) {
-    u.scale[j] = k.adaptive.scale[j];
+    u.inverse_scale[j] = 1.0 / k.adaptive.scale[j];  // as AdaptiveBacksteppingSMC
     u.weights[j] = k.adaptive.weights[j];
   }
   const Perturbation& pt = c.perturbation;
@@ -776,7 +776,7 @@ void fill_params(Par<N>& P, int l, const ScenarioConfig& c, const Uniform& u) {
   set(C_Bw, Bwc);
   set(C_lim, 1000.0 * n.delta_max);
   set(C_f11, 1.1 * n.delta_max);
-  set(C_f01, 0.1 * n.delta_max);
+  set(C_f01, 1.0 / (0.1 * n.delta_max));  // the fade gain, as AdaptiveBacksteppingSMC
   set(C_mode, static_cast<double>(u.cmodel));
   for (int k = 0; k < 2; ++k) {
     const double sigma = k == 0 ? 1.0 : 0.0;

@@ -132,6 +132,9 @@ class AdaptiveBacksteppingSMC final : public ModelBasedController {
 
  private:
   Settings settings_;
+  // Reciprocals formed once: the law multiplies (a division's latency sits on its critical path).
+  double inverse_scale_[5];  ///< 1 / scale_j
+  double fade_gain_;         ///< 1 / (0.1 delta_max)
 };
 
 struct PidGains {
@@ -240,10 +243,10 @@ inline void AdaptiveBacksteppingSMC::regressor(const ControlInput& in, const Imm
   double r = 1.0;
   if (st.density_scaled) r = model_.medium(im).rho / model_.environment().rho_water;
   if (st.regressor == Regressor::Vector) {
-    for (int j = 0; j < 5; ++j) dbar[j] = r * d[j] / st.scale[j];
+    for (int j = 0; j < 5; ++j) dbar[j] = r * d[j] * inverse_scale_[j];
   } else {
     double sum = 0.0;
-    for (int j = 0; j < 5; ++j) sum += st.weights[j] * d[j] / st.scale[j];
+    for (int j = 0; j < 5; ++j) sum += st.weights[j] * d[j] * inverse_scale_[j];
     dbar[0] = r * sum;
   }
 }
@@ -307,7 +310,7 @@ inline ControlOutput AdaptiveBacksteppingSMC::evaluate(const ControlInput& in, c
     double mu = 1.0;
     if (st.saturation_fade) {
       const double dmax = model_.vehicle().delta_max;
-      mu = std::clamp((1.1 * dmax - std::abs(out.delta_cmd)) / (0.1 * dmax), 0.0, 1.0);
+      mu = std::clamp((1.1 * dmax - std::abs(out.delta_cmd)) * fade_gain_, 0.0, 1.0);
     }
     const double mu_gamma = mu * st.gamma;
     if (vector) {

@@ -461,7 +461,7 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const 
                     F(G_q) * lsw;
         // invert
         const V limit = F(C_lim);
-        const V qd = numerator / g3;
+        const V qd = numerator * (1.0 / g3);  // as ModelBasedController::invert
         const V dcmd = sel(mnot(vabs(g3) > 1e-300), sel(numerator > 0.0, -limit, limit), clampv(qd, -limit, limit));
         if (sample) held = clampv(dcmd, -F(P_dmax), F(P_dmax));
         V mu = splat<V>(1.0);
@@ -477,7 +477,7 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const 
     }
     if constexpr (!adaptive) {
       const V limit = F(C_lim);
-      const V qd = numerator / g3;
+      const V qd = numerator * (1.0 / g3);  // as ModelBasedController::invert
       const V dcmd = sel(mnot(vabs(g3) > 1e-300), sel(numerator > 0.0, -limit, limit), clampv(qd, -limit, limit));
       held = clampv(dcmd, -F(P_dmax), F(P_dmax));  // only reached with `sample`
     }

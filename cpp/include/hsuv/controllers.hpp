@@ -202,7 +202,7 @@ inline PitchChannel ModelBasedController::pitch_channel(const ControlInput& in) 
 inline double ModelBasedController::invert(double numerator, double g3h) const {
   const double limit = 1000.0 * model_.vehicle().delta_max;
   if (!(std::abs(g3h) > 1e-300)) return numerator > 0 ? -limit : limit;  // g3 < 0
-  return std::clamp(numerator / g3h, -limit, limit);
+  return std::clamp(numerator * (1.0 / g3h), -limit, limit);  // 1 / g3h is ready before the numerator
 }
 
 namespace detail {

@@ -1,10 +1,10 @@
 """Runs every performance benchmark and writes bench/results.md (the table) and bench/results.png.
 
-    python bench/run_all.py [--build-dir build-bench] [--repeat 5] [--skip-build]
+    python bench/run_all.py [--build-dir build-bench] [--repeat 10] [--skip-build]
 
 1. builds the C++ benchmarks (cmake -DHSUV_BUILD_BENCHMARKS=ON, Release) into --build-dir and
-   runs the closed-loop, plant and integrator benchmarks with --benchmark_repetitions=R
-   (medians are reported);
+   runs the closed-loop, plant and integrator benchmarks with --benchmark_repetitions=R in
+   random interleaved order, and the lanes batch benchmarks (target 4) R/3 times (medians);
 2. runs bench/bench_python.py (targets 2, 3, 5) against the installed hsuv;
 3. writes the table of the targets (measured, target, met) and a bar plot.
 Benchmarks are not tests: nothing here asserts, and CI does not run it.
@@ -34,16 +34,21 @@ def cpp_benchmarks(build, repeat, skip_build):
            stdout=subprocess.DEVNULL)
         sh(["cmake", "--build", str(build), "-j", str(os.cpu_count() or 2), "--target", "hsuv_bench"],
            stdout=subprocess.DEVNULL)
-    out = build / "bench_cpp.json"
-    sh([str(build / "hsuv_bench"), "--benchmark_filter=ClosedLoop|PlantRhs|PaperFig2",
-        f"--benchmark_repetitions={repeat}", "--benchmark_report_aggregates_only=true",
-        f"--benchmark_out={out}", "--benchmark_out_format=json"], stdout=subprocess.DEVNULL)
-    data = json.loads(out.read_text())
     med = {}
-    for b in data["benchmarks"]:
-        if b.get("aggregate_name") == "median":
-            med[b["run_name"]] = b
-    return med, data.get("context", {})
+    # Target 1 (and the plant / integrator figures): repetitions in random interleaved order, so
+    # the baseline and hsuv see the same machine (the ratio of medians is what is reported).
+    # Target 4: one iteration per repetition (1,000 runs each), fewer repetitions.
+    for name, flt, reps in (("bench_cpp.json", "ClosedLoop|PlantRhs|PaperFig2", repeat),
+                            ("bench_lanes.json", "Lanes", max(3, repeat // 3))):
+        out = build / name
+        sh([str(build / "hsuv_bench"), f"--benchmark_filter={flt}", f"--benchmark_repetitions={reps}",
+            "--benchmark_enable_random_interleaving=true", "--benchmark_report_aggregates_only=true",
+            f"--benchmark_out={out}", "--benchmark_out_format=json"], stdout=subprocess.DEVNULL)
+        data = json.loads(out.read_text())
+        for b in data["benchmarks"]:
+            if b.get("aggregate_name") == "median":
+                med[b["run_name"]] = b
+    return med
 
 
 def machine():
@@ -63,11 +68,11 @@ def machine():
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--build-dir", default=str(ROOT / "build-bench"))
-    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--repeat", type=int, default=10)
     ap.add_argument("--skip-build", action="store_true")
     args = ap.parse_args(argv)
     mach = machine()
-    med, _ctx = cpp_benchmarks(pathlib.Path(args.build_dir), args.repeat, args.skip_build)
+    med = cpp_benchmarks(pathlib.Path(args.build_dir), args.repeat, args.skip_build)
     py_json = pathlib.Path(args.build_dir) / "bench_python.json"
     sh([sys.executable, str(HERE / "bench_python.py"), "--repeat", str(args.repeat), "--json", str(py_json)])
     py = json.loads(py_json.read_text())
@@ -78,6 +83,16 @@ def main(argv=None):
 
     base, hs, fig3 = ns_step("BM_ClosedLoopBaseline"), ns_step("BM_ClosedLoopHsuv"), ns_step("BM_ClosedLoopHsuvFig3")
     r1 = hs / base
+
+    def lanes(engine, threads):
+        b = med.get(f"BM_LanesFig3{engine}/{threads}/iterations:1/real_time")
+        if not b:
+            return float("nan"), float("nan")
+        return float(b["ns_per_eval"]), float(b["items_per_second"])
+
+    (s1_ns, s1_rps), (s2_ns, s2_rps) = lanes("Scalar", 1), lanes("Scalar", 2)
+    (l1_ns, l1_rps), (l2_ns, l2_rps) = lanes("Lanes", 1), lanes("Lanes", 2)
+    per_core, scaling = s1_ns / l1_ns, l2_rps / l1_rps
     t2 = {r["rtol"]: r for r in py["target2"]}[1e-8]
     t3 = py["target3"]
     t5 = py["target5"]
@@ -95,18 +110,24 @@ def main(argv=None):
          "(information)", t2["hsuv_rhs"] <= t2["scipy_rhs"]),
         ("3. Python controller in the C++ loop", f"{t3['ns_per_sample']:.0f} ns / sample", "<= 500 ns",
          t3["ns_per_sample"] <= 500),
-        ("4. batch: lanes kernel (vectorised across runs)", "~2x scalar per core (bench_lanes.cpp, docs/performance.md)",
-         ">= 3x per core, >= 1.8x on 2 cores", False),
+        ("4. batch of 1,000 fig3 runs: lanes kernel per core vs the scalar loop; 2-thread scaling",
+         f"{per_core:.1f}x ({l1_ns:.0f} vs {s1_ns:.0f} ns/eval, 1 thread); {scaling:.2f}x "
+         f"({l1_rps:.0f} -> {l2_rps:.0f} runs/s)", ">= 3x per core, >= 1.8x on 2 cores",
+         per_core >= 3.0 and scaling >= 1.8),
         ("5. import hsuv", f"{t5['import_ms']:.0f} ms (self-reported {t5['import_self_reported_ms']:.0f} ms)",
          "< 150 ms", t5["import_ms"] < 150),
         ("5. hsuv run paper-fig2 (no plot, whole process)", f"{t5['run_fig2_ms']:.0f} ms", "< 1000 ms",
          t5["run_fig2_ms"] < 1000),
     ]
     lines = ["# Performance results", "", f"Machine: {mach}.", "",
-             f"Medians of {args.repeat} repetitions. Reproduce: `python bench/run_all.py`.", "",
+             f"Medians of {args.repeat} repetitions (C++ in random interleaved order; target 4: "
+             f"{max(3, args.repeat // 3)}). Reproduce: `python bench/run_all.py`.", "",
              "| target | measured | required | met |", "|---|---|---|---|"]
     lines += [f"| {a} | {b} | {c} | {'yes' if d else 'NO'} |" for a, b, c, d in rows]
     lines += ["", "## Details", "", f"- fig3 through hsuv (scalar single-run loop): {fig3:.0f} ns per step",
+              f"- target 4 (`hsuv_bench --benchmark_filter=Lanes`, 1,000 paper-fig3 runs): ns per evaluation "
+              f"per core scalar {s1_ns:.0f} / lanes {l1_ns:.0f} (1 thread), {s2_ns:.0f} / {l2_ns:.0f} (2 threads); "
+              f"runs/s scalar {s1_rps:.0f} / {s2_rps:.0f}, lanes {l1_rps:.0f} / {l2_rps:.0f} (1 / 2 threads)",
               "- target 2, both tolerances:", ""]
     lines += ["| rtol | hsuv ms | hsuv RHS | hsuv err | scipy ms | scipy RHS | scipy err | speed-up | "
               "hsuv at equal accuracy: rtol, RHS, err |",

@@ -14,8 +14,13 @@
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <vector>
+
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include "hsuv/scenario.hpp"
 
@@ -195,6 +200,43 @@ static void BM_ClosedLoopHsuv(benchmark::State& state) {
   state.counters["ns_per_step"] = benchmark::Counter(1e4, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
 }
 BENCHMARK(BM_ClosedLoopHsuv)->Unit(benchmark::kMillisecond);
+
+#if defined(__GLIBC__)
+// A warm allocator for every benchmark of the binary, as in a long-running process: freed logs
+// (~1.8 MB per run) stay in the heap. Otherwise alternating two such blocks (the paired benchmark)
+// makes glibc trim them and every run pays ~0.5 ms of page faults, hiding the loops' cost.
+static const bool kWarmAllocator = [] {
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
+  return true;
+}();
+#endif
+
+/// Target 1 as one number: baseline and hsuv alternate within each iteration (a slow moment of a
+/// shared machine hits both), counters in ns per step and their ratio (hsuv / baseline).
+static void BM_ClosedLoopPaired(benchmark::State& state) {
+  using clock = std::chrono::steady_clock;
+  const ScenarioConfig cf = fig2();
+  Baseline b(cf);
+  const Simulator sim = make_simulator(cf);
+  double t_base = 0.0, t_hsuv = 0.0;
+  for (auto _ : state) {
+    const auto t0 = clock::now();
+    std::vector<double> log = b.run(cf.x0.data(), cf.options.dt, cf.options.t_end);
+    benchmark::DoNotOptimize(log.data());
+    const auto t1 = clock::now();
+    const SimulationResult r = sim.run(cf.x0);
+    benchmark::DoNotOptimize(r.log.data());
+    const auto t2 = clock::now();
+    t_base += std::chrono::duration<double, std::nano>(t1 - t0).count();
+    t_hsuv += std::chrono::duration<double, std::nano>(t2 - t1).count();
+  }
+  const double steps = 1e4 * static_cast<double>(state.iterations());
+  state.counters["baseline_ns_per_step"] = t_base / steps;
+  state.counters["hsuv_ns_per_step"] = t_hsuv / steps;
+  state.counters["ratio"] = t_hsuv / t_base;
+}
+BENCHMARK(BM_ClosedLoopPaired)->Unit(benchmark::kMillisecond);
 
 /// fig3 (the perturbed plant) through hsuv: the scalar single-run loop target 4 compares against.
 static void BM_ClosedLoopHsuvFig3(benchmark::State& state) {

@@ -82,7 +82,9 @@ def main(argv=None):
         return float(b["ns_per_step"]) * 1e9 if b and "ns_per_step" in b else float("nan")  # s -> ns
 
     base, hs, fig3 = ns_step("BM_ClosedLoopBaseline"), ns_step("BM_ClosedLoopHsuv"), ns_step("BM_ClosedLoopHsuvFig3")
-    r1 = hs / base
+    paired = med.get("BM_ClosedLoopPaired", {})
+    r1 = float(paired.get("ratio", float("nan")))
+    pb, ph = float(paired.get("baseline_ns_per_step", float("nan"))), float(paired.get("hsuv_ns_per_step", float("nan")))
 
     def lanes(engine, threads):
         b = med.get(f"BM_LanesFig3{engine}/{threads}/iterations:1/real_time")
@@ -97,8 +99,8 @@ def main(argv=None):
     t3 = py["target3"]
     t5 = py["target5"]
     rows = [
-        ("1. closed-loop RK4 step vs hand-written baseline", f"{hs:.0f} ns / {base:.0f} ns = {r1:.2f}x", "<= 1.3x",
-         r1 <= 1.3),
+        ("1. closed-loop RK4 step vs hand-written baseline (BM_ClosedLoopPaired: alternating runs)",
+         f"{ph:.0f} ns / {pb:.0f} ns = {r1:.2f}x", "<= 1.3x", r1 <= 1.3),
         ("2. DOPRI5 rtol 1e-8 vs solve_ivp RK45 (Python RHS), wall", f"{t2['speedup']:.0f}x", ">= 100x",
          t2["speedup"] >= 100),
         ("2. accuracy (max theta error vs DOP853 1e-12)", f"hsuv {t2['hsuv_err']:.1e}, scipy {t2['scipy_err']:.1e}",
@@ -124,7 +126,10 @@ def main(argv=None):
              f"{max(3, args.repeat // 3)}). Reproduce: `python bench/run_all.py`.", "",
              "| target | measured | required | met |", "|---|---|---|---|"]
     lines += [f"| {a} | {b} | {c} | {'yes' if d else 'NO'} |" for a, b, c, d in rows]
-    lines += ["", "## Details", "", f"- fig3 through hsuv (scalar single-run loop): {fig3:.0f} ns per step",
+    lines += ["", "## Details", "",
+              f"- target 1, separate benchmarks (each run hot after its own kind): BM_ClosedLoopHsuv {hs:.0f} ns, "
+              f"BM_ClosedLoopBaseline {base:.0f} ns per step: {hs / base:.2f}x",
+              f"- fig3 through hsuv (scalar single-run loop): {fig3:.0f} ns per step",
               f"- target 4 (`hsuv_bench --benchmark_filter=Lanes`, 1,000 paper-fig3 runs): ns per evaluation "
               f"per core scalar {s1_ns:.0f} / lanes {l1_ns:.0f} (1 thread), {s2_ns:.0f} / {l2_ns:.0f} (2 threads); "
               f"runs/s scalar {s1_rps:.0f} / {s2_rps:.0f}, lanes {l1_rps:.0f} / {l2_rps:.0f} (1 / 2 threads)",

@@ -225,11 +225,23 @@ enum Field : int {
   // plant medium constants, submerged (sigma = 1) and air (sigma = 0)
   PS_hrho, PS_dG, PS_i00, PS_i11, PS_i12, PS_i22, PS_rr,
   PA_hrho, PA_dG, PA_i00, PA_i11, PA_i12, PA_i22, PA_rr,
+  // the plant's fixed-medium form (Model::FixedMedium), submerged then air: x_drag, x_weight,
+  // x_vyw, x_ww, vy[5], vy_u, w[5], w_u
+  PS_xd, PS_xw, PS_xvw, PS_xww, PS_vy0, PS_vy1, PS_vy2, PS_vy3, PS_vy4, PS_vyu, PS_w0, PS_w1, PS_w2, PS_w3, PS_w4, PS_wu,
+  PA_xd, PA_xw, PA_xvw, PA_xww, PA_vy0, PA_vy1, PA_vy2, PA_vy3, PA_vy4, PA_vyu, PA_w0, PA_w1, PA_w2, PA_w3, PA_w4, PA_wu,
   // the controller's nominal model
   C_S, C_L, C_Cya, C_Cyd, C_Cyw, C_mza, C_mzd, C_mzw, C_m, C_xc, C_yc, C_Jz, C_G, C_mxc,
   C_l11, C_l22, C_l26, C_l66, C_Bw, C_lim, C_f11, C_f01, C_mode,
   CS_hrho, CS_dG, CS_i12, CS_i22, CS_rr,
   CA_hrho, CA_dG, CA_i12, CA_i22, CA_rr,
+  // the controller model's fixed-medium pitch row: w[5], w_u (submerged, air)
+  CS_w0, CS_w1, CS_w2, CS_w3, CS_w4, CS_wu,
+  CA_w0, CA_w1, CA_w2, CA_w3, CA_w4, CA_wu,
+  // the lane's current medium (select_medium: a lane in the vector group is never in the
+  // crossing, and its regime only changes in the one-lane system): PS_ or PA_ values, no blends
+  PC_i00, PC_i12, PC_i22, PC_rr,
+  PC_xd, PC_xw, PC_xvw, PC_xww, PC_vy0, PC_vy1, PC_vy2, PC_vy3, PC_vy4, PC_vyu, PC_w0, PC_w1, PC_w2, PC_w3, PC_w4, PC_wu,
+  CC_rr, CC_w0, CC_w1, CC_w2, CC_w3, CC_w4, CC_wu,
   // gains
   G_c, G_k, G_q, G_del, G_gam, G_phimax, G_kp, G_kd,
   // perturbation
@@ -242,6 +254,22 @@ template <int N>
 struct alignas(64) Par {
   double v[NF][N];
 };
+
+/// Copies lane l's medium constants of its regime (0 submerged, 2 air) into the PC_ / CC_ fields.
+template <int N>
+void select_medium(Par<N>& P, int l, double regime) {
+  const bool air = regime == 2.0;
+  auto pick = [&](int cur, int wet, int dry, bool dry_side) { P.v[cur][l] = dry_side ? P.v[dry][l] : P.v[wet][l]; };
+  pick(PC_i00, PS_i00, PA_i00, air);
+  pick(PC_i12, PS_i12, PA_i12, air);
+  pick(PC_i22, PS_i22, PA_i22, air);
+  pick(PC_rr, PS_rr, PA_rr, air);
+  for (int j = 0; j < 16; ++j) pick(PC_xd + j, PS_xd + j, PA_xd + j, air);
+  const double cmode = P.v[C_mode][l];
+  const bool cair = cmode == 2.0 || (cmode == 1.0 && air);
+  pick(CC_rr, CS_rr, CA_rr, cair);
+  for (int j = 0; j < 6; ++j) pick(CC_w0 + j, CS_w0 + j, CA_w0 + j, cair);
+}
 
 /// Settings shared by all runs of a batch (no parameter name can change them).
 struct Uniform {
@@ -322,9 +350,12 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const 
 
   // --- the plant's medium in its regime
   V hrho = sel(air, F(PA_hrho), F(PS_hrho)), dG = sel(air, F(PA_dG), F(PS_dG));
-  V i00 = sel(air, F(PA_i00), F(PS_i00)), i11 = sel(air, F(PA_i11), F(PS_i11));
-  V i12 = sel(air, F(PA_i12), F(PS_i12)), i22 = sel(air, F(PA_i22), F(PS_i22));
-  V rr = sel(air, F(PA_rr), F(PS_rr));
+  // A regime's constant: blended by the lane's regime in the one-lane instance, the lane's
+  // current medium (select_medium) in the group.
+#define MED(cur, wet, dry) [&] { if constexpr (General) return sel(air, F(dry), F(wet)); else return F(cur); }()
+  V i00 = MED(PC_i00, PS_i00, PA_i00), i11 = sel(air, F(PA_i11), F(PS_i11));
+  V i12 = MED(PC_i12, PS_i12, PA_i12), i22 = MED(PC_i22, PS_i22, PA_i22);
+  V rr = MED(PC_rr, PS_rr, PA_rr);
   double MB = 0.0, sdot = 0.0;
   bool crossing = false;
   if constexpr (General) {
@@ -368,7 +399,7 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const 
     const auto cair = (cmode == 2.0) | ((cmode == 1.0) & air);
     V chrho = sel(cair, F(CA_hrho), F(CS_hrho)), cdG = sel(cair, F(CA_dG), F(CS_dG));
     V ci12 = sel(cair, F(CA_i12), F(CS_i12)), ci22 = sel(cair, F(CA_i22), F(CS_i22));
-    V crr = sel(cair, F(CA_rr), F(CS_rr));
+    V crr = [&] { if constexpr (General) return sel(cair, F(CA_rr), F(CS_rr)); else return F(CC_rr); }();
     double cMB = 0.0, csdot = 0.0;
     bool ckappa = false;
     if constexpr (General) {
@@ -397,24 +428,38 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const 
         ckappa = csdot != 0.0 && F(P_kappa) != 0.0;
       }
     }
-    const V cq = chrho * v * v, cqv = chrho * v;
-    const V cS = F(C_S), cL = F(C_L);
-    V cFy = cq * cS * F(C_Cya) * alpha + cqv * cS * cL * F(C_Cyw) * w + cdG * st - F(C_m) * vx * w;
-    V cMz = cq * cS * cL * F(C_mza) * alpha + cqv * cS * cL * cL * F(C_mzw) * w +
-            F(C_G) * (F(C_yc) * ct + F(C_xc) * st);
-    if constexpr (General) cMz += cMB;  // +-0 when not crossing: no change
-    cMz = cMz - F(C_mxc) * vx * w;
-    if constexpr (General) {
-      if (ckappa) {
-        const double ks = F(P_kappa) * csdot;
-        cFy -= ks * (F(C_l22) * vy + F(C_l26) * w);
-        cMz -= ks * (F(C_l26) * vy + F(C_l66) * w);
+    // The controller's pitch row: its fixed-medium form unless a scheduled model is in the
+    // crossing (Model::pitch_channel).
+    V f3, g3;
+    bool general_ctrl = false;
+    if constexpr (General) general_ctrl = u.cmodel == 1 && crossing;
+    if (general_ctrl) {
+      const V cq = chrho * v * v, cqv = chrho * v;
+      const V cS = F(C_S), cL = F(C_L);
+      V cFy = cq * cS * F(C_Cya) * alpha + cqv * cS * cL * F(C_Cyw) * w + cdG * st - F(C_m) * vx * w;
+      V cMz = cq * cS * cL * F(C_mza) * alpha + cqv * cS * cL * cL * F(C_mzw) * w +
+              F(C_G) * (F(C_yc) * ct + F(C_xc) * st);
+      if constexpr (General) cMz += cMB;  // +-0 when not crossing: no change
+      cMz = cMz - F(C_mxc) * vx * w;
+      if constexpr (General) {
+        if (ckappa) {
+          const double ks = F(P_kappa) * csdot;
+          cFy -= ks * (F(C_l22) * vy + F(C_l26) * w);
+          cMz -= ks * (F(C_l26) * vy + F(C_l66) * w);
+        }
       }
+      (void)cMB;
+      (void)ckappa;
+      const V cYd = cq * cS * F(C_Cyd), cMd = cq * cS * cL * F(C_mzd);
+      f3 = ci12 * cFy + ci22 * cMz;
+      g3 = ci12 * cYd + ci22 * cMd;
+    } else {
+#define FMC(name) [&] { if constexpr (General) return sel(cair, F(CA_##name), F(CS_##name)); else return F(CC_##name); }()
+      const V v2 = v * v;
+      f3 = FMC(w0) * (v2 * alpha) + FMC(w1) * (v * w) + FMC(w2) * st + FMC(w3) * ct + FMC(w4) * (vx * w);
+      g3 = FMC(wu) * v2;
+#undef FMC
     }
-    (void)cMB;
-    (void)ckappa;
-    const V cYd = cq * cS * F(C_Cyd), cMd = cq * cS * cL * F(C_mzd);
-    const V f3 = ci12 * cFy + ci22 * cMz, g3 = ci12 * cYd + ci22 * cMd;
 
     const V e1 = th - z1r, e2 = w - z2r;
     V numerator;
@@ -483,31 +528,46 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const 
     }
   }
 
-  // --- the plant with the held elevator
+  // --- the plant with the held elevator: the fixed-medium form in water and air, the general
+  // forces in the crossing (Model::body_derivatives)
   const V ue = held;
-  const V q = hrho * v * v, qv = hrho * v;
-  const V S = F(P_S), L = F(P_L), m = F(P_m);
-  const V T0 = F(P_T0), Tr = F(P_Tr);
-  const V T = u.thrust_ramp ? T0 + Tr * t : T0;
-  V Fx = T - q * S * F(P_Cx) - dG * ct + m * (vy * w + F(P_xc) * w * w);
-  V Fy = q * S * F(P_Cya) * alpha + qv * S * L * F(P_Cyw) * w + dG * st - m * vx * w;
-  V Mz = q * S * L * F(P_mza) * alpha + qv * S * L * L * F(P_mzw) * w + F(P_G) * (F(P_yc) * ct + F(P_xc) * st);
-  if constexpr (General) Mz += MB;
-  Mz = Mz - F(P_mxc) * vx * w;
-  if constexpr (General) {
-    if (sdot != 0.0 && F(P_kappa) != 0.0) {
-      const double ks = F(P_kappa) * sdot;
-      Fx -= ks * F(P_l11) * vx;
-      Fy -= ks * (F(P_l22) * vy + F(P_l26) * w);
-      Mz -= ks * (F(P_l26) * vy + F(P_l66) * w);
+  V n0, n1, n2;
+  bool general_plant = false;
+  if constexpr (General) general_plant = crossing;
+  if (general_plant) {
+    const V q = hrho * v * v, qv = hrho * v;
+    const V S = F(P_S), L = F(P_L), m = F(P_m);
+    const V T0 = F(P_T0), Tr = F(P_Tr);
+    const V T = u.thrust_ramp ? T0 + Tr * t : T0;
+    V Fx = T - q * S * F(P_Cx) - dG * ct + m * (vy * w + F(P_xc) * w * w);
+    V Fy = q * S * F(P_Cya) * alpha + qv * S * L * F(P_Cyw) * w + dG * st - m * vx * w;
+    V Mz = q * S * L * F(P_mza) * alpha + qv * S * L * L * F(P_mzw) * w + F(P_G) * (F(P_yc) * ct + F(P_xc) * st);
+    if constexpr (General) Mz += MB;
+    Mz = Mz - F(P_mxc) * vx * w;
+    if constexpr (General) {
+      if (sdot != 0.0 && F(P_kappa) != 0.0) {
+        const double ks = F(P_kappa) * sdot;
+        Fx -= ks * F(P_l11) * vx;
+        Fy -= ks * (F(P_l22) * vy + F(P_l26) * w);
+        Mz -= ks * (F(P_l26) * vy + F(P_l66) * w);
+      }
     }
+    const V Yd = q * S * F(P_Cyd), Md = q * S * L * F(P_mzd);
+    n0 = i00 * Fx;
+    n1 = i11 * Fy + i12 * Mz + (i11 * Yd + i12 * Md) * ue;
+    n2 = i12 * Fy + i22 * Mz + (i12 * Yd + i22 * Md) * ue;
+  } else {
+#define FM(name) MED(PC_##name, PS_##name, PA_##name)
+    const V T0 = F(P_T0), Tr = F(P_Tr);
+    const V T = u.thrust_ramp ? T0 + Tr * t : T0;
+    const V v2 = v * v, tau0 = v2 * alpha, tau1 = v * w, tau4 = vx * w;
+    n0 = i00 * T + FM(xd) * v2 + FM(xw) * ct + FM(xvw) * (vy * w) + FM(xww) * (w * w);
+    n1 = FM(vy0) * tau0 + FM(vy1) * tau1 + FM(vy2) * st + FM(vy3) * ct + FM(vy4) * tau4 + FM(vyu) * v2 * ue;
+    n2 = FM(w0) * tau0 + FM(w1) * tau1 + FM(w2) * st + FM(w3) * ct + FM(w4) * tau4 + FM(wu) * v2 * ue;
+#undef FM
   }
   (void)MB;
   (void)sdot;
-  const V Yd = q * S * F(P_Cyd), Md = q * S * L * F(P_mzd);
-  V n0 = i00 * Fx;
-  V n1 = i11 * Fy + i12 * Mz + (i11 * Yd + i12 * Md) * ue;
-  V n2 = i12 * Fy + i22 * Mz + (i12 * Yd + i22 * Md) * ue;
   // perturbation (Perturbation::apply)
   V accel = (u.pdens ? rr : splat<V>(1.0)) * (F(Q_df3) + F(Q_dg3) * ue);
   if constexpr (Extra) {
@@ -537,6 +597,7 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const 
   dx[5] = vx * st + vy * ct;
   dx[6] = z2r;
   dx[7] = z2rd;
+#undef MED
 #undef F
 }
 
@@ -753,6 +814,24 @@ void fill_params(Par<N>& P, int l, const ScenarioConfig& c, const Uniform& u) {
     set(b + 5, mc.i22);
     set(b + 6, mc.rr);
   }
+  // The fixed-medium coefficients are the scalar path's own (formed by Model).
+  auto set_fixed = [&](const Model& model, int plant_wet, int plant_dry, int ctrl_wet, int ctrl_dry) {
+    for (int k = 0; k < 2; ++k) {
+      const Model::FixedMedium& fm = *model.fixed_medium(k == 0 ? 1.0 : 0.0);
+      if (plant_wet >= 0) {
+        const int b = k == 0 ? plant_wet : plant_dry;
+        const double row[16] = {fm.x_drag, fm.x_weight, fm.x_vyw, fm.x_ww, fm.vy[0], fm.vy[1], fm.vy[2], fm.vy[3],
+                                fm.vy[4],  fm.vy_u,     fm.w[0],  fm.w[1], fm.w[2],  fm.w[3],  fm.w[4],  fm.w_u};
+        for (int j = 0; j < 16; ++j) set(b + j, row[j]);
+      } else {
+        const int b = k == 0 ? ctrl_wet : ctrl_dry;
+        const double row[6] = {fm.w[0], fm.w[1], fm.w[2], fm.w[3], fm.w[4], fm.w_u};
+        for (int j = 0; j < 6; ++j) set(b + j, row[j]);
+      }
+    }
+  };
+  set_fixed(Model(c.plant_vehicle, c.environment, c.model), PS_xd, PA_xd, -1, -1);
+  set_fixed(Model(c.vehicle, c.environment, c.model), -1, -1, CS_w0, CA_w0);
   const VehicleParams& n = c.vehicle;
   set(C_S, n.S);
   set(C_L, n.L);
@@ -1095,6 +1174,7 @@ struct LanesKernel::Impl {
           g.h[l] = 0.0;
           g.held[l] = 0.0;
           g.reg[l] = static_cast<double>(static_cast<int>(plant.regime_of(c.x0[4], c.x0[3])));
+          select_medium(g.P, l, g.reg[l]);
           g.steps[l] = 0;
           acc_reset(g.Ac, l);
           g.run_id[l] = id;
@@ -1115,6 +1195,7 @@ struct LanesKernel::Impl {
       for (int f = 0; f < NA; ++f) g.Ac.v[f][l] = sys.Ac.v[f][0];
       g.held[l] = sys.held;
       g.reg[l] = sys.regime;
+      select_medium(g.P, l, g.reg[l]);
       for (int i = 0; i < D; ++i) g.X[i][l] = stepper.x()[i];
       g.t[l] = stepper.t();
       if (sys.handback) return;

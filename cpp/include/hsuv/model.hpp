@@ -163,6 +163,30 @@ class Model {
   /// Public-state derivative from body state and body derivative (v > 0).
   static Vector6 public_rate(const Vector6& xb, const Vector6& xb_dot);
 
+  /// The body accelerations in a fixed medium -- sigma exactly 1 (submerged) or 0 (in air),
+  /// where no hull crosses the surface, so there is no shed-mass rate and no buoyancy arm -- are,
+  /// without yc_inertia, linear in a few terms of the state (the basis of the regressor of
+  /// eq. 10):  with tau = [v^2 alpha, v omega, sin(theta), cos(theta), v_x omega],
+  ///   v_x_dot   = i00 T(t) + x_drag v^2 + x_weight cos(theta) + x_vyw v_y omega + x_ww omega^2,
+  ///   v_y_dot   = vy . tau + vy_u v^2 delta_e,
+  ///   omega_dot = w . tau + w_u v^2 delta_e       (so f3 = w . tau, g3 = w_u v^2; eq. 4).
+  /// The coefficients are formed once per medium from M(sigma)^-1 and the force coefficients:
+  /// the closed loop's right-hand side in water or air then costs a few dozen flops instead of
+  /// forming medium, forces and M^-1 afresh (results differ from the general path by rounding;
+  /// the lanes kernel uses the same coefficients).
+  struct FixedMedium {
+    double rho;                                   ///< density of the fluid forces [kg/m^3]
+    double i00, i12, i22;                         ///< M^-1 entries (for added forces)
+    double x_drag, x_weight, x_vyw, x_ww;
+    double vy[5], vy_u;
+    double w[5], w_u;
+  };
+  /// The fixed-medium form at sigma (nullptr unless sigma is 0 or 1 and yc_inertia is off).
+  const FixedMedium* fixed_medium(double sigma) const {
+    if (options_.yc_inertia) return nullptr;
+    return sigma == 1.0 ? &wet_ : (sigma == 0.0 ? &dry_ : nullptr);
+  }
+
  private:
   Phase regime_of(const Vector6& x) const { return regime_of(x[4], x[3]); }
 
@@ -186,28 +210,6 @@ class Model {
     const double D = a * c - b * b;
     const double det = m11 * D;
     return {D / det, m11 * c / det, -m11 * b / det, m11 * a / det};
-  }
-  /// The body accelerations in a fixed medium -- sigma exactly 1 (submerged) or 0 (in air),
-  /// where no hull crosses the surface, so there is no shed-mass rate and no buoyancy arm -- are,
-  /// without yc_inertia, linear in a few terms of the state (the basis of the regressor of
-  /// eq. 10):  with tau = [v^2 alpha, v omega, sin(theta), cos(theta), v_x omega],
-  ///   v_x_dot   = i00 T(t) + x_drag v^2 + x_weight cos(theta) + x_vyw v_y omega + x_ww omega^2,
-  ///   v_y_dot   = vy . tau + vy_u v^2 delta_e,
-  ///   omega_dot = w . tau + w_u v^2 delta_e       (so f3 = w . tau, g3 = w_u v^2; eq. 4).
-  /// The coefficients are formed once per medium from M(sigma)^-1 and the force coefficients:
-  /// the closed loop's right-hand side in water or air then costs a few dozen flops instead of
-  /// forming medium, forces and M^-1 afresh (results differ from the general path by rounding).
-  struct FixedMedium {
-    double rho;                                   ///< density of the fluid forces [kg/m^3]
-    double i00, i12, i22;                         ///< M^-1 entries (for added forces)
-    double x_drag, x_weight, x_vyw, x_ww;
-    double vy[5], vy_u;
-    double w[5], w_u;
-  };
-  /// The fixed-medium form at sigma (nullptr unless sigma is 0 or 1 and yc_inertia is off).
-  const FixedMedium* fixed_medium(double sigma) const {
-    if (options_.yc_inertia) return nullptr;
-    return sigma == 1.0 ? &wet_ : (sigma == 0.0 ? &dry_ : nullptr);
   }
   FixedMedium make_fixed_medium(double sigma) const;
   double thrust_at(double t) const {

@@ -97,6 +97,17 @@ HSUV_INLINE M mnot(M m) {
     return ~m;
   }
 }
+/// Whether any lane of a mask is set.
+template <class M>
+HSUV_INLINE bool any_lane(M m) {
+  if constexpr (std::is_arithmetic_v<M>) {
+    return m;
+  } else {
+    bool r = false;
+    for (int i = 0; i < VW; ++i) r |= m[i] != 0;
+    return r;
+  }
+}
 /// m ? a : b with both operands evaluated (a blend for vectors).
 template <class M, class V>
 HSUV_INLINE V sel(M m, V a, V b) {
@@ -513,10 +524,16 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const 
         if (u.fade) mu = clampc((F(C_f11) - vabs(dcmd)) * F(C_f01), 0.0, 1.0);
         const V phimax = F(G_phimax);
         const V mg = mu * F(G_gam);
+        // The projection only where an estimate is on its bound (AdaptiveBacksteppingSMC: rare).
+        auto on_bound = mnot(vabs(x[8]) < phimax);
+        unroll<nc>([&](int j) { on_bound = on_bound | mnot(vabs(x[8 + j]) < phimax); });
+        const bool project = any_lane(on_bound);
         unroll<nc>([&](int j) {
           const V rate = mg * dbar[j] * s;
           const V xcj = x[8 + j];
-          dx[8 + j] = sel(((xcj >= phimax) & (rate > 0.0)) | ((xcj <= -phimax) & (rate < 0.0)), splat<V>(0.0), rate);
+          dx[8 + j] = project ? sel(((xcj >= phimax) & (rate > 0.0)) | ((xcj <= -phimax) & (rate < 0.0)),
+                                    splat<V>(0.0), rate)
+                              : rate;
         });
       }
     }
@@ -1236,8 +1253,9 @@ struct LanesKernel::Impl {
         const bool lands = remaining <= g.u.dt * (1.0 + 1e-9);
         g.t[l] = lands ? g.u.t_end : g.t[l] + g.h[l];
         ++g.steps[l];
-        bool finite = true;
-        for (int i = 0; i < D; ++i) finite = finite && std::isfinite(g.X[i][l]);
+        double zero = 0.0;  // x * 0 is NaN exactly for a non-finite x: one test, no branch per entry
+        for (int i = 0; i < D; ++i) zero += g.X[i][l] * 0.0;
+        const bool finite = zero == 0.0;
         const double v = std::sqrt(g.X[0][l] * g.X[0][l] + g.X[1][l] * g.X[1][l]);
         if (!finite || v < g.u.v_min || std::abs(g.X[2][l]) > g.u.omega_max) {
           scalar_lane(l);

@@ -122,6 +122,11 @@ TEST(Lanes, OtherLawsAndModelsAgreeWithScalar) {
     c.options.event_tol = 1e-14;
     cases.push_back({"absmc physical scheduled kappa 0.5, moment, dk3", c});
   }
+  {
+    ScenarioConfig c = fig3();
+    c.controller.adaptive.phi_max = 0.5;  // the estimates reach the bound: the projection acts
+    cases.push_back({"absmc with the projection active", c});
+  }
   for (auto& k : cases) {
     const std::vector<std::string> names = {"plant.Cy_alpha", "plant.mz_alpha", "x0.v"};
     const RowMatrix v = perturbed(k.c, names, 18, 3);

@@ -221,8 +221,8 @@ class Model {
 // ------------------------------------------------------------------------------------------------
 // The hot path, inline so that the closed loop (simulator.cpp) compiles plant and law into one
 // right-hand side: no call, no allocation, no transcendental function beyond Kinematics::of_body
-// (hypot, atan2 and one sincos of theta). The arithmetic is written in exactly the order of the
-// original (Eigen-based) code, so results are bit-for-bit those of earlier versions.
+// (sqrt, atan2 and one sincos of theta). In water and air the fixed-medium form is used; the
+// general path (the crossing, yc_inertia) keeps the evaluation order of the original Eigen code.
 
 inline Kinematics Kinematics::of_body(const double* xb) {
   Kinematics k;

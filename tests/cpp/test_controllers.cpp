@@ -303,6 +303,32 @@ TEST(Controllers, AdaptiveProjection) {
   EXPECT_GT(n_in, 5);
 }
 
+// The scheduled model's shed-mass rate follows the plant's regime, not the value of sigma: at the
+// located nose event sigma rounds to exactly 1 in the crossing, where the plant's shed-mass term
+// already acts; the law must see the same (else its sample jumps with the last bit of sigma).
+TEST(Controllers, ScheduledModelUsesThePlantRegime) {
+  ModelOptions o;
+  o.kappa = 0.5;
+  const Environment env = presets::torpedo_533_environment();
+  const Model model(presets::torpedo_533(), env, o);
+  const SlidingModeController smc(model, SlidingModeGains{}, ControllerModel::Scheduled);
+  Case c;
+  c.x << 30.0, 0.02, 0.1, 0.0, env.x_s - 0.5 * model.vehicle().L, 0.0;  // theta = 0: the nose on the surface
+  c.z1r = c.z2r = c.z2r_dot = 0.0;
+  ControlInput in = input_of(model, c);
+  ASSERT_EQ(smc.immersion(in).sigma, 1.0);
+  ASSERT_NE(model.sigma_rate(in.kin, Phase::Crossing), 0.0);
+  in.phase = Phase::Crossing;
+  const PitchChannel crossing = smc.pitch_channel(in);
+  const PitchChannel shed = model.pitch_channel(in.t, in.kin, Immersion{1.0, 0.0}, Phase::Crossing);
+  const PitchChannel still = model.pitch_channel(in.t, in.kin, Immersion{1.0, 0.0}, Phase::Submerged);
+  EXPECT_EQ(crossing.f3, shed.f3);
+  EXPECT_EQ(crossing.g3, shed.g3);
+  EXPECT_GT(std::abs(crossing.f3 - still.f3), 1e-6 * std::abs(still.f3));  // the shed-mass term acts
+  in.phase = Phase::Submerged;
+  EXPECT_EQ(smc.pitch_channel(in).f3, still.f3);
+}
+
 TEST(Controllers, PidLawMatchesSpec) {
   PidGains g;
   g.kp = 2.5;

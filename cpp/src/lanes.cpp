@@ -231,7 +231,8 @@ HSUV_INLINE double clampd(double v, double lo, double hi) { return v < lo ? lo :
 
 enum Field : int {
   // plant (the true vehicle)
-  P_T0, P_Tr, P_S, P_Cx, P_L, P_Cya, P_Cyd, P_Cyw, P_mza, P_mzd, P_mzw, P_m, P_xc, P_yc, P_Jz, P_G, P_mxc,
+  P_T0, P_Tr, P_Cx,
+  P_S, P_L, P_Cya, P_Cyd, P_Cyw, P_mza, P_mzd, P_mzw, P_m, P_xc, P_yc, P_Jz, P_G, P_mxc,  // as C_S .. C_Bw
   P_l11, P_l22, P_l26, P_l66, P_Bw, P_kappa, P_dmax, P_sat, E_rw, E_ra, E_xs,
   // plant medium constants, submerged (sigma = 1) and air (sigma = 0)
   PS_hrho, PS_dG, PS_i00, PS_i11, PS_i12, PS_i22, PS_rr,
@@ -240,7 +241,7 @@ enum Field : int {
   // x_vyw, x_ww, vy[5], vy_u, w[5], w_u
   PS_xd, PS_xw, PS_xvw, PS_xww, PS_vy0, PS_vy1, PS_vy2, PS_vy3, PS_vy4, PS_vyu, PS_w0, PS_w1, PS_w2, PS_w3, PS_w4, PS_wu,
   PA_xd, PA_xw, PA_xvw, PA_xww, PA_vy0, PA_vy1, PA_vy2, PA_vy3, PA_vy4, PA_vyu, PA_w0, PA_w1, PA_w2, PA_w3, PA_w4, PA_wu,
-  // the controller's nominal model
+  // the controller's nominal model (C_S .. C_Bw in the order of P_S .. P_Bw)
   C_S, C_L, C_Cya, C_Cyd, C_Cyw, C_mza, C_mzd, C_mzw, C_m, C_xc, C_yc, C_Jz, C_G, C_mxc,
   C_l11, C_l22, C_l26, C_l66, C_Bw, C_lim, C_f11, C_f01, C_mode,
   CS_hrho, CS_dG, CS_i12, CS_i22, CS_rr,
@@ -551,11 +552,11 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const 
   V n0, n1, n2;
   bool general_plant = false;
   if constexpr (General) general_plant = crossing;
+  const V T0 = F(P_T0), Tr = F(P_Tr);
+  const V T = u.thrust_ramp ? T0 + Tr * t : T0;
   if (general_plant) {
     const V q = hrho * v * v, qv = hrho * v;
     const V S = F(P_S), L = F(P_L), m = F(P_m);
-    const V T0 = F(P_T0), Tr = F(P_Tr);
-    const V T = u.thrust_ramp ? T0 + Tr * t : T0;
     V Fx = T - q * S * F(P_Cx) - dG * ct + m * (vy * w + F(P_xc) * w * w);
     V Fy = q * S * F(P_Cya) * alpha + qv * S * L * F(P_Cyw) * w + dG * st - m * vx * w;
     V Mz = q * S * L * F(P_mza) * alpha + qv * S * L * L * F(P_mzw) * w + F(P_G) * (F(P_yc) * ct + F(P_xc) * st);
@@ -575,8 +576,6 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const 
     n2 = i12 * Fy + i22 * Mz + (i12 * Yd + i22 * Md) * ue;
   } else {
 #define FM(name) MED(PC_##name, PS_##name, PA_##name)
-    const V T0 = F(P_T0), Tr = F(P_Tr);
-    const V T = u.thrust_ramp ? T0 + Tr * t : T0;
     const V v2 = v * v, tau0 = v2 * alpha, tau1 = v * w, tau4 = vx * w;
     n0 = i00 * T + FM(xd) * v2 + FM(xw) * ct + FM(xvw) * (vy * w) + FM(xww) * (w * w);
     n1 = FM(vy0) * tau0 + FM(vy1) * tau1 + FM(vy2) * st + FM(vy3) * ct + FM(vy4) * tau4 + FM(vyu) * v2 * ue;
@@ -791,27 +790,18 @@ void fill_params(Par<N>& P, int l, const ScenarioConfig& c, const Uniform& u) {
   const Environment& e = c.environment;
   set(P_T0, p.thrust.T0);
   set(P_Tr, p.thrust.rate);
-  set(P_S, p.S);
   set(P_Cx, p.Cx);
-  set(P_L, p.L);
-  set(P_Cya, p.Cy_alpha);
-  set(P_Cyd, p.Cy_delta);
-  set(P_Cyw, p.Cy_omega);
-  set(P_mza, p.mz_alpha);
-  set(P_mzd, p.mz_delta);
-  set(P_mzw, p.mz_omega);
-  set(P_m, p.m);
-  set(P_xc, p.xc);
-  set(P_yc, p.yc);
-  set(P_Jz, p.Jz);
+  // S .. Bw of a vehicle from field `first` on (P_S or C_S: the same order)
+  auto set_vehicle = [&](int first, const VehicleParams& vp) {
+    const double G = vp.m * e.g, Bw = e.rho_water * e.g * vp.V;
+    const double row[] = {vp.S,  vp.L,  vp.Cy_alpha, vp.Cy_delta, vp.Cy_omega, vp.mz_alpha,  vp.mz_delta,
+                          vp.mz_omega, vp.m, vp.xc, vp.yc, vp.Jz, G, vp.m * vp.xc, vp.lambda11, vp.lambda22,
+                          vp.lambda26, vp.lambda66, Bw};
+    static_assert(sizeof row / sizeof row[0] == P_Bw - P_S + 1 && P_Bw - P_S == C_Bw - C_S, "P_S..P_Bw ~ C_S..C_Bw");
+    for (int j = 0; j <= P_Bw - P_S; ++j) set(first + j, row[j]);
+  };
+  set_vehicle(P_S, p);
   const double G = p.m * e.g, Bw = e.rho_water * e.g * p.V;
-  set(P_G, G);
-  set(P_mxc, p.m * p.xc);
-  set(P_l11, p.lambda11);
-  set(P_l22, p.lambda22);
-  set(P_l26, p.lambda26);
-  set(P_l66, p.lambda66);
-  set(P_Bw, Bw);
   set(P_kappa, c.model.kappa);
   set(P_dmax, p.delta_max);
   set(P_sat, (1.0 - 1e-9) * p.delta_max);
@@ -832,44 +822,20 @@ void fill_params(Par<N>& P, int l, const ScenarioConfig& c, const Uniform& u) {
     set(b + 6, mc.rr);
   }
   // The fixed-medium coefficients are the scalar path's own (formed by Model).
-  auto set_fixed = [&](const Model& model, int plant_wet, int plant_dry, int ctrl_wet, int ctrl_dry) {
-    for (int k = 0; k < 2; ++k) {
-      const Model::FixedMedium& fm = *model.fixed_medium(k == 0 ? 1.0 : 0.0);
-      if (plant_wet >= 0) {
-        const int b = k == 0 ? plant_wet : plant_dry;
-        const double row[16] = {fm.x_drag, fm.x_weight, fm.x_vyw, fm.x_ww, fm.vy[0], fm.vy[1], fm.vy[2], fm.vy[3],
-                                fm.vy[4],  fm.vy_u,     fm.w[0],  fm.w[1], fm.w[2],  fm.w[3],  fm.w[4],  fm.w_u};
-        for (int j = 0; j < 16; ++j) set(b + j, row[j]);
-      } else {
-        const int b = k == 0 ? ctrl_wet : ctrl_dry;
-        const double row[6] = {fm.w[0], fm.w[1], fm.w[2], fm.w[3], fm.w[4], fm.w_u};
-        for (int j = 0; j < 6; ++j) set(b + j, row[j]);
-      }
-    }
-  };
-  set_fixed(Model(c.plant_vehicle, c.environment, c.model), PS_xd, PA_xd, -1, -1);
-  set_fixed(Model(c.vehicle, c.environment, c.model), -1, -1, CS_w0, CA_w0);
+  const Model plant_model(c.plant_vehicle, c.environment, c.model), ctrl_model(c.vehicle, c.environment, c.model);
+  for (int k = 0; k < 2; ++k) {
+    const double sigma = k == 0 ? 1.0 : 0.0;
+    const Model::FixedMedium& fp = *plant_model.fixed_medium(sigma);
+    const double plant_row[16] = {fp.x_drag, fp.x_weight, fp.x_vyw, fp.x_ww, fp.vy[0], fp.vy[1], fp.vy[2], fp.vy[3],
+                                  fp.vy[4],  fp.vy_u,     fp.w[0],  fp.w[1], fp.w[2],  fp.w[3],  fp.w[4],  fp.w_u};
+    for (int j = 0; j < 16; ++j) set((k == 0 ? PS_xd : PA_xd) + j, plant_row[j]);
+    const Model::FixedMedium& fc = *ctrl_model.fixed_medium(sigma);
+    const double ctrl_row[6] = {fc.w[0], fc.w[1], fc.w[2], fc.w[3], fc.w[4], fc.w_u};
+    for (int j = 0; j < 6; ++j) set((k == 0 ? CS_w0 : CA_w0) + j, ctrl_row[j]);
+  }
   const VehicleParams& n = c.vehicle;
-  set(C_S, n.S);
-  set(C_L, n.L);
-  set(C_Cya, n.Cy_alpha);
-  set(C_Cyd, n.Cy_delta);
-  set(C_Cyw, n.Cy_omega);
-  set(C_mza, n.mz_alpha);
-  set(C_mzd, n.mz_delta);
-  set(C_mzw, n.mz_omega);
-  set(C_m, n.m);
-  set(C_xc, n.xc);
-  set(C_yc, n.yc);
-  set(C_Jz, n.Jz);
+  set_vehicle(C_S, n);
   const double Gc = n.m * e.g, Bwc = e.rho_water * e.g * n.V;
-  set(C_G, Gc);
-  set(C_mxc, n.m * n.xc);
-  set(C_l11, n.lambda11);
-  set(C_l22, n.lambda22);
-  set(C_l26, n.lambda26);
-  set(C_l66, n.lambda66);
-  set(C_Bw, Bwc);
   set(C_lim, 1000.0 * n.delta_max);
   set(C_f11, 1.1 * n.delta_max);
   set(C_f01, 1.0 / (0.1 * n.delta_max));  // the fade gain, as AdaptiveBacksteppingSMC

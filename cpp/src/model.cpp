@@ -42,7 +42,6 @@ Model::FixedMedium Model::make_fixed_medium(double sigma) const {
     out_u = h * p.S * (iy * p.Cy_delta + im * p.L * p.mz_delta);
   };
   FixedMedium f{};
-  f.rho = med.rho;
   f.i00 = v.i00;
   f.i12 = v.i12;
   f.i22 = v.i22;

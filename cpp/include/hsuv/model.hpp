@@ -175,8 +175,7 @@ class Model {
   /// forming medium, forces and M^-1 afresh (results differ from the general path by rounding;
   /// the lanes kernel uses the same coefficients).
   struct FixedMedium {
-    double rho;                                   ///< density of the fluid forces [kg/m^3]
-    double i00, i12, i22;                         ///< M^-1 entries (for added forces)
+    double i00, i12, i22;  ///< M^-1 entries (for added forces)
     double x_drag, x_weight, x_vyw, x_ww;
     double vy[5], vy_u;
     double w[5], w_u;

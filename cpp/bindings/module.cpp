@@ -85,7 +85,8 @@ class PythonController final : public Controller {
       names_.clear();
       for (int j = 0; j < n_; ++j) names_.push_back("xc_" + std::to_string(j));
     }
-    name_ = py::hasattr(o, "name") ? py::str(o.attr("name")).cast<std::string>() : "python";
+    // its own name, else its class's: a run is titled by the law that ran
+    name_ = py::str(py::hasattr(o, "name") ? o.attr("name") : o.get_type().attr("__name__")).cast<std::string>();
     if (py::hasattr(o, "initial_states") && n_ > 0) {
       initial_ = o.attr("initial_states")().cast<Eigen::VectorXd>();
       if (initial_.size() != n_) throw py::value_error("controller.initial_states() must return num_states values");
@@ -94,6 +95,12 @@ class PythonController final : public Controller {
     }
   }
   std::string name() const override { return name_; }
+  /// A law that answers with a ControlOutput defines its s and V (then they must be finite); one
+  /// that answers with a float defines neither (logged NaN, "not defined").
+  Diagnostics diagnostics() const override {
+    py::gil_scoped_acquire gil;
+    return {held_->returns_output, held_->returns_output};
+  }
   int num_states() const override { return n_; }
   std::vector<std::string> state_names() const override { return names_; }
   void initial_states(double* xc) const override {
@@ -124,6 +131,7 @@ class PythonController final : public Controller {
     }
     if (py::isinstance<ControlOutput>(head)) {
       out = head.cast<ControlOutput>();
+      held_->returns_output = true;
     } else {
       out.delta_cmd = head.cast<double>();
     }
@@ -143,6 +151,7 @@ class PythonController final : public Controller {
  private:
   struct Held {
     py::object obj, method, empty_states;
+    bool returns_output = false;  // evaluate returned a ControlOutput: the law defines s and V
   };
   std::shared_ptr<Held> held_;  // released with the GIL held
   int n_ = 0;
@@ -409,7 +418,8 @@ PYBIND11_MODULE(_core, m) {
 
   py::class_<ControlOutput>(m, "ControlOutput")
       .def(py::init([](double delta_cmd, double s, double lyapunov) { return ControlOutput{delta_cmd, s, lyapunov}; }),
-           py::arg("delta_cmd"), py::arg("s") = 0.0, py::arg("lyapunov") = 0.0)
+           py::arg("delta_cmd"), py::arg("s") = std::numeric_limits<double>::quiet_NaN(),
+           py::arg("lyapunov") = std::numeric_limits<double>::quiet_NaN())
       .def_readwrite("delta_cmd", &ControlOutput::delta_cmd)
       .def_readwrite("s", &ControlOutput::s)
       .def_readwrite("lyapunov", &ControlOutput::lyapunov);
@@ -579,6 +589,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("events", &SimulationResult::events)
       .def_property_readonly("status", [](const SimulationResult& r) { return r.status; })
       .def_readonly("message", &SimulationResult::message)
+      .def_readonly("undefined_columns", &SimulationResult::undefined_columns)
       .def_readonly("n_steps", &SimulationResult::n_steps)
       .def_readonly("n_rejected", &SimulationResult::n_rejected)
       .def_readonly("n_rhs", &SimulationResult::n_rhs)
@@ -618,6 +629,14 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("adaptive", &ControllerConfig::adaptive)
       .def_readwrite("pid", &ControllerConfig::pid)
       .def_readwrite("open_loop_elevator", &ControllerConfig::open_loop_elevator);
+  py::class_<VerdictBounds>(m, "VerdictBounds")
+      .def(py::init<>())
+      .def_readwrite("settle_after", &VerdictBounds::settle_after)
+      .def_readwrite("max_e1_settled", &VerdictBounds::max_e1_settled)
+      .def_readwrite("max_time_saturated", &VerdictBounds::max_time_saturated)
+      .def_readwrite("max_theta_error", &VerdictBounds::max_theta_error)
+      .def_readwrite("max_omega", &VerdictBounds::max_omega)
+      .def("validate", &VerdictBounds::validate);
   py::class_<ScenarioConfig>(m, "ScenarioConfig")
       .def(py::init<>())
       .def_readwrite("vehicle", &ScenarioConfig::vehicle)
@@ -629,6 +648,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("command", &ScenarioConfig::command)
       .def_readwrite("perturbation", &ScenarioConfig::perturbation)
       .def_readwrite("options", &ScenarioConfig::options)
+      .def_readwrite("verdict", &ScenarioConfig::verdict)
       .def_property("x0", [](const ScenarioConfig& c) { return c.x0; },
                     [](ScenarioConfig& c, const Eigen::VectorXd& x) { c.x0 = as_state(x, "x0"); })
       .def("validate", &ScenarioConfig::validate)
@@ -653,7 +673,24 @@ PYBIND11_MODULE(_core, m) {
       })
       .def_readonly("final_state", &Metrics::final_state);
   m.def("compute_metrics", &compute_metrics, py::arg("result"), py::arg("delta_max"),
-        py::arg("settle_band") = 0.2 * kDegree);
+        py::arg("settle_band") = 0.2 * kDegree, py::arg("settle_after") = VerdictBounds{}.settle_after);
+  py::enum_<VerdictKind>(m, "VerdictKind")
+      .value("tracked", VerdictKind::Tracked)
+      .value("completed", VerdictKind::Completed)
+      .value("lost_tracking", VerdictKind::LostTracking)
+      .value("saturated", VerdictKind::Saturated)
+      .value("tumbled", VerdictKind::Tumbled)
+      .value("diverged", VerdictKind::Diverged)
+      .value("stalled", VerdictKind::Stalled)
+      .value("failed", VerdictKind::Failed);
+  py::class_<Verdict>(m, "Verdict")
+      .def_readonly("kind", &Verdict::kind)
+      .def_property_readonly("name", [](const Verdict& v) { return std::string(to_string(v.kind)); })
+      .def_readonly("reason", &Verdict::reason)
+      .def_property_readonly("ok", &Verdict::ok);
+  m.def("judge", py::overload_cast<const Metrics&, const std::string&, const VerdictBounds&, bool, double>(&judge),
+        py::arg("metrics"), py::arg("message"), py::arg("bounds"), py::arg("closed_loop"), py::arg("v_min"),
+        "The verdict of a run from its metrics (the one judge of single runs and batches).");
 
   // --- generic ODE solver (tests and the slow path) ------------------------------------------------
   m.def(
@@ -755,6 +792,11 @@ PYBIND11_MODULE(_core, m) {
         out["final_state"] = py::cast(std::move(r.final_state));
         out["status"] = py::array_t<int>(static_cast<py::ssize_t>(r.status.size()), r.status.data());
         out["messages"] = r.messages;
+        std::vector<std::string> verdicts;
+        verdicts.reserve(r.verdict.size());
+        for (VerdictKind k : r.verdict) verdicts.emplace_back(to_string(k));
+        out["verdict"] = verdicts;
+        out["verdict_reason"] = r.verdict_reason;
         out["grid"] = py::array_t<double>(G, r.grid.data());
         out["trajectory_columns"] = r.trajectory_columns;
         py::array_t<double> traj({n, G, C});

@@ -46,6 +46,11 @@ void interpolate_onto_grid(const RowMatrix& log, const std::vector<double>& grid
   }
 }
 
+void set_verdict(BatchResult& res, std::size_t i, Verdict v) {
+  res.verdict[i] = v.kind;
+  res.verdict_reason[i] = std::move(v.reason);
+}
+
 /// The lanes engine: each thread runs a LanesKernel group of 16 lanes that pull run indices from
 /// one atomic counter; a run writes only its own row, so the result does not depend on threads.
 BatchResult run_lanes_batch(const ScenarioConfig& base, const std::vector<std::string>& names,
@@ -69,10 +74,12 @@ BatchResult run_lanes_batch(const ScenarioConfig& base, const std::vector<std::s
     res.final_state.row(i) = r.metrics.final_state.transpose();
     res.status[static_cast<std::size_t>(i)] = r.metrics.status;
     res.messages[static_cast<std::size_t>(i)] = r.message;
+    set_verdict(res, static_cast<std::size_t>(i), judge(r.metrics, r.message, base));
   };
   auto failed = [&](long i, const std::exception& e) {
     res.status[static_cast<std::size_t>(i)] = kBatchRunFailed;
     res.messages[static_cast<std::size_t>(i)] = e.what();
+    set_verdict(res, static_cast<std::size_t>(i), Verdict{VerdictKind::Failed, e.what()});
   };
   auto worker = [&]() { kernel.run(next, build, done, failed); };
   if (n_threads <= 1) {
@@ -150,6 +157,8 @@ BatchResult run_batch(const ScenarioConfig& base, const std::vector<std::string>
   res.final_state = RowMatrix::Constant(N, 6, kNaN);
   res.status.assign(static_cast<std::size_t>(N), kBatchRunFailed);
   res.messages.assign(static_cast<std::size_t>(N), std::string());
+  res.verdict.assign(static_cast<std::size_t>(N), VerdictKind::Failed);
+  res.verdict_reason.assign(static_cast<std::size_t>(N), "the run did not start");
   res.grid = options.grid;
 
   // Trajectory columns: the fixed part of the log is the same for every run; controller states
@@ -179,19 +188,22 @@ BatchResult run_batch(const ScenarioConfig& base, const std::vector<std::string>
       c.validate();
       const Simulator sim = make_simulator(c);
       const SimulationResult r = sim.run(c.x0);
-      const Metrics m = compute_metrics(r, c.plant_vehicle.delta_max, options.settle_band);
+      const Metrics m = compute_metrics(r, c.plant_vehicle.delta_max, options.settle_band, c.verdict.settle_after);
       const std::vector<double> mv = m.values();
       for (Eigen::Index k = 0; k < n_metrics; ++k) res.metrics(i, k) = mv[static_cast<std::size_t>(k)];
       res.final_state.row(i) = m.final_state.transpose();
       res.status[si] = m.status;
       res.messages[si] = r.message;
+      set_verdict(res, si, judge(m, r.message, c));
       if (!cols.empty()) interpolate_onto_grid(r.log, options.grid, cols, res.trajectories.row(i).data());
     } catch (const std::exception& e) {
       res.status[si] = kBatchRunFailed;
       res.messages[si] = e.what();
+      set_verdict(res, si, Verdict{VerdictKind::Failed, e.what()});
     } catch (...) {
       res.status[si] = kBatchRunFailed;
       res.messages[si] = "unknown exception";
+      set_verdict(res, si, Verdict{VerdictKind::Failed, "unknown exception"});
     }
   };
 

@@ -295,6 +295,7 @@ struct Uniform {
   double k1 = 1, k2 = 0.3;
   double inverse_scale[5] = {1, 1, 1, 1, 1}, weights[5] = {1, 1, 1, 1, 1};  // 1 / scale_j
   double dt = 1e-3, t_end = 10, v_min = 0.5, omega_max = 50, band = 0;
+  double window = 0;  // start of the settling window of max_e1_settled: min(settle_after, t_end)
   StepperOptions so;
 };
 
@@ -337,6 +338,15 @@ HSUV_INLINE MediumC medium_c(double sigma, bool paper, double rw, double ra, dou
 // which also handles the crossing regime (sigma inside (0, 1)); the vector instance sees only
 // regimes 0 and 2 (lanes are far from the surface), where the medium is a per-run constant.
 
+/// The command theta_c(t) (the kind is the same for all runs: a uniform branch).
+template <class V>
+HSUV_INLINE V command_lane(const Uniform& u, V t) {
+  if (u.cmd == 0) return u.cmd_off + u.cmd_amp * lane_sin(u.cmd_w * t);
+  if (u.cmd == 1) return u.cmd_off + sel(t >= u.cmd_t0, splat<V>(u.cmd_amp), splat<V>(0.0));
+  const V uu = clampc((t - u.cmd_t0) / u.cmd_dur, 0.0, 1.0);
+  return u.cmd_off + u.cmd_amp * uu * uu * uu * (10.0 - 15.0 * uu + 6.0 * uu * uu);
+}
+
 template <LawV Law, bool Extra, int N, bool General, class V>
 HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const V* x, V regime, bool sample,
                            V& held, V* dx) {
@@ -346,16 +356,8 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const 
   const V alpha = -lane_atan2(vy, vx);
   V st, ct;
   lane_sincos(th, st, ct);
-  // command and reference model (the kind is the same for all runs: a uniform branch)
-  V tc;
-  if (u.cmd == 0) {
-    tc = u.cmd_off + u.cmd_amp * lane_sin(u.cmd_w * t);
-  } else if (u.cmd == 1) {
-    tc = u.cmd_off + sel(t >= u.cmd_t0, splat<V>(u.cmd_amp), splat<V>(0.0));
-  } else {
-    const V uu = clampc((t - u.cmd_t0) / u.cmd_dur, 0.0, 1.0);
-    tc = u.cmd_off + u.cmd_amp * uu * uu * uu * (10.0 - 15.0 * uu + 6.0 * uu * uu);
-  }
+  // command and reference model
+  const V tc = command_lane(u, t);
   const V z1r = x[6], z2r = x[7];
   const V z2rd = -u.k1 * z1r - u.k2 * z2r + u.k1 * tc;
   const auto air = regime == 2.0;
@@ -622,7 +624,8 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const 
 
 enum AccField : int {
   A_has, A_t0, A_e0, A_d0, A_sq0, A_sq1, A_sq2, A_sp0, A_sp1, A_sp2, A_sqa, A_spa, A_mx0, A_mx1, A_mx2, A_maxe,
-  A_maxd, A_eff, A_sat, A_chat, A_lout, A_ever, A_tn, A_tt, A_tne, A_tte, A_exit_t, A_exit_v, NA
+  A_maxd, A_eff, A_sat, A_chat, A_lout, A_ever, A_tn, A_tt, A_tne, A_tte, A_exit_t, A_exit_v, A_maxes, A_maxw,
+  A_maxth, A_nonfin, NA
 };
 
 template <int N>
@@ -637,13 +640,22 @@ void acc_reset(Acc<N>& a, int l) {
   a.v[A_exit_t][l] = a.v[A_exit_v][l] = kNaN;
 }
 
-/// One log row (t, e1, delta_e).
+/// One log row (t, e1, delta_e, omega, theta, theta_c).
 template <int N, class V>
-HSUV_INLINE void acc_row(Acc<N>& a, int l, V t, V e1v, V d, double band, V sat) {
+HSUV_INLINE void acc_row(Acc<N>& a, int l, V t, V e1v, V d, V w, V th, V tc, const Uniform& u, V sat) {
+  const double band = u.band;
   auto ld = [&](int f) { return load<V>(&a.v[f][l]); };
   auto put = [&](int f, V x) { store(&a.v[f][l], x); };
   const V zero = splat<V>(0.0);
   const V e = vabs(e1v);
+  // The verdict's metrics. The state is checked finite after every step (else the run is redone
+  // by the scalar path), so a kernel run counts only the non-finite values of these columns.
+  put(A_maxes, sel(t >= u.window, maxv(ld(A_maxes), e), ld(A_maxes)));
+  put(A_maxw, maxv(ld(A_maxw), vabs(w)));
+  const V the = th - tc;
+  put(A_maxth, maxv(ld(A_maxth), vabs(the)));
+  const V probe = (t + e1v + d + w + the) * 0.0;  // NaN exactly when one of them is not finite
+  put(A_nonfin, ld(A_nonfin) + sel(probe == 0.0, zero, splat<V>(1.0)));
   const V tn = ld(A_tne), tt = ld(A_tte);
   const auto seg0 = t < tn, le = t <= tt;
   const auto seg1 = mnot(seg0) & le, seg2 = mnot(seg0) & mnot(le);
@@ -726,6 +738,10 @@ Metrics acc_metrics(const Acc<N>& a, int l, double t_final, const double* final_
   m.exit_time = A(A_exit_t);
   m.exit_speed = A(A_exit_v);
   m.t_final = t_final;
+  m.max_e1_settled = A(A_maxes);
+  m.max_omega = A(A_maxw);
+  m.max_theta_error = A(A_maxth);
+  m.non_finite = A(A_nonfin);
   for (int i = 0; i < 6; ++i) m.final_state[i] = final_public[i];
   return m;
 }
@@ -773,6 +789,7 @@ Uniform make_uniform(const ScenarioConfig& c, const std::vector<std::string>& na
   u.v_min = o.v_min;
   u.omega_max = o.omega_max;
   u.band = band;
+  u.window = std::min(c.verdict.settle_after, o.t_end);
   u.so.rtol = o.rtol;
   u.so.atol = o.atol;
   u.so.h_max = o.max_step;
@@ -880,7 +897,7 @@ LaneRunResult run_scalar(const ScenarioConfig& c, double band) {
   const Simulator sim = make_simulator(c);
   const SimulationResult r = sim.run(c.x0);
   LaneRunResult out;
-  out.metrics = compute_metrics(r, c.plant_vehicle.delta_max, band);
+  out.metrics = compute_metrics(r, c.plant_vehicle.delta_max, band, c.verdict.settle_after);
   out.message = r.message;
   out.scalar = true;
   return out;
@@ -989,7 +1006,7 @@ struct LaneSystem : SystemBase {
     double x[D], d[D];
     for (int i = 0; i < D; ++i) x[i] = X[i];
     eval_lane<Law, true, 1, true>(u, P, 0, t, x, regime, true, held, d);
-    acc_row(Ac, 0, t, x[3] - x[6], held, u.band, P.v[P_sat][0]);
+    acc_row(Ac, 0, t, x[3] - x[6], held, x[2], x[3], command_lane(u, t), u, P.v[P_sat][0]);
   }
   template <class Stepper>
   bool on_step(const Stepper& s) {
@@ -1031,7 +1048,7 @@ HSUV_CLONES void step_group(Group<Law>& g) {
     V hd = load<V>(&g.held[l]);
     eval_lane<Law, Extra, W, false>(u, g.P, l, t, x0, reg, true, hd, k[0]);
     store(&g.held[l], hd);
-    acc_row(g.Ac, l, t, x0[3] - x0[6], hd, u.band, load<V>(&g.P.v[P_sat][l]));
+    acc_row(g.Ac, l, t, x0[3] - x0[6], hd, x0[2], x0[3], command_lane(u, t), u, load<V>(&g.P.v[P_sat][l]));
     for (int s = 1; s < 4; ++s) {
       const V c = s == 3 ? hh : 0.5 * hh;  // t0 + 0.5 h, t0 + h: the stage times of Rk4
       const V ts = t + c;

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
+#include <sstream>
 #include <stdexcept>
 #include <utility>
 
@@ -117,6 +119,14 @@ void visit_parameter(Config& c, const std::string& name, Visit&& visit) {
 
 }  // namespace
 
+void VerdictBounds::validate() const {
+  detail::require_non_negative("VerdictBounds.settle_after", settle_after);
+  detail::require_positive("VerdictBounds.max_e1_settled", max_e1_settled);
+  detail::require_non_negative("VerdictBounds.max_time_saturated", max_time_saturated);
+  detail::require_positive("VerdictBounds.max_theta_error", max_theta_error);
+  detail::require_positive("VerdictBounds.max_omega", max_omega);
+}
+
 void ScenarioConfig::validate() const {
   vehicle.validate();
   plant_vehicle.validate();
@@ -126,6 +136,7 @@ void ScenarioConfig::validate() const {
   command.validate();
   perturbation.validate();
   options.validate();
+  verdict.validate();
   for (int i = 0; i < 6; ++i) detail::require_finite(std::string("x0.") + kStateNames[i], x0[i]);
 }
 
@@ -214,16 +225,18 @@ std::vector<std::string> Metrics::names() {
   return {"rms_e1",        "max_e1",        "rms_e1_before", "max_e1_before", "rms_e1_during",
           "max_e1_during", "rms_e1_after",  "max_e1_after",  "settling_time", "control_effort",
           "chattering",    "time_saturated", "max_delta",    "exit_time",     "exit_speed",
-          "t_final",       "status"};
+          "t_final",       "max_e1_settled", "max_omega",    "max_theta_error", "non_finite",
+          "status"};
 }
 
 std::vector<double> Metrics::values() const {
   return {rms_e1,        max_e1,        rms_e1_before, max_e1_before, rms_e1_during, max_e1_during,
           rms_e1_after,  max_e1_after,  settling_time, control_effort, chattering,   time_saturated,
-          max_delta,     exit_time,     exit_speed,    t_final,       static_cast<double>(status)};
+          max_delta,     exit_time,     exit_speed,    t_final,       max_e1_settled, max_omega,  max_theta_error,
+          non_finite,    static_cast<double>(status)};
 }
 
-Metrics compute_metrics(const SimulationResult& r, double delta_max, double settle_band) {
+Metrics compute_metrics(const SimulationResult& r, double delta_max, double settle_band, double settle_after) {
   Metrics m;
   m.status = static_cast<int>(r.status);
   const auto& L = r.log;
@@ -247,6 +260,12 @@ Metrics compute_metrics(const SimulationResult& r, double delta_max, double sett
   double mx[3] = {0, 0, 0};
   auto segment = [&](double t) { return t < t_nose ? 0 : (t <= t_tail ? 1 : 2); };
   const double sat = (1.0 - 1e-9) * delta_max;
+  // A run that ends before the settling window is judged on its last row.
+  const double window = std::min(settle_after, L(n - 1, column::t));
+  std::vector<bool> defined(static_cast<std::size_t>(L.cols()), true);
+  for (const auto& name : r.undefined_columns)
+    for (std::size_t j = 0; j < r.columns.size() && j < defined.size(); ++j)
+      if (r.columns[j] == name) defined[j] = false;
   double last_outside = 0.0;
   bool ever_outside = false;
   for (Eigen::Index i = 0; i < n; ++i) {
@@ -254,6 +273,12 @@ Metrics compute_metrics(const SimulationResult& r, double delta_max, double sett
     mx[segment(t)] = std::max(mx[segment(t)], e);
     m.max_e1 = std::max(m.max_e1, e);
     m.max_delta = std::max(m.max_delta, std::abs(d));
+    // std::max keeps its first argument for a NaN second one: NaN rows are counted in non_finite.
+    if (t >= window) m.max_e1_settled = std::max(m.max_e1_settled, e);
+    m.max_omega = std::max(m.max_omega, std::abs(L(i, column::omega)));
+    m.max_theta_error = std::max(m.max_theta_error, std::abs(L(i, column::theta) - L(i, column::theta_c)));
+    for (Eigen::Index j = 0; j < L.cols(); ++j)
+      if (defined[static_cast<std::size_t>(j)] && !std::isfinite(L(i, j))) m.non_finite += 1.0;
     if (e > settle_band) {
       last_outside = t;
       ever_outside = true;
@@ -288,6 +313,74 @@ Metrics compute_metrics(const SimulationResult& r, double delta_max, double sett
   m.final_state << row[column::v], row[column::alpha], row[column::omega], row[column::theta], row[column::x0],
       row[column::y0];
   return m;
+}
+
+// ------------------------------------------------------------------------------------------------
+const char* to_string(VerdictKind kind) {
+  switch (kind) {
+    case VerdictKind::Tracked: return "tracked";
+    case VerdictKind::Completed: return "completed";
+    case VerdictKind::LostTracking: return "lost_tracking";
+    case VerdictKind::Saturated: return "saturated";
+    case VerdictKind::Tumbled: return "tumbled";
+    case VerdictKind::Diverged: return "diverged";
+    case VerdictKind::Stalled: return "stalled";
+    case VerdictKind::Failed: return "failed";
+  }
+  return "failed";
+}
+
+namespace {
+std::string number(double x) {
+  std::ostringstream os;
+  os << std::setprecision(4) << x;
+  return os.str();
+}
+std::string degrees(double rad) { return number(rad / kDegree) + " deg"; }
+}  // namespace
+
+Verdict judge(const Metrics& m, const std::string& message, const VerdictBounds& b, bool closed_loop, double v_min) {
+  auto verdict = [](VerdictKind kind, std::string reason) { return Verdict{kind, std::move(reason)}; };
+  const double v_final = m.final_state[0], omega_final = std::abs(m.final_state[2]);
+  if (m.status != static_cast<int>(IntegrationStatus::Success)) {
+    const std::string why = message.empty() ? "the run stopped at t = " + number(m.t_final) + " s" : message;
+    if (m.status == static_cast<int>(IntegrationStatus::NonFiniteState) || !m.final_state.allFinite())
+      return verdict(VerdictKind::Diverged, why);
+    if (v_final < v_min) return verdict(VerdictKind::Stalled, why);
+    if (omega_final > b.max_omega) return verdict(VerdictKind::Diverged, why);
+    return verdict(VerdictKind::Failed, why);
+  }
+  if (m.non_finite > 0.0)
+    return verdict(VerdictKind::Diverged, number(m.non_finite) + " logged values are not finite (NaN or inf)");
+  // exit_time and exit_speed are NaN by design without a CB crossing; every other metric is finite.
+  const std::vector<std::string> names = Metrics::names();
+  const std::vector<double> values = m.values();
+  const bool crossed = std::isfinite(m.exit_time);
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    if (!crossed && (names[i] == "exit_time" || names[i] == "exit_speed")) continue;
+    if (!std::isfinite(values[i]))
+      return verdict(VerdictKind::Diverged, "the metric " + names[i] + " is not finite (" + number(values[i]) + ")");
+  }
+  if (!m.final_state.allFinite()) return verdict(VerdictKind::Diverged, "the final state is not finite");
+  if (closed_loop && m.max_theta_error > b.max_theta_error)
+    return verdict(VerdictKind::Tumbled, "max |theta - theta_c| = " + degrees(m.max_theta_error) + " > " +
+                                             degrees(b.max_theta_error));
+  if (m.max_omega > b.max_omega)
+    return verdict(VerdictKind::Tumbled,
+                   "max |omega| = " + number(m.max_omega) + " rad/s > " + number(b.max_omega) + " rad/s");
+  if (!closed_loop) return verdict(VerdictKind::Completed, "open loop: reached t_end within the |omega| bound");
+  if (m.time_saturated > b.max_time_saturated)
+    return verdict(VerdictKind::Saturated, "the elevator was at its limit for " + number(m.time_saturated) + " s > " +
+                                               number(b.max_time_saturated) + " s");
+  if (m.max_e1_settled > b.max_e1_settled)
+    return verdict(VerdictKind::LostTracking, "max |e1| after " + number(b.settle_after) + " s = " +
+                                                  degrees(m.max_e1_settled) + " > " + degrees(b.max_e1_settled));
+  return verdict(VerdictKind::Tracked, "max |e1| after " + number(b.settle_after) + " s = " +
+                                           degrees(m.max_e1_settled) + " <= " + degrees(b.max_e1_settled));
+}
+
+Verdict judge(const Metrics& m, const std::string& message, const ScenarioConfig& c) {
+  return judge(m, message, c.verdict, c.controller.kind != ControllerKind::OpenLoop, c.options.v_min);
 }
 
 }  // namespace hsuv

@@ -530,6 +530,9 @@ SimulationResult run_closed_loop(const Simulator& sim, const Vector6& x0, const 
   result.n_rhs = ir.n_rhs;
   result.message = ir.status == IntegrationStatus::StoppedBySystem ? sys.stop_message() : ir.message;
   result.log = sys.take_log();
+  const Diagnostics defined = sim.controller().diagnostics();
+  if (!defined.s) result.undefined_columns.push_back("s");
+  if (!defined.lyapunov) result.undefined_columns.push_back("V");
   return result;
 }
 

@@ -12,6 +12,13 @@ Metrics (SI, radians) and how C++ computes them from the log:
   step) [s]; ``max_delta``: max |delta_e| [rad].
 - ``exit_time``, ``exit_speed``: time and v at the CB crossing [s], [m/s] (NaN without one);
   ``t_final`` [s]; ``status`` (0 = success).
+- The verdict's metrics: ``max_e1_settled`` (max |e1| from the settling window's start on, the
+  ``[verdict] settle_after`` of the scenario) [rad], ``max_omega`` [rad/s], ``max_theta_error``
+  (max |theta - theta_c|) [rad], ``non_finite`` (how many logged values are NaN/inf, leaving out
+  the columns the law does not define, e.g. s and V of feedback linearisation).
+
+``verdict(result)`` judges a run by these metrics (``_core.judge``, the same judge as the batch);
+a RunResult carries it as ``verdict`` and ``verdict_reason``.
 """
 from __future__ import annotations
 
@@ -21,11 +28,11 @@ from . import _core
 
 NAMES = tuple(_core.Metrics.names())
 ANGLE_METRICS = ("rms_e1", "max_e1", "rms_e1_before", "max_e1_before", "rms_e1_during", "max_e1_during",
-                 "rms_e1_after", "max_e1_after", "chattering", "max_delta")
+                 "rms_e1_after", "max_e1_after", "chattering", "max_delta", "max_e1_settled", "max_theta_error")
 """Metrics in radians (renamed *_deg by to_degrees); control_effort stays rad^2 s."""
 
 UNITS = {"settling_time": "s", "control_effort": "rad^2 s", "time_saturated": "s", "exit_time": "s",
-         "exit_speed": "m/s", "t_final": "s", "status": ""}
+         "exit_speed": "m/s", "t_final": "s", "status": "", "max_omega": "rad/s", "non_finite": ""}
 UNITS.update({n: "rad" for n in ANGLE_METRICS})
 
 
@@ -39,17 +46,43 @@ def _raw(result):
     raise ValueError("metrics need an hsuv RunResult, Trajectory or _core.SimulationResult")
 
 
-def compute(result, delta_max: float | None = None, settle_band_deg: float = 0.2) -> dict:
-    """The metrics of a run as a dict (SI, radians). delta_max [rad]: the elevator limit for
-    time_saturated (default: the run's own, for a RunResult; required otherwise)."""
+def _core_metrics(result, delta_max, settle_band_deg, settle_after):
     if delta_max is None:
         delta_max = getattr(result, "delta_max", None)
         if delta_max is None:
             raise ValueError("give delta_max [rad] (a plain Trajectory does not know its elevator limit)")
-    m = _core.compute_metrics(_raw(result), float(delta_max), math.radians(settle_band_deg))
+    if settle_after is None:
+        cfg = getattr(result, "config", None)
+        settle_after = cfg.verdict.settle_after if cfg is not None else _core.VerdictBounds().settle_after
+    return _core.compute_metrics(_raw(result), float(delta_max), math.radians(settle_band_deg), float(settle_after))
+
+
+def compute(result, delta_max: float | None = None, settle_band_deg: float = 0.2, settle_after=None) -> dict:
+    """The metrics of a run as a dict (SI, radians). delta_max [rad]: the elevator limit for
+    time_saturated (default: the run's own, for a RunResult; required otherwise). settle_after
+    [s]: start of the window of max_e1_settled (default: the run's [verdict] settle_after)."""
+    m = _core_metrics(result, delta_max, settle_band_deg, settle_after)
     d = dict(m.to_dict())
     d["status"] = int(d["status"])
+    d["non_finite"] = int(d["non_finite"])
     return d
+
+
+def verdict(result, bounds=None, closed_loop: bool | None = None, delta_max: float | None = None,
+            v_min: float | None = None):
+    """The verdict of a run (a ``_core.Verdict``: ``name``, ``reason``, ``ok``) by the one C++
+    judge. For a RunResult every argument defaults to the run's own (its [verdict] bounds, its
+    controller, its elevator limit and v_min); a plain Trajectory needs ``delta_max`` and uses
+    the default bounds, closed loop."""
+    cfg = getattr(result, "config", None)
+    if bounds is None:
+        bounds = cfg.verdict if cfg is not None else _core.VerdictBounds()
+    if closed_loop is None:
+        closed_loop = getattr(result, "closed_loop", True)
+    if v_min is None:
+        v_min = cfg.options.v_min if cfg is not None else _core.SimulationOptions().v_min
+    m = _core_metrics(result, delta_max, 0.2, bounds.settle_after)
+    return _core.judge(m, _raw(result).message, bounds, bool(closed_loop), float(v_min))
 
 
 def to_degrees(metrics: dict) -> dict:
@@ -63,7 +96,7 @@ def to_degrees(metrics: dict) -> dict:
     return out
 
 
-SUMMARY_COLUMNS = ("max_e1_deg", "rms_e1_deg", "max_e1_before_deg", "max_e1_during_deg", "max_e1_after_deg",
+SUMMARY_COLUMNS = ("verdict", "max_e1_deg", "rms_e1_deg", "max_e1_before_deg", "max_e1_during_deg", "max_e1_after_deg",
                    "max_delta_deg", "time_saturated", "chattering_deg", "exit_time", "exit_speed", "status")
 
 
@@ -82,7 +115,7 @@ def summary_rows(results, labels=None, columns=SUMMARY_COLUMNS) -> list:
         raise ValueError("give one label per result")
     rows = []
     for label, r in zip(labels, results):
-        m = to_degrees(r if isinstance(r, dict) else r.metrics)
+        m = to_degrees(r if isinstance(r, dict) else {"verdict": r.verdict, **r.metrics})
         keys = list(m) if columns is None else list(columns)
         rows.append({"label": label, **{k: m.get(k, math.nan) for k in keys}})
     return rows

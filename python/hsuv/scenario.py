@@ -84,6 +84,10 @@ SIMULATION_FIELDS = ("t_end", "integrator", "dt", "rtol", "atol", "max_step", "c
                      "continuous_control", "v_min", "omega_max", "max_steps", "max_log_rows", "event_tol")
 _RESOLVED_SIMULATION = tuple(f for f in SIMULATION_FIELDS if f != "continuous_control")
 INITIAL_FIELDS = ("v", "alpha_deg", "omega_deg_s", "theta_deg", "x0", "y0")
+# [verdict]: the bounds a run is judged by (_core.VerdictBounds); key -> (field, factor to SI).
+VERDICT_FIELDS = {"settle_after": ("settle_after", 1.0), "max_e1_settled_deg": ("max_e1_settled", math.pi / 180),
+                  "max_time_saturated": ("max_time_saturated", 1.0),
+                  "max_theta_error_deg": ("max_theta_error", math.pi / 180), "max_omega": ("max_omega", 1.0)}
 
 SCHEMA = {
     "vehicle": ("preset",) + VEHICLE_FIELDS + ("thrust", "delta_max_deg", "delta_rate_max_deg_s"),
@@ -96,6 +100,7 @@ SCHEMA = {
     "perturbation": PERTURBATION_FIELDS,
     "initial": INITIAL_FIELDS,
     "simulation": SIMULATION_FIELDS,
+    "verdict": tuple(VERDICT_FIELDS),
     "uncertainty": None,  # free-form, kept verbatim
 }
 TOP_LEVEL = ("name", "description")
@@ -455,6 +460,16 @@ def build_config(data: dict) -> _core.ScenarioConfig:
         else:
             setattr(o, key, _num("simulation", key, value))
 
+    # verdict bounds (degrees at this edge)
+    vb = cfg.verdict
+    for key, value in data.get("verdict", {}).items():
+        field, factor = VERDICT_FIELDS[key]
+        setattr(vb, field, _num("verdict", key, value) * factor)
+    try:
+        vb.validate()
+    except ValueError as exc:
+        raise ValueError(f"[verdict] {exc}") from None
+
     try:
         cfg.validate()
     except ValueError as exc:
@@ -618,6 +633,9 @@ def _resolved(data: dict, cfg) -> dict:
     o = cfg.options
     out["simulation"] = {f: (getattr(o, f).name if f in ("integrator", "control_hold") else getattr(o, f))
                          for f in _RESOLVED_SIMULATION}
+    vb = cfg.verdict
+    out["verdict"] = {key: (_deg(getattr(vb, field)) if factor != 1.0 else getattr(vb, field))
+                      for key, (field, factor) in VERDICT_FIELDS.items()}
     if "uncertainty" in data:
         out["uncertainty"] = _deepcopy(data["uncertainty"])
     return out
@@ -726,9 +744,10 @@ class Scenario:
             from .controllers import as_controller
 
             plant = _core.Model(cfg.plant_vehicle, cfg.environment, cfg.model)
-            sim = _core.Simulator(plant, as_controller(controller), cfg.reference, cfg.command, cfg.perturbation, o)
-            label = getattr(controller, "name", None)
-            return RunResult(sim.run(cfg.x0), cfg, scenario=self, label=label if isinstance(label, str) else None)
+            law = as_controller(controller)
+            sim = _core.Simulator(plant, law, cfg.reference, cfg.command, cfg.perturbation, o)
+            return RunResult(sim.run(cfg.x0), cfg, scenario=self, label=law.name, controller_name=law.name,
+                             closed_loop=not isinstance(law, _core.ElevatorSchedule))
         return run_config(cfg, scenario=self)
 
     def __repr__(self):
@@ -747,17 +766,51 @@ def run_config(cfg: _core.ScenarioConfig, scenario: Scenario | None = None, labe
 class RunResult(Trajectory):
     """A Trajectory (named numpy columns t, v, alpha, omega, theta, x0, y0, theta_c, z1r, z2r,
     e1, e2, s, delta_e, delta_e_cmd, sigma, phase, V, phihat_*; events; to_pandas/to_csv/to_npz)
-    with the run's ``metrics`` (SI/radians, computed in C++), ``scenario``, ``config``, ``label``."""
+    with the run's ``verdict`` ("tracked", "lost_tracking", "saturated", "tumbled", "diverged",
+    "stalled", "failed"; "completed" for an open-loop run) and ``verdict_reason`` (in words),
+    ``success`` (the verdict is tracked/completed), ``metrics`` (SI/radians, computed in C++),
+    ``scenario``, ``config``, ``label``, ``controller_name`` (the law that ran). Columns a law
+    does not define (s and V without a sliding variable) are NaN, listed in
+    ``undefined_columns``."""
 
-    def __init__(self, result, config, scenario=None, label=None):
+    def __init__(self, result, config, scenario=None, label=None, controller_name=None, closed_loop=None):
         super().__init__(result)
         from . import metrics as _metrics
 
         self.config = config
         self.scenario = scenario
         self.delta_max = config.plant_vehicle.delta_max
-        self.label = label or (scenario.name if scenario is not None else config.controller.kind.name)
+        kind = config.controller.kind
+        self.controller_name = controller_name or kind.name
+        self.closed_loop = (kind != _core.ControllerKind.open_loop) if closed_loop is None else bool(closed_loop)
+        self.label = label or (scenario.name if scenario is not None else self.controller_name)
+        self.undefined_columns = list(result.undefined_columns)
         self.metrics = _metrics.compute(self, delta_max=self.delta_max)
+        v = _metrics.verdict(self)
+        self.verdict = v.name
+        self.verdict_reason = v.reason
+        self.success = bool(v.ok)
+
+    def metadata(self) -> dict:
+        """What the written files carry besides the columns: verdict, reason, status, scenario."""
+        return {"verdict": self.verdict, "verdict_reason": self.verdict_reason, "status": self.status,
+                "message": self.message, "scenario": self.scenario.name if self.scenario is not None else "",
+                "controller": self.controller_name, "undefined_columns": ",".join(self.undefined_columns)}
+
+    def to_csv(self, path) -> None:
+        """The columns with a header row of their names, after ``# key: value`` lines of the
+        metadata (verdict first; np.loadtxt and pandas' comment="#" skip them)."""
+        lines = [f"# {k}: {' '.join(str(v).split())}" for k, v in self.metadata().items()]
+        np.savetxt(path, np.column_stack([self[c] for c in self.columns]), delimiter=",",
+                   header="\n".join(lines + [",".join(self.columns)]), comments="", fmt="%.17g")
+
+    def to_npz(self, path) -> None:
+        """The columns, the events and the metadata (``verdict``, ``verdict_reason``, ... as
+        string fields)."""
+        np.savez(path, **self.to_dict(),
+                 event_names=np.array([e.name for e in self.events], dtype=str),
+                 event_times=np.array([e.t for e in self.events]),
+                 **{k: np.array(v, dtype=str) for k, v in self.metadata().items()})
 
     def metrics_deg(self) -> dict:
         """The metrics with angles in degrees (keys renamed *_deg) for printing."""
@@ -766,7 +819,7 @@ class RunResult(Trajectory):
         return _metrics.to_degrees(self.metrics)
 
     def __repr__(self):
-        return f"RunResult({self.label!r}, " + super().__repr__()[len("Trajectory("):]
+        return f"RunResult({self.label!r}, verdict={self.verdict!r}, " + super().__repr__()[len("Trajectory("):]
 
 
 # ------------------------------------------------------------------------------------------------

@@ -44,6 +44,10 @@ struct BatchResult {
   RowMatrix final_state;                  ///< N x 6, [v, alpha, omega, theta, x0, y0]; NaN for a failed run
   std::vector<int> status;                ///< IntegrationStatus as an int, or kBatchRunFailed
   std::vector<std::string> messages;      ///< why a run stopped early or failed ("" = reached t_end)
+  /// judge() of each run (Failed for a run that threw) and its reason, in words: the same judge
+  /// as a single run, so a row's verdict is the verdict of that run alone.
+  std::vector<VerdictKind> verdict;
+  std::vector<std::string> verdict_reason;
   std::vector<double> grid;               ///< the output grid [s]
   std::vector<std::string> trajectory_columns;
   /// N x (grid.size() * trajectory_columns.size()): run i is row i, value (k, c) at column

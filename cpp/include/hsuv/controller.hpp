@@ -25,10 +25,19 @@ struct ControlInput {
 
 /// A controller's answer: the commanded elevator before the actuator (saturation, rate limit,
 /// lag) and the diagnostics the log records.
+/// `s` and `lyapunov` are NaN for a law that does not define them (Controller::diagnostics()
+/// says which it defines): the log then says "not defined" instead of a fake 0.
 struct ControlOutput {
   double delta_cmd = 0.0;  ///< [rad]
-  double s = 0.0;          ///< sliding variable s = c e1 + e2 (0 for laws without one)
-  double lyapunov = 0.0;   ///< the law's Lyapunov function (0 where it has none)
+  double s = std::numeric_limits<double>::quiet_NaN();         ///< sliding variable s = c e1 + e2
+  double lyapunov = std::numeric_limits<double>::quiet_NaN();  ///< the law's Lyapunov function
+};
+
+/// Which of the ControlOutput diagnostics a law defines (the log columns s and V). A column a
+/// law does not define is NaN by design and is left out of the non-finite check of a run.
+struct Diagnostics {
+  bool s = false;
+  bool lyapunov = false;
 };
 
 /// Interface of all control laws. A controller keeps no mutable state of its own: its dynamic
@@ -42,6 +51,8 @@ class Controller {
   virtual int num_states() const { return 0; }
   virtual std::vector<std::string> state_names() const { return {}; }
   virtual void initial_states(double* /*xc*/) const {}
+  /// The diagnostics evaluate() fills in (default: none). Read after a run.
+  virtual Diagnostics diagnostics() const { return {}; }
   /// Computes the command and, when xc_dot is not null, the derivative of the controller
   /// states. Must be thread-safe (const, no shared mutable state).
   virtual ControlOutput evaluate(const ControlInput& in, const double* xc, double* xc_dot) const = 0;

@@ -73,6 +73,7 @@ class FeedbackLinearization final : public ModelBasedController {
   using Gains = FeedbackLinearizationGains;
   FeedbackLinearization(Model model, Gains gains = {}, ControllerModel which = ControllerModel::Water);
   std::string name() const override { return "feedback_linearization"; }
+  Diagnostics diagnostics() const override { return {false, true}; }
   ControlOutput evaluate(const ControlInput& in, const double* xc, double* xc_dot) const override;
   const Gains& gains() const { return gains_; }
 
@@ -86,6 +87,7 @@ class SlidingModeController final : public ModelBasedController {
  public:
   SlidingModeController(Model model, SlidingModeGains gains = {}, ControllerModel which = ControllerModel::Water);
   std::string name() const override { return "smc"; }
+  Diagnostics diagnostics() const override { return {true, true}; }
   ControlOutput evaluate(const ControlInput& in, const double* xc, double* xc_dot) const override;
   const SlidingModeGains& gains() const { return gains_; }
 
@@ -123,6 +125,7 @@ class AdaptiveBacksteppingSMC final : public ModelBasedController {
   using Settings = AdaptiveSettings;
   AdaptiveBacksteppingSMC(Model model, Settings settings = {}, ControllerModel which = ControllerModel::Water);
   std::string name() const override { return "adaptive_backstepping_smc"; }
+  Diagnostics diagnostics() const override { return {true, true}; }
   int num_states() const override { return settings_.regressor == Regressor::Vector ? 5 : 1; }
   std::vector<std::string> state_names() const override;
   ControlOutput evaluate(const ControlInput& in, const double* xc, double* xc_dot) const override;

@@ -26,6 +26,21 @@ struct ControllerConfig {
   double open_loop_elevator = 0.0;  ///< [rad], OpenLoop
 };
 
+/// The bounds a run is judged by (judge() below; the [verdict] table of a scenario file). The
+/// defaults fit the shipped scenarios: a loop that tracks keeps |e1| well inside them, one that
+/// loses the vehicle leaves them by far (docs/scenarios.md, "Verdicts").
+struct VerdictBounds {
+  /// Start of the settling window [s]: tracking is judged on |e1| from this time on (or on the
+  /// last row of a run that ends before it). Crossing the surface transiently disturbs the loop.
+  double settle_after = 6.0;
+  double max_e1_settled = 2.0 * kDegree;  ///< bound of |e1| in the settling window [rad]
+  double max_time_saturated = 1.0;       ///< bound of the time at the elevator limit [s]
+  double max_theta_error = 45.0 * kDegree;  ///< bound of |theta - theta_c| over the run: beyond it the vehicle tumbled [rad]
+  double max_omega = 2.0;                ///< bound of |omega| over the run: beyond it the vehicle tumbled [rad/s]
+
+  void validate() const;
+};
+
 struct ScenarioConfig {
   VehicleParams vehicle{};        ///< nominal vehicle: the controller's model
   VehicleParams plant_vehicle{};  ///< the true plant (differs from `vehicle` by the plant-only errors)
@@ -37,6 +52,7 @@ struct ScenarioConfig {
   Perturbation perturbation{};
   SimulationOptions options{};
   Vector6 x0 = (Vector6() << 20.0, 0.0, 0.0, 0.0, -150.0, 0.0).finished();
+  VerdictBounds verdict{};
 
   void validate() const;
 };
@@ -82,6 +98,13 @@ struct Metrics {
   double exit_time = std::numeric_limits<double>::quiet_NaN();   ///< CB crossing [s]
   double exit_speed = std::numeric_limits<double>::quiet_NaN();  ///< v at the CB crossing [m/s]
   double t_final = 0.0;         ///< time reached [s]
+  /// max |e1| from VerdictBounds::settle_after on (from the last row if the run ends before) [rad]
+  double max_e1_settled = 0.0;
+  double max_omega = 0.0;        ///< max |omega| [rad/s]
+  double max_theta_error = 0.0;  ///< max |theta - theta_c| [rad]
+  /// Number of non-finite values in the log (the columns the law defines; see
+  /// SimulationResult::undefined_columns) and in the final state.
+  double non_finite = 0.0;
   int status = 0;               ///< IntegrationStatus as an int (0 = success)
   Vector6 final_state = Vector6::Zero();
 
@@ -90,7 +113,31 @@ struct Metrics {
   std::vector<double> values() const;
 };
 
-/// Metrics of a result; `settle_band` [rad] is the band of the settling time.
-Metrics compute_metrics(const SimulationResult& result, double delta_max, double settle_band = 0.2 * kDegree);
+/// Metrics of a result; `settle_band` [rad] is the band of the settling time, `settle_after` [s]
+/// the start of the window of max_e1_settled.
+Metrics compute_metrics(const SimulationResult& result, double delta_max, double settle_band = 0.2 * kDegree,
+                        double settle_after = VerdictBounds{}.settle_after);
+
+/// What a run achieved, besides the integrator's status. Success is Tracked (a closed loop) or
+/// Completed (an open-loop run, which has no tracking to judge); every other kind is a failure.
+enum class VerdictKind { Tracked, Completed, LostTracking, Saturated, Tumbled, Diverged, Stalled, Failed };
+const char* to_string(VerdictKind kind);  ///< tracked, completed, lost_tracking, saturated, ...
+
+struct Verdict {
+  VerdictKind kind = VerdictKind::Failed;
+  std::string reason;  ///< in words, with the value and the bound
+  bool ok() const { return kind == VerdictKind::Tracked || kind == VerdictKind::Completed; }
+};
+
+/// The one judge of a run (single runs, both batch engines). In order: a run that did not reach
+/// t_end is stalled (final speed below v_min), diverged (non-finite state or |omega| above the
+/// bound) or failed, with the simulator's `message` as the reason; then any non-finite logged
+/// value or metric: diverged; |theta - theta_c| or |omega| beyond the bounds: tumbled; closed
+/// loops only: longer at the elevator limit than allowed: saturated; |e1| in the settling window
+/// beyond its bound: lost_tracking; else tracked (completed for an open-loop run).
+Verdict judge(const Metrics& metrics, const std::string& message, const VerdictBounds& bounds, bool closed_loop,
+              double v_min);
+/// judge() with the bounds, the loop kind and v_min of a config.
+Verdict judge(const Metrics& metrics, const std::string& message, const ScenarioConfig& config);
 
 }  // namespace hsuv

@@ -78,6 +78,9 @@ struct SimulationResult {
   std::vector<SurfaceEvent> events;
   IntegrationStatus status = IntegrationStatus::Success;
   std::string message;               ///< why it stopped, if it did not reach t_end
+  /// Log columns that are NaN by design: s and/or V for a law that does not define them
+  /// (Controller::diagnostics()); every other value of a sound run is finite.
+  std::vector<std::string> undefined_columns;
   long n_steps = 0, n_rejected = 0, n_rhs = 0;
   bool ok() const { return status == IntegrationStatus::Success; }
 };

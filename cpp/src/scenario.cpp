@@ -350,9 +350,9 @@ Verdict judge(const Metrics& m, const std::string& message, const VerdictBounds&
     if (omega_final > b.max_omega) return verdict(VerdictKind::Diverged, why);
     return verdict(VerdictKind::Failed, why);
   }
-  if (m.non_finite > 0.0)
-    return verdict(VerdictKind::Diverged, number(m.non_finite) + " logged values are not finite (NaN or inf)");
   // exit_time and exit_speed are NaN by design without a CB crossing; every other metric is finite.
+  // The metrics come first: both batch engines see them alike (the kernel counts non-finite
+  // values of fewer columns, see lanes.cpp).
   const std::vector<std::string> names = Metrics::names();
   const std::vector<double> values = m.values();
   const bool crossed = std::isfinite(m.exit_time);
@@ -361,6 +361,8 @@ Verdict judge(const Metrics& m, const std::string& message, const VerdictBounds&
     if (!std::isfinite(values[i]))
       return verdict(VerdictKind::Diverged, "the metric " + names[i] + " is not finite (" + number(values[i]) + ")");
   }
+  if (m.non_finite > 0.0)
+    return verdict(VerdictKind::Diverged, number(m.non_finite) + " logged values are not finite (NaN or inf)");
   if (!m.final_state.allFinite()) return verdict(VerdictKind::Diverged, "the final state is not finite");
   if (closed_loop && m.max_theta_error > b.max_theta_error)
     return verdict(VerdictKind::Tumbled, "max |theta - theta_c| = " + degrees(m.max_theta_error) + " > " +
@@ -372,11 +374,12 @@ Verdict judge(const Metrics& m, const std::string& message, const VerdictBounds&
   if (m.time_saturated > b.max_time_saturated)
     return verdict(VerdictKind::Saturated, "the elevator was at its limit for " + number(m.time_saturated) + " s > " +
                                                number(b.max_time_saturated) + " s");
+  const std::string window = m.t_final >= b.settle_after ? "max |e1| after " + number(b.settle_after) + " s = "
+                                                         : "|e1| at the end (t = " + number(m.t_final) + " s) = ";
   if (m.max_e1_settled > b.max_e1_settled)
-    return verdict(VerdictKind::LostTracking, "max |e1| after " + number(b.settle_after) + " s = " +
-                                                  degrees(m.max_e1_settled) + " > " + degrees(b.max_e1_settled));
-  return verdict(VerdictKind::Tracked, "max |e1| after " + number(b.settle_after) + " s = " +
-                                           degrees(m.max_e1_settled) + " <= " + degrees(b.max_e1_settled));
+    return verdict(VerdictKind::LostTracking,
+                   window + degrees(m.max_e1_settled) + " > " + degrees(b.max_e1_settled));
+  return verdict(VerdictKind::Tracked, window + degrees(m.max_e1_settled) + " <= " + degrees(b.max_e1_settled));
 }
 
 Verdict judge(const Metrics& m, const std::string& message, const ScenarioConfig& c) {

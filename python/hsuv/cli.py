@@ -10,8 +10,13 @@ setting (value parsed as TOML; bare words are strings), e.g. ``--set controller.
 ``--compare`` runs the scenario with the adaptive backstepping SMC, the SMC and feedback
 linearisation (``--controllers`` to choose) and plots them together.
 
+Every run is judged (its verdict and the reason are the first lines of the summary): tracked,
+lost_tracking, saturated, tumbled, diverged, stalled or failed (completed for an open-loop run),
+by the scenario's [verdict] bounds. ``--check`` makes the exit code say it.
+
 Exit codes: 0 ok, 1 run finished but a requested output could not be written (e.g. matplotlib
-missing), 2 bad usage or invalid scenario/value (message on stderr, no traceback).
+missing), 2 bad usage or invalid scenario/value (message on stderr, no traceback), 3 (with
+``--check`` only) a run's verdict is not a success (not tracked; not completed for open loop).
 """
 from __future__ import annotations
 
@@ -27,6 +32,10 @@ SPEC_NOTES = {
     "paper-fig3-physical": "SPEC 7 / DERIVATION 8.3: perturbation vanishes in air; elevator up to ~25 deg",
     "exit-water-model": "SPEC 7 / DERIVATION 8.4: WARNING expected loss of tracking after the crossing",
 }
+
+
+EXIT_VERDICT = 3
+"""Exit code of ``hsuv run --check`` when a run's verdict is not a success."""
 
 
 class UsageError(Exception):
@@ -61,6 +70,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="run several controllers on the scenario (adaptive_backstepping, smc, feedback_linearization)")
     r.add_argument("--controllers", default="adaptive_backstepping,smc,feedback_linearization",
                    help="comma-separated controller types for --compare")
+    r.add_argument("--check", action="store_true",
+                   help=f"exit with code {EXIT_VERDICT} unless every run's verdict is tracked (completed for open loop)")
     from . import sweep  # hsuv sweep: python/hsuv/sweep.py (Monte Carlo issue)
 
     sweep.add_cli(sub)
@@ -75,8 +86,10 @@ def _print_metrics(res, out=None):
     out = out if out is not None else sys.stdout
     m = res.metrics_deg()
     crossed = not math.isnan(m["exit_time"])
-    ok = "ok" if res.ok else f"STOPPED: {res.status} ({res.message})"
-    print(f"  status                {ok}, t_final = {_fmt(m['t_final'])} s", file=out)
+    verdict = res.verdict if res.success else res.verdict.upper()
+    print(f"  verdict               {verdict}: {res.verdict_reason}", file=out)
+    ok = "reached t_end" if res.ok else f"STOPPED: {res.status} ({res.message})"
+    print(f"  integration           {ok}, t_final = {_fmt(m['t_final'])} s", file=out)
     print(f"  tracking error e1     max {_fmt(m['max_e1_deg'])} deg, RMS {_fmt(m['rms_e1_deg'])} deg", file=out)
     if crossed:
         print(f"    submerged / crossing / air   max {_fmt(m['max_e1_before_deg'])} / {_fmt(m['max_e1_during_deg'])} / "
@@ -135,7 +148,8 @@ def _cmd_run(args):
     else:
         res = scen.run(**run_kw)
         k = res.config.controller
-        print(f"{scen.name}: {k.kind.name}, controller model '{k.model.name}', density "
+        print(f"{scen.name}: {res.verdict.upper() if not res.success else res.verdict}, {k.kind.name}, "
+              f"controller model '{k.model.name}', density "
               f"'{res.config.model.density.name}', {res.config.options.integrator.name}"
               + (f"  [{note}]" if note else ""))
         _print_metrics(res)
@@ -162,6 +176,13 @@ def _cmd_run(args):
         fig = plotting.plot_comparison(main_result) if args.compare else plotting.plot_run(main_result)
         plotting.save(fig, args.plot)
         print(f"wrote {args.plot}")
+    if args.check:
+        runs = list(main_result.values()) if args.compare else [main_result]
+        failed = [r for r in runs if not r.success]
+        for r in failed:
+            print(f"hsuv: check failed: {r.label}: {r.verdict} ({r.verdict_reason})", file=sys.stderr)
+        if failed:
+            return EXIT_VERDICT
     return 0
 
 

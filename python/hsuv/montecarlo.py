@@ -3,7 +3,7 @@ C++ batch (``_core.run_batch``: a thread pool, GIL released), optionally on a Da
 
     >>> import hsuv
     >>> df = hsuv.montecarlo("paper-fig3", n=2000, seed=1)          # the scenario's own spread
-    >>> (df.status == 0).mean(), df.max_e1_after.quantile(0.95)
+    >>> (df.verdict == "tracked").mean(), df.max_e1_after.quantile(0.95)
 
 Determinism: run i's parameters depend only on (seed, i) ("random") or (seed, n, i) ("lhs"),
 and the C++ batch writes run i from row i alone, so the table is bit-identical for any thread
@@ -25,7 +25,7 @@ import numpy as np
 from . import _core
 from .uncertainty import Uncertainty, parse_uncertainty
 
-__all__ = ["montecarlo", "run_batch", "reproduce_run", "reproduce_row", "MonteCarloPlan", "Trajectories", "STATE_NAMES",
+__all__ = ["montecarlo", "run_batch", "success_rate", "reproduce_run", "reproduce_row", "MonteCarloPlan", "Trajectories", "STATE_NAMES",
            "DEFAULT_TRAJECTORY_COLUMNS"]
 
 STATE_NAMES = ("v", "alpha", "omega", "theta", "x0", "y0")
@@ -145,11 +145,13 @@ def chunk_bounds(n: int, chunk_size: int) -> list:
 
 
 def frame_of(names, values, result, start: int = 0):
-    """The DataFrame rows of one batch: run, sampled parameters, metrics, final state, status,
-    message."""
+    """The DataFrame rows of one batch: run, verdict, verdict_reason, sampled parameters,
+    metrics, final state, status, message."""
     pd = _require_pandas()
     n = values.shape[0]
     cols = {"run": np.arange(start, start + n, dtype=np.int64)}
+    cols["verdict"] = list(result["verdict"])
+    cols["verdict_reason"] = list(result["verdict_reason"])
     for j, name in enumerate(names):
         cols[name] = values[:, j]
     for j, name in enumerate(result["metric_names"]):
@@ -211,9 +213,11 @@ def montecarlo(scenario, uncertainty=None, n: int = 1000, seed: int = 0, num_thr
     bit; a row is reproduced bit for bit by ``reproduce_row`` with the same engine. ``hsuv sweep``
     stores trajectories, so it runs the scalar engine: compare it with ``engine="scalar"``.
 
-    Columns: run, the sampled parameters (by their names), the metrics (radians, seconds; see
-    hsuv._core.Metrics), final_<state>, status (IntegrationStatus as int, -1 = the run failed)
-    and message. ``df.attrs`` holds seed, n, sampling, the uncertainty and the nominal values.
+    Columns: run, verdict ("tracked", "lost_tracking", "saturated", "tumbled", "diverged",
+    "stalled", "failed"; the judge of single runs, by the scenario's [verdict] bounds),
+    verdict_reason (in words), the sampled parameters (by their names), the metrics (radians,
+    seconds; see hsuv._core.Metrics), final_<state>, status (IntegrationStatus as int, -1 = the
+    run failed) and message. ``success_rate(df)`` is the fraction of runs judged tracked. ``df.attrs`` holds seed, n, sampling, the uncertainty and the nominal values.
     """
     plan = MonteCarloPlan(scenario, uncertainty, n, seed, overrides)
     if client is not None and plan.source is None:
@@ -285,6 +289,24 @@ def _assemble(plan, bounds, results, want_traj):
     else:
         traj = Trajectories(np.empty(0), (), np.empty((0, 0, 0)))
     return df, traj
+
+
+def success_rate(df) -> float:
+    """The fraction of runs whose verdict is ``tracked`` (``completed`` for open-loop runs): no
+    other verdict counts as a success. NaN for an empty table."""
+    verdict = np.asarray(df["verdict"], dtype=str)
+    return float(np.isin(verdict, ("tracked", "completed")).mean()) if verdict.size else math.nan
+
+
+def verdict_counts(df) -> str:
+    """One line: the success rate (tracked runs only) and the count of every verdict seen."""
+    verdict = np.asarray(df["verdict"], dtype=str)
+    n = verdict.size
+    kinds, counts = np.unique(verdict, return_counts=True)
+    rest = ", ".join(f"{k} {c}" for k, c in zip(kinds, counts) if k not in ("tracked", "completed"))
+    ok = int(np.isin(verdict, ("tracked", "completed")).sum())
+    rate = f"{100.0 * ok / n:.1f} %" if n else "n/a"
+    return f"success rate {rate} ({ok} of {n} runs tracked)" + (f"; {rest}" if rest else "")
 
 
 def reproduce_run(scenario, run: int, uncertainty=None, n: int = 1000, seed: int = 0, overrides=None):

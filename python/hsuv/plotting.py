@@ -141,12 +141,25 @@ def _draw(axes, results, labels, degrees, first_only_reference=True):
         a_v.legend(fontsize=7, loc="best")
 
 
+def _verdict_line(results, labels) -> str:
+    """The verdicts first: "TUMBLED: max |theta - theta_c| = 109.5 deg > 45 deg" (one run) or
+    "smc: tracked; pid: LOST_TRACKING" (several); "" for runs without a verdict."""
+    judged = [(lab, r) for r, lab in zip(results, labels) if getattr(r, "verdict", None) is not None]
+    if not judged:
+        return ""
+    shout = lambda r: r.verdict if r.success else r.verdict.upper()  # noqa: E731
+    if len(results) == 1:
+        return f"{shout(judged[0][1])}: {judged[0][1].verdict_reason}"
+    return "; ".join(f"{lab}: {shout(r)}" for lab, r in judged)
+
+
 def _suptitle(fig, results, labels, what):
     r = results[0]
     scen = getattr(r, "scenario", None)
     name = scen.name if scen is not None else "run"
     t_cb = _event(r, "cb_crosses_surface")
-    lines = [f"hsuv {name}: {what}"]
+    verdicts = _verdict_line(results, labels)
+    lines = ([verdicts] if verdicts else []) + [f"hsuv {name}: {what}"]
     if scen is not None and scen.description:
         desc = scen.description
         lines.append(desc if len(desc) < 140 else desc[:137] + "...")
@@ -165,7 +178,11 @@ def plot_run(result, ax=None, degrees: bool = True, title: str | None = None):
     if ax is None:
         if title is None:
             k = getattr(getattr(result, "config", None), "controller", None)
-            what = f"{k.kind.name} (controller model '{k.model.name}')" if k is not None else label
+            law = getattr(result, "controller_name", None)
+            if k is not None and law == k.kind.name:  # the scenario's own law
+                what = f"{law} (controller model '{k.model.name}')"
+            else:  # a law of the caller's (a Python controller): its own name
+                what = law or label
             _suptitle(fig, [result], [label], what)
         else:
             fig.suptitle(title)

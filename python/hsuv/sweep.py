@@ -105,6 +105,8 @@ def _save_chunk(path: Path, values, result) -> None:
     arrays = dict(values=values, metrics=result["metrics"], metric_names=np.array(result["metric_names"]),
                   final_state=result["final_state"], status=np.asarray(result["status"], dtype=np.int64),
                   messages=np.array(list(result["messages"]) or [], dtype=str),
+                  verdict=np.array(list(result["verdict"]) or [], dtype=str),
+                  verdict_reason=np.array(list(result["verdict_reason"]) or [], dtype=str),
                   **{f"traj_{k}": v for k, v in stored.items()})
     _atomic_write_bytes(path, lambda f: np.savez(f, **arrays))
 
@@ -120,14 +122,17 @@ def _load_chunk(path: Path, expected_rows: int, n_names: int):
         return None
     if d.get("values") is None or d["values"].shape != (expected_rows, n_names) or len(d["status"]) != expected_rows:
         return None
+    if d.get("verdict") is None or len(d["verdict"]) != expected_rows:  # written before runs had verdicts
+        return None
     return d
 
 
 def _result_of(d) -> dict:
     n = len(d["status"])
     msgs = d["messages"].tolist() if d["messages"].size == n else [""] * n
+    reasons = d["verdict_reason"].tolist() if d["verdict_reason"].size == n else [""] * n
     return {"metric_names": d["metric_names"].tolist(), "metrics": d["metrics"], "final_state": d["final_state"],
-            "status": d["status"], "messages": msgs}
+            "status": d["status"], "messages": msgs, "verdict": d["verdict"].tolist(), "verdict_reason": reasons}
 
 
 # ------------------------------------------------------------------------------------------------
@@ -272,7 +277,8 @@ def _collect(out, manifest, loaded, names) -> SweepResult:
         table = pd.concat(frames, ignore_index=True)
     else:
         empty = {"metric_names": _core.Metrics.names(), "metrics": np.empty((0, len(_core.Metrics.names()))),
-                 "final_state": np.empty((0, 6)), "status": np.empty(0, dtype=np.int64), "messages": []}
+                 "final_state": np.empty((0, 6)), "status": np.empty(0, dtype=np.int64), "messages": [],
+                 "verdict": [], "verdict_reason": []}
         table = frame_of(names, np.empty((0, len(names))), empty, 0)
     for key in ("scenario", "n", "seed", "uncertainty", "nominal"):
         table.attrs[key] = manifest[key]
@@ -369,9 +375,12 @@ def _client_from_args(address):
 
 
 def _summary(result) -> str:
+    from .montecarlo import verdict_counts
+
     t = result.table
     ok = t["status"] == 0
-    lines = [f"{len(t)} runs, {int(ok.sum())} reached t_end, {int((t['status'] < 0).sum())} failed"]
+    lines = [verdict_counts(t),
+             f"{len(t)} runs, {int(ok.sum())} reached t_end, {int((t['status'] < 0).sum())} failed"]
     deg = 180.0 / np.pi
     for name in ("rms_e1", "max_e1", "max_e1_after"):
         q = np.nanpercentile(t[name].to_numpy() * deg, [50, 95, 100]) if len(t) else [np.nan] * 3

@@ -89,7 +89,9 @@ def plot_envelopes(result, title=None):
     make small)."""
     plt = _plt()
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
-    plot_envelope(result.grid, result.trajectories["theta_error"], ax=top, title=title)
+    verdicts = _verdict_title(result.table)
+    plot_envelope(result.grid, result.trajectories["theta_error"], ax=top,
+                  title=f"{title}\n{verdicts}" if title else verdicts)
     plot_envelope(result.grid, result.trajectories["e1"], ax=bottom, ylabel="e1 = theta - z1r [deg]",
                   title="tracking error of the reference model")
     top.set_xlabel("")
@@ -119,7 +121,7 @@ def plot_histograms(df, metrics=DEFAULT_METRICS, bins=40, only_ok=True):
         ax.set_xlabel(label)
         ax.set_ylabel("runs")
         ax.grid(True, alpha=0.3)
-    fig.suptitle(f"metrics over {len(d)} runs")
+    fig.suptitle(f"metrics over {len(d)} runs\n{_verdict_title(df)}", fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -138,15 +140,27 @@ def plot_cdfs(df, metrics=DEFAULT_METRICS, only_ok=True):
         ax.set_ylabel("fraction of runs")
         ax.set_ylim(0, 1.02)
         ax.grid(True, alpha=0.3)
-    fig.suptitle(f"empirical CDFs over {len(d)} runs")
+    fig.suptitle(f"empirical CDFs over {len(d)} runs\n{_verdict_title(df)}", fontsize=10)
     fig.tight_layout()
     return fig
 
 
+def _tracked(df) -> np.ndarray:
+    """Runs judged a success (verdict tracked; completed for open-loop runs)."""
+    return np.isin(np.asarray(df["verdict"], dtype=str), ("tracked", "completed"))
+
+
+def _verdict_title(df) -> str:
+    from .montecarlo import verdict_counts
+
+    return verdict_counts(df)
+
+
 def success_rate(df, metric="max_e1", bounds=None):
-    """(bounds, rate): the fraction of all runs that reached t_end with metric <= bound."""
+    """(bounds, rate): the fraction of all runs judged tracked with metric <= bound (at the
+    largest bound: the table's success rate)."""
     v = df[metric].to_numpy(dtype=float)
-    ok = (df["status"].to_numpy() == 0) & np.isfinite(v)
+    ok = _tracked(df) & np.isfinite(v)
     if bounds is None:
         hi = np.nanmax(v[ok]) * 1.2 if ok.any() else 1.0
         bounds = np.linspace(0.0, hi if hi > 0 else 1.0, 200)
@@ -158,7 +172,7 @@ def success_rate(df, metric="max_e1", bounds=None):
 
 
 def plot_success_rate(df, metrics=("max_e1", "max_e1_after", "rms_e1"), bounds=None, ax=None):
-    """Success rate (reached t_end and metric <= bound) against the bound, one line per metric."""
+    """Success rate (verdict tracked and metric <= bound) against the bound, one line per metric."""
     plt = _plt()
     if ax is None:
         fig, ax = plt.subplots(figsize=(7, 4.5))
@@ -173,7 +187,7 @@ def plot_success_rate(df, metrics=("max_e1", "max_e1_after", "rms_e1"), bounds=N
     ax.set_xlabel("error bound [deg]" if all(m in _ANGLE_METRICS for m in metrics) else "bound")
     ax.set_ylabel("success rate")
     ax.set_ylim(0, 1.02)
-    ax.set_title(f"success rate over {len(df)} runs")
+    ax.set_title(f"runs tracked with metric <= bound\n{_verdict_title(df)}", fontsize=10)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="lower right", fontsize="small")
     fig.tight_layout()
@@ -219,7 +233,7 @@ def plot_sensitivity(df, x="plant.Cy_alpha", y="plant.mz_alpha", metric="rms_e1"
     fig.colorbar(im, ax=ax, label=f"mean {ml}")
     ax.set_xlabel(xl)
     ax.set_ylabel(yl)
-    ax.set_title(f"sensitivity of {metric} ({int(ok.sum())} runs)")
+    ax.set_title(f"sensitivity of {metric} ({int(ok.sum())} runs)\n{_verdict_title(df)}", fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -240,11 +254,11 @@ def plot_sweep(result, out_dir, sensitivity=("plant.Cy_alpha", "plant.mz_alpha")
     t = result.table
     paths = []
     fig = plot_envelope(result.grid, result.trajectories["theta_error"],
-                        title=f"{result.manifest.get('scenario', '')}: theta - theta_c, {len(t)} runs")
+                        title=f"{result.manifest.get('scenario', '')}: theta - theta_c, {len(t)} runs\n{_verdict_title(t)}")
     save(fig, out / "envelope.png")
     paths.append(out / "envelope.png")
     fig = plot_envelope(result.grid, result.trajectories["e1"], ylabel="e1 = theta - z1r [deg]",
-                        title=f"{result.manifest.get('scenario', '')}: tracking error e1, {len(t)} runs")
+                        title=f"{result.manifest.get('scenario', '')}: tracking error e1, {len(t)} runs\n{_verdict_title(t)}")
     save(fig, out / "envelope_e1.png")
     paths.append(out / "envelope_e1.png")
     for name, fn in (("histograms.png", plot_histograms), ("cdfs.png", plot_cdfs),

@@ -569,6 +569,7 @@ def config_to_dict(cfg: _core.ScenarioConfig) -> dict:
         "perturbation": fields(cfg.perturbation, PERTURBATION_FIELDS),
         "options": fields(cfg.options, SIMULATION_FIELDS + ("t_eval",)),
         "x0": np.asarray(cfg.x0).tolist(),
+        "verdict": fields(cfg.verdict, tuple(f for f, _ in VERDICT_FIELDS.values())),
     }
 
 

@@ -41,11 +41,12 @@ def test_run_writes_csv_npz_and_plot(tmp_path):
     assert p.returncode == 0, p.stderr
     assert "CB crossing" in p.stdout and "max" in p.stdout and "SPEC" in p.stdout
     with open(tmp_path / "fig2.csv") as f:
-        header = next(csv.reader(f))
+        rows = [r for r in csv.reader(f) if not r[0].startswith("#")]  # the metadata lines come first
+        header = rows[0]
     for c in ("t", "v", "alpha", "omega", "theta", "x0", "y0", "theta_c", "z1r", "z2r", "e1", "e2", "s", "delta_e",
               "delta_e_cmd", "sigma", "phase", "V", "phihat_0"):
         assert c in header
-    data = np.loadtxt(tmp_path / "fig2.csv", delimiter=",", skiprows=1)
+    data = np.array(rows[1:], dtype=float)
     assert data.shape[1] == len(header) and data[-1, 0] == pytest.approx(6.0)
     assert (tmp_path / "fig2.png").stat().st_size > 20_000
     p = run("run", "paper-fig2", "--out", "fig2.npz", "--integrator", "dopri5", "--set", "simulation.t_end=1",

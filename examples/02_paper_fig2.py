@@ -10,6 +10,7 @@ import hsuv
 scenario = hsuv.load_scenario("paper-fig2")
 result = scenario.run()                      # RK4, dt = 1 ms, control held over each step
 m = result.metrics
+print(f"verdict: {result.verdict} ({result.verdict_reason})")
 print(f"max |e1| = {np.degrees(m['max_e1']):.4f} deg, CB crossing at t = {m['exit_time']:.3f} s, "
       f"v = {m['exit_speed']:.2f} m/s, max |delta_e| = {np.degrees(m['max_delta']):.2f} deg")
 

@@ -25,5 +25,6 @@ class PDWithIntegral:
 
 scenario = hsuv.load_scenario("paper-fig2")
 result = scenario.run(controller=PDWithIntegral())
-print(f"{result.label}: max |e1| = {np.degrees(result.metrics['max_e1']):.3f} deg "
+print(f"{result.label}: {result.verdict} ({result.verdict_reason}); "
+      f"max |e1| = {np.degrees(result.metrics['max_e1']):.3f} deg "
       f"(adaptive backstepping SMC: {np.degrees(scenario.run().metrics['max_e1']):.3f} deg)")

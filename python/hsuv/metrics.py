@@ -115,7 +115,7 @@ def summary_rows(results, labels=None, columns=SUMMARY_COLUMNS) -> list:
         raise ValueError("give one label per result")
     rows = []
     for label, r in zip(labels, results):
-        m = to_degrees(r if isinstance(r, dict) else {"verdict": r.verdict, **r.metrics})
+        m = to_degrees(r if isinstance(r, dict) else {"verdict": getattr(r, "verdict", ""), **r.metrics})
         keys = list(m) if columns is None else list(columns)
         rows.append({"label": label, **{k: m.get(k, math.nan) for k in keys}})
     return rows

@@ -754,7 +754,9 @@ TEST(EventShortcut, WaterExitRunsUnchanged) {
       EXPECT_TRUE(a.events[e].state == b.events[e].state) << k;
     }
     ASSERT_EQ(a.log.rows(), b.log.rows()) << k;
-    EXPECT_TRUE(a.log == b.log) << k;
+    ASSERT_EQ(a.undefined_columns, b.undefined_columns) << k;
+    // equal values, and NaN in the same places (s and V where the law does not define them)
+    EXPECT_TRUE((a.log.array() == b.log.array() || (a.log.array().isNaN() && b.log.array().isNaN())).all()) << k;
     EXPECT_EQ(a.n_rhs, b.n_rhs) << k;
   }
 }

@@ -99,8 +99,18 @@ def simulate_closed_loop(plant: Model, controller, x0, t_end: float, reference=N
     if x0.shape != (6,):
         raise ValueError(f"x0 must have 6 entries [v, alpha, omega, theta, x0, y0], got shape {x0.shape}")
     opts = simulation_options(t_end, integrator, dt, rtol, atol, t_eval, max_step, **options)
-    sim = _core.Simulator(plant, as_controller(controller), reference if reference is not None else reference_model(),
+    law = as_controller(controller)
+    sim = _core.Simulator(plant, law, reference if reference is not None else reference_model(),
                           command_ if command_ is not None else command(),
                           perturbation_ if perturbation_ is not None else _core.Perturbation(), opts)
     xc0 = None if controller_initial is None else np.asarray(controller_initial, dtype=float)
-    return Trajectory(sim.run(x0, xc0))
+    return _judged(sim.run(x0, xc0), plant, opts, closed_loop=not isinstance(law, _core.ElevatorSchedule))
+
+
+def _judged(result, plant, opts, closed_loop, columns=None) -> Trajectory:
+    """A Trajectory with the verdict of the default bounds (_core.VerdictBounds())."""
+    from .metrics import verdict
+
+    v = verdict(result, bounds=_core.VerdictBounds(), closed_loop=closed_loop, delta_max=plant.vehicle.delta_max,
+                v_min=opts.v_min)
+    return Trajectory(result, columns=columns, verdict=v)

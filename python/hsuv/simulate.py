@@ -95,4 +95,6 @@ def simulate(model: Model, x0, t_end: float, elevator=0.0, integrator: str = "rk
     opts = simulation_options(t_end, integrator, dt, rtol, atol, t_eval, max_step, control_hold=control_hold, **options)
     sim = _core.Simulator(model, elevator_controller(elevator), _core.ReferenceModel(), _core.Command(),
                           _core.Perturbation(), opts)
-    return Trajectory(sim.run(x0), columns=OPEN_LOOP_COLUMNS)
+    from .closed_loop import _judged
+
+    return _judged(sim.run(x0), model, opts, closed_loop=False, columns=OPEN_LOOP_COLUMNS)

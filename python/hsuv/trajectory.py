@@ -12,10 +12,14 @@ class Trajectory:
 
     Attributes: ``columns``, ``data``, ``events`` (list of SurfaceEvent: name, t, state in the
     public order, direction), ``status`` ("success", "stopped_by_system", ...), ``message``
-    (why it stopped early), ``ok``, ``n_steps``, ``n_rejected``, ``n_rhs``.
+    (why it stopped early), ``ok`` (reached t_end), ``n_steps``, ``n_rejected``, ``n_rhs``;
+    ``verdict``, ``verdict_reason`` and ``success`` when the run was judged (hsuv.simulate and
+    simulate_closed_loop judge by the default bounds, a RunResult by its scenario's; else None).
     """
 
-    def __init__(self, result, columns=None):
+    verdict = verdict_reason = success = None
+
+    def __init__(self, result, columns=None, verdict=None):
         self._result = result
         self._all = list(result.columns)
         self._log = result.log
@@ -29,6 +33,8 @@ class Trajectory:
         self.n_steps = result.n_steps
         self.n_rejected = result.n_rejected
         self.n_rhs = result.n_rhs
+        if verdict is not None:  # a _core.Verdict
+            self.verdict, self.verdict_reason, self.success = verdict.name, verdict.reason, bool(verdict.ok)
 
     @property
     def ok(self) -> bool:

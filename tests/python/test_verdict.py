@@ -268,3 +268,22 @@ def test_sweep_table_and_summary_carry_verdicts(tmp_path):
     again = sweep.load_sweep(tmp_path / "sw")
     assert list(again.table.verdict) == list(t.verdict)
     assert list(again.table.verdict_reason) == list(t.verdict_reason)
+
+
+# ------------------------------------------------------------------------------------------------
+# the low-level API judges by the default bounds
+def test_simulate_and_simulate_closed_loop_are_judged():
+    from hsuv.closed_loop import simulate_closed_loop
+
+    model = hsuv.Model(density="physical")
+    b = _core.VerdictBounds()
+    gentle = hsuv.simulate(model, [20, 0, 0, 0, -150, 0], 3.0, elevator=0.01)
+    assert np.abs(gentle.omega).max() <= b.max_omega and gentle.verdict == "completed" and gentle.success
+    hard = hsuv.simulate(model, [20, 0, 0, 0, -150, 0], 3.0, elevator=-0.5)
+    assert np.abs(hard.omega).max() > b.max_omega and hard.verdict == "tumbled" and not hard.success
+    water = hsuv.controllers.adaptive_backstepping(model, controller_model="water")
+    res = simulate_closed_loop(model, water, [20, 0, 0, 0, -150, 0], 10.0)
+    assert np.abs(res.theta - res.theta_c).max() > b.max_theta_error and res.verdict == "tumbled"
+    scheduled = hsuv.controllers.adaptive_backstepping(model, controller_model="scheduled")
+    res = simulate_closed_loop(model, scheduled, [20, 0, 0, 0, -150, 0], 10.0)
+    assert np.abs(res.e1[res.t >= b.settle_after]).max() <= b.max_e1_settled and res.verdict == "tracked"

@@ -349,7 +349,7 @@ HSUV_INLINE V command_lane(const Uniform& u, V t) {
 
 template <LawV Law, bool Extra, int N, bool General, class V>
 HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const V* x, V regime, bool sample,
-                           V& held, V* dx) {
+                           V& held, V* dx, V* theta_c = nullptr) {
 #define F(name) load<V>(&p.v[name][l])
   const V vx = x[0], vy = x[1], w = x[2], th = x[3], x0 = x[4];
   const V v = vsqrt(vx * vx + vy * vy);
@@ -358,6 +358,7 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const 
   lane_sincos(th, st, ct);
   // command and reference model
   const V tc = command_lane(u, t);
+  if (theta_c != nullptr) *theta_c = tc;  // for the log row of a sample
   const V z1r = x[6], z2r = x[7];
   const V z2rd = -u.k1 * z1r - u.k2 * z2r + u.k1 * tc;
   const auto air = regime == 2.0;
@@ -1005,8 +1006,9 @@ struct LaneSystem : SystemBase {
   void sample_and_row(double t, const StateVector& X) {
     double x[D], d[D];
     for (int i = 0; i < D; ++i) x[i] = X[i];
-    eval_lane<Law, true, 1, true>(u, P, 0, t, x, regime, true, held, d);
-    acc_row(Ac, 0, t, x[3] - x[6], held, x[2], x[3], command_lane(u, t), u, P.v[P_sat][0]);
+    double tc;
+    eval_lane<Law, true, 1, true>(u, P, 0, t, x, regime, true, held, d, &tc);
+    acc_row(Ac, 0, t, x[3] - x[6], held, x[2], x[3], tc, u, P.v[P_sat][0]);
   }
   template <class Stepper>
   bool on_step(const Stepper& s) {
@@ -1046,9 +1048,10 @@ HSUV_CLONES void step_group(Group<Law>& g) {
     const V t = load<V>(&g.t[l]), hh = load<V>(&g.h[l]), reg = load<V>(&g.reg[l]);
     // stage 1 at the accepted point, with the sample (held = clamp(delta_cmd)) and the log row
     V hd = load<V>(&g.held[l]);
-    eval_lane<Law, Extra, W, false>(u, g.P, l, t, x0, reg, true, hd, k[0]);
+    V tc;
+    eval_lane<Law, Extra, W, false>(u, g.P, l, t, x0, reg, true, hd, k[0], &tc);
     store(&g.held[l], hd);
-    acc_row(g.Ac, l, t, x0[3] - x0[6], hd, x0[2], x0[3], command_lane(u, t), u, load<V>(&g.P.v[P_sat][l]));
+    acc_row(g.Ac, l, t, x0[3] - x0[6], hd, x0[2], x0[3], tc, u, load<V>(&g.P.v[P_sat][l]));
     for (int s = 1; s < 4; ++s) {
       const V c = s == 3 ? hh : 0.5 * hh;  // t0 + 0.5 h, t0 + h: the stage times of Rk4
       const V ts = t + c;

@@ -794,24 +794,8 @@ class RunResult(Trajectory):
 
     def metadata(self) -> dict:
         """What the written files carry besides the columns: verdict, reason, status, scenario."""
-        return {"verdict": self.verdict, "verdict_reason": self.verdict_reason, "status": self.status,
-                "message": self.message, "scenario": self.scenario.name if self.scenario is not None else "",
+        return {**super().metadata(), "scenario": self.scenario.name if self.scenario is not None else "",
                 "controller": self.controller_name, "undefined_columns": ",".join(self.undefined_columns)}
-
-    def to_csv(self, path) -> None:
-        """The columns with a header row of their names, after ``# key: value`` lines of the
-        metadata (verdict first; np.loadtxt and pandas' comment="#" skip them)."""
-        lines = [f"# {k}: {' '.join(str(v).split())}" for k, v in self.metadata().items()]
-        np.savetxt(path, np.column_stack([self[c] for c in self.columns]), delimiter=",",
-                   header="\n".join(lines + [",".join(self.columns)]), comments="", fmt="%.17g")
-
-    def to_npz(self, path) -> None:
-        """The columns, the events and the metadata (``verdict``, ``verdict_reason``, ... as
-        string fields)."""
-        np.savez(path, **self.to_dict(),
-                 event_names=np.array([e.name for e in self.events], dtype=str),
-                 event_times=np.array([e.t for e in self.events]),
-                 **{k: np.array(v, dtype=str) for k, v in self.metadata().items()})
 
     def metrics_deg(self) -> dict:
         """The metrics with angles in degrees (keys renamed *_deg) for printing."""

@@ -77,15 +77,24 @@ class Trajectory:
 
         return pd.DataFrame(self.to_dict())
 
+    def metadata(self) -> dict:
+        """What a written file carries besides the columns (verdict first, when judged)."""
+        head = {} if self.verdict is None else {"verdict": self.verdict, "verdict_reason": self.verdict_reason}
+        return {**head, "status": self.status, "message": self.message}
+
     def to_csv(self, path) -> None:
-        """Write the columns with a header row of their names."""
+        """Write the columns with a header row of their names, after ``# key: value`` lines of
+        the metadata (verdict first; np.loadtxt and pandas' comment="#" skip them)."""
+        lines = [f"# {k}: {' '.join(str(v).split())}" for k, v in self.metadata().items()]
         np.savetxt(path, np.column_stack([self[c] for c in self.columns]), delimiter=",",
-                   header=",".join(self.columns), comments="", fmt="%.17g")
+                   header="\n".join(lines + [",".join(self.columns)]), comments="", fmt="%.17g")
 
     def to_npz(self, path) -> None:
+        """The columns, the events and the metadata (string fields: verdict, verdict_reason, ...)."""
         np.savez(path, **self.to_dict(),
                  event_names=np.array([e.name for e in self.events], dtype=str),
-                 event_times=np.array([e.t for e in self.events]))
+                 event_times=np.array([e.t for e in self.events]),
+                 **{k: np.array(v, dtype=str) for k, v in self.metadata().items()})
 
     def __repr__(self) -> str:
         span = f"t = {self._log[0, 0]:g} .. {self._log[-1, 0]:g} s" if len(self) else "empty"

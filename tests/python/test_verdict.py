@@ -287,3 +287,12 @@ def test_simulate_and_simulate_closed_loop_are_judged():
     scheduled = hsuv.controllers.adaptive_backstepping(model, controller_model="scheduled")
     res = simulate_closed_loop(model, scheduled, [20, 0, 0, 0, -150, 0], 10.0)
     assert np.abs(res.e1[res.t >= b.settle_after]).max() <= b.max_e1_settled and res.verdict == "tracked"
+
+
+def test_a_judged_trajectory_writes_its_verdict(tmp_path):
+    traj = hsuv.simulate(hsuv.Model(density="physical"), [20, 0, 0, 0, -150, 0], 3.0, elevator=-0.5)
+    traj.to_csv(tmp_path / "open.csv")
+    first = (tmp_path / "open.csv").read_text().splitlines()[0]
+    assert first == "# verdict: tumbled"
+    traj.to_npz(tmp_path / "open.npz")
+    assert str(np.load(tmp_path / "open.npz")["verdict"]) == "tumbled"

@@ -178,6 +178,8 @@ PYBIND11_MODULE(_core, m) {
       .def(py::init<>())
       .def_readwrite("m", &VehicleParams::m)
       .def_readwrite("L", &VehicleParams::L)
+      .def("set_length", &VehicleParams::set_length, py::arg("L"))
+      .def("set_diameter", &VehicleParams::set_diameter, py::arg("d"))
       .def_readwrite("d", &VehicleParams::d)
       .def_readwrite("S", &VehicleParams::S)
       .def_readwrite("V", &VehicleParams::V)
@@ -445,6 +447,7 @@ PYBIND11_MODULE(_core, m) {
       });
 
   py::enum_<ControllerModel>(m, "ControllerModel")
+      .value("auto", ControllerModel::Auto)
       .value("water", ControllerModel::Water)
       .value("scheduled", ControllerModel::Scheduled)
       .value("air", ControllerModel::Air);
@@ -549,6 +552,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("max_step", &SimulationOptions::max_step)
       .def_readwrite("control_period", &SimulationOptions::control_period)
       .def_readwrite("control_hold", &SimulationOptions::control_hold)
+      .def_readwrite("initial_elevator", &SimulationOptions::initial_elevator)
       .def_property_readonly("continuous_control", &SimulationOptions::continuous_control)
       .def_readwrite("t_eval", &SimulationOptions::t_eval)
       .def_readwrite("v_min", &SimulationOptions::v_min)
@@ -620,7 +624,9 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("open_loop_elevator", &ControllerConfig::open_loop_elevator);
   py::class_<ScenarioConfig>(m, "ScenarioConfig")
       .def(py::init<>())
-      .def_readwrite("vehicle", &ScenarioConfig::vehicle)
+      .def_property("vehicle", [](ScenarioConfig& c) -> VehicleParams& { return c.vehicle; }, &ScenarioConfig::set_vehicle,
+                    py::return_value_policy::reference_internal)
+      .def_readwrite("controller_vehicle", &ScenarioConfig::vehicle)
       .def_readwrite("plant_vehicle", &ScenarioConfig::plant_vehicle)
       .def_readwrite("environment", &ScenarioConfig::environment)
       .def_readwrite("model", &ScenarioConfig::model)

@@ -58,8 +58,13 @@ void SlidingModeGains::validate() const {
   detail::require_positive("SlidingModeGains.delta", delta);
 }
 
+ControllerModel resolve_controller_model(ControllerModel which, DensityMode density) {
+  if (which != ControllerModel::Auto) return which;
+  return density == DensityMode::Paper ? ControllerModel::Water : ControllerModel::Scheduled;
+}
+
 ModelBasedController::ModelBasedController(Model model, ControllerModel which)
-    : model_(std::move(model)), which_(which) {}
+    : model_(std::move(model)), which_(resolve_controller_model(which, model_.options().density)) {}
 
 // ------------------------------------------------------------------------------------------------
 void FeedbackLinearizationGains::validate() const {

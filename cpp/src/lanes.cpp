@@ -585,7 +585,7 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const 
   (void)MB;
   (void)sdot;
   // perturbation (Perturbation::apply)
-  V accel = (u.pdens ? rr : splat<V>(1.0)) * (F(Q_df3) + F(Q_dg3) * ue);
+  V accel = F(Q_df3) + F(Q_dg3) * ue;
   if constexpr (Extra) {
     accel += F(Q_k1) * d0 + F(Q_k2) * d1 + F(Q_k3) * d2 + F(Q_k4) * d3 + F(Q_k5) * d4;
     V dbp = splat<V>(0.0);
@@ -598,6 +598,7 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const 
     const V add = phiA * lane_sin(F(Q_phiW) * t) * dbp;
     accel = sel(phiA != 0.0, accel + add, accel);
   }
+  if (u.pdens) accel = rr * accel;  // every term scales with the density (Perturbation::apply)
   if constexpr (Extra) {
     const V Mdist = F(Q_mb) + F(Q_ma) * lane_sin(F(Q_mw) * t);
     const auto has = Mdist != 0.0;
@@ -738,7 +739,8 @@ Uniform make_uniform(const ScenarioConfig& c, const std::vector<std::string>& na
   u.paper = c.model.density == DensityMode::Paper;
   u.thrust_ramp = c.plant_vehicle.thrust.kind == Thrust::Kind::Ramp;
   const ControllerConfig& k = c.controller;
-  u.cmodel = k.model == ControllerModel::Water ? 0 : (k.model == ControllerModel::Scheduled ? 1 : 2);
+  const ControllerModel cm = resolve_controller_model(k.model, c.model.density);
+  u.cmodel = cm == ControllerModel::Water ? 0 : (cm == ControllerModel::Scheduled ? 1 : 2);
   const Switching sw = k.kind == ControllerKind::AdaptiveBackstepping ? k.adaptive.gains.switching : k.sliding_mode.switching;
   u.switching = sw == Switching::Sign ? 0 : (sw == Switching::BoundaryLayer ? 1 : 2);
   u.backstep = k.adaptive.backstep;

@@ -100,6 +100,20 @@ void Thrust::validate() const {
 }
 
 // ---------------------------------------------------------------------------------------------
+void VehicleParams::set_length(double new_L) {
+  require_positive("VehicleParams.L", new_L);
+  V *= new_L / L;
+  L = new_L;
+}
+
+void VehicleParams::set_diameter(double new_d) {
+  require_positive("VehicleParams.d", new_d);
+  const double area_ratio = (new_d / d) * (new_d / d);
+  S *= area_ratio;
+  V *= area_ratio;
+  d = new_d;
+}
+
 void VehicleParams::validate() const {
   require_positive("VehicleParams.m", m);
   require_positive("VehicleParams.L", L);

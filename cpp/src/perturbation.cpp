@@ -29,9 +29,8 @@ PlantInput Perturbation::apply(double t, const Kinematics& k, double rho_ratio, 
   out.delta_e = delta_e;
   const double df3 = delta_f3_fn ? delta_f3_fn(t) : delta_f3;
   const double dg3 = delta_g3_fn ? delta_g3_fn(t) : delta_g3;
-  // SPEC section 7: only the Delta f3 + Delta g3 u bracket is density scaled; the structured
-  // terms are given as they act.
-  double accel = (density_scaled ? rho_ratio : 1.0) * (df3 + dg3 * delta_e);
+  // Every term is a hydrodynamic error: it scales with the fluid's density and vanishes in air.
+  double accel = df3 + dg3 * delta_e;
   if (!delta_k3.isZero(0.0) || phi_amplitude != 0.0) {
     const Vector5 d = Model::regressor(k);
     accel += delta_k3.dot(d);
@@ -41,6 +40,7 @@ PlantInput Perturbation::apply(double t, const Kinematics& k, double rho_ratio, 
       accel += phi_amplitude * std::sin(phi_omega * t) * dbar;
     }
   }
+  if (density_scaled) accel *= rho_ratio;
   out.pitch_accel = accel;
   out.moment = moment_fn ? moment_fn(t)
                          : moment_bias + moment_amplitude * std::sin(2.0 * kPi * moment_frequency * t);

@@ -173,7 +173,21 @@ Simulator make_simulator(const ScenarioConfig& c) {
 }
 
 void set_parameter(ScenarioConfig& config, const std::string& name, double value) {
+  // L and d carry S and V with them (VehicleParams::set_length / set_diameter).
+  for (const char* group : {"plant.", "vehicle."}) {
+    for (auto [field, set] : {std::pair{"L", &VehicleParams::set_length}, {"d", &VehicleParams::set_diameter}}) {
+      if (name != std::string(group) + field) continue;
+      (config.plant_vehicle.*set)(value);
+      if (group[0] == 'v') (config.vehicle.*set)(value);
+      return;
+    }
+  }
   visit_parameter(config, name, [value](double& slot) { slot = value; });
+}
+
+void ScenarioConfig::set_vehicle(const VehicleParams& v) {
+  vehicle = v;
+  plant_vehicle = v;
 }
 
 double get_parameter(const ScenarioConfig& config, const std::string& name) {

@@ -25,6 +25,7 @@ void SimulationOptions::validate() const {
   detail::require_positive("SimulationOptions.atol", atol);
   if (std::isnan(max_step) || !(max_step > 0.0)) detail::throw_invalid("SimulationOptions.max_step", "> 0", max_step);
   detail::require_non_negative("SimulationOptions.control_period", control_period);
+  if (std::isinf(initial_elevator)) detail::throw_invalid("SimulationOptions.initial_elevator", "finite or NaN (NaN = the first command)", initial_elevator);
   if (control_hold != ControlHold::Auto && control_period > 0.0)
     throw std::invalid_argument("SimulationOptions.control_period > 0 needs control_hold = auto (a period is its own hold)");
   detail::require_non_negative("SimulationOptions.v_min", v_min);
@@ -114,8 +115,13 @@ class ClosedLoopSystem : public SystemBase {
     cache_valid_ = false;
     // The applied elevator starts at the first (saturated) command: no start-up transient.
     const double u = std::clamp(evaluate_at(t0, X).out.delta_cmd, -delta_max_, delta_max_);
-    held_ = u;
-    if (lag_) X[act_] = u;
+    const double start = std::isnan(opt_.initial_elevator)
+                             ? u
+                             : std::clamp(opt_.initial_elevator, -delta_max_, delta_max_);
+    // With a lag the state X[act_] is the elevator and held_ the sampled command; with a rate
+    // limit alone held_ is the elevator and moves from `start` at the allowed rate.
+    held_ = lag_ || !std::isfinite(rate_max_) ? u : start;
+    if (lag_) X[act_] = start;
     last_sample_t_ = t0;
     next_sample_t_ = opt_.control_period > 0.0 ? t0 : std::numeric_limits<double>::infinity();
     sample_index_ = 0;

@@ -15,10 +15,16 @@ namespace hsuv {
 
 /// Which model the controller inverts after the water exit.
 enum class ControllerModel {
+  Auto,       ///< the one that fits the plant: Water in paper density, Scheduled in physical density
   Water,      ///< the paper: "the controller remains the one designed for the former model" (sigma = 1)
   Scheduled,  ///< uses the measured immersion sigma(x0, theta) (or the known medium in switch mode)
   Air,        ///< sigma = 0 throughout
 };
+
+/// The one rule behind ControllerModel::Auto: in paper density the fluid's density does not
+/// change at the exit, so the water model fits; in physical density the fin authority falls with
+/// the wetted fraction and only the scheduled model follows it. Other choices are returned as given.
+ControllerModel resolve_controller_model(ControllerModel which, DensityMode density);
 
 /// Switching function of the sliding-mode terms.
 enum class Switching {
@@ -44,7 +50,7 @@ class ModelBasedController : public Controller {
  public:
   ModelBasedController(Model model, ControllerModel which);
   const Model& model() const { return model_; }
-  ControllerModel controller_model() const { return which_; }
+  ControllerModel controller_model() const { return which_; }  ///< never Auto (resolved at construction)
   /// The controller's (f3h, g3h) at a measured state.
   PitchChannel pitch_channel(const ControlInput& in) const;
   /// The immersion the controller's model uses at a measured state.
@@ -71,7 +77,7 @@ struct FeedbackLinearizationGains {
 class FeedbackLinearization final : public ModelBasedController {
  public:
   using Gains = FeedbackLinearizationGains;
-  FeedbackLinearization(Model model, Gains gains = {}, ControllerModel which = ControllerModel::Water);
+  FeedbackLinearization(Model model, Gains gains = {}, ControllerModel which = ControllerModel::Auto);
   std::string name() const override { return "feedback_linearization"; }
   ControlOutput evaluate(const ControlInput& in, const double* xc, double* xc_dot) const override;
   const Gains& gains() const { return gains_; }
@@ -84,7 +90,7 @@ class FeedbackLinearization final : public ModelBasedController {
 ///   g3h u = z2r_dot - f3h - c e2 - k s - q_s l(s).
 class SlidingModeController final : public ModelBasedController {
  public:
-  SlidingModeController(Model model, SlidingModeGains gains = {}, ControllerModel which = ControllerModel::Water);
+  SlidingModeController(Model model, SlidingModeGains gains = {}, ControllerModel which = ControllerModel::Auto);
   std::string name() const override { return "smc"; }
   ControlOutput evaluate(const ControlInput& in, const double* xc, double* xc_dot) const override;
   const SlidingModeGains& gains() const { return gains_; }
@@ -121,7 +127,7 @@ class AdaptiveBacksteppingSMC final : public ModelBasedController {
  public:
   using Regressor = AdaptiveRegressor;
   using Settings = AdaptiveSettings;
-  AdaptiveBacksteppingSMC(Model model, Settings settings = {}, ControllerModel which = ControllerModel::Water);
+  AdaptiveBacksteppingSMC(Model model, Settings settings = {}, ControllerModel which = ControllerModel::Auto);
   std::string name() const override { return "adaptive_backstepping_smc"; }
   int num_states() const override { return settings_.regressor == Regressor::Vector ? 5 : 1; }
   std::vector<std::string> state_names() const override;
@@ -179,6 +185,7 @@ inline double switching_value(Switching kind, double s, double delta) {
 
 inline Immersion ModelBasedController::immersion(const ControlInput& in) const {
   switch (which_) {
+    case ControllerModel::Auto:  // resolved at construction: never reached
     case ControllerModel::Water: return Immersion{1.0, 0.0};
     case ControllerModel::Air: return Immersion{0.0, 0.0};
     case ControllerModel::Scheduled: return model_.immersion(in.kin, in.phase);
@@ -188,6 +195,7 @@ inline Immersion ModelBasedController::immersion(const ControlInput& in) const {
 
 inline Phase ModelBasedController::regime(const ControlInput& in) const {
   switch (which_) {
+    case ControllerModel::Auto:
     case ControllerModel::Water: return Phase::Submerged;
     case ControllerModel::Air: return Phase::Air;
     case ControllerModel::Scheduled: return in.phase;

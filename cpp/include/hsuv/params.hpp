@@ -38,7 +38,7 @@ struct Thrust {
 struct VehicleParams {
   double m = 1600.0;          ///< mass m [kg]
   double L = 6.0;             ///< length, also the reference length L [m]
-  double d = 0.533;           ///< hull diameter [m] (geometry only)
+  double d = 0.533;           ///< hull diameter [m]: S and V follow it (set_diameter)
   double S = 0.25 * kPi * 0.533 * 0.533;  ///< reference area S of the coefficients [m^2] (pi d^2/4)
   double V = 0.85 * 0.25 * kPi * 0.533 * 0.533 * 6.0;  ///< displaced volume, fully submerged [m^3] (0.85 S L)
   double Jz = 4200.0;         ///< pitch moment of inertia about O, J_z [kg m^2]
@@ -59,6 +59,14 @@ struct VehicleParams {
   double delta_max = 30.0 * kDegree;  ///< elevator limit [rad]
   double delta_rate_max = std::numeric_limits<double>::infinity();  ///< elevator rate limit [rad/s]
   double actuator_tau = 0.0;  ///< first-order actuator lag [s]; 0 = none
+
+  /// New length / diameter with the area S and the volume V following them by geometric
+  /// similarity of the hull: S scales as d^2, V as d^2 L (for the torpedo: S = pi d^2/4 and
+  /// V = 0.85 S L stay true). Scenario files and parameter names (sweeps, Monte Carlo) set L and
+  /// d this way; S and V given explicitly are set after them and win. Assigning the fields
+  /// directly changes only that field.
+  void set_length(double new_L);
+  void set_diameter(double new_d);
 
   /// Throws std::invalid_argument("VehicleParams.<field> must be ... (got ...)").
   void validate() const;

@@ -9,9 +9,10 @@
 
 namespace hsuv {
 
-/// omega_dot += r(sigma) [Delta f3(t) + Delta g3(t) delta_e] + sum_j Delta k3j d_j(x) + phi(t) dbar(x)
-/// and M_z += M_d(t), with r = rho(sigma)/rho_water when density_scaled (a hydrodynamic error
-/// vanishes in air), else 1 (SPEC section 7). phi(t) = phi_amplitude sin(phi_omega t) acts along the paper's
+/// omega_dot += r(sigma) [Delta f3(t) + Delta g3(t) delta_e + sum_j Delta k3j d_j(x) + phi(t) dbar(x)]
+/// and M_z += M_d(t), with r = rho(sigma)/rho_water when density_scaled (every term is a
+/// hydrodynamic error: it vanishes with the fluid in air), else 1. M_d is an external moment
+/// [N m] and is never scaled. phi(t) = phi_amplitude sin(phi_omega t) acts along the paper's
 /// scalar regressor direction dbar = sum_j w_j d_j / scale_j.
 struct Perturbation {
   double delta_f3 = 0.0;  ///< [rad/s^2] (paper-fig3: 3.5)

@@ -18,7 +18,7 @@ enum class ControllerKind { OpenLoop, FeedbackLinearization, SlidingMode, Adapti
 
 struct ControllerConfig {
   ControllerKind kind = ControllerKind::AdaptiveBackstepping;
-  ControllerModel model = ControllerModel::Water;
+  ControllerModel model = ControllerModel::Auto;  ///< Auto: the model that fits the plant's density
   FeedbackLinearizationGains feedback_linearization{};
   SlidingModeGains sliding_mode{};  ///< used by SlidingMode
   AdaptiveSettings adaptive{};      ///< used by AdaptiveBackstepping (its .gains are the SMC gains)
@@ -29,6 +29,9 @@ struct ControllerConfig {
 struct ScenarioConfig {
   VehicleParams vehicle{};        ///< nominal vehicle: the controller's model
   VehicleParams plant_vehicle{};  ///< the true plant (differs from `vehicle` by the plant-only errors)
+  /// Sets the vehicle: the plant and the controller's model alike (Python: `cfg.vehicle = v`;
+  /// a different controller model is `cfg.controller_vehicle`, a different plant `cfg.plant_vehicle`).
+  void set_vehicle(const VehicleParams& v);
   Environment environment{};
   ModelOptions model{};
   ControllerConfig controller{};
@@ -55,6 +58,7 @@ Simulator make_simulator(const ScenarioConfig& config);
 /// Sets one parameter by name; names are
 ///   plant.<vehicle field>       the true plant only (the controller keeps its nominal model)
 ///   vehicle.<vehicle field>     both the plant and the controller's model
+///                               (L and d carry S and V with them: VehicleParams::set_length)
 ///   environment.<field>         rho_water, rho_air, g, x_s
 ///   controller.<field>          c, k, q_s, delta, gamma, phi_max, kp, ki, kd, k_aw (per kind)
 ///   perturbation.<field>        delta_f3, delta_g3, delta_k3_1..5, phi_amplitude, phi_omega, moment_bias, moment_amplitude, moment_frequency

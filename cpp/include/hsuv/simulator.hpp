@@ -40,6 +40,11 @@ struct SimulationOptions {
   /// integrator lands on every sample instant), or 0 = per control_hold.
   double control_period = 0.0;
   ControlHold control_hold = ControlHold::Auto;
+  /// Where the actuator starts when it has dynamics (actuator_tau > 0 or a finite
+  /// delta_rate_max) [rad]: NaN (default) = at the first (saturated) command, so a closed loop
+  /// starts without a start-up transient; a number = that deflection (an open-loop run from
+  /// the neutral elevator: 0). An ideal actuator follows the command at once and ignores it.
+  double initial_elevator = std::numeric_limits<double>::quiet_NaN();
   /// Whether the law is evaluated inside the right-hand side under these options.
   bool continuous_control() const {
     if (control_period > 0.0) return false;

@@ -59,8 +59,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--out", metavar="FILE", help="write the log (.csv or .npz)")
     r.add_argument("--compare", action="store_true",
                    help="run several controllers on the scenario (adaptive_backstepping, smc, feedback_linearization)")
-    r.add_argument("--controllers", default="adaptive_backstepping,smc,feedback_linearization",
-                   help="comma-separated controller types for --compare")
+    r.add_argument("--controllers", default=None,
+                   help="comma-separated controller types for --compare "
+                        "(default adaptive_backstepping,smc,feedback_linearization)")
     from . import sweep  # hsuv sweep: python/hsuv/sweep.py (Monte Carlo issue)
 
     sweep.add_cli(sub)
@@ -124,8 +125,17 @@ def _cmd_run(args):
     if args.dt is not None:
         run_kw["dt"] = args.dt
     note = SPEC_NOTES.get(scen.name, "")
+    if args.controllers is not None and not args.compare:
+        raise UsageError("--controllers chooses the controllers of --compare: give --compare too")
     if args.compare:
-        kinds = [c.strip() for c in args.controllers.split(",") if c.strip()]
+        from .scenario import DEFAULT_COMPARISON
+
+        kinds = list(DEFAULT_COMPARISON)
+        if args.controllers is not None:
+            kinds = [c.strip() for c in args.controllers.split(",") if c.strip()]
+            if not kinds:
+                raise UsageError(f"--controllers {args.controllers!r} names no controller; give types such as "
+                                 "adaptive_backstepping,smc,feedback_linearization,pid,open_loop")
         results = compare_controllers(scen, controllers=kinds, **run_kw)
         print(f"{scen.name}: controller comparison" + (f"  [{note}]" if note else ""))
         for label, res in results.items():

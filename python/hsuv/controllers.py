@@ -9,8 +9,9 @@ Errors and sliding variable: e1 = theta - z1r, e2 = omega - z2r, s = c e1 + e2.
   fade of adaptation under saturation; regressor "vector" (5 parameters) or "scalar" (the paper).
 - ``pid``: baseline PID on e1 with back-calculation anti-windup.
 
-``controller_model`` chooses the model the law inverts: "water" (the paper keeps the controller
-designed for the water), "scheduled" (the measured immersion), "air". ``switching``: "sign",
+``controller_model`` chooses the model the law inverts: "auto" (the default: the one that fits
+the plant, "water" in paper density and "scheduled" in physical density), "water" (the paper
+keeps the controller designed for the water), "scheduled" (the measured immersion), "air". ``switching``: "sign",
 "boundary_layer" (eq. 16, l(s) = s/(|s| + delta)) or "saturation". Gains default to the paper's:
 c 5, k 8, q_s 0.01 (the paper's "rho"), delta 0.05, gamma 20.
 
@@ -26,7 +27,7 @@ import numpy as np
 from . import _core
 from .model import Model, choice
 
-CONTROLLER_MODELS = {"water": _core.ControllerModel.water, "scheduled": _core.ControllerModel.scheduled,
+CONTROLLER_MODELS = {"auto": _core.ControllerModel.auto, "water": _core.ControllerModel.water, "scheduled": _core.ControllerModel.scheduled,
                      "air": _core.ControllerModel.air}
 SWITCHING = {"sign": _core.Switching.sign, "boundary_layer": _core.Switching.boundary_layer,
              "saturation": _core.Switching.saturation}
@@ -52,7 +53,7 @@ def _require_model(model):
 
 
 def feedback_linearization(model: Model, kp: float = 40.0, kd: float = 13.0,
-                           controller_model: str = "water") -> _core.FeedbackLinearization:
+                           controller_model: str = "auto") -> _core.FeedbackLinearization:
     """Plain feedback linearisation (baseline). kp = c k, kd = c + k match the SMC's linear part."""
     g = _core.FeedbackLinearizationGains()
     g.kp, g.kd = float(kp), float(kd)
@@ -61,7 +62,7 @@ def feedback_linearization(model: Model, kp: float = 40.0, kd: float = 13.0,
 
 
 def sliding_mode(model: Model, c: float = 5.0, k: float = 8.0, q_s: float = 0.01, delta: float = 0.05,
-                 switching: str = "boundary_layer", controller_model: str = "water") -> _core.SlidingModeController:
+                 switching: str = "boundary_layer", controller_model: str = "auto") -> _core.SlidingModeController:
     """Model-following nonlinear SMC, eq. (9) corrected."""
     return _core.SlidingModeController(_require_model(model), _gains(c, k, q_s, delta, switching),
                                        choice(controller_model, CONTROLLER_MODELS, "controller_model"))
@@ -72,7 +73,7 @@ def adaptive_backstepping(model: Model, c: float = 5.0, k: float = 8.0, q_s: flo
                           scale=(6.0, 45.0, 6.0, 1.0, 1.0), weights=(1.0, 1.0, 1.0, 1.0, 1.0),
                           phi_max: float = 50.0, backstep: bool = True, density_scaled: bool = True,
                           saturation_fade: bool = True, phi_reference=None,
-                          controller_model: str = "water") -> _core.AdaptiveBacksteppingSMC:
+                          controller_model: str = "auto") -> _core.AdaptiveBacksteppingSMC:
     """Adaptive backstepping SMC, eqs. (12)-(13) corrected. phi_reference (the true parameter,
     if known) only enters the logged Lyapunov function V."""
     s = _core.AdaptiveSettings()

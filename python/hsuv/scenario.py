@@ -21,6 +21,7 @@ import json
 import math
 import os
 import re
+import struct
 from importlib import resources
 from pathlib import Path
 
@@ -55,8 +56,10 @@ CONTROLLER_TYPES = {
 }
 COMMAND_TYPES = ("sine", "step", "smooth_step", "table")
 
-# Which controller keys each controller type reads. Keys of the other types are accepted and
-# ignored, so one file can switch type with a single override (controller.type=smc).
+# Which controller keys each controller type reads. A key no law of the chosen type reads is
+# refused (naming the types it applies to); an override that switches the type
+# (controller.type=smc) drops the keys of the file's old type that the new type does not read,
+# so one file can switch type with a single override. The same holds for [command].
 _SMC_KEYS = ("c", "k", "q_s", "delta", "switching")
 _ADAPTIVE_KEYS = _SMC_KEYS + ("gamma", "regressor", "scale", "weights", "phi_max", "backstep", "density_scaled",
                               "saturation_fade")
@@ -67,6 +70,8 @@ CONTROLLER_KEYS = {
     "pid": ("kp", "kd", "ki", "k_aw"),
     "open_loop": ("elevator_deg",),
 }
+# The model-based laws also read [controller] model.
+MODEL_BASED = ("adaptive_backstepping", "smc", "feedback_linearization")
 COMMAND_KEYS = {
     "sine": ("amplitude_deg", "frequency", "offset_deg"),
     "step": ("amplitude_deg", "t0", "offset_deg"),
@@ -334,6 +339,17 @@ def _vehicle_fields(v) -> dict:
     return {f: getattr(v, f) for f in VEHICLE_FIELDS}
 
 
+def _set_geometry(vehicle, section, sec, value_of):
+    """L and d first: S and V follow them (VehicleParams.set_length / set_diameter) unless the
+    table gives S or V too, which are set after and win."""
+    for key, setter in (("L", vehicle.set_length), ("d", vehicle.set_diameter)):
+        if key in sec:
+            value = value_of(key, sec[key])
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"[{section}] {key} must be a finite number > 0, got {value!r}")
+            setter(value)
+
+
 def build_config(data: dict) -> _core.ScenarioConfig:
     """The complete ScenarioConfig a scenario dict describes (validated)."""
     _check_keys(data)
@@ -345,8 +361,9 @@ def build_config(data: dict) -> _core.ScenarioConfig:
     if not isinstance(preset, str) or preset not in _presets.NAMES:
         raise ValueError(f"[vehicle] preset must be one of {', '.join(map(repr, _presets.NAMES))}, got {preset!r}")
     vehicle = _presets.vehicle(preset)
+    _set_geometry(vehicle, "vehicle", sec, lambda key, value: _num("vehicle", key, value))
     for key, value in sec.items():
-        if key == "preset":
+        if key in ("preset", "L", "d"):
             continue
         if key == "thrust":
             try:
@@ -366,8 +383,11 @@ def build_config(data: dict) -> _core.ScenarioConfig:
 
     # plant: nominal with the relative errors (the controller keeps the nominal model)
     plant = _copy_vehicle(vehicle)
-    for key, value in data.get("plant_errors", {}).items():
-        setattr(plant, key, getattr(vehicle, key) * (1.0 + _num("plant_errors", key, value)))
+    errors = data.get("plant_errors", {})
+    _set_geometry(plant, "plant_errors", errors, lambda key, value: getattr(vehicle, key) * (1.0 + _num("plant_errors", key, value)))
+    for key, value in errors.items():
+        if key not in ("L", "d"):
+            setattr(plant, key, getattr(vehicle, key) * (1.0 + _num("plant_errors", key, value)))
     for which, v in (("vehicle", vehicle), ("plant (vehicle with plant_errors)", plant)):
         try:
             v.validate()
@@ -467,9 +487,16 @@ def _build_controller(cfg, sec: dict):
     kind = sec.get("type", k.kind.name)
     k.kind = _choice("controller", "type", kind, CONTROLLER_TYPES)
     kind = k.kind.name
+    used = CONTROLLER_KEYS[kind] + (("model",) if kind in MODEL_BASED else ())
+    for key in sec:
+        if key != "type" and key not in used:
+            readers = [t for t, keys in CONTROLLER_KEYS.items() if key in keys]
+            if key == "model":
+                readers = list(MODEL_BASED)
+            raise ValueError(f"[controller] {key} does nothing for type {kind!r}: it applies to "
+                             f"{', '.join(map(repr, readers))}; remove it or change the type")
     if "model" in sec:
         k.model = _choice("controller", "model", sec["model"], CONTROLLER_MODELS)
-    used = CONTROLLER_KEYS[kind]
     for key in used:
         if key not in sec:
             continue
@@ -507,6 +534,11 @@ def _build_command(sec: dict):
     kind = sec.get("type", "sine")
     if kind not in COMMAND_TYPES:
         raise ValueError(f"[command] type must be one of {', '.join(map(repr, COMMAND_TYPES))}, got {kind!r}")
+    for key in sec:
+        if key != "type" and key not in COMMAND_KEYS[kind]:
+            readers = [t for t, keys in COMMAND_KEYS.items() if key in keys]
+            raise ValueError(f"[command] {key} does nothing for type {kind!r}: it applies to "
+                             f"{', '.join(map(repr, readers))}; remove it or change the type")
     kw = {}
     for key in COMMAND_KEYS[kind]:
         if key in sec:
@@ -558,9 +590,21 @@ def config_to_dict(cfg: _core.ScenarioConfig) -> dict:
 
 
 def _deg(x: float) -> float:
-    """Radians to degrees for dumps, rounded to 12 digits (30.0, not 29.999999999999996)."""
+    """Radians to degrees for dumps: the shortest degree value that reads back to exactly x
+    (30.0, not 29.999999999999996, yet 0.1234567890123456 stays all its digits)."""
+    x = float(x)
     d = math.degrees(x)
-    return float(f"{d:.12g}") if math.isfinite(d) else d
+    if not math.isfinite(d):
+        return d
+    candidates = [float(f"{d:.{n}g}") for n in (12, 15, 16, 17)]
+    up = down = d
+    for _ in range(8):  # radians() is monotone: a preimage, if any, is a few ulps away
+        up, down = math.nextafter(up, math.inf), math.nextafter(down, -math.inf)
+        candidates += [up, down]
+    for c in candidates:
+        if math.radians(c) == x:
+            return c
+    return d  # no degree value reads back to x: to_toml() refuses (see _check_round_trip)
 
 
 def _resolved(data: dict, cfg) -> dict:
@@ -569,6 +613,7 @@ def _resolved(data: dict, cfg) -> dict:
     out = {"name": data.get("name", ""), "description": data.get("description", "")}
     v = cfg.vehicle
     vd = {"preset": vehicle.get("preset", "torpedo_533")}
+    # L and d are applied first when read back (S and V follow them), then S and V as written.
     for f in VEHICLE_FIELDS:
         if f == "delta_max":
             vd["delta_max_deg"] = _deg(v.delta_max)
@@ -587,8 +632,8 @@ def _resolved(data: dict, cfg) -> dict:
     k = cfg.controller
     kind = k.kind.name
     cd = {"type": kind}
-    if kind not in ("pid", "open_loop"):
-        cd["model"] = k.model.name
+    if kind in MODEL_BASED:
+        cd["model"] = k.model.name  # "auto" stays "auto": it tracks a density changed later
     g = k.adaptive.gains if kind == "adaptive_backstepping" else k.sliding_mode
     for key in CONTROLLER_KEYS[kind]:
         if key in _SMC_KEYS:
@@ -607,8 +652,18 @@ def _resolved(data: dict, cfg) -> dict:
             cd[key] = _deg(k.open_loop_elevator)
     out["controller"] = cd
     out["reference"] = {"k1": cfg.reference.k1, "k2": cfg.reference.k2}
-    cmd = {**COMMAND_DEFAULTS, **data.get("command", {})}
-    out["command"] = {"type": cmd["type"], **{key: cmd[key] for key in COMMAND_KEYS[cmd["type"]] if key in cmd}}
+    c = cfg.command
+    ckind = c.kind.name
+    if ckind == "table":  # the file's values (the C++ table holds them with the offset added)
+        given = data.get("command", {})
+        out["command"] = {"type": "table", "times": list(given["times"]), "values_deg": list(given["values_deg"]),
+                          "offset_deg": given.get("offset_deg", 0.0)}
+    elif ckind not in COMMAND_KEYS:
+        raise ValueError(f"a {ckind} command cannot be written to TOML (types are {', '.join(COMMAND_TYPES)})")
+    else:
+        fields = {"amplitude_deg": _deg(c.amplitude), "frequency": c.frequency, "t0": c.t0,
+                  "duration": c.duration, "offset_deg": _deg(c.offset)}
+        out["command"] = {"type": ckind, **{key: fields[key] for key in COMMAND_KEYS[ckind]}}
     p = cfg.perturbation
     out["perturbation"] = {f: (np.asarray(getattr(p, f)).tolist() if f in ("delta_k3", "phi_scale", "phi_weights")
                                else getattr(p, f)) for f in PERTURBATION_FIELDS}
@@ -629,13 +684,16 @@ class Scenario:
 
     Attributes: ``name``, ``description``, ``source`` (file it came from), ``data`` (the
     scenario dict, overrides merged in), ``uncertainty`` (the [uncertainty] table, verbatim).
-    ``config`` builds a fresh, complete ``_core.ScenarioConfig`` (mutate it freely);
-    ``run()`` simulates it; ``to_dict()`` / ``to_toml()`` dump every setting explicitly."""
+    ``config`` is the live, complete ``_core.ScenarioConfig``: what ``run()`` simulates and
+    ``to_dict()`` / ``to_toml()`` dump (every setting explicit, floats exact), so an edit
+    (``scen.config.options.t_end = 3``) acts on both. ``with_overrides()`` starts from the
+    file's settings and refuses a scenario whose config was edited in place."""
 
     def __init__(self, data: dict, overrides=None, source: str | None = None):
         if not isinstance(data, dict):
             raise ValueError("a scenario is a table (dict)")
         base, extra = _deepcopy(data), parse_overrides(overrides)
+        _drop_keys_of_old_type(base, extra)
         # The reference model is given as (k1, k2) or (wn, zeta): an override of one pair
         # replaces the other pair of the file.
         ref_new, ref_old = extra.get("reference", {}), base.get("reference")
@@ -664,13 +722,28 @@ class Scenario:
             raise ValueError(f"invalid TOML: {exc}") from None
 
     def with_overrides(self, overrides) -> "Scenario":
-        """A new Scenario: this one with more overrides."""
+        """A new Scenario: this one's file settings with more overrides. Refused when this
+        scenario's config was edited in place (the edit is not in its settings: give it as an
+        override instead, or dump the edited scenario with to_toml() and load that)."""
+        edited = _differences(config_to_dict(build_config(self.data)), config_to_dict(self._config))
+        if edited:
+            raise ValueError(f"this scenario's config was edited in place ({', '.join(edited[:3])}); "
+                             "with_overrides starts from its settings: give the edit as an override "
+                             "or load Scenario.from_toml(scen.to_toml())")
         return Scenario(self.data, overrides=overrides, source=self.source)
 
     @property
     def config(self) -> _core.ScenarioConfig:
-        """A new complete ScenarioConfig (the input of make_simulator and of the C++ batch)."""
-        return build_config(self.data)
+        """The live complete ScenarioConfig: run(), to_toml() and the Monte Carlo layer use it,
+        so editing it in place acts (``scen.config.options.t_end = 3``)."""
+        return self._config
+
+    @config.setter
+    def config(self, cfg: _core.ScenarioConfig):
+        if not isinstance(cfg, _core.ScenarioConfig):
+            raise ValueError(f"Scenario.config must be an hsuv ScenarioConfig, got {type(cfg).__name__}")
+        cfg.validate()
+        self._config = _core.copy_config(cfg)
 
     @property
     def delta_max(self) -> float:
@@ -684,7 +757,17 @@ class Scenario:
         return _resolved(self.data, self._config) if resolved else _deepcopy(self.data)
 
     def to_toml(self, resolved: bool = True) -> str:
-        return dumps_toml(self.to_dict(resolved))
+        """The scenario as TOML. Resolved dumps load back to the same config bit for bit; a
+        config edited in place so that no file can say it (a plant not equal to vehicle x (1 +
+        plant_errors), an angle no degree value reads back to) is refused, naming the field."""
+        text = dumps_toml(self.to_dict(resolved))
+        if resolved:
+            back = config_to_dict(build_config(_require_toml().loads(text)))
+            lost = _differences(config_to_dict(self._config), back)
+            if lost:
+                raise ValueError(f"this scenario's config cannot be written exactly as TOML: {', '.join(lost[:5])} "
+                                 "would read back differently (edit the settings, not the config, for these)")
+        return text
 
     def nominal_model(self):
         """The controller's nominal model (vehicle without plant_errors) as an hsuv.Model."""
@@ -701,7 +784,7 @@ class Scenario:
         ``controller``: replace the [controller] law by your own (an hsuv controller or a Python
         object with evaluate(inp, xc), see hsuv.controllers); plant, reference, command,
         perturbation, options and initial state stay the scenario's."""
-        cfg = self.config
+        cfg = _core.copy_config(self._config)  # the keyword overrides are for this run only
         o = cfg.options
         if integrator is not None:
             o.integrator = _choice("simulation", "integrator", integrator, INTEGRATORS)
@@ -733,8 +816,55 @@ class Scenario:
 
     def __repr__(self):
         k = self._config.controller
-        return (f"Scenario({self.name!r}, controller={k.kind.name!r}/{k.model.name!r}, "
+        return (f"Scenario({self.name!r}, controller={k.kind.name!r}/{controller_model_name(self._config)!r}, "
                 f"density={self._config.model.density.name!r}, t_end={self._config.options.t_end:g})")
+
+
+def controller_model_name(cfg: _core.ScenarioConfig) -> str:
+    """The model the configured law inverts, "auto" resolved ("water" in paper density,
+    "scheduled" in physical density); "none" for laws without a model (pid, open_loop)."""
+    if cfg.controller.kind.name not in MODEL_BASED:
+        return "none"
+    return _core.make_controller(cfg).controller_model.name
+
+
+def _drop_keys_of_old_type(base: dict, extra: dict):
+    """An override that switches [controller] or [command] type drops the file's keys that the
+    new type does not read (they described the old one); keys given with the override are kept,
+    so a key that does not apply to the new type is still refused."""
+    for section, readers in (("controller", CONTROLLER_KEYS), ("command", COMMAND_KEYS)):
+        new, old = extra.get(section), base.get(section)
+        if not (isinstance(new, dict) and isinstance(old, dict) and "type" in new):
+            continue
+        old_type = old.get("type", "adaptive_backstepping" if section == "controller" else "sine")
+        if new["type"] == old_type or new["type"] not in readers:
+            continue
+        keep = set(readers[new["type"]]) | {"type"}
+        if section == "controller" and new["type"] in MODEL_BASED:
+            keep.add("model")
+        for key in list(old):
+            if key not in keep:
+                del old[key]
+
+
+def _bits(v):
+    if isinstance(v, float):
+        return struct.pack("<d", v)
+    return v
+
+
+def _differences(a, b, path="") -> list:
+    """Dotted paths where two config_to_dict trees differ (floats compared bit for bit)."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        out = []
+        for k in dict.fromkeys(list(a) + list(b)):
+            out += _differences(a.get(k), b.get(k), f"{path}.{k}" if path else str(k))
+        return out
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        if len(a) != len(b):
+            return [path]
+        return [p for i, (x, y) in enumerate(zip(a, b)) for p in _differences(x, y, f"{path}[{i}]")][:1]
+    return [] if type(a) is type(b) and _bits(a) == _bits(b) else [path]
 
 
 def run_config(cfg: _core.ScenarioConfig, scenario: Scenario | None = None, label: str | None = None) -> "RunResult":
@@ -789,6 +919,9 @@ def compare_controllers(scenario_name="paper-fig3", controllers=DEFAULT_COMPARIS
     base = scenario_name if isinstance(scenario_name, Scenario) else load_scenario(scenario_name, overrides)
     if isinstance(scenario_name, Scenario) and overrides is not None:
         base = base.with_overrides(overrides)
+    controllers = list(controllers)
+    if not controllers:
+        raise ValueError("compare_controllers needs at least one controller")
     labels = list(labels) if labels is not None else [_controller_label(c) for c in controllers]
     if len(labels) != len(controllers):
         raise ValueError("give one label per controller")

@@ -73,13 +73,17 @@ def elevator_controller(elevator):
 
 def simulate(model: Model, x0, t_end: float, elevator=0.0, integrator: str = "rk4", dt: float = 1e-3,
              rtol: float = 1e-8, atol: float = 1e-10, t_eval=None, max_step: float = math.inf,
-             control_hold: str = "continuous", **options) -> Trajectory:
+             control_hold: str | None = None, initial_elevator: float = 0.0, **options) -> Trajectory:
     """Simulate the plant open-loop from the public state x0 to t_end [s].
 
     The elevator (radians) is a signal of time (and state): by default it is evaluated at every
     stage of the integrator (control_hold="continuous"), so a table or callable is followed
     exactly; control_hold="step" holds it over each step (zero-order hold), control_period=T
-    samples it every T seconds. RK4 uses the
+    samples it every T seconds. The vehicle's actuator acts on this signal: the elevator starts
+    at ``initial_elevator`` [rad] (default 0, neutral; None = at the first value of the signal)
+    and follows with the lag ``actuator_tau`` and at most ``delta_rate_max``. A rate limit
+    without a lag needs sampled control, so the default hold is then "step" (else "continuous").
+    RK4 uses the
     fixed step dt; DOPRI5 adapts its step to rtol/atol (max_step caps it). Both stop their steps
     at the surface events (where sigma has kinks) and report them in ``events``. Output: a row
     per step, or exactly at the times t_eval (dense output). The GIL is released while C++ runs.
@@ -90,9 +94,13 @@ def simulate(model: Model, x0, t_end: float, elevator=0.0, integrator: str = "rk
     x0 = np.asarray(x0, dtype=float)
     if x0.shape != (6,):
         raise ValueError(f"x0 must have 6 entries [v, alpha, omega, theta, x0, y0], got shape {x0.shape}")
-    if options.get("control_period", 0.0) > 0.0:
-        control_hold = "auto"
-    opts = simulation_options(t_end, integrator, dt, rtol, atol, t_eval, max_step, control_hold=control_hold, **options)
+    if control_hold is None:
+        vehicle = model.vehicle
+        rate_limit_alone = math.isfinite(vehicle.delta_rate_max) and not vehicle.actuator_tau > 0.0
+        control_hold = "auto" if options.get("control_period", 0.0) > 0.0 else ("step" if rate_limit_alone else "continuous")
+    initial = math.nan if initial_elevator is None else _number(initial_elevator, "initial_elevator")
+    opts = simulation_options(t_end, integrator, dt, rtol, atol, t_eval, max_step, control_hold=control_hold,
+                              initial_elevator=initial, **options)
     sim = _core.Simulator(model, elevator_controller(elevator), _core.ReferenceModel(), _core.Command(),
                           _core.Perturbation(), opts)
     return Trajectory(sim.run(x0), columns=OPEN_LOOP_COLUMNS)

@@ -107,7 +107,7 @@ def _resolve(scenario, overrides=None):
         scenario = load_scenario(scenario, overrides=overrides)
     elif overrides:
         scenario = scenario.with_overrides(overrides)
-    return scenario.config, scenario.uncertainty, scenario.name, _ScenarioSource(scenario.data, scenario.source)
+    return scenario.config, scenario.uncertainty, scenario.name, _ScenarioSource(scenario.settings(), scenario.source)
 
 
 class MonteCarloPlan:

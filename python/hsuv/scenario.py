@@ -725,12 +725,23 @@ class Scenario:
         """A new Scenario: this one's file settings with more overrides. Refused when this
         scenario's config was edited in place (the edit is not in its settings: give it as an
         override instead, or dump the edited scenario with to_toml() and load that)."""
-        edited = _differences(config_to_dict(build_config(self.data)), config_to_dict(self._config))
+        edited = self._edits()
         if edited:
             raise ValueError(f"this scenario's config was edited in place ({', '.join(edited[:3])}); "
                              "with_overrides starts from its settings: give the edit as an override "
                              "or load Scenario.from_toml(scen.to_toml())")
         return Scenario(self.data, overrides=overrides, source=self.source)
+
+    def _edits(self) -> list:
+        """Fields of the live config that its settings (data) no longer build."""
+        return _differences(config_to_dict(build_config(self.data)), config_to_dict(self._config))
+
+    def settings(self) -> dict:
+        """A scenario dict that builds the live config exactly: the file's settings, or after an
+        in-place edit of ``config`` its exact resolved dump (what a Dask worker rebuilds)."""
+        if not self._edits():
+            return _deepcopy(self.data)
+        return _require_toml().loads(self.to_toml())
 
     @property
     def config(self) -> _core.ScenarioConfig:

@@ -203,7 +203,7 @@ def test_trajectories_on_a_grid(scen):
 
 
 def test_batch_input_layout_and_python_callables(scen):
-    cfg = scen.config
+    cfg = _core.copy_config(scen.config)  # scen.config is live: this test edits its own copy
     f_order = np.asfortranarray(np.array([[3.0, 0.4], [3.3, 0.45]]))
     with pytest.raises(TypeError):  # the raw binding does not convert: a wrong layout fails loudly
         _core.run_batch(cfg, ["plant.Cy_alpha", "plant.mz_alpha"], f_order)

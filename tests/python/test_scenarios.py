@@ -132,9 +132,9 @@ def test_config_is_complete_for_fig3():
     assert (cfg.perturbation.delta_f3, cfg.perturbation.delta_g3) == (3.5, 3.5)
     assert list(cfg.x0) == [20.0, 0.0, 0.0, 0.0, -150.0, 0.0]
     assert cfg.options.integrator == _core.IntegratorKind.rk4 and cfg.options.dt == 1e-3 and cfg.options.t_end == 10
-    # a fresh config each time: mutating one does not change the scenario
+    # the live config: an edit in place is the scenario's (run() and to_toml() use it)
     cfg.set_parameter("controller.k", 99.0)
-    assert s.config.controller.adaptive.gains.k == 8.0
+    assert s.config.controller.adaptive.gains.k == 99.0
 
 
 def test_uncertainty_table_of_fig3():

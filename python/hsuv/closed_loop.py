@@ -53,9 +53,10 @@ def perturbation(delta_f3=0.0, delta_g3=0.0, delta_k3=None, phi_amplitude=0.0, p
                  phi_scale=(6.0, 45.0, 6.0, 1.0, 1.0), phi_weights=(1.0, 1.0, 1.0, 1.0, 1.0),
                  density_scaled=True, moment_bias=0.0, moment_amplitude=0.0, moment_frequency=0.0,
                  moment=None):
-    """Plant-only pitch perturbation (eq. 10; SPEC section 7):
-    omega_dot += r(sigma) [Delta f3 + Delta g3 delta_e] + sum Delta k3j d_j + phi(t) dbar, M_z += M_d(t),
-    with r = rho(sigma)/rho_water if density_scaled else 1 (SPEC section 7).
+    """Plant-only pitch perturbation (eq. 10):
+    omega_dot += r(sigma) [Delta f3 + Delta g3 delta_e + sum Delta k3j d_j + phi(t) dbar], M_z += M_d(t),
+    with r = rho(sigma)/rho_water if density_scaled else 1: every term is a hydrodynamic error and
+    vanishes with the fluid in air (M_d, an external moment, is not scaled).
     delta_f3 / delta_g3 may be numbers or callables of t; moment a callable t -> N m."""
     p = _core.Perturbation()
     if callable(delta_f3):

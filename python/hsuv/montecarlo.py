@@ -107,7 +107,11 @@ def _resolve(scenario, overrides=None):
         scenario = load_scenario(scenario, overrides=overrides)
     elif overrides:
         scenario = scenario.with_overrides(overrides)
-    return scenario.config, scenario.uncertainty, scenario.name, _ScenarioSource(scenario.settings(), scenario.source)
+    try:  # the settings that rebuild the live config (an in-place edit included) on a worker
+        source = _ScenarioSource(scenario.settings(), scenario.source)
+    except ValueError:  # an edit no file can say: runs locally only
+        source = None
+    return scenario.config, scenario.uncertainty, scenario.name, source
 
 
 class MonteCarloPlan:

@@ -377,9 +377,9 @@ TEST(ClosedLoop, TumblingStopsWithMessage) {
   opt.omega_max = 1.0;
   Vector6 x0;
   x0 << 20.0, 0.0, 0.0, 0.0, -150.0, 0.0;
-  const SimulationResult r = Simulator(model, std::make_shared<AdaptiveBacksteppingSMC>(model), ReferenceModel{},
-                                       Command{}, Perturbation{}, opt)
-                                 .run(x0);
+  // the water controller model in physical density (exit-water-model): the vehicle tumbles
+  const auto law = std::make_shared<AdaptiveBacksteppingSMC>(model, AdaptiveSettings{}, ControllerModel::Water);
+  const SimulationResult r = Simulator(model, law, ReferenceModel{}, Command{}, Perturbation{}, opt).run(x0);
   EXPECT_EQ(r.status, IntegrationStatus::StoppedBySystem);
   EXPECT_NE(r.message.find("omega_max"), std::string::npos) << r.message;
   EXPECT_TRUE(r.log.allFinite());

@@ -62,7 +62,7 @@ TEST(Perturbation, EveryTermScalesWithTheDensityInWaterMidCrossingAndAir) {
     const double rho = env.rho_air + c.sigma * (env.rho_water - env.rho_air);
     const double r_hand = rho / env.rho_water;
     // the ratio the simulator passes (the plant's medium at this state)
-    const Immersion im = plant.immersion(k, plant.regime_of(x));
+    const Immersion im = plant.immersion(k, plant.regime_of(x[4], x[3]));
     const double r = plant.medium(im).rho / env.rho_water;
     EXPECT_NEAR(r, r_hand, 1e-14) << c.name;
     const double expected = r_hand * unscaled_by_hand(p, t, k, u);
@@ -121,8 +121,9 @@ TEST(Perturbation, LanesKernelScalesLikeTheScalarPath) {
       EXPECT_LE(std::abs(a - b), 1e-10 * std::max({std::abs(a), std::abs(b), 1.0})) << "run " << i << " state " << j;
     }
   }
-  // and the scaled errors leave the run tracking: the crossing and the air do not tumble
-  const auto& names_m = Metrics::names();
+  // and the scaled errors leave the run tracking (a few degrees, as paper-fig3-physical): the
+  // crossing and the air do not tumble
+  const std::vector<std::string> names_m = Metrics::names();
   const auto col = std::find(names_m.begin(), names_m.end(), "max_e1") - names_m.begin();
-  for (Eigen::Index i = 0; i < v.rows(); ++i) EXPECT_LT(s.metrics(i, col), 1.0 * kDegree) << i;
+  for (Eigen::Index i = 0; i < v.rows(); ++i) EXPECT_LT(s.metrics(i, col), 10.0 * kDegree) << i;
 }

@@ -88,6 +88,8 @@ PERTURBATION_FIELDS = ("delta_f3", "delta_g3", "delta_k3", "phi_amplitude", "phi
 SIMULATION_FIELDS = ("t_end", "integrator", "dt", "rtol", "atol", "max_step", "control_period", "control_hold",
                      "continuous_control", "v_min", "omega_max", "max_steps", "max_log_rows", "event_tol")
 _RESOLVED_SIMULATION = tuple(f for f in SIMULATION_FIELDS if f != "continuous_control")
+# The [simulation] keys only one integrator reads (RK4 has a fixed step, DOPRI5 adapts it).
+INTEGRATOR_KEYS = {"rk4": ("dt",), "dopri5": ("rtol", "atol", "max_step")}
 INITIAL_FIELDS = ("v", "alpha_deg", "omega_deg_s", "theta_deg", "x0", "y0")
 
 SCHEMA = {
@@ -460,6 +462,8 @@ def build_config(data: dict) -> _core.ScenarioConfig:
     # simulation options
     sec = data.get("simulation", {})
     o = cfg.options
+    integrator = sec.get("integrator", o.integrator.name)
+    _refuse_other_integrator_keys(integrator, sec, "[simulation]")
     for key, value in sec.items():
         if key == "integrator":
             o.integrator = _choice("simulation", key, value, INTEGRATORS)
@@ -480,6 +484,16 @@ def build_config(data: dict) -> _core.ScenarioConfig:
     except ValueError as exc:
         raise ValueError(f"invalid scenario: {exc}") from None
     return cfg
+
+
+def _refuse_other_integrator_keys(integrator, keys, where: str):
+    if integrator not in INTEGRATOR_KEYS:
+        return  # an unknown integrator is refused with the list of integrators
+    for key in keys:
+        for other, own in INTEGRATOR_KEYS.items():
+            if other != integrator and key in own:
+                raise ValueError(f"{where} {key} does nothing for integrator {integrator!r}: it applies to "
+                                 f"{other!r}; remove it or change the integrator")
 
 
 def _build_controller(cfg, sec: dict):
@@ -671,8 +685,9 @@ def _resolved(data: dict, cfg) -> dict:
     out["initial"] = {"v": float(x0[0]), "alpha_deg": _deg(x0[1]), "omega_deg_s": _deg(x0[2]),
                       "theta_deg": _deg(x0[3]), "x0": float(x0[4]), "y0": float(x0[5])}
     o = cfg.options
+    other = {k for i, keys in INTEGRATOR_KEYS.items() if i != o.integrator.name for k in keys}
     out["simulation"] = {f: (getattr(o, f).name if f in ("integrator", "control_hold") else getattr(o, f))
-                         for f in _RESOLVED_SIMULATION}
+                         for f in _RESOLVED_SIMULATION if f not in other}
     if "uncertainty" in data:
         out["uncertainty"] = _deepcopy(data["uncertainty"])
     return out
@@ -799,6 +814,9 @@ class Scenario:
         o = cfg.options
         if integrator is not None:
             o.integrator = _choice("simulation", "integrator", integrator, INTEGRATORS)
+        given = [k for k, v in (("dt", dt), ("rtol", rtol), ("atol", atol)) if v is not None]
+        _refuse_other_integrator_keys(o.integrator.name, given + [k for k in sim_overrides if k == "max_step"],
+                                      "run():")
         for key, value in (("dt", dt), ("rtol", rtol), ("atol", atol)):
             if value is not None:
                 setattr(o, key, float(value))
@@ -856,6 +874,12 @@ def _drop_keys_of_old_type(base: dict, extra: dict):
         for key in list(old):
             if key not in keep:
                 del old[key]
+    new, old = extra.get("simulation"), base.get("simulation")
+    if isinstance(new, dict) and isinstance(old, dict) and new.get("integrator") in INTEGRATOR_KEYS:
+        for key in INTEGRATOR_KEYS:
+            if key != new["integrator"]:
+                for k in INTEGRATOR_KEYS[key]:
+                    old.pop(k, None)
 
 
 def _bits(v):

@@ -232,3 +232,16 @@ def test_an_edit_no_file_can_say_is_refused_by_to_toml():
     s.config.plant_vehicle.Cy_alpha = 3.3  # not vehicle x (1 + plant_errors) of any [plant_errors] table
     with pytest.raises(ValueError, match="plant_vehicle.Cy_alpha"):
         s.to_toml()
+
+
+def test_a_tolerance_of_the_other_integrator_is_refused():
+    with pytest.raises(ValueError, match=r"\[simulation\] rtol does nothing for integrator 'rk4'.*'dopri5'"):
+        hsuv.load_scenario("paper-fig2", ["simulation.rtol=1e-12"])
+    with pytest.raises(ValueError, match=r"dt does nothing for integrator 'dopri5'"):
+        hsuv.load_scenario("paper-fig2", ["simulation.integrator=dopri5", "simulation.dt=0.01"])
+    # switching the integrator by override drops the file's RK4 step
+    dopri = hsuv.load_scenario("paper-fig2", ["simulation.integrator=dopri5", "simulation.rtol=1e-9"])
+    assert dopri.config.options.rtol == 1e-9
+    assert "dt =" not in dopri.to_toml() and "dt =" in hsuv.load_scenario("paper-fig2").to_toml()
+    with pytest.raises(ValueError, match="run\\(\\): dt does nothing for integrator 'dopri5'"):
+        hsuv.load_scenario("paper-fig2", ["simulation.t_end=0.1"]).run(integrator="dopri5", dt=0.01)

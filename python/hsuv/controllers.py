@@ -27,8 +27,8 @@ import numpy as np
 from . import _core
 from .model import Model, choice
 
-CONTROLLER_MODELS = {"auto": _core.ControllerModel.auto, "water": _core.ControllerModel.water, "scheduled": _core.ControllerModel.scheduled,
-                     "air": _core.ControllerModel.air}
+CONTROLLER_MODELS = {"auto": _core.ControllerModel.auto, "water": _core.ControllerModel.water,
+                     "scheduled": _core.ControllerModel.scheduled, "air": _core.ControllerModel.air}
 SWITCHING = {"sign": _core.Switching.sign, "boundary_layer": _core.Switching.boundary_layer,
              "saturation": _core.Switching.saturation}
 REGRESSORS = {"vector": _core.AdaptiveRegressor.vector, "scalar": _core.AdaptiveRegressor.scalar}

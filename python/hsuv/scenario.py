@@ -78,10 +78,6 @@ COMMAND_KEYS = {
     "smooth_step": ("amplitude_deg", "t0", "duration", "offset_deg"),
     "table": ("times", "values_deg", "offset_deg"),
 }
-_DEFAULT_COMMAND = _core.Command()  # the C++ defaults: one source of truth
-COMMAND_DEFAULTS = {"type": _DEFAULT_COMMAND.kind.name, "amplitude_deg": math.degrees(_DEFAULT_COMMAND.amplitude),
-                    "frequency": _DEFAULT_COMMAND.frequency, "t0": _DEFAULT_COMMAND.t0,
-                    "duration": _DEFAULT_COMMAND.duration, "offset_deg": math.degrees(_DEFAULT_COMMAND.offset)}
 PERTURBATION_FIELDS = ("delta_f3", "delta_g3", "delta_k3", "phi_amplitude", "phi_omega", "phi_scale", "phi_weights",
                        "density_scaled", "moment_bias", "moment_amplitude", "moment_frequency")
 # continuous_control = true is a shorthand for control_hold = "continuous" (false: "auto").
@@ -618,7 +614,7 @@ def _deg(x: float) -> float:
     for c in candidates:
         if math.radians(c) == x:
             return c
-    return d  # no degree value reads back to x: to_toml() refuses (see _check_round_trip)
+    return d  # no degree value reads back to x: to_toml() refuses, naming the field
 
 
 def _resolved(data: dict, cfg) -> dict:

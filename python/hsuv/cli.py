@@ -129,7 +129,7 @@ def _cmd_dump(args):
 
 
 def _cmd_run(args):
-    from .scenario import compare_controllers, load_scenario
+    from .scenario import compare_controllers, controller_model_name, load_scenario
 
     scen = load_scenario(args.scenario, args.overrides)
     run_kw = {}
@@ -159,7 +159,7 @@ def _cmd_run(args):
         res = scen.run(**run_kw)
         k = res.config.controller
         print(f"{scen.name}: {res.verdict.upper() if not res.success else res.verdict}, {k.kind.name}, "
-              f"controller model '{k.model.name}', density "
+              f"controller model '{controller_model_name(res.config)}', density "
               f"'{res.config.model.density.name}', {res.config.options.integrator.name}"
               + (f"  [{note}]" if note else ""))
         _print_metrics(res)

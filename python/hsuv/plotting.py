@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from .scenario import compare_controllers  # noqa: F401  (re-exported)
+from .scenario import compare_controllers, controller_model_name  # noqa: F401  (compare_controllers re-exported)
 
 __all__ = ["plot_run", "plot_comparison", "compare_controllers", "save"]
 
@@ -180,7 +180,7 @@ def plot_run(result, ax=None, degrees: bool = True, title: str | None = None):
             k = getattr(getattr(result, "config", None), "controller", None)
             law = getattr(result, "controller_name", None)
             if k is not None and law == k.kind.name:  # the scenario's own law
-                what = f"{law} (controller model '{k.model.name}')"
+                what = f"{law} (controller model '{controller_model_name(result.config)}')"
             else:  # a law of the caller's (a Python controller): its own name
                 what = law or label
             _suptitle(fig, [result], [label], what)

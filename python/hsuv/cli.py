@@ -2,6 +2,7 @@
 
     hsuv list                                  the shipped scenarios (SPEC section 7)
     hsuv dump-config SCENARIO [--set k=v]...   the scenario as TOML, every setting explicit
+    hsuv schema [--out FILE]                   the JSON Schema of scenario files (for editors)
     hsuv run SCENARIO [--plot FILE] [--out FILE.csv|.npz] [--set k=v]... [--integrator rk4|dopri5]
                       [--dt DT] [--compare]
 
@@ -50,7 +51,7 @@ class _Parser(argparse.ArgumentParser):
 
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="hsuv", description="Water-exit (catastrophic course) simulator: scenarios, runs, plots.")
-    sub = p.add_subparsers(dest="command", metavar="{list,dump-config,run,sweep}", parser_class=_Parser)
+    sub = p.add_subparsers(dest="command", metavar="{list,dump-config,run,sweep,schema}", parser_class=_Parser)
     sub.required = True
     sub.add_parser("list", help="list the shipped scenarios")
     d = sub.add_parser("dump-config", help="print a scenario as TOML (every setting explicit)")
@@ -72,6 +73,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="comma-separated controller types for --compare")
     r.add_argument("--check", action="store_true",
                    help=f"exit with code {EXIT_VERDICT} unless every run's verdict is tracked (completed for open loop)")
+    sc = sub.add_parser("schema", help="print the JSON Schema of scenario files (for editors)")
+    sc.add_argument("--out", metavar="FILE", help="write it to FILE instead of stdout")
     from . import sweep  # hsuv sweep: python/hsuv/sweep.py (Monte Carlo issue)
 
     sweep.add_cli(sub)
@@ -186,11 +189,25 @@ def _cmd_run(args):
     return 0
 
 
+def _cmd_schema(args):
+    from .schema import dumps_schema
+
+    text = dumps_schema()
+    if args.out:
+        with open(args.out, "w", encoding="utf-8") as f:
+            f.write(text)
+        print(f"wrote {args.out}")
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
 def main(argv=None) -> int:
     parser = _parser()
     try:
         args = parser.parse_args(argv)
-        return {"list": _cmd_list, "dump-config": _cmd_dump, "run": _cmd_run, "sweep": lambda a: a.func(a)}[args.command](args)
+        return {"list": _cmd_list, "dump-config": _cmd_dump, "run": _cmd_run, "schema": _cmd_schema,
+                "sweep": lambda a: a.func(a)}[args.command](args)
     except UsageError as exc:
         print(f"hsuv: error: {exc}", file=sys.stderr)
         return 2

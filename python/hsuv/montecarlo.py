@@ -127,7 +127,7 @@ class MonteCarloPlan:
 
     def samples(self, start: int = 0, stop: int | None = None) -> np.ndarray:
         stop = self.n if stop is None else stop
-        if self.uncertainty.sampling == "lhs":  # generated for the whole set once, then sliced
+        if self.uncertainty.whole_set:  # a design (LHS, Sobol, Halton): generated once, then sliced
             if self._lhs_cache is None:
                 self._lhs_cache = self.uncertainty.sample(self.config, self.n, self.seed)
             return np.ascontiguousarray(self._lhs_cache[start:stop])

@@ -14,6 +14,8 @@ on the axes by default (``degrees=False``: radians).
 from __future__ import annotations
 
 import math
+import re
+import textwrap
 
 import numpy as np
 
@@ -22,6 +24,20 @@ from .scenario import compare_controllers  # noqa: F401  (re-exported)
 __all__ = ["plot_run", "plot_comparison", "compare_controllers", "save"]
 
 PANELS = ("theta", "e1", "delta_e", "v", "alpha", "trajectory", "omega", "sigma", "phihat")
+
+
+CYCLE = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#7F7F7F")
+"""Colours of the runs (a comparison) and of the adaptive estimates: the Okabe-Ito palette, told
+apart with the common colour-vision deficiencies (its yellow is left out: it does not show on
+white). Black is kept for the command (dotted) and the reference model (dashed)."""
+RUN_STYLES = ("-", "--", "-.", ":")
+"""Line styles of the runs in the estimate panel of a comparison (colour there is the estimate)."""
+TITLE_WIDTH = 150
+"""Characters per line of a figure title: long lines are wrapped, never cut."""
+LIMIT_VISIBLE = 3.0
+"""The elevator limits are drawn as lines when they are within this factor of the largest
+|delta_e| of the runs; farther out they would flatten the signal and are written in the panel."""
+SURFACE_COLOR = "#56B4E9"
 
 
 def _plt():
@@ -37,7 +53,7 @@ def _plt():
 def _axes(ax, n=9):
     _, plt = _plt()
     if ax is None:
-        fig, axes = plt.subplots(3, 3, figsize=(16.5, 12.1))
+        fig, axes = plt.subplots(3, 3, figsize=(16.5, 12.1), layout="constrained")
         axes = np.asarray(axes).ravel()
     else:
         axes = np.asarray(ax, dtype=object).ravel()
@@ -59,9 +75,9 @@ def _mark_crossing(ax, result):
         a = t_nose if t_nose is not None else t_cb
         b = t_tail if t_tail is not None else result.t[-1]
         if a is not None:
-            ax.axvspan(a, b, color="tab:blue", alpha=0.12, lw=0)
+            ax.axvspan(a, b, color="0.5", alpha=0.15, lw=0)
     if t_cb is not None:
-        ax.axvline(t_cb, color="blue", ls=":", lw=0.9)
+        ax.axvline(t_cb, color=SURFACE_COLOR, ls=":", lw=1.4)
 
 
 def _states(result, prefix="phihat"):
@@ -69,27 +85,77 @@ def _states(result, prefix="phihat"):
 
 
 def _style(i):
-    styles = [("tab:red", "--"), ("tab:blue", "-"), ("tab:green", "-."), ("tab:purple", ":"), ("tab:orange", "--"),
-              ("tab:brown", "-"), ("tab:gray", "-.")]
-    return styles[i % len(styles)]
+    """(colour, line style) of run i: the first (or only) run solid, the others dashed, dash-dotted,
+    dotted, so that runs lying on top of each other stay visible."""
+    return CYCLE[i % len(CYCLE)], RUN_STYLES[i % len(RUN_STYLES)]
 
 
-def _draw(axes, results, labels, degrees, first_only_reference=True):
+LEGEND_ROW = 0.065
+"""Height of one legend row (fontsize 7) as a fraction of a panel's height, with some margin."""
+LEGEND_WIDTH_PT = 300.0
+"""Width a panel's legend may take (points): the columns are chosen to fit."""
+
+
+def _legend(ax, handles=None):
+    """The panel's legend in a band kept free above the data: the y range is extended by the
+    legend's rows, so the legend covers no line."""
+    if handles is None:
+        handles = [h for h in ax.get_lines() if not h.get_label().startswith("_")]
+    if not handles:
+        return
+    # Rendered width of a label at fontsize 7: ~3.9 pt per character (TeX markup not counted)
+    width = max(len(re.sub(r"\\[A-Za-z]+|[${}_^]", "", h.get_label())) for h in handles) * 3.9 + 32.0
+    ncol = max(1, min(len(handles), int(LEGEND_WIDTH_PT // width)))
+    rows = math.ceil(len(handles) / ncol)
+    free = min(0.6, LEGEND_ROW * rows + 0.03)
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(lo, hi + (hi - lo) * free / (1.0 - free))
+    ax.legend(handles=handles, loc="upper center", ncol=ncol, fontsize=7, framealpha=0.9, borderaxespad=0.3,
+              columnspacing=1.2, handlelength=2.2)
+
+
+def _elevator_limits(ax, results, ang, unit):
+    """Scale the elevator panel to the signal: the +-limit lines when they are within
+    LIMIT_VISIBLE of the largest |delta_e|; else the view follows the signal and the note for
+    the panel's title is returned ("limit +-30 deg off scale")."""
+    ref = results[0]
+    dmax = getattr(ref, "delta_max", None)
+    if dmax is None or not np.isfinite(dmax):
+        return ""
+    text = f"{dmax * ang:.3g} {unit}"
+    peak = max((float(np.nanmax(np.abs(r.delta_e))) for r in results if len(r.delta_e)), default=0.0)
+    if peak * LIMIT_VISIBLE >= dmax:
+        for sgn in (1, -1):
+            ax.axhline(sgn * dmax * ang, color="#D55E00", ls="-.", lw=0.9,
+                       label=rf"limit $\pm${text}" if sgn > 0 else None)
+        return ""
+    # Off scale: the view follows the applied elevator (the commanded one may go beyond it).
+    lo = min(float(np.nanmin(r.delta_e)) for r in results) * ang
+    hi = max(float(np.nanmax(r.delta_e)) for r in results) * ang
+    pad = 0.08 * (hi - lo) if hi > lo else max(abs(hi), 1e-3 * dmax * ang)
+    ax.set_ylim(lo - pad, hi + pad)
+    return rf"limit $\pm${text} off scale"
+
+
+def _draw(axes, results, labels, degrees):
     ang = (180.0 / math.pi) if degrees else 1.0
     unit = "deg" if degrees else "rad"
     a_theta, a_e1, a_de, a_v, a_alpha, a_traj, a_omega, a_sigma, a_phi = axes
     single = len(results) == 1
     ref = results[0]
-    a_theta.plot(ref.t, ref.theta_c * ang, color="k", ls=":", lw=1.0, label=r"command $\theta_c$")
-    a_theta.plot(ref.t, ref.z1r * ang, color="k", ls="--", lw=1.6, label=r"reference model $z_{1r}$")
+    # The command and the reference model on top of the runs (zorder): dashes over a trace that
+    # follows them closely stay visible.
+    a_theta.plot(ref.t, ref.theta_c * ang, color="k", ls=":", lw=1.2, zorder=3, label=r"command $\theta_c$")
+    a_theta.plot(ref.t, ref.z1r * ang, color="k", ls="--", lw=1.0, zorder=3, label=r"reference model $z_{1r}$")
+    adaptive = any(_states(r) for r in results)
     for i, (r, lab) in enumerate(zip(results, labels)):
         color, ls = _style(i)
         tag = "" if single else f" {lab}"
         a_theta.plot(r.t, r.theta * ang, color=color, ls=ls, label=r"$\theta$" + tag)
         a_e1.plot(r.t, r.e1 * ang, color=color, ls=ls, label=r"$e_1$" + tag)
         a_de.plot(r.t, r.delta_e * ang, color=color, ls=ls, label=r"$\delta_e$ applied" + tag)
-        if single:
-            a_de.plot(r.t, r.delta_e_cmd * ang, color="tab:gray", ls=":", lw=1.0, label=r"$\delta_e$ commanded")
+        if single:  # dashed over the applied one: they part where the elevator saturates
+            a_de.plot(r.t, r.delta_e_cmd * ang, color="k", ls="--", lw=0.9, zorder=3, label=r"$\delta_e$ commanded")
         a_v.plot(r.t, r.v, color=color, ls=ls, label=lab)
         a_alpha.plot(r.t, r.alpha * ang, color=color, ls=ls, label=lab)
         a_omega.plot(r.t, r.omega * ang, color=color, ls=ls, label=lab)
@@ -101,29 +167,24 @@ def _draw(axes, results, labels, degrees, first_only_reference=True):
             a_traj.plot([e.state[5]], [e.state[4]], marker="o", color=color, ms=6, ls="none",
                         label=f"CB crossing t = {t_cb:.2f} s" if single else ("CB crossing" if i == 0 else None))
         phis = _states(r)
-        for j, c in enumerate(phis):
-            a_phi.plot(r.t, r[c], color=color, ls=ls, alpha=1.0 if j == len(phis) - 1 else 0.45,
-                       label=(rf"$\hat\phi_{{{j + 1}}}$" if len(phis) > 1 else r"$\hat\phi$") + tag)
-    if not any(_states(r) for r in results):  # no adaptive law: show the sliding variable instead
-        for i, (r, lab) in enumerate(zip(results, labels)):
-            color, ls = _style(i)
-            a_phi.plot(r.t, r.s, color=color, ls=ls, label=r"$s = c e_1 + e_2$" + ("" if single else f" {lab}"))
-    dmax = getattr(ref, "delta_max", None)
-    if dmax is not None and np.isfinite(dmax):
-        for sgn in (1, -1):
-            a_de.axhline(sgn * dmax * ang, color="tab:red", ls="--", lw=0.8,
-                         label=rf"$\pm${dmax * ang:.0f} {unit} limit" if sgn > 0 else None)
+        for j, c in enumerate(phis):  # colour: the estimate; line style: the run
+            name = rf"$\hat\phi_{{{j + 1}}}$" if len(phis) > 1 else r"$\hat\phi$"
+            a_phi.plot(r.t, r[c], color=CYCLE[j % len(CYCLE)], ls=RUN_STYLES[i % len(RUN_STYLES)], lw=1.2,
+                       label=name + tag)
+        if not adaptive:  # no adaptive law: the sliding variable instead
+            a_phi.plot(r.t, r.s, color=color, ls=ls, label=r"$s = c e_1 + e_2$" + tag)
+    limit_note = _elevator_limits(a_de, results, ang, unit)
     x_s = 0.0
     cfg = getattr(ref, "config", None)
     if cfg is not None:
         x_s = cfg.environment.x_s
-    a_traj.axhline(x_s, color="blue", lw=1.2, label=f"free surface $x_0$ = {x_s:g}")
+    a_traj.axhline(x_s, color=SURFACE_COLOR, lw=1.5, label=f"free surface $x_0$ = {x_s:g}")
 
     titles = [rf"pitch angle $\theta$ [{unit}] (from vertical)", rf"tracking error $e_1=\theta-z_{{1r}}$ [{unit}]",
-              rf"elevator $\delta_e$ [{unit}]", r"speed $v$ [m/s]", rf"angle of attack $\alpha$ [{unit}]",
+              rf"elevator $\delta_e$ [{unit}]" + (f" ({limit_note})" if limit_note else ""), r"speed $v$ [m/s]", rf"angle of attack $\alpha$ [{unit}]",
               r"trajectory: $x_0$ (vertical, up) vs $y_0$ [m]", rf"pitch rate $\omega_z$ [{unit}/s]",
               r"submerged fraction $\sigma$",
-              r"adaptive estimates $\hat\phi$ [rad/s$^2$]" if any(_states(r) for r in results)
+              r"adaptive estimates $\hat\phi$ [rad/s$^2$]" if adaptive
               else r"sliding variable $s$ [rad/s] (no adaptive estimates)"]
     for ax, title in zip(axes, titles):
         ax.set_title(title, fontsize=10)
@@ -135,10 +196,38 @@ def _draw(axes, results, labels, degrees, first_only_reference=True):
             ax.set_xlabel("t [s]")
             for r in results[:1]:
                 _mark_crossing(ax, r)
-    for ax in (a_theta, a_e1, a_de, a_traj, a_phi):
-        ax.legend(fontsize=7, loc="best")
-    if not single:
-        a_v.legend(fontsize=7, loc="best")
+    if single:
+        for ax in (a_theta, a_de, a_phi):
+            _legend(ax)
+        _legend(a_traj, a_traj.get_lines()[1:])  # the path itself needs no entry
+        return
+    # Several runs: one legend of the runs for the figure; the panels name only their own lines.
+    from matplotlib.lines import Line2D
+
+    _legend(a_theta, a_theta.get_lines()[:2])
+    _legend(a_de, [h for h in a_de.get_lines() if h.get_label().startswith("limit")])
+    _legend(a_traj, [h for h in a_traj.get_lines() if not h.get_label().startswith("_")
+                     and h.get_label() not in labels])
+    with_estimates = [i for i, r in enumerate(results) if _states(r)]
+    if with_estimates:
+        n_est = max(len(_states(results[i])) for i in with_estimates)
+        names = [rf"$\hat\phi_{{{j + 1}}}$" if n_est > 1 else r"$\hat\phi$" for j in range(n_est)]
+        handles = [Line2D([], [], color=CYCLE[j % len(CYCLE)], label=nm) for j, nm in enumerate(names)]
+        if len(with_estimates) > 1:  # the line style says which run
+            handles += [Line2D([], [], color="0.3", ls=RUN_STYLES[i % len(RUN_STYLES)], label=labels[i])
+                        for i in with_estimates]
+        elif with_estimates:
+            a_phi.set_title(a_phi.get_title() + f": {labels[with_estimates[0]]}", fontsize=10)
+        _legend(a_phi, handles)
+    else:
+        _legend(a_phi, [])
+    fig = a_theta.figure
+    handles = [Line2D([], [], color=c, ls=ls, lw=2, label=lab) for lab, (c, ls) in
+               zip(labels, (_style(i) for i in range(len(labels))))]
+    try:
+        fig.legend(handles=handles, loc="outside lower center", ncol=len(labels), fontsize=9)
+    except (ValueError, TypeError):  # matplotlib < 3.7: no "outside"
+        fig.legend(handles=handles, loc="lower center", ncol=len(labels), fontsize=9)
 
 
 def _verdict_line(results, labels) -> str:
@@ -153,6 +242,14 @@ def _verdict_line(results, labels) -> str:
     return "; ".join(f"{lab}: {shout(r)}" for lab, r in judged)
 
 
+def _wrap(lines, width=TITLE_WIDTH) -> str:
+    """The title lines wrapped at width characters (whole words; nothing is cut)."""
+    out = []
+    for line in lines:
+        out.extend(textwrap.wrap(line, width=width, break_long_words=False, break_on_hyphens=False) or [""])
+    return "\n".join(out)
+
+
 def _suptitle(fig, results, labels, what):
     r = results[0]
     scen = getattr(r, "scenario", None)
@@ -161,12 +258,11 @@ def _suptitle(fig, results, labels, what):
     verdicts = _verdict_line(results, labels)
     lines = ([verdicts] if verdicts else []) + [f"hsuv {name}: {what}"]
     if scen is not None and scen.description:
-        desc = scen.description
-        lines.append(desc if len(desc) < 140 else desc[:137] + "...")
+        lines.append(scen.description)
     if t_cb is not None:
-        lines.append(f"(centre of buoyancy crosses the surface at t = {t_cb:.2f} s: dotted blue line; "
-                     "shaded: nose at the surface .. tail out)")
-    fig.suptitle("\n".join(lines), fontsize=11)
+        lines.append(f"(centre of buoyancy crosses the surface at t = {t_cb:.2f} s: dotted light-blue line; "
+                     "grey: nose at the surface .. tail out)")
+    fig.suptitle(_wrap(lines), fontsize=11)
 
 
 def plot_run(result, ax=None, degrees: bool = True, title: str | None = None):
@@ -185,8 +281,7 @@ def plot_run(result, ax=None, degrees: bool = True, title: str | None = None):
                 what = law or label
             _suptitle(fig, [result], [label], what)
         else:
-            fig.suptitle(title)
-        fig.tight_layout(rect=(0, 0, 1, 0.95))
+            fig.suptitle(_wrap([title]))
     return fig
 
 
@@ -207,8 +302,7 @@ def plot_comparison(results, labels=None, ax=None, degrees: bool = True, title: 
         if title is None:
             _suptitle(fig, results, labels, "comparison of " + ", ".join(labels))
         else:
-            fig.suptitle(title)
-        fig.tight_layout(rect=(0, 0, 1, 0.95))
+            fig.suptitle(_wrap([title]))
     return fig
 
 

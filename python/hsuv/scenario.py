@@ -17,7 +17,6 @@ Defaults come from the C++ structs (``_core.ScenarioConfig()``, the presets), no
 """
 from __future__ import annotations
 
-import json
 import math
 import os
 import re
@@ -115,8 +114,18 @@ def _require_toml():
     return _toml
 
 
+_TOML_ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
+
+
+def _toml_string(text: str) -> str:
+    """A TOML basic string: quote, backslash and every control character (U+0000..U+001F,
+    U+007F) escaped; everything else as is (UTF-8)."""
+    return '"' + "".join(_TOML_ESCAPES.get(c) or (f"\\u{ord(c):04X}" if ord(c) < 0x20 or ord(c) == 0x7F else c)
+                         for c in text) + '"'
+
+
 def _toml_key(key: str) -> str:
-    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else json.dumps(key)
+    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else _toml_string(key)
 
 
 def _toml_value(value) -> str:
@@ -132,7 +141,7 @@ def _toml_value(value) -> str:
             return "inf" if v > 0 else "-inf"
         return repr(v)
     if isinstance(value, str):
-        return json.dumps(value, ensure_ascii=False)
+        return _toml_string(value)
     if isinstance(value, (list, tuple, np.ndarray)):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     if isinstance(value, dict):
@@ -145,8 +154,13 @@ def _is_leaf(d: dict) -> bool:
 
 
 def dumps_toml(data: dict) -> str:
-    """A small TOML writer for scenario dicts (no dependency): top-level dicts become [tables],
-    deeper dicts of plain values inline tables, deeper dicts of dicts [sub.tables]."""
+    """The TOML writer of scenario dicts: top-level dicts become [tables], deeper dicts of plain
+    values inline tables (one line per uncertain parameter), deeper dicts of dicts [sub.tables].
+    Floats are written with repr (the shortest text that reads back bit for bit), nan and
+    +-inf as TOML's nan and +-inf. Kept in the package rather than taking tomli-w as a
+    dependency: the input is this module's own dicts of numbers, strings, lists and tables, and
+    tomli-w writes every nested table as a [section] (no inline tables). Tested against the
+    reader (tomllib / tomli) on random documents."""
     lines = []
     for key, value in data.items():
         if not isinstance(value, dict):

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from . import _core
+from .uncertainty import SAMPLING
 from .montecarlo import (DEFAULT_TRAJECTORY_COLUMNS, MonteCarloPlan, _progress, _require_pandas, _run_chunk_task,
                          auto_chunk_size, chunk_bounds, frame_of, run_batch)
 
@@ -329,7 +330,7 @@ def add_cli(subparsers) -> argparse.ArgumentParser:
                    help="override a scenario setting (repeatable)")
     s.add_argument("--uncertainty", metavar="FILE",
                    help="TOML file with an [uncertainty] table (default: the scenario's own)")
-    s.add_argument("--sampling", choices=("random", "lhs"), help="override the uncertainty's sampling")
+    s.add_argument("--sampling", choices=SAMPLING, help="override the uncertainty's sampling")
     s.add_argument("--chunk-size", type=int, help="runs per chunk file / Dask task (default: 64 locally, ~5 s per task on Dask)")
     s.add_argument("--threads", type=int, help="C++ threads per batch call (default: all cores locally, 1 per Dask task)")
     s.add_argument("--dask", metavar="ADDRESS", help="dask scheduler address, or local:N for a LocalCluster of N workers")

@@ -1,6 +1,7 @@
 """Plots of Monte Carlo sweeps (matplotlib, imported lazily): percentile envelopes of
 theta - theta_c over time, histograms and CDFs of the metrics, success rate against an error
-bound, and a two-parameter sensitivity map. Angles are shown in degrees (the data stay radians).
+bound, the rank correlations of the sampled parameters with a metric, and a two-parameter
+scatter map. Angles are shown in degrees (the data stay radians).
 
 Each function takes arrays or the DataFrame of ``hsuv.montecarlo`` / ``SweepResult.table`` and
 returns the matplotlib Figure; ``plot_sweep(result, dir)`` writes them all.
@@ -12,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["plot_envelope", "plot_histograms", "plot_cdfs", "plot_success_rate", "plot_sensitivity",
-           "plot_sweep", "save", "envelope_percentiles"]
+           "plot_sensitivity_map", "plot_sweep", "save", "envelope_percentiles"]
 
 DEG = 180.0 / np.pi
 DEFAULT_METRICS = ("rms_e1", "max_e1", "max_e1_after", "exit_speed", "control_effort", "max_delta")
@@ -102,10 +103,21 @@ def plot_envelopes(result, title=None):
 def _grid_axes(plt, count):
     cols = min(3, max(1, count))
     rows = int(np.ceil(count / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.4 * rows), squeeze=False, layout="constrained")
     for ax in axes.ravel()[count:]:
         ax.set_visible(False)
     return fig, axes.ravel()
+
+
+def _sparse_ticks(ax):
+    """At most 5 x ticks in plain numbers with a shared offset/scale: the labels of a narrow
+    panel do not run into each other."""
+    from matplotlib.ticker import MaxNLocator, ScalarFormatter
+
+    ax.xaxis.set_major_locator(MaxNLocator(nbins=5, steps=[1, 2, 2.5, 5, 10]))
+    fmt = ScalarFormatter(useOffset=True)
+    fmt.set_powerlimits((-3, 4))
+    ax.xaxis.set_major_formatter(fmt)
 
 
 def plot_histograms(df, metrics=DEFAULT_METRICS, bins=40, only_ok=True):
@@ -117,12 +129,12 @@ def plot_histograms(df, metrics=DEFAULT_METRICS, bins=40, only_ok=True):
     for ax, m in zip(axes, metrics):
         v, label = _display(m, d[m].to_numpy())
         v = v[np.isfinite(v)]
-        ax.hist(v, bins=bins, color="C0", alpha=0.8)
+        ax.hist(v, bins=bins, color="#0072B2", alpha=0.8)
+        _sparse_ticks(ax)
         ax.set_xlabel(label)
         ax.set_ylabel("runs")
         ax.grid(True, alpha=0.3)
     fig.suptitle(f"metrics over {len(d)} runs\n{_verdict_title(df)}", fontsize=10)
-    fig.tight_layout()
     return fig
 
 
@@ -135,13 +147,13 @@ def plot_cdfs(df, metrics=DEFAULT_METRICS, only_ok=True):
     for ax, m in zip(axes, metrics):
         v, label = _display(m, d[m].to_numpy())
         v = np.sort(v[np.isfinite(v)])
-        ax.step(v, np.arange(1, v.size + 1) / max(v.size, 1), where="post")
+        ax.step(v, np.arange(1, v.size + 1) / max(v.size, 1), where="post", color="#0072B2")
+        _sparse_ticks(ax)
         ax.set_xlabel(label)
         ax.set_ylabel("fraction of runs")
         ax.set_ylim(0, 1.02)
         ax.grid(True, alpha=0.3)
     fig.suptitle(f"empirical CDFs over {len(d)} runs\n{_verdict_title(df)}", fontsize=10)
-    fig.tight_layout()
     return fig
 
 
@@ -194,10 +206,41 @@ def plot_success_rate(df, metrics=("max_e1", "max_e1_after", "rms_e1"), bounds=N
     return fig
 
 
-def plot_sensitivity(df, x="plant.Cy_alpha", y="plant.mz_alpha", metric="rms_e1", nominal=None, bins=10,
-                     ax=None):
-    """Mean of a metric over a grid of bins of two sampled parameters, axes in % perturbation
-    from the nominal value (``nominal``: dict, default ``df.attrs["nominal"]``)."""
+def plot_sensitivity(df, metric="rms_e1", parameters=None, ax=None):
+    """The rank correlations (PRCC bars, Spearman's rho as points) of each sampled parameter with
+    a metric (``hsuv.sensitivity.rank_correlations``), the strongest on top; pale bars: not
+    significant (p >= 0.05)."""
+    from .sensitivity import rank_correlations
+
+    plt = _plt()
+    rc = rank_correlations(df, metric, parameters)
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(7.5, 1.2 + 0.38 * max(len(rc), 1)), layout="constrained")
+    else:
+        fig = ax.figure
+    y = np.arange(len(rc))[::-1]
+    prcc = rc["prcc"].to_numpy(dtype=float)
+    significant = rc["prcc_p"].to_numpy(dtype=float) < 0.05
+    colors = np.where(prcc >= 0, "#D55E00", "#0072B2")
+    ax.barh(y, np.nan_to_num(prcc), color=colors, alpha=1.0, height=0.6, label="PRCC (p < 0.05)")
+    if (~significant).any():  # pale over the same bars
+        ax.barh(y[~significant], np.nan_to_num(prcc[~significant]), color="white", alpha=0.6, height=0.6,
+                label="PRCC, not significant")
+    ax.plot(rc["spearman"].to_numpy(dtype=float), y, "k|", ms=12, mew=2, ls="none", label="Spearman rho")
+    ax.set_yticks(y, list(rc.index))
+    ax.axvline(0.0, color="0.3", lw=0.8)
+    ax.set_xlim(-1.0, 1.0)
+    ax.set_xlabel(f"rank correlation with {metric} (+: larger parameter, larger {metric})")
+    n = int(rc["n"].iloc[0]) if len(rc) else 0
+    ax.set_title(f"sensitivity of {metric} ({n} runs)\n{_verdict_title(df)}", fontsize=10)
+    ax.grid(True, axis="x", alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small", frameon=False)
+    return fig
+
+
+def plot_sensitivity_map(df, x="plant.Cy_alpha", y="plant.mz_alpha", metric="rms_e1", nominal=None, ax=None):
+    """Every run as a point over two sampled parameters (in % perturbation from the nominal value,
+    ``nominal``: dict, default ``df.attrs["nominal"]``), coloured by a metric."""
     plt = _plt()
     for c in (x, y, metric):
         if c not in df.columns:
@@ -217,24 +260,18 @@ def plot_sensitivity(df, x="plant.Cy_alpha", y="plant.mz_alpha", metric="rms_e1"
     mv, ml = _display(metric, df[metric].to_numpy())
     ok = np.isfinite(xv) & np.isfinite(yv) & np.isfinite(mv) & (df["status"].to_numpy() == 0)
     if ax is None:
-        fig, ax = plt.subplots(figsize=(6.5, 5))
+        fig, ax = plt.subplots(figsize=(6.5, 5), layout="constrained")
     else:
         fig = ax.figure
     if ok.sum() == 0:
         ax.set_title("no successful runs")
         return fig
-    xe = np.linspace(xv[ok].min(), xv[ok].max(), bins + 1) if np.ptp(xv[ok]) > 0 else np.array([xv[ok][0] - 0.5, xv[ok][0] + 0.5])
-    ye = np.linspace(yv[ok].min(), yv[ok].max(), bins + 1) if np.ptp(yv[ok]) > 0 else np.array([yv[ok][0] - 0.5, yv[ok][0] + 0.5])
-    s, _, _ = np.histogram2d(xv[ok], yv[ok], bins=[xe, ye], weights=mv[ok])
-    c, _, _ = np.histogram2d(xv[ok], yv[ok], bins=[xe, ye])
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean = s / c
-    im = ax.pcolormesh(xe, ye, mean.T, shading="flat", cmap="viridis")
-    fig.colorbar(im, ax=ax, label=f"mean {ml}")
+    sc = ax.scatter(xv[ok], yv[ok], c=mv[ok], s=18, cmap="viridis", edgecolors="none")
+    fig.colorbar(sc, ax=ax, label=ml)
     ax.set_xlabel(xl)
     ax.set_ylabel(yl)
-    ax.set_title(f"sensitivity of {metric} ({int(ok.sum())} runs)\n{_verdict_title(df)}", fontsize=10)
-    fig.tight_layout()
+    ax.set_title(f"{metric} over {x} and {y} ({int(ok.sum())} runs)\n{_verdict_title(df)}", fontsize=10)
+    ax.grid(True, alpha=0.3)
     return fig
 
 
@@ -247,8 +284,10 @@ def save(fig, path) -> None:
 
 
 def plot_sweep(result, out_dir, sensitivity=("plant.Cy_alpha", "plant.mz_alpha"), metric="rms_e1") -> list:
-    """Writes envelope.png (theta - theta_c), envelope_e1.png, histograms.png, cdfs.png, success_rate.png and (if both parameters
-    were sampled) sensitivity.png of a SweepResult into out_dir; returns the paths."""
+    """Writes envelope.png (theta - theta_c), envelope_e1.png, histograms.png, cdfs.png,
+    success_rate.png, sensitivity.png (rank correlations; when parameters were sampled and scipy
+    is installed) and sensitivity_map.png (if both parameters of ``sensitivity`` were sampled)
+    of a SweepResult into out_dir; returns the paths."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t = result.table
@@ -265,8 +304,11 @@ def plot_sweep(result, out_dir, sensitivity=("plant.Cy_alpha", "plant.mz_alpha")
                      ("success_rate.png", plot_success_rate)):
         save(fn(t), out / name)
         paths.append(out / name)
+    if t.attrs.get("nominal") and metric in t.columns:
+        save(plot_sensitivity(t, metric), out / "sensitivity.png")
+        paths.append(out / "sensitivity.png")
     x, y = sensitivity
     if x in t.columns and y in t.columns:
-        save(plot_sensitivity(t, x, y, metric), out / "sensitivity.png")
-        paths.append(out / "sensitivity.png")
+        save(plot_sensitivity_map(t, x, y, metric), out / "sensitivity_map.png")
+        paths.append(out / "sensitivity_map.png")
     return paths

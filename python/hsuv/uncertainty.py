@@ -4,11 +4,12 @@ the vehicle, the environment, the controller or the perturbation (``_core.parame
 The format is the scenario TOML's ``[uncertainty]`` table (a scenario ships its own spread)::
 
     [uncertainty]
-    sampling = "random"              # or "lhs" (Latin hypercube over the whole set)
+    sampling = "random"              # or "lhs", "sobol", "halton" (scipy.stats.qmc, over the whole set)
     [uncertainty.parameters]
     "plant.Cy_alpha" = { dist = "uniform", rel = 0.2 }          # nominal * (1 +/- 0.2)
     "plant.mz_alpha" = { dist = "uniform", low = 0.3, high = 0.5 }
-    "plant.Jz"       = { dist = "normal", rel_sigma = 0.05 }    # or sigma = (absolute); mean = nominal
+    "plant.Jz"       = { dist = "normal", rel_sigma = 0.05 }    # or sigma = (absolute); mean = nominal;
+                                                                # optional low / high: truncated
     "controller.k"   = { dist = "choice", values = [4.0, 8.0, 12.0] }
 
 Relative spreads are relative to the scenario's nominal value (``cfg.get_parameter(name)``;
@@ -16,16 +17,22 @@ a parameter whose nominal is 0 has no relative spread: give ``low``/``high`` or 
 ``plant.<field>`` perturbs the true plant only (the controller keeps its nominal model);
 ``vehicle.<field>`` both.
 
-Random streams are keyed by (seed, run index): run i draws from
-``Generator(Philox(key=seed, counter=[0, 0, 0, i]))`` (counter-based, so the samples of run i
-do not depend on how the runs are chunked or on which machine draws them). LHS is generated for
-the whole set from (seed, n) and sliced, so chunking does not change it either.
+A normal with ``rel_sigma`` keeps the sign of its mean (it is truncated at 0: a relative
+error beyond -100 % is no longer the same parameter), so a positive mass or inertia never draws
+negative; ``low`` / ``high`` truncate any normal explicitly.
+
+Every distribution maps one uniform number u in (0, 1) per run and parameter (the inverse CDF;
+scipy.stats for the normal). Random streams are keyed by (seed, run index): run i draws its u
+from ``Generator(Philox(key=seed, counter=[0, 0, 0, i]))`` (counter-based, so the samples of run i
+do not depend on how the runs are chunked or on which machine draws them). The quasi-random
+designs (scipy.stats.qmc: LatinHypercube, Sobol, Halton, all scrambled) are generated for the
+whole set from (seed, n) and sliced, so chunking does not change them either.
 """
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
-from statistics import NormalDist
 from typing import Mapping
 
 import numpy as np
@@ -34,9 +41,21 @@ from . import _core
 
 __all__ = ["Uniform", "Normal", "Choice", "Uncertainty", "parse_uncertainty", "SAMPLING"]
 
-SAMPLING = ("random", "lhs")
+SAMPLING = ("random", "lhs", "sobol", "halton")
+"""random: independent draws per run; lhs: Latin hypercube (one run per stratum of every
+parameter); sobol, halton: low-discrepancy sequences (Sobol is balanced for n a power of 2)."""
 _MAX_SEED = 2**128 - 1
-_LHS_COUNTER = [0, 0, 1, 0]  # Philox counter block of the LHS stream (the run streams use [*, 0, 0, i])
+_LHS_COUNTER = [0, 0, 1, 0]  # Philox counter block of the whole-set designs (the run streams use [*, 0, 0, i])
+_U_MIN = 2.0**-54  # u is kept in [_U_MIN, 1 - _U_MIN]: the inverse CDF of a normal stays finite
+
+
+def _scipy_stats():
+    try:
+        from scipy import stats
+        from scipy.stats import qmc
+    except ImportError:
+        raise ImportError("sampling parameters needs scipy: pip install 'hsuv[sweep]' (or pip install scipy)") from None
+    return stats, qmc
 
 
 def _finite(name, key, value) -> float:
@@ -69,7 +88,7 @@ class Uniform:
             return nominal - half, nominal + half
         return self.low, self.high
 
-    def transform(self, nominal: float, u: np.ndarray, z: np.ndarray) -> np.ndarray:
+    def transform(self, nominal: float, u: np.ndarray) -> np.ndarray:
         lo, hi = self.bounds(nominal)
         if lo == hi:  # zero spread: exactly the nominal value
             return np.full(u.shape, lo)
@@ -82,26 +101,49 @@ class Uniform:
 
 @dataclass(frozen=True)
 class Normal:
-    """Normal around ``mean`` (default: the nominal value) with ``rel_sigma`` |nominal| or ``sigma``."""
+    """Normal around ``mean`` (default: the nominal value) with ``rel_sigma`` |nominal| or ``sigma``,
+    truncated to [low, high] when given. With ``rel_sigma`` the default truncation keeps the sign
+    of the mean (low = 0 for a positive mean, high = 0 for a negative one)."""
     rel_sigma: float | None = None
     sigma: float | None = None
     mean: float | None = None
+    low: float | None = None
+    high: float | None = None
 
     def scale(self, nominal: float) -> float:
         return self.rel_sigma * abs(nominal) if self.rel_sigma is not None else self.sigma
 
-    def transform(self, nominal: float, u: np.ndarray, z: np.ndarray) -> np.ndarray:
+    def bounds(self, nominal: float) -> tuple:
+        """The truncation interval (-inf, inf when none)."""
+        mu = nominal if self.mean is None else self.mean
+        lo = -math.inf if self.low is None else self.low
+        hi = math.inf if self.high is None else self.high
+        if self.rel_sigma is not None:
+            if self.low is None and mu > 0:
+                lo = 0.0
+            if self.high is None and mu < 0:
+                hi = 0.0
+        return lo, hi
+
+    def transform(self, nominal: float, u: np.ndarray) -> np.ndarray:
         mu = nominal if self.mean is None else self.mean
         s = self.scale(nominal)
+        lo, hi = self.bounds(nominal)
         if s == 0.0:
-            return np.full(z.shape, mu)
-        return mu + s * z
+            return np.full(u.shape, min(max(mu, lo), hi))
+        stats, _ = _scipy_stats()
+        u = np.clip(u, _U_MIN, 1.0 - _U_MIN)
+        if math.isinf(lo) and math.isinf(hi):
+            return mu + s * stats.norm.ppf(u)
+        x = stats.truncnorm.ppf(u, (lo - mu) / s, (hi - mu) / s, loc=mu, scale=s)
+        return np.clip(x, lo, hi)  # the inverse CDF may round a hair outside
 
     def to_dict(self) -> dict:
         d = {"dist": "normal"}
         d.update({"rel_sigma": self.rel_sigma} if self.rel_sigma is not None else {"sigma": self.sigma})
-        if self.mean is not None:
-            d["mean"] = self.mean
+        for key in ("mean", "low", "high"):
+            if getattr(self, key) is not None:
+                d[key] = getattr(self, key)
         return d
 
 
@@ -110,7 +152,7 @@ class Choice:
     """One of ``values`` with equal probability."""
     values: tuple = ()
 
-    def transform(self, nominal: float, u: np.ndarray, z: np.ndarray) -> np.ndarray:
+    def transform(self, nominal: float, u: np.ndarray) -> np.ndarray:
         vals = np.asarray(self.values, dtype=float)
         idx = np.minimum((u * len(vals)).astype(np.int64), len(vals) - 1)
         return vals[idx]
@@ -147,16 +189,18 @@ def _parse_dist(name: str, spec) -> object:
             return Uniform(low=lo, high=hi)
         raise ValueError(f"uncertainty of {name!r}: dist 'uniform' takes rel, or low and high (got {sorted(keys)})")
     if dist == "normal":
-        extra = keys - {"rel_sigma", "sigma", "mean"}
+        extra = keys - {"rel_sigma", "sigma", "mean", "low", "high"}
         if extra:
             raise ValueError(f"uncertainty of {name!r}: unknown keys {sorted(extra)} for dist 'normal' "
-                             "(rel_sigma or sigma, optional mean)")
-        mean = _finite(name, "mean", spec["mean"]) if "mean" in spec else None
+                             "(rel_sigma or sigma, optional mean, low, high)")
+        opt = {k: _finite(name, k, spec[k]) for k in ("mean", "low", "high") if k in spec}
+        if "low" in opt and "high" in opt and opt["high"] <= opt["low"]:
+            raise ValueError(f"uncertainty of {name!r}: high ({opt['high']!r}) must be > low ({opt['low']!r})")
         if ("rel_sigma" in keys) == ("sigma" in keys):
             raise ValueError(f"uncertainty of {name!r}: dist 'normal' takes exactly one of rel_sigma, sigma")
         if "rel_sigma" in keys:
-            return Normal(rel_sigma=_non_negative(name, "rel_sigma", spec["rel_sigma"]), mean=mean)
-        return Normal(sigma=_non_negative(name, "sigma", spec["sigma"]), mean=mean)
+            return Normal(rel_sigma=_non_negative(name, "rel_sigma", spec["rel_sigma"]), **opt)
+        return Normal(sigma=_non_negative(name, "sigma", spec["sigma"]), **opt)
     # choice
     if keys != {"values"}:
         raise ValueError(f"uncertainty of {name!r}: dist 'choice' takes values = [...] only (got {sorted(keys)})")
@@ -168,7 +212,7 @@ def _parse_dist(name: str, spec) -> object:
 
 @dataclass(frozen=True)
 class Uncertainty:
-    """Distributions of named parameters and a sampling method ("random" or "lhs")."""
+    """Distributions of named parameters and a sampling method (one of SAMPLING)."""
     parameters: dict = field(default_factory=dict)
     sampling: str = "random"
 
@@ -190,6 +234,11 @@ class Uncertainty:
     @property
     def names(self) -> list:
         return list(self.parameters)
+
+    @property
+    def whole_set(self) -> bool:
+        """True when the samples are a design over the whole set of n runs (not per run)."""
+        return self.sampling != "random"
 
     @classmethod
     def from_dict(cls, table: Mapping | None) -> "Uncertainty":
@@ -219,7 +268,7 @@ class Uncertainty:
     def sample(self, config, n: int, seed: int = 0, start: int = 0, stop: int | None = None) -> np.ndarray:
         """Samples of runs start..stop-1 of a set of n runs: a C-contiguous float64 array
         (stop - start, len(names)). Row i depends only on (seed, start + i) for "random", and on
-        (seed, n, start + i) for "lhs", never on the chunking."""
+        (seed, n, start + i) for the whole-set designs, never on the chunking."""
         n = int(n)
         if n < 0:
             raise ValueError(f"n must be >= 0 (got {n})")
@@ -232,34 +281,35 @@ class Uncertainty:
         out = np.empty((m, len(names)), dtype=np.float64)
         if not names:
             return out
-        u, z = (self._uniforms_random(seed, start, stop, len(names)) if self.sampling == "random"
-                else self._uniforms_lhs(seed, n, start, stop, len(names)))
+        u = (self._uniforms_random(seed, start, stop, len(names)) if self.sampling == "random"
+             else self._uniforms_design(self.sampling, seed, n, len(names))[start:stop])
         nominal = self.nominal(config)
         for j, name in enumerate(names):
-            out[:, j] = self.parameters[name].transform(nominal[name], u[:, j], z[:, j])
+            out[:, j] = self.parameters[name].transform(nominal[name], u[:, j])
         return out
 
     @staticmethod
     def _uniforms_random(seed, start, stop, p):
         u = np.empty((stop - start, p))
-        z = np.empty((stop - start, p))
         for k, i in enumerate(range(start, stop)):
-            g = np.random.Generator(np.random.Philox(key=seed, counter=[0, 0, 0, i]))
-            u[k] = g.random(p)
-            z[k] = g.standard_normal(p)
-        return u, z
+            u[k] = np.random.Generator(np.random.Philox(key=seed, counter=[0, 0, 0, i])).random(p)
+        return u
 
     @staticmethod
-    def _uniforms_lhs(seed, n, start, stop, p):
-        # One stratum per run and parameter: u = (perm + jitter) / n, over the whole set of n.
-        g = np.random.Generator(np.random.Philox(key=seed, counter=_LHS_COUNTER))
-        u = np.empty((n, p))
-        for j in range(p):
-            u[:, j] = (g.permutation(n) + g.random(n)) / n
-        u = u[start:stop]
-        inv = np.vectorize(NormalDist().inv_cdf, otypes=[float])
-        z = inv(np.clip(u, 1e-300, 1.0 - 1e-16)) if u.size else u.copy()
-        return u, z
+    def _uniforms_design(sampling, seed, n, p):
+        """The (n, p) design of scipy.stats.qmc, scrambled from its own Philox stream of the seed."""
+        _, qmc = _scipy_stats()
+        rng = np.random.Generator(np.random.Philox(key=seed, counter=_LHS_COUNTER))
+        engine = {"lhs": qmc.LatinHypercube, "sobol": qmc.Sobol, "halton": qmc.Halton}[sampling]
+        try:
+            design = engine(d=p, rng=rng)
+        except TypeError:  # scipy < 1.15 names it seed
+            design = engine(d=p, seed=rng)
+        if n == 0:
+            return np.empty((0, p))
+        with warnings.catch_warnings():  # Sobol for n not a power of 2: still a valid design (docs)
+            warnings.filterwarnings("ignore", message=".*balance properties.*")
+            return design.random(n)
 
 
 def _check_seed(seed) -> int:

@@ -171,7 +171,7 @@ def _draw(axes, results, labels, degrees):
             name = rf"$\hat\phi_{{{j + 1}}}$" if len(phis) > 1 else r"$\hat\phi$"
             a_phi.plot(r.t, r[c], color=CYCLE[j % len(CYCLE)], ls=RUN_STYLES[i % len(RUN_STYLES)], lw=1.2,
                        label=name + tag)
-        if not adaptive:  # no adaptive law: the sliding variable instead
+        if not adaptive and np.isfinite(r.s).any():  # no adaptive law: the sliding variable instead
             a_phi.plot(r.t, r.s, color=color, ls=ls, label=r"$s = c e_1 + e_2$" + tag)
     limit_note = _elevator_limits(a_de, results, ang, unit)
     x_s = 0.0
@@ -185,7 +185,10 @@ def _draw(axes, results, labels, degrees):
               r"trajectory: $x_0$ (vertical, up) vs $y_0$ [m]", rf"pitch rate $\omega_z$ [{unit}/s]",
               r"submerged fraction $\sigma$",
               r"adaptive estimates $\hat\phi$ [rad/s$^2$]" if adaptive
-              else r"sliding variable $s$ [rad/s] (no adaptive estimates)"]
+              else r"sliding variable $s$ [rad/s] (no adaptive estimates)" if a_phi.get_lines()
+              else "no controller states (open loop)"]
+    if not a_phi.get_lines():
+        a_phi.set_xlim(ref.t[0], ref.t[-1])
     for ax, title in zip(axes, titles):
         ax.set_title(title, fontsize=10)
         ax.grid(True, alpha=0.35)

@@ -16,6 +16,10 @@ __all__ = ["plot_envelope", "plot_histograms", "plot_cdfs", "plot_success_rate",
            "plot_sensitivity_map", "plot_sweep", "save", "envelope_percentiles"]
 
 DEG = 180.0 / np.pi
+BLUE = "#0072B2"
+LINES = (("#0072B2", "-"), ("#D55E00", "--"), ("#009E73", "-."), ("#CC79A7", ":"), ("#E69F00", "-"))
+"""Colour and style of the lines of one panel: the Okabe-Ito palette (colour-blind safe) with a
+line style each, so the lines stay apart in grey too."""
 DEFAULT_METRICS = ("rms_e1", "max_e1", "max_e1_after", "exit_speed", "control_effort", "max_delta")
 _ANGLE_METRICS = {"rms_e1", "max_e1", "rms_e1_before", "max_e1_before", "rms_e1_during", "max_e1_during",
                   "rms_e1_after", "max_e1_after", "max_delta", "chattering"}
@@ -67,10 +71,10 @@ def plot_envelope(grid, series, percentiles=(5, 25, 50, 75, 95), nominal=None, a
         fig = ax.figure
     half = len(p) // 2
     for i in range(half):
-        ax.fill_between(g, q[i], q[-1 - i], alpha=0.2 + 0.2 * i, color="C0", lw=0,
+        ax.fill_between(g, q[i], q[-1 - i], alpha=0.2 + 0.2 * i, color=BLUE, lw=0,
                         label=f"p{p[i]:g}-p{p[-1 - i]:g}")
     if len(p) % 2:
-        ax.plot(g, q[half], color="C0", lw=1.5, label=f"p{p[half]:g}")
+        ax.plot(g, q[half], color=BLUE, lw=1.5, label=f"p{p[half]:g}")
     if nominal is not None:
         ax.plot(g, np.asarray(nominal) * k, color="k", lw=1, ls="--", label="nominal")
     ax.axhline(0.0, color="0.5", lw=0.5)
@@ -190,18 +194,17 @@ def plot_success_rate(df, metrics=("max_e1", "max_e1_after", "rms_e1"), bounds=N
         fig, ax = plt.subplots(figsize=(7, 4.5))
     else:
         fig = ax.figure
-    for m in metrics:
-        if m not in df.columns:
-            continue
+    for i, m in enumerate(m for m in metrics if m in df.columns):
         b, r = success_rate(df, m, bounds)
         bd, label = _display(m, b)
-        ax.plot(bd, r, label=label)
+        color, ls = LINES[i % len(LINES)]
+        ax.plot(bd, r, color=color, ls=ls, lw=1.6, label=label)
     ax.set_xlabel("error bound [deg]" if all(m in _ANGLE_METRICS for m in metrics) else "bound")
     ax.set_ylabel("success rate")
     ax.set_ylim(0, 1.02)
     ax.set_title(f"runs tracked with metric <= bound\n{_verdict_title(df)}", fontsize=10)
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="lower right", fontsize="small")
+    ax.legend(loc="best", fontsize="small")
     fig.tight_layout()
     return fig
 
@@ -222,10 +225,9 @@ def plot_sensitivity(df, metric="rms_e1", parameters=None, ax=None):
     prcc = rc["prcc"].to_numpy(dtype=float)
     significant = rc["prcc_p"].to_numpy(dtype=float) < 0.05
     colors = np.where(prcc >= 0, "#D55E00", "#0072B2")
-    ax.barh(y, np.nan_to_num(prcc), color=colors, alpha=1.0, height=0.6, label="PRCC (p < 0.05)")
-    if (~significant).any():  # pale over the same bars
-        ax.barh(y[~significant], np.nan_to_num(prcc[~significant]), color="white", alpha=0.6, height=0.6,
-                label="PRCC, not significant")
+    for mask, alpha, label in ((significant, 1.0, "PRCC, p < 0.05"), (~significant, 0.35, "PRCC, not significant")):
+        if mask.any():
+            ax.barh(y[mask], np.nan_to_num(prcc[mask]), color=colors[mask], alpha=alpha, height=0.6, label=label)
     ax.plot(rc["spearman"].to_numpy(dtype=float), y, "k|", ms=12, mew=2, ls="none", label="Spearman rho")
     ax.set_yticks(y, list(rc.index))
     ax.axvline(0.0, color="0.3", lw=0.8)

@@ -45,7 +45,7 @@ SAMPLING = ("random", "lhs", "sobol", "halton")
 """random: independent draws per run; lhs: Latin hypercube (one run per stratum of every
 parameter); sobol, halton: low-discrepancy sequences (Sobol is balanced for n a power of 2)."""
 _MAX_SEED = 2**128 - 1
-_LHS_COUNTER = [0, 0, 1, 0]  # Philox counter block of the whole-set designs (the run streams use [*, 0, 0, i])
+_DESIGN_SPAWN_KEY = (1,)  # the designs' stream: Philox seeded by SeedSequence(seed, spawn_key) (scipy spawns from it)
 _U_MIN = 2.0**-54  # u is kept in [_U_MIN, 1 - _U_MIN]: the inverse CDF of a normal stays finite
 
 
@@ -297,9 +297,10 @@ class Uncertainty:
 
     @staticmethod
     def _uniforms_design(sampling, seed, n, p):
-        """The (n, p) design of scipy.stats.qmc, scrambled from its own Philox stream of the seed."""
+        """The (n, p) design of scipy.stats.qmc, scrambled from a stream of the seed of its own
+        (a SeedSequence, which scipy needs to spawn the scrambling streams)."""
         _, qmc = _scipy_stats()
-        rng = np.random.Generator(np.random.Philox(key=seed, counter=_LHS_COUNTER))
+        rng = np.random.Generator(np.random.Philox(np.random.SeedSequence(seed, spawn_key=_DESIGN_SPAWN_KEY)))
         engine = {"lhs": qmc.LatinHypercube, "sobol": qmc.Sobol, "halton": qmc.Halton}[sampling]
         try:
             design = engine(d=p, rng=rng)

@@ -139,7 +139,8 @@ def test_scenario_default_uncertainty_is_used(scen):
     {"plant.Cy_alpha": {"dist": "choice", "values": []}},
     {"plant.Cy_alpha": {"dist": "uniform", "rel": float("nan")}},
     {"plant.Cy_alpha": 0.2},
-    {"sampling": "sobol", "parameters": {}},
+    {"sampling": "grid", "parameters": {}},
+    {"plant.Cy_alpha": {"dist": "normal", "rel_sigma": 0.1, "low": 2.0, "high": 1.0}},
 ])
 def test_bad_uncertainty_specs_raise(spec):
     with pytest.raises(ValueError):

@@ -54,15 +54,22 @@ def _type_of(value) -> dict:
 def _resolved_types() -> dict:
     """{(section, key): type} from the resolved dicts of the default and the shipped scenarios."""
     types = {}
-    docs = [_scenario.Scenario({}).to_dict()] + [_scenario.load_scenario(n).to_dict() for n in _scenario.list_scenarios()]
+    variants = [{}] + [{"controller": {"type": t}} for t in _scenario.CONTROLLER_TYPES] + [
+        {"command": {"type": "smooth_step"}}, {"command": {"type": "table", "times": [0.0, 1.0], "values_deg": [0.0, 1.0]}},
+        {"plant_errors": {f: 0.0 for f in _scenario.SCHEMA["plant_errors"]}}, {"simulation": {"continuous_control": True}},
+        {"reference": {"wn": 2.0, "zeta": 0.9}},
+        {"vehicle": {"delta_max": 0.5, "delta_rate_max": 5.0, "thrust": 30000.0}}]
+    docs = [_scenario.Scenario(v).to_dict(resolved=r) for v in variants for r in (True, False)]
+    docs += [_scenario.load_scenario(n).to_dict() for n in _scenario.list_scenarios()]
     for d in docs:
         for section, table in d.items():
             if isinstance(table, dict):
                 for key, value in table.items():
                     t = _type_of(value)
-                    if t and types.setdefault((section, key), t) != t:
-                        types[(section, key)] = {}  # several types seen: leave it open
-    return types
+                    if t:
+                        types.setdefault((section, key), []).append(t["type"])
+    # one type, or the list of those seen (thrust: a number or a table)
+    return {k: {"type": v[0] if len(set(v)) == 1 else sorted(set(v))} for k, v in types.items()}
 
 
 def _uncertainty_schema() -> dict:

@@ -10,6 +10,12 @@
 
 Functions take ``ax=None`` (a new figure) or an array of 9 axes, and return the Figure. Degrees
 on the axes by default (``degrees=False``: radians).
+
+Readable at a glance: titles wrapped (never cut); the run solid, the command dotted and the
+reference model dashed (black, on top); runs of a comparison in Okabe-Ito colours with a line
+style each and one legend of the runs under the figure; the five estimates in five colours; the
+elevator axis scaled to the signal (the limit drawn when within LIMIT_VISIBLE of it, else named
+in the panel title); each legend in a band kept free above the data.
 """
 from __future__ import annotations
 

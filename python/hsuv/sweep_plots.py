@@ -307,8 +307,15 @@ def plot_sweep(result, out_dir, sensitivity=("plant.Cy_alpha", "plant.mz_alpha")
         save(fn(t), out / name)
         paths.append(out / name)
     if t.attrs.get("nominal") and metric in t.columns:
-        save(plot_sensitivity(t, metric), out / "sensitivity.png")
-        paths.append(out / "sensitivity.png")
+        try:
+            fig = plot_sensitivity(t, metric)
+        except ImportError as exc:  # scipy missing: the other figures are still written
+            import warnings
+
+            warnings.warn(f"sensitivity.png not written: {exc}", stacklevel=2)
+        else:
+            save(fig, out / "sensitivity.png")
+            paths.append(out / "sensitivity.png")
     x, y = sensitivity
     if x in t.columns and y in t.columns:
         save(plot_sensitivity_map(t, x, y, metric), out / "sensitivity_map.png")

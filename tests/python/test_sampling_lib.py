@@ -146,6 +146,43 @@ def test_rank_correlations_against_hand_formulas():
         rank_correlations(df, "nope")
 
 
+SOBOL_SPREAD = {"parameters": {"plant.lambda66": {"dist": "uniform", "rel": 0.2},
+                               "plant.Cy_alpha": {"dist": "uniform", "rel": 0.2},
+                               # no effect: the moment it modulates has amplitude 0 in paper-fig3
+                               "perturbation.moment_frequency": {"dist": "uniform", "low": 0.5, "high": 2.0}}}
+
+
+def test_sobol_indices_of_the_simulator():
+    pytest.importorskip("pandas")
+    if not hasattr(stats, "sobol_indices"):
+        pytest.skip("scipy < 1.11")
+    from hsuv.sensitivity import rank_correlations, sobol_indices
+
+    over = {"simulation.t_end": 7.0}
+    si = sobol_indices("paper-fig3", "max_e1_after", SOBOL_SPREAD, n=64, seed=3, overrides=over)
+    assert si.attrs["runs"] == 64 * (3 + 2)
+    assert si.index[0] == "plant.lambda66"
+    # a parameter the runs do not depend on: every f_AB equals f_A, so the total index is exactly 0
+    assert si.loc["perturbation.moment_frequency", "total_order"] == 0.0
+    assert si.loc["plant.lambda66", "total_order"] > 0.5
+    lo, hi = si["first_order_low"], si["first_order_high"]
+    assert (lo[:2] <= hi[:2]).all()
+    assert np.isnan(lo["perturbation.moment_frequency"])  # degenerate: no interval
+    again = sobol_indices("paper-fig3", "max_e1_after", SOBOL_SPREAD, n=64, seed=3, overrides=over,
+                          confidence_level=None)
+    assert np.array_equal(again["total_order"].to_numpy(), si["total_order"].to_numpy())
+    # the same ranking as the rank correlations of an ordinary sweep
+    df = hsuv.montecarlo("paper-fig3", SOBOL_SPREAD, n=64, seed=3, overrides=over, progress=False)
+    assert rank_correlations(df, "max_e1_after").index[0] == "plant.lambda66"
+    with pytest.raises(ValueError, match="power of 2"):
+        sobol_indices("paper-fig3", "max_e1_after", SOBOL_SPREAD, n=60, overrides=over)
+    with pytest.raises(ValueError, match="unknown metric"):
+        sobol_indices("paper-fig3", "max_e1_aftr", SOBOL_SPREAD, n=64, overrides=over)
+    with pytest.raises(ValueError, match="runs give no finite"):
+        sobol_indices("paper-fig3", "rms_e1", {"plant.m": {"dist": "choice", "values": [-1.0, 1600.0]}}, n=8,
+                      overrides=over)
+
+
 # ------------------------------------------------------------------------------------------------
 def _random_string(rng, n):
     pool = [chr(c) for c in range(0, 0x80)] + list("äöü€𝛼θ✓ \\\"'")

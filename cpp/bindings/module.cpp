@@ -382,6 +382,8 @@ PYBIND11_MODULE(_core, m) {
       .def("set_delta_f3_function", [](Perturbation& p, py::function f) { p.delta_f3_fn = make_gil_safe<double, double>(std::move(f)); })
       .def("set_delta_g3_function", [](Perturbation& p, py::function f) { p.delta_g3_fn = make_gil_safe<double, double>(std::move(f)); })
       .def("set_moment_function", [](Perturbation& p, py::function f) { p.moment_fn = make_gil_safe<double, double>(std::move(f)); })
+      .def_property_readonly("has_function",
+                             [](const Perturbation& p) { return bool(p.delta_f3_fn || p.delta_g3_fn || p.moment_fn); })
       .def("active", &Perturbation::active)
       .def("validate", &Perturbation::validate);
 

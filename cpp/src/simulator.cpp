@@ -64,7 +64,7 @@ Simulator::Simulator(Model plant, std::shared_ptr<const Controller> controller, 
 
 std::vector<std::string> Simulator::columns() const {
   std::vector<std::string> c = {"t", "v", "alpha", "omega", "theta", "x0", "y0", "theta_c", "z1r",
-                                "z2r", "e1", "e2", "s", "delta_e", "delta_e_cmd", "sigma", "phase", "V"};
+                                "z2r", "e1", "e2", "s", "delta_e", "delta_e_cmd", "sigma", "phase", "lyapunov"};
   for (const auto& n : controller_->state_names()) c.push_back(n);
   return c;
 }
@@ -532,7 +532,7 @@ SimulationResult run_closed_loop(const Simulator& sim, const Vector6& x0, const 
   result.log = sys.take_log();
   const Diagnostics defined = sim.controller().diagnostics();
   if (!defined.s) result.undefined_columns.push_back("s");
-  if (!defined.lyapunov) result.undefined_columns.push_back("V");
+  if (!defined.lyapunov) result.undefined_columns.push_back("lyapunov");
   return result;
 }
 

@@ -14,12 +14,13 @@ from .closed_loop import command, perturbation, reference_model, simulate_closed
 from .trajectory import PHASES, Trajectory
 from . import metrics
 from .scenario import RunResult, Scenario, list_scenarios, load_scenario
-from .montecarlo import montecarlo
+from . import montecarlo  # a module that is also callable: hsuv.montecarlo(scenario, n=...)
+from .files import load_run
 
 __version__ = "0.1.0"
 
 __all__ = [
     "DEG", "PHASES", "Environment", "Model", "RunResult", "Scenario", "Thrust", "Trajectory", "VehicleParams",
-    "command", "controllers", "list_scenarios", "load_scenario", "metrics", "montecarlo", "perturbation",
+    "command", "controllers", "list_scenarios", "load_run", "load_scenario", "metrics", "montecarlo", "perturbation",
     "presets", "reference_model", "simulate", "simulate_closed_loop",
 ]

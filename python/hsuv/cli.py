@@ -2,7 +2,7 @@
 
     hsuv list                                  the shipped scenarios (SPEC section 7)
     hsuv dump-config SCENARIO [--set k=v]...   the scenario as TOML, every setting explicit
-    hsuv run SCENARIO [--plot FILE] [--out FILE.csv|.npz] [--set k=v]... [--integrator rk4|dopri5]
+    hsuv run SCENARIO [--plot FILE] [--out FILE.csv|.npz|.parquet] [--set k=v]... [--integrator rk4|dopri5]
                       [--dt DT] [--compare]
 
 SCENARIO is a shipped name or the path of a .toml file. ``--set section.key=value`` overrides a
@@ -65,7 +65,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--integrator", choices=("rk4", "dopri5"), help="override [simulation] integrator")
     r.add_argument("--dt", type=float, help="RK4 step [s]")
     r.add_argument("--plot", metavar="FILE", help="write the figure (PNG, PDF, SVG ...; needs matplotlib)")
-    r.add_argument("--out", metavar="FILE", help="write the log (.csv or .npz)")
+    r.add_argument("--out", metavar="FILE",
+                   help="write the log with its units, verdict and scenario (.csv, .npz or .parquet; hsuv.load_run reads it)")
     r.add_argument("--compare", action="store_true",
                    help="run several controllers on the scenario (adaptive_backstepping, smc, feedback_linearization)")
     r.add_argument("--controllers", default="adaptive_backstepping,smc,feedback_linearization",
@@ -104,12 +105,20 @@ def _print_metrics(res, out=None):
 
 
 def _write_out(res, path):
-    if path.endswith(".npz"):
-        res.to_npz(path)
-    elif path.endswith(".csv"):
-        res.to_csv(path)
-    else:
-        raise ValueError(f"--out must end in .csv or .npz, got {path!r}")
+    res.write(path)
+
+
+def _check_outputs(args):
+    """Output paths are checked before the run: a bad suffix or a missing library is exit code 2."""
+    if args.out:
+        from .files import check_output_path
+
+        try:
+            check_output_path(args.out)
+        except ValueError:
+            raise ValueError(f"--out must end in .csv, .npz or .parquet, got {args.out!r}") from None
+        except ImportError as exc:
+            raise ValueError(f"--out {args.out}: {exc}") from None
 
 
 def _cmd_list(args):
@@ -130,6 +139,7 @@ def _cmd_dump(args):
 def _cmd_run(args):
     from .scenario import compare_controllers, load_scenario
 
+    _check_outputs(args)
     scen = load_scenario(args.scenario, args.overrides)
     run_kw = {}
     if args.integrator:

@@ -9,7 +9,7 @@ import numpy as np
 from . import _core
 from .controllers import as_controller
 from .model import Model
-from .simulate import simulation_options
+from .simulate import as_initial_state, renamed_argument, simulation_options
 from .trajectory import Trajectory
 
 
@@ -81,30 +81,37 @@ def perturbation(delta_f3=0.0, delta_g3=0.0, delta_k3=None, phi_amplitude=0.0, p
     return p
 
 
-def simulate_closed_loop(plant: Model, controller, x0, t_end: float, reference=None, command_=None,
-                         perturbation_=None, integrator: str = "rk4", dt: float = 1e-3, rtol: float = 1e-8,
-                         atol: float = 1e-10, t_eval=None, max_step: float = math.inf,
+def simulate_closed_loop(plant: Model, controller, initial_state=None, t_end: float | None = None, reference=None,
+                         command=None, perturbation=None, integrator: str = "rk4", dt: float = 1e-3,
+                         rtol: float = 1e-8, atol: float = 1e-10, t_eval=None, max_step: float = math.inf,
                          controller_initial=None, **options) -> Trajectory:
-    """Closed-loop run from the public state x0 [v, alpha, omega, theta, x0, y0].
+    """Closed-loop run from the public state ``initial_state`` = [v, alpha, omega, theta, x0, y0].
 
-    The reference model starts at (theta(0), omega(0)); the elevator command is sampled at every
-    integrator step (or every `control_period` s) and held, then saturated at delta_max,
-    rate-limited and lagged by the actuator of the plant's VehicleParams. Options:
-    control_period, continuous_control, v_min, omega_max, max_steps, event_tol.
-    Log columns: t, v, alpha, omega, theta, x0, y0, theta_c, z1r, z2r, e1, e2, s, delta_e,
-    delta_e_cmd, sigma, phase, V, and the controller states (phihat_j, ...)."""
+    ``reference``, ``command`` and ``perturbation`` default to reference_model(), command() and
+    none (the old names ``x0=``, ``command_=`` and ``perturbation_=`` still work, with a
+    DeprecationWarning). The reference model starts at (theta(0), omega(0)); the elevator
+    command is sampled at every integrator step (or every `control_period` s) and held, then
+    saturated at delta_max, rate-limited and lagged by the actuator of the plant's
+    VehicleParams. Options: control_period, continuous_control, v_min, omega_max, max_steps,
+    event_tol. Log columns: t, v, alpha, omega, theta, x0, y0, theta_c, z1r, z2r, e1, e2, s,
+    delta_e, delta_e_cmd, sigma, phase, lyapunov, and the controller states (phihat_j, ...)."""
     if not isinstance(plant, _core.Model):
         raise ValueError("plant must be an hsuv.Model")
-    x0 = np.asarray(x0, dtype=float)
-    if x0.shape != (6,):
-        raise ValueError(f"x0 must have 6 entries [v, alpha, omega, theta, x0, y0], got shape {x0.shape}")
+    x0 = as_initial_state(renamed_argument(options, "x0", "initial_state", initial_state))
+    command = renamed_argument(options, "command_", "command", command)
+    perturbation = renamed_argument(options, "perturbation_", "perturbation", perturbation)
+    if t_end is None:
+        raise TypeError("give t_end [s]")
     opts = simulation_options(t_end, integrator, dt, rtol, atol, t_eval, max_step, **options)
     law = as_controller(controller)
     sim = _core.Simulator(plant, law, reference if reference is not None else reference_model(),
-                          command_ if command_ is not None else command(),
-                          perturbation_ if perturbation_ is not None else _core.Perturbation(), opts)
+                          command if command is not None else _default_command(),
+                          perturbation if perturbation is not None else _core.Perturbation(), opts)
     xc0 = None if controller_initial is None else np.asarray(controller_initial, dtype=float)
     return _judged(sim.run(x0, xc0), plant, opts, closed_loop=not isinstance(law, _core.ElevatorSchedule))
+
+
+_default_command = command  # the parameter `command` of simulate_closed_loop shadows the function
 
 
 def _judged(result, plant, opts, closed_loop, columns=None) -> Trajectory:

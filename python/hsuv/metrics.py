@@ -57,12 +57,19 @@ def _core_metrics(result, delta_max, settle_band_deg, settle_after):
     return _core.compute_metrics(_raw(result), float(delta_max), math.radians(settle_band_deg), float(settle_after))
 
 
+class MetricsDict(dict):
+    """The metrics of a run: a dict whose KeyError for a missing name lists the names."""
+
+    def __missing__(self, key):
+        raise KeyError(f"no metric {key!r}; metrics are {', '.join(self)}")
+
+
 def compute(result, delta_max: float | None = None, settle_band_deg: float = 0.2, settle_after=None) -> dict:
     """The metrics of a run as a dict (SI, radians). delta_max [rad]: the elevator limit for
     time_saturated (default: the run's own, for a RunResult; required otherwise). settle_after
     [s]: start of the window of max_e1_settled (default: the run's [verdict] settle_after)."""
     m = _core_metrics(result, delta_max, settle_band_deg, settle_after)
-    d = dict(m.to_dict())
+    d = MetricsDict(m.to_dict())
     d["status"] = int(d["status"])
     d["non_finite"] = int(d["non_finite"])
     return d
@@ -87,7 +94,7 @@ def verdict(result, bounds=None, closed_loop: bool | None = None, delta_max: flo
 
 def to_degrees(metrics: dict) -> dict:
     """The same metrics with the angles in degrees, keys renamed ``<name>_deg``."""
-    out = {}
+    out = MetricsDict()
     for k, v in metrics.items():
         if k in ANGLE_METRICS:
             out[k + "_deg"] = math.degrees(v)

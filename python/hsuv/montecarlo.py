@@ -16,7 +16,9 @@ no grid is asked for: own sin/cos/atan2, see docs/montecarlo.md).
 from __future__ import annotations
 
 import math
+import sys
 import time
+import types
 from collections import namedtuple
 from typing import Mapping
 
@@ -55,6 +57,23 @@ class Trajectories(namedtuple("Trajectories", ["grid", "columns", "data"])):
     def theta_error(self) -> np.ndarray:
         """theta - theta_c [rad], (n_runs, n_grid)."""
         return self.column("theta") - self.column("theta_c")
+
+    def to_xarray(self, table=None):
+        """An xarray DataArray ``run x t x column`` with the units of the columns; ``table``
+        (the DataFrame of the same sweep) adds its columns as coordinates of ``run``."""
+        from .files import trajectories_to_xarray
+
+        return trajectories_to_xarray(self, table)
+
+    def __repr__(self) -> str:
+        n, g = self.data.shape[0], len(self.grid)
+        span = f"t = {self.grid[0]:g} .. {self.grid[-1]:g} s" if g else "no grid"
+        return f"Trajectories({n} runs x {g} times ({span}) x columns {list(self.columns)})"
+
+    def _repr_html_(self) -> str:
+        import html
+
+        return f"<pre>{html.escape(repr(self))}</pre>"
 
 
 # ------------------------------------------------------------------------------------------------
@@ -336,3 +355,14 @@ def reproduce_row(scenario, run: int, uncertainty=None, n: int = 1000, seed: int
     df = frame_of(plan.names, values, run_batch(plan.config, plan.names, values, 1, engine=engine), run)
     df.attrs.update(plan.attrs())
     return df
+
+
+class _MonteCarloModule(types.ModuleType):
+    """hsuv.montecarlo is this module and, called, the function montecarlo(): both
+    ``hsuv.montecarlo("paper-fig3", n=100)`` and ``hsuv.montecarlo.run_batch`` work."""
+
+    def __call__(self, *args, **kwargs):
+        return montecarlo(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _MonteCarloModule

@@ -1,8 +1,9 @@
 """Parameter structs (SPEC section 2), bound from C++: one source of truth for the defaults.
 
 `VehicleParams`, `Environment` and `Thrust` are the C++ structs themselves: SI units, radians.
-This module adds what Python users expect of them: pickling (for multiprocessing and Dask),
-`to_dict()` / `from_dict()` (for config files), equality and a readable repr.
+This module adds what Python users expect of them and of every other bound parameter struct
+(STRUCTS): keyword construction (``VehicleParams(m=1600.0)``), pickling (for multiprocessing
+and Dask), equality, a readable repr, and `to_dict()` / `from_dict()` (for config files).
 """
 from __future__ import annotations
 
@@ -97,35 +98,151 @@ def _copy_vehicle(v: VehicleParams) -> VehicleParams:
     return vehicle_from_dict({}, v)
 
 
-def _vehicle_eq(a, b):
-    return isinstance(b, VehicleParams) and vehicle_to_dict(a) == vehicle_to_dict(b)
+# ------------------------------------------------------------------------------------------------
+# Every bound parameter struct: keyword construction, a repr of its fields, equality and pickling,
+# from one list of its fields (its read-write properties, in the order the binding declares them).
+STRUCTS = (
+    _core.Thrust, _core.VehicleParams, _core.Environment, _core.ModelOptions, _core.ReferenceModel, _core.Command,
+    _core.Perturbation, _core.SlidingModeGains, _core.FeedbackLinearizationGains, _core.AdaptiveSettings,
+    _core.PidGains, _core.SimulationOptions, _core.ControllerConfig, _core.VerdictBounds, _core.ScenarioConfig,
+)
 
 
-def _environment_eq(a, b):
-    return isinstance(b, Environment) and environment_to_dict(a) == environment_to_dict(b)
+def struct_fields(cls) -> tuple:
+    """The settable fields of a bound struct, in declaration order."""
+    return tuple(k for k, v in vars(cls).items() if isinstance(v, property) and v.fset is not None)
 
 
-def _fmt(d: dict) -> str:
-    return ", ".join(f"{k}={v!r}" for k, v in d.items())
+def struct_to_state(obj) -> dict:
+    """The fields of a bound struct as a dict of plain values (nested structs stay structs)."""
+    if getattr(obj, "has_function", False):
+        raise TypeError(f"this {type(obj).__name__} holds a Python function, which cannot be pickled or copied "
+                        "as data; build it from numbers or a table instead")
+    return {f: getattr(obj, f) for f in struct_fields(type(obj))}
 
+
+def make_struct(cls, state: dict):
+    obj = cls()
+    for key, value in state.items():
+        setattr(obj, key, value)
+    return obj
+
+
+def _keyword_init(cls):
+    base_init = cls.__init__
+    fields = struct_fields(cls)
+
+    def __init__(self, *args, **kwargs):
+        if not kwargs:
+            return base_init(self, *args)
+        try:  # the binding's own keyword constructor first (it validates)
+            return base_init(self, *args, **kwargs)
+        except TypeError:
+            unknown = [k for k in kwargs if k not in fields]
+            if args or unknown:
+                raise TypeError(f"{cls.__name__}() got unexpected keyword(s) {unknown or list(kwargs)}; "
+                                f"fields are {', '.join(fields)}") from None
+        base_init(self)
+        for key, value in kwargs.items():
+            setattr(self, key, value)
+        if hasattr(self, "validate"):
+            self.validate()
+
+    __init__.__doc__ = (f"{cls.__name__}(**fields): the C++ defaults, then the given fields "
+                        f"({', '.join(fields)}); an unknown keyword is a TypeError.")
+    return __init__
+
+
+def _fmt_value(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if hasattr(type(v), "__members__") and hasattr(v, "name"):  # a bound enum
+        return v.name
+    if isinstance(v, (list, tuple)) or (hasattr(v, "ndim") and getattr(v, "ndim", 0) == 1):
+        items = [_fmt_value(float(x)) if isinstance(x, (int, float)) or hasattr(x, "dtype") else repr(x) for x in v]
+        return "[" + ", ".join(items if len(items) <= 6 else items[:3] + ["...", f"({len(items)} values)"]) + "]"
+    return repr(v)
+
+
+def _struct_repr(self) -> str:
+    return f"{type(self).__name__}({', '.join(f'{k}={_fmt_value(v)}' for k, v in struct_to_state_unchecked(self).items())})"
+
+
+def struct_to_state_unchecked(obj) -> dict:
+    return {f: getattr(obj, f) for f in struct_fields(type(obj))}
+
+
+def _struct_eq(a, b):
+    if type(a) is not type(b):
+        return NotImplemented
+    sa, sb = struct_to_state_unchecked(a), struct_to_state_unchecked(b)
+    return all(_same(sa[k], sb[k]) for k in sa)
+
+
+def _same(x, y) -> bool:
+    if hasattr(x, "shape") or isinstance(x, list):
+        import numpy as np
+
+        return np.array_equal(np.asarray(x), np.asarray(y), equal_nan=True)
+    if isinstance(x, float) and isinstance(y, float):
+        return x == y or (math.isnan(x) and math.isnan(y))
+    return x == y
+
+
+def _controller_config_repr(c) -> str:
+    # Only the settings the chosen kind reads.
+    active = {"feedback_linearization": ("feedback_linearization",), "smc": ("sliding_mode",),
+              "adaptive_backstepping": ("adaptive",), "pid": ("pid",), "open_loop": ("open_loop_elevator",)}
+    parts = [f"kind={c.kind.name}"] + ([f"model={c.model.name}"] if c.kind.name not in ("pid", "open_loop") else [])
+    parts += [f"{f}={_fmt_value(getattr(c, f))}" for f in active[c.kind.name]]
+    return f"ControllerConfig({', '.join(parts)})"
+
+
+def _scenario_config_repr(c) -> str:
+    o, v = c.options, c.vehicle
+    differs = [f for f in VEHICLE_FIELDS if getattr(c.plant_vehicle, f) != getattr(v, f)]
+    return (f"ScenarioConfig(controller={_controller_config_repr(c.controller)}, vehicle=VehicleParams(m={v.m:.6g}, "
+            f"L={v.L:.6g}, ...), plant_errors={differs or 'none'}, model=({c.model.exit_model.name}, "
+            f"{c.model.density.name}), command={c.command.kind.name}, integrator={o.integrator.name}, dt={o.dt:.6g}, "
+            f"t_end={o.t_end:.6g}, x0={_fmt_value(list(c.x0))})")
+
+
+for _cls in STRUCTS:
+    _cls.__init__ = _keyword_init(_cls)
+    _cls.__repr__ = _struct_repr
+    _cls.__eq__ = _struct_eq
+    _cls.__hash__ = None
+    copyreg.pickle(_cls, lambda obj: (make_struct, (type(obj), struct_to_state(obj))))
+_core.ControllerConfig.__repr__ = _controller_config_repr
+_core.ScenarioConfig.__repr__ = _scenario_config_repr
+
+
+def _controller_repr(self) -> str:
+    parts = [f"name={self.name!r}"]
+    for attr in ("controller_model", "gains", "settings"):
+        try:
+            value = getattr(self, attr)
+        except AttributeError:
+            continue
+        parts.append(f"{attr}={_fmt_value(value)}")
+    if self.num_states:
+        parts.append(f"states={list(self.state_names)}")
+    return f"{type(self).__name__}({', '.join(parts)})"
+
+
+_core.Controller.__repr__ = _controller_repr
 
 VehicleParams.to_dict = vehicle_to_dict
 VehicleParams.from_dict = staticmethod(vehicle_from_dict)
 VehicleParams.copy = _copy_vehicle
-VehicleParams.__eq__ = _vehicle_eq
-VehicleParams.__hash__ = None
-VehicleParams.__repr__ = lambda self: f"VehicleParams({_fmt(vehicle_to_dict(self))})"
 Environment.to_dict = environment_to_dict
 Environment.from_dict = staticmethod(environment_from_dict)
-Environment.__eq__ = _environment_eq
-Environment.__hash__ = None
-Environment.__repr__ = lambda self: f"Environment({_fmt(environment_to_dict(self))})"
 Thrust.to_dict = thrust_to_dict
 Thrust.__repr__ = lambda self: f"Thrust({_fmt(thrust_to_dict(self))})"
 
-copyreg.pickle(VehicleParams, lambda v: (vehicle_from_dict, (vehicle_to_dict(v),)))
-copyreg.pickle(Environment, lambda e: (environment_from_dict, (environment_to_dict(e),)))
-copyreg.pickle(Thrust, lambda t: (thrust_from_dict, (thrust_to_dict(t),)))
+
+def _fmt(d: dict) -> str:
+    return ", ".join(f"{k}={v!r}" for k, v in d.items())
 
 
 DEG = math.pi / 180.0

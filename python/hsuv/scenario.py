@@ -756,6 +756,18 @@ class Scenario:
         return (f"Scenario({self.name!r}, controller={k.kind.name!r}/{k.model.name!r}, "
                 f"density={self._config.model.density.name!r}, t_end={self._config.options.t_end:g})")
 
+    def __reduce__(self):  # rebuilt (and validated) from its data
+        return _rebuild_scenario, (self.data, self.source)
+
+    def _repr_markdown_(self) -> str:
+        head = f"**Scenario `{self.name}`**" + (f": {self.description}" if self.description else "")
+        src = f"\n\nsource: `{self.source}`" if self.source else ""
+        return f"{head}{src}\n\n```toml\n{self.to_toml(resolved=False)}```\n"
+
+
+def _rebuild_scenario(data, source):
+    return Scenario(data, source=source)
+
 
 def run_config(cfg: _core.ScenarioConfig, scenario: Scenario | None = None, label: str | None = None) -> "RunResult":
     """Run one ScenarioConfig (the same path a Scenario and the Monte Carlo layer use)."""
@@ -793,9 +805,15 @@ class RunResult(Trajectory):
         self.success = bool(v.ok)
 
     def metadata(self) -> dict:
-        """What the written files carry besides the columns: verdict, reason, status, scenario."""
-        return {**super().metadata(), "scenario": self.scenario.name if self.scenario is not None else "",
-                "controller": self.controller_name, "undefined_columns": ",".join(self.undefined_columns)}
+        """What the written files carry besides the columns: verdict, reason, status, scenario
+        (name, source and the resolved TOML), controller, label, undefined columns, metrics (JSON)."""
+        scen = self.scenario
+        return {**super().metadata(), "scenario": scen.name if scen is not None else "",
+                "scenario_source": (scen.source or "") if scen is not None else "",
+                "controller": self.controller_name, "label": self.label,
+                "undefined_columns": ",".join(self.undefined_columns),
+                "metrics": json.dumps(self.metrics),
+                "scenario_toml": scen.to_toml() if scen is not None else ""}
 
     def metrics_deg(self) -> dict:
         """The metrics with angles in degrees (keys renamed *_deg) for printing."""
@@ -804,7 +822,7 @@ class RunResult(Trajectory):
         return _metrics.to_degrees(self.metrics)
 
     def __repr__(self):
-        return f"RunResult({self.label!r}, verdict={self.verdict!r}, " + super().__repr__()[len("Trajectory("):]
+        return f"RunResult({self.label!r}, " + super().__repr__()[len("RunResult("):]
 
 
 # ------------------------------------------------------------------------------------------------

@@ -1,7 +1,9 @@
 """Open-loop simulation (issue: foundation): the plant under a given elevator input."""
 from __future__ import annotations
 
+import inspect
 import math
+import warnings
 
 import numpy as np
 
@@ -42,6 +44,42 @@ def simulation_options(t_end, integrator="rk4", dt=1e-3, rtol=1e-8, atol=1e-10, 
     return o
 
 
+def _positional_arity(fn) -> int:
+    """How many positional arguments a callable takes: 1 (t) or 2 (t, x); TypeError otherwise."""
+    if isinstance(fn, np.ufunc):  # np.sin: its signature also lists out=
+        return fn.nin
+    try:
+        params = list(inspect.signature(fn).parameters.values())
+    except (TypeError, ValueError):  # no signature (some builtins): the documented (t, x)
+        return 2
+    positional = [p for p in params if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+    required = [p for p in positional if p.default is p.empty]
+    if any(p.kind == p.VAR_POSITIONAL for p in params) or len(required) <= 2 <= len(positional):
+        return 2
+    if len(required) <= 1 <= len(positional):
+        return 1
+    raise TypeError(f"elevator callable must take (t) or (t, x), got the signature {inspect.signature(fn)}")
+
+
+def renamed_argument(options: dict, old: str, new: str, value):
+    """The value of an argument given by its old name (a DeprecationWarning) or its new one."""
+    if old not in options:
+        return value
+    if value is not None:
+        raise TypeError(f"give {new}= (the new name of {old}=), not both")
+    warnings.warn(f"the argument {old}= is now {new}=", DeprecationWarning, stacklevel=3)
+    return options.pop(old)
+
+
+def as_initial_state(initial_state) -> np.ndarray:
+    if initial_state is None:
+        raise TypeError("give the initial state: initial_state=[v, alpha, omega, theta, x0, y0]")
+    x = np.asarray(initial_state, dtype=float)
+    if x.shape != (6,):
+        raise ValueError(f"initial_state must have 6 entries [v, alpha, omega, theta, x0, y0], got shape {x.shape}")
+    return x
+
+
 def _number(value, field):
     try:
         return float(value)
@@ -51,11 +89,14 @@ def _number(value, field):
 
 def elevator_controller(elevator):
     """The open-loop elevator as a controller: a number [rad], an (n, 2) array of rows
-    (t, delta_e) interpolated linearly, or a callable (t, x) -> delta_e (x in the public order;
-    the slow path: one Python call per control sample)."""
+    (t, delta_e) interpolated linearly, or a callable t -> delta_e or (t, x) -> delta_e (x in
+    the public order; told apart by its signature, once; the slow path: one Python call per
+    control sample)."""
     if isinstance(elevator, _core.Controller):
         return elevator
     if callable(elevator):
+        if _positional_arity(elevator) == 1:
+            return _core.ElevatorSchedule.function(lambda t, x: float(elevator(t)))
         return _core.ElevatorSchedule.function(lambda t, x: float(elevator(t, x)))
     try:
         arr = np.asarray(elevator, dtype=float)
@@ -71,10 +112,11 @@ def elevator_controller(elevator):
     raise ValueError(f"elevator must be a number, an (n, 2) table of (t, delta_e) rows or a callable; got shape {arr.shape}")
 
 
-def simulate(model: Model, x0, t_end: float, elevator=0.0, integrator: str = "rk4", dt: float = 1e-3,
-             rtol: float = 1e-8, atol: float = 1e-10, t_eval=None, max_step: float = math.inf,
+def simulate(model: Model, initial_state=None, t_end: float | None = None, elevator=0.0, integrator: str = "rk4",
+             dt: float = 1e-3, rtol: float = 1e-8, atol: float = 1e-10, t_eval=None, max_step: float = math.inf,
              control_hold: str = "continuous", **options) -> Trajectory:
-    """Simulate the plant open-loop from the public state x0 to t_end [s].
+    """Simulate the plant open-loop from the public state ``initial_state`` = [v, alpha,
+    omega, theta, x0, y0] (``x0=`` is its old name) to t_end [s].
 
     The elevator (radians) is a signal of time (and state): by default it is evaluated at every
     stage of the integrator (control_hold="continuous"), so a table or callable is followed
@@ -87,9 +129,9 @@ def simulate(model: Model, x0, t_end: float, elevator=0.0, integrator: str = "rk
     """
     if not isinstance(model, _core.Model):
         raise ValueError("model must be an hsuv.Model")
-    x0 = np.asarray(x0, dtype=float)
-    if x0.shape != (6,):
-        raise ValueError(f"x0 must have 6 entries [v, alpha, omega, theta, x0, y0], got shape {x0.shape}")
+    x0 = as_initial_state(renamed_argument(options, "x0", "initial_state", initial_state))
+    if t_end is None:
+        raise TypeError("give t_end [s]")
     if options.get("control_period", 0.0) > 0.0:
         control_hold = "auto"
     opts = simulation_options(t_end, integrator, dt, rtol, atol, t_eval, max_step, control_hold=control_hold, **options)

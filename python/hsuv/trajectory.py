@@ -1,9 +1,17 @@
 """Simulation output: named numpy columns over the C++ log (no copy)."""
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 PHASES = ("submerged", "crossing", "air")
+EVENT_NAMES = ("nose_reaches_surface", "cb_crosses_surface", "tail_leaves_surface",
+               "nose_submerges", "cb_reenters", "tail_reenters")
+"""The surface events a run can report (rising: leaving the water; falling: re-entering)."""
+COLUMN_ALIASES = {"V": "lyapunov"}
+"""Old column names, still read (with a DeprecationWarning): V is now lyapunov (V is the volume
+of VehicleParams)."""
 
 
 class Trajectory:
@@ -12,7 +20,8 @@ class Trajectory:
 
     Attributes: ``columns``, ``data``, ``events`` (list of SurfaceEvent: name, t, state in the
     public order, direction), ``status`` ("success", "stopped_by_system", ...), ``message``
-    (why it stopped early), ``ok`` (reached t_end), ``n_steps``, ``n_rejected``, ``n_rhs``;
+    (why it stopped early), ``ok`` (reached t_end), ``n_steps``, ``n_rejected``, ``n_rhs``,
+    ``units`` (column -> unit);
     ``verdict``, ``verdict_reason`` and ``success`` when the run was judged (hsuv.simulate and
     simulate_closed_loop judge by the default bounds, a RunResult by its scenario's; else None).
     """
@@ -47,16 +56,30 @@ class Trajectory:
             return self._log
         return self._log[:, [self._all.index(c) for c in self.columns]]
 
+    @property
+    def units(self) -> dict:
+        """The unit of each column (SI, radians; "" for a code or a mixed quantity)."""
+        from .files import column_unit
+
+        return {c: column_unit(c) for c in self.columns}
+
     def __getitem__(self, name: str) -> np.ndarray:
+        if name in COLUMN_ALIASES and name not in self.columns and COLUMN_ALIASES[name] in self.columns:
+            warnings.warn(f"column {name!r} is now {COLUMN_ALIASES[name]!r}", DeprecationWarning, stacklevel=2)
+            name = COLUMN_ALIASES[name]
         if name not in self.columns:
             raise KeyError(f"no column {name!r}; columns are {', '.join(self.columns)}")
         col = self._log[:, self._all.index(name)]
         return col.astype(np.int64) if name == "phase" else col
 
     def __getattr__(self, name: str):
-        if name.startswith("_") or name not in self.__dict__.get("columns", ()):
-            raise AttributeError(name)
+        cols = self.__dict__.get("columns", ())
+        if name.startswith("_") or (name not in cols and COLUMN_ALIASES.get(name) not in cols):
+            raise AttributeError(f"{type(self).__name__!r} has no attribute or column {name!r}")
         return self[name]
+
+    def __dir__(self):
+        return sorted(set(super().__dir__()) | set(self.__dict__.get("columns", ())))
 
     def __len__(self) -> int:
         return self._log.shape[0]
@@ -65,7 +88,10 @@ class Trajectory:
         return name in self.columns
 
     def event(self, name: str):
-        """The first event called `name`, or None."""
+        """The first event called `name` (one of EVENT_NAMES), or None when the run did not
+        reach it. KeyError, listing the names, for a name that is not an event."""
+        if name not in EVENT_NAMES:
+            raise KeyError(f"no event {name!r}; events are {', '.join(EVENT_NAMES)}")
         return next((e for e in self.events if e.name == name), None)
 
     def to_dict(self) -> dict:
@@ -79,23 +105,70 @@ class Trajectory:
 
     def metadata(self) -> dict:
         """What a written file carries besides the columns (verdict first, when judged)."""
-        head = {} if self.verdict is None else {"verdict": self.verdict, "verdict_reason": self.verdict_reason}
-        return {**head, "status": self.status, "message": self.message}
+        head = {} if self.verdict is None else {"verdict": self.verdict, "verdict_reason": self.verdict_reason,
+                                                 "success": str(bool(self.success))}
+        return {**head, "status": self.status, "message": self.message,
+                **{k: str(getattr(self, k)) for k in ("n_steps", "n_rejected", "n_rhs") if getattr(self, k) is not None}}
+
+    def write(self, path) -> None:
+        """Write the run to a .csv, .npz or .parquet file (by the suffix) with its units,
+        metadata (verdict, scenario, hsuv version) and events; ``hsuv.load_run`` reads it back."""
+        from .files import write_run
+
+        write_run(self, path)
 
     def to_csv(self, path) -> None:
-        """Write the columns with a header row of their names, after ``# key: value`` lines of
-        the metadata (verdict first; np.loadtxt and pandas' comment="#" skip them)."""
-        lines = [f"# {k}: {' '.join(str(v).split())}" for k, v in self.metadata().items()]
-        np.savetxt(path, np.column_stack([self[c] for c in self.columns]), delimiter=",",
-                   header="\n".join(lines + [",".join(self.columns)]), comments="", fmt="%.17g")
+        """CSV: ``# key: value`` lines of the metadata (verdict first; np.loadtxt and pandas'
+        comment="#" skip them), a header row of the column names, then the rows, every value
+        the shortest text that reads back to the same double."""
+        self._write_as(path, ".csv")
 
     def to_npz(self, path) -> None:
-        """The columns, the events and the metadata (string fields: verdict, verdict_reason, ...)."""
-        np.savez(path, **self.to_dict(),
-                 event_names=np.array([e.name for e in self.events], dtype=str),
-                 event_times=np.array([e.t for e in self.events]),
-                 **{k: np.array(v, dtype=str) for k, v in self.metadata().items()})
+        """NPZ: one array per column, ``columns``, and string fields of the metadata, units and events."""
+        self._write_as(path, ".npz")
+
+    def to_parquet(self, path) -> None:
+        """Parquet (needs pyarrow): float64 columns with a ``unit`` field metadata and the run's
+        metadata in the schema (key ``hsuv``, JSON)."""
+        self._write_as(path, ".parquet")
+
+    def _write_as(self, path, suffix):
+        from .files import write_run
+
+        if not str(path).lower().endswith(suffix):
+            raise ValueError(f"to_{suffix[1:]} writes a {suffix} file, got {str(path)!r}")
+        write_run(self, path)
+
+    def to_xarray(self):
+        """An xarray Dataset: one variable per column over the time coordinate ``t``, with
+        ``units`` attributes; the metadata and events in the Dataset's attrs (needs xarray)."""
+        from .files import run_to_xarray
+
+        return run_to_xarray(self)
+
+    def __reduce__(self):
+        # The C++ log is copied into the pickle; the unpickled object holds a numpy array.
+        from .files import as_event
+
+        state = {k: v for k, v in self.__dict__.items() if k not in ("_result", "_log")}
+        state["events"] = [as_event(e) for e in self.events]
+        return _restore, (type(self), np.array(self._log), state)
 
     def __repr__(self) -> str:
         span = f"t = {self._log[0, 0]:g} .. {self._log[-1, 0]:g} s" if len(self) else "empty"
-        return f"Trajectory({len(self)} rows, {span}, status={self.status!r}, events={[e.name for e in self.events]})"
+        verdict = f", verdict={self.verdict!r}" if self.verdict is not None else ""
+        return (f"{type(self).__name__}({len(self)} rows, {span}{verdict}, status={self.status!r}, "
+                f"events={[e.name for e in self.events]})")
+
+    def _repr_html_(self) -> str:
+        from .files import html_summary
+
+        return html_summary(self)
+
+
+def _restore(cls, log, state):
+    obj = cls.__new__(cls)
+    obj.__dict__.update(state)
+    obj._log = log
+    obj._result = None
+    return obj

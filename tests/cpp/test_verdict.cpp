@@ -180,10 +180,10 @@ TEST(Verdict, LawsWithoutASlidingVariableLogItAsNotDefined) {
   EXPECT_EQ(judge(m, r.message, c).kind, VerdictKind::Diverged);
 
   c.controller.kind = ControllerKind::Pid;
-  EXPECT_EQ(make_simulator(c).run(c.x0).undefined_columns, (std::vector<std::string>{"s", "V"}));
+  EXPECT_EQ(make_simulator(c).run(c.x0).undefined_columns, (std::vector<std::string>{"s", "lyapunov"}));
   c.controller.kind = ControllerKind::OpenLoop;
   r = make_simulator(c).run(c.x0);
-  EXPECT_EQ(r.undefined_columns, (std::vector<std::string>{"s", "V"}));
+  EXPECT_EQ(r.undefined_columns, (std::vector<std::string>{"s", "lyapunov"}));
   EXPECT_EQ(judge(compute_metrics(r, c.plant_vehicle.delta_max), r.message, c).kind, VerdictKind::Completed);
   c.controller.kind = ControllerKind::SlidingMode;
   EXPECT_TRUE(make_simulator(c).run(c.x0).undefined_columns.empty());

@@ -68,7 +68,7 @@ def test_compare_plot(tmp_path):
     (("run", "paper-fig9"), ["unknown scenario"]),
     (("run", "paper-fig2", "--set", "controller.kk=1"), ["'kk'", "[controller]"]),
     (("run", "paper-fig2", "--set", "controller.k"), ["section.key=value"]),
-    (("run", "paper-fig2", "--out", "x.txt", "--set", "simulation.t_end=0.1"), [".csv or .npz"]),
+    (("run", "paper-fig2", "--out", "x.txt", "--set", "simulation.t_end=0.1"), [".csv, .npz or .parquet"]),
     (("run", "paper-fig2", "--integrator", "euler"), ["invalid choice"]),
     (("frobnicate",), ["invalid choice"]),
     ((), ["required"]),

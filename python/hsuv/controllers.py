@@ -17,7 +17,7 @@ c 5, k 8, q_s 0.01 (the paper's "rho"), delta 0.05, gamma 20.
 Your own controller in Python: any object with ``evaluate(inp, xc)`` returning ``delta_cmd``
 [rad] or ``(delta_cmd, xc_dot)`` (inp is a ControlInput: t, x, theta_c, z1r, z2r, z2r_dot,
 in_air), plus optional ``num_states``, ``state_names``, ``initial_states()``, ``name`` (default:
-the class name). Returning ``ControlOutput(delta_cmd, s, lyapunov)`` logs s and V (then they
+the class name). Returning ``ControlOutput(delta_cmd, s, lyapunov)`` logs the columns s and lyapunov (then they
 must be finite); a float leaves them NaN, "not defined". It runs in
 the C++ loop (the slow path: one Python call per evaluation). See docs/controllers.md.
 """

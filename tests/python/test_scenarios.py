@@ -238,23 +238,7 @@ def _blocks(path, lang):
     return re.findall(rf"```{lang}\n(.*?)```", path.read_text(encoding="utf-8"), flags=re.S)
 
 
-@pytest.mark.parametrize("doc", ["controllers.md", "scenarios.md"])
-def test_docs_python_snippets_run(doc, tmp_path, monkeypatch):
-    pytest.importorskip("matplotlib")
-    import matplotlib
-
-    matplotlib.use("Agg")
-    path = DOCS / doc
-    if not path.is_file():
-        pytest.skip(f"{path} not in this checkout")
-    monkeypatch.chdir(tmp_path)
-    blocks = _blocks(path, "python")
-    assert blocks, f"no python blocks in {doc}"
-    ns = {"__name__": "__docs__"}
-    for i, code in enumerate(blocks):  # one namespace: later blocks may use earlier names
-        exec(compile(code, f"{doc}[python block {i}]", "exec"), ns)
-
-
+# (the Python blocks of every page run in test_docs.py)
 @pytest.mark.parametrize("doc", ["controllers.md", "scenarios.md"])
 def test_docs_shell_snippets_run(doc, tmp_path):
     pytest.importorskip("matplotlib")

@@ -102,9 +102,19 @@ def run_batch(config, names, values, num_threads=None, grid=None, trajectory_col
 
 
 # ------------------------------------------------------------------------------------------------
+class _ConfigSource:
+    """A raw ScenarioConfig sent to Dask workers (it pickles field by field)."""
+
+    def __init__(self, config):
+        self._config = config
+
+    def config(self):
+        return _core.copy_config(self._config)
+
+
 class _ScenarioSource:
-    """What a Dask worker needs to rebuild the config: the scenario's data (a plain dict; a
-    ScenarioConfig does not pickle). The file is read on the client, so workers need only hsuv."""
+    """What a Dask worker needs to rebuild the config: the scenario's data (a plain dict, small
+    and readable in a sweep's manifest). The file is read on the client, so workers need only hsuv."""
 
     def __init__(self, data: dict, source):
         self.data, self.source = data, source
@@ -239,9 +249,6 @@ def montecarlo(scenario, uncertainty=None, n: int = 1000, seed: int = 0, num_thr
     run failed) and message. ``success_rate(df)`` is the fraction of runs judged tracked. ``df.attrs`` holds seed, n, sampling, the uncertainty and the nominal values.
     """
     plan = MonteCarloPlan(scenario, uncertainty, n, seed, overrides)
-    if client is not None and plan.source is None:
-        raise ValueError("a raw _core.ScenarioConfig cannot be sent to Dask workers (it does not pickle): "
-                         "pass a scenario name, a .toml path or a hsuv.Scenario")
     want_traj = grid is not None
     cols = list(DEFAULT_TRAJECTORY_COLUMNS if trajectory_columns is None else trajectory_columns)
     g = None if grid is None else np.asarray(grid, dtype=float).ravel()
@@ -275,7 +282,7 @@ def _run_on_dask(client, plan, bounds, threads, grid, cols, bar, engine="auto"):
         from dask.distributed import as_completed
     except ImportError:  # pragma: no cover - depends on the environment
         raise ImportError("client= needs dask.distributed: pip install 'hsuv[dask]'") from None
-    source = client.scatter(plan.source, broadcast=True)
+    source = client.scatter(plan.source if plan.source is not None else _ConfigSource(plan.config), broadcast=True)
     g = None if grid is None else grid.tolist()
     futures = {}
     for k, (a, b) in enumerate(bounds):

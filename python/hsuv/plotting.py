@@ -8,7 +8,8 @@
 - ``plot_comparison(results, labels)``: several runs (controllers) of one scenario overlaid.
 - ``compare_controllers(...)``: runs them (hsuv.scenario.compare_controllers).
 
-Functions take ``ax=None`` (a new figure) or an array of 9 axes, and return the Figure. Degrees
+Functions take ``ax=None`` (a new figure), an array of 9 axes, a Figure or one Axes (its area
+is divided into the nine panels), and return the Figure. Degrees
 on the axes by default (``degrees=False``: radians).
 """
 from __future__ import annotations
@@ -35,16 +36,45 @@ def _plt():
 
 
 def _axes(ax, n=9):
-    _, plt = _plt()
+    """The nine panel axes: a new figure (ax=None), nine given axes, or a Figure / one Axes whose
+    area is divided into the nine panels."""
+    matplotlib, plt = _plt()
     if ax is None:
         fig, axes = plt.subplots(3, 3, figsize=(16.5, 12.1))
-        axes = np.asarray(axes).ravel()
-    else:
-        axes = np.asarray(ax, dtype=object).ravel()
-        if axes.size < n:
-            raise ValueError(f"give {n} axes (got {axes.size})")
-        fig = axes[0].figure
-    return fig, list(axes[:n])
+        return fig, list(np.asarray(axes).ravel())
+    if isinstance(ax, matplotlib.figure.Figure):
+        return ax, list(np.asarray(ax.subplots(3, 3)).ravel())
+    if isinstance(ax, matplotlib.axes.Axes):
+        spec = ax.get_subplotspec()
+        if spec is None:
+            raise ValueError("give 9 axes, a Figure, or one Axes of a subplot grid (its area holds the 9 panels)")
+        fig = ax.figure
+        ax.remove()
+        grid = spec.subgridspec(3, 3)
+        return fig, [fig.add_subplot(grid[i, j]) for i in range(3) for j in range(3)]
+    axes = np.asarray(ax, dtype=object).ravel()
+    if axes.size < n:
+        raise ValueError(f"give {n} axes, a Figure or one Axes (got {axes.size} axes)")
+    return axes[0].figure, list(axes[:n])
+
+
+CLOSED_LOOP_ONLY = ("theta_c", "z1r", "z2r", "e1", "e2", "s", "delta_e_cmd", "lyapunov")
+
+
+class _Run:
+    """A run as the panels read it: an open-loop Trajectory has no reference, errors or
+    commanded elevator; those columns read as NaN (their curves stay empty)."""
+
+    def __init__(self, run):
+        self._run = run
+
+    def __getattr__(self, name):
+        if name in CLOSED_LOOP_ONLY and name not in self._run.columns:
+            return np.full(len(self._run), np.nan)
+        return getattr(self._run, name)
+
+    def __getitem__(self, name):
+        return self._run[name]
 
 
 def _event(result, name):
@@ -170,11 +200,12 @@ def _suptitle(fig, results, labels, what):
 
 
 def plot_run(result, ax=None, degrees: bool = True, title: str | None = None):
-    """The paper-style nine-panel figure of one run (a RunResult or closed-loop Trajectory).
-    ax: None (new figure) or 9 axes. Returns the Figure."""
+    """The paper-style nine-panel figure of one run (a RunResult, a Trajectory, open or closed
+    loop, or a run read by hsuv.load_run). ax: None (new figure), 9 axes, a Figure, or one Axes
+    whose area holds the nine panels. Returns the Figure."""
     fig, axes = _axes(ax)
     label = getattr(result, "label", "run")
-    _draw(axes, [result], [label], degrees)
+    _draw(axes, [_Run(result)], [label], degrees)
     if ax is None:
         if title is None:
             k = getattr(getattr(result, "config", None), "controller", None)
@@ -202,7 +233,7 @@ def plot_comparison(results, labels=None, ax=None, degrees: bool = True, title: 
     if not results or len(labels) != len(results):
         raise ValueError("give at least one result and one label per result")
     fig, axes = _axes(ax)
-    _draw(axes, results, labels, degrees)
+    _draw(axes, [_Run(r) for r in results], labels, degrees)
     if ax is None:
         if title is None:
             _suptitle(fig, results, labels, "comparison of " + ", ".join(labels))

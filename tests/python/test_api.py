@@ -131,8 +131,11 @@ def test_command_and_perturbation_keywords(model):
     cmd = hsuv.command("step", amplitude_deg=3.0)
     pert = hsuv.perturbation(delta_f3=0.5)
     new = hsuv.simulate_closed_loop(model, ctrl, X0, 0.3, command=cmd, perturbation=pert)
-    with pytest.warns(DeprecationWarning, match="command="):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         old = hsuv.simulate_closed_loop(model, ctrl, X0, 0.3, command_=cmd, perturbation_=pert)
+    assert sorted(str(w.message) for w in caught if w.category is DeprecationWarning) == [
+        "the argument command_= is now command=", "the argument perturbation_= is now perturbation="]
     assert np.array_equal(new.data, old.data, equal_nan=True)
     default = hsuv.simulate_closed_loop(model, ctrl, X0, 0.3)
     assert not np.array_equal(new.theta_c, default.theta_c)
@@ -180,3 +183,34 @@ def test_montecarlo_is_a_module_and_callable():
     df = hsuv.montecarlo("paper-fig3", n=3, seed=1, progress=False, overrides=["simulation.t_end=0.5"])
     df2 = mc.montecarlo("paper-fig3", n=3, seed=1, progress=False, overrides=["simulation.t_end=0.5"])
     assert df.equals(df2) and len(df) == 3
+
+
+# --- plot_run: open loop and the axes it is given ------------------------------------------------------
+def test_plot_run_open_loop_and_one_axis(model, run, tmp_path):
+    mpl = pytest.importorskip("matplotlib")
+    mpl.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from hsuv import plotting
+
+    traj = hsuv.simulate(model, X0, 0.5, elevator=0.01)
+    fig = plotting.plot_run(traj)
+    assert len(fig.axes) == 9
+    theta_ax = fig.axes[0]
+    assert any(np.array_equal(line.get_ydata(), np.degrees(traj.theta)) for line in theta_ax.lines)
+    plt.close(fig)
+    fig, ax = plt.subplots()
+    out = plotting.plot_run(run, ax=ax)
+    assert out is fig and len(fig.axes) == 9
+    plt.close(fig)
+    fig = plt.figure()
+    assert len(plotting.plot_run(hsuv.load_run(_written(run, tmp_path)), ax=fig).axes) == 9
+    plt.close(fig)
+    with pytest.raises(ValueError, match="9 axes"):
+        plotting.plot_run(run, ax=[ax, ax])
+
+
+def _written(run, tmp_path):
+    path = tmp_path / "run.npz"
+    run.write(path)
+    return path

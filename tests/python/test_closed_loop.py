@@ -64,7 +64,7 @@ def test_reference_model_matches_lsim(case):
     make_cmd, theta_c, interp, integrator, tol = REF_CASES[case]
     model = paper_model()
     x0 = [20.0, 0.0, 0.02, 0.05, -500.0, 0.0]  # theta0 = 0.05, omega0 = 0.02: z(0) = (0.05, 0.02)
-    tr = hsuv.simulate_closed_loop(model, hsuv.controllers.sliding_mode(model), x0, T_REF, command_=make_cmd(),
+    tr = hsuv.simulate_closed_loop(model, hsuv.controllers.sliding_mode(model), x0, T_REF, command=make_cmd(),
                                    integrator=integrator, rtol=1e-11, atol=1e-13, t_eval=TE_REF)
     assert tr.ok, tr.message
     u = theta_c(TE_REF)
@@ -85,17 +85,17 @@ def test_reference_model_unity_dc_gain():
     ref = hsuv.reference_model(wn=2.0, zeta=0.7)
     t = np.linspace(0, 8, 81)
     tr = hsuv.simulate_closed_loop(model, hsuv.controllers.sliding_mode(model), DEEP, 8.0, reference=ref,
-                                   command_=hsuv.command("step", 5.0), t_eval=t)
+                                   command=hsuv.command("step", 5.0), t_eval=t)
     assert abs(tr.z1r[-1] / A5 - 1.0) < 2e-5
     np.testing.assert_allclose(tr.z1r, R.reference_step_analytic(t, 4.0, 2.8, A5, 0.0, 0.0), rtol=0, atol=1e-12)
     # the paper's (k1, k2) = (1, 0.3): the analytic response, 62 % overshoot at t = pi/wd
     tr = hsuv.simulate_closed_loop(model, hsuv.controllers.sliding_mode(model), DEEP, 8.0,
-                                   command_=hsuv.command("step", 5.0), t_eval=t)
+                                   command=hsuv.command("step", 5.0), t_eval=t)
     np.testing.assert_allclose(tr.z1r, R.reference_step_analytic(t, 1.0, 0.3, A5, 0.0, 0.0), rtol=0, atol=1e-12)
     overshoot = math.exp(-0.15 * math.pi / math.sqrt(1 - 0.15 ** 2))  # 62 %
     t_peak = math.pi / math.sqrt(1 - 0.15 ** 2)
     tr = hsuv.simulate_closed_loop(model, hsuv.controllers.sliding_mode(model), DEEP, 4.0,
-                                   command_=hsuv.command("step", 5.0), t_eval=[t_peak])
+                                   command=hsuv.command("step", 5.0), t_eval=[t_peak])
     assert tr.z1r[0] / A5 == pytest.approx(1.0 + overshoot, rel=1e-11)
 
 
@@ -117,8 +117,8 @@ def test_smc_sliding_variable_obeys_reaching_law():
 
     te = np.linspace(0.0, 3.0, 301)
     tr = hsuv.simulate_closed_loop(model, hsuv.controllers.sliding_mode(model, c=c, k=k, q_s=q_s, delta=delta),
-                                   DEEP, 3.0, perturbation_=hsuv.perturbation(delta_f3=bump),
-                                   command_=hsuv.command("sine", 5.0, 0.1), integrator="dopri5",
+                                   DEEP, 3.0, perturbation=hsuv.perturbation(delta_f3=bump),
+                                   command=hsuv.command("sine", 5.0, 0.1), integrator="dopri5",
                                    rtol=1e-11, atol=1e-13, t_eval=te, continuous_control=True)
     assert tr.ok, tr.message
 
@@ -144,7 +144,7 @@ def test_fl_error_obeys_linear_dynamics():
 
     te = np.linspace(0.0, 2.0, 201)
     tr = hsuv.simulate_closed_loop(model, hsuv.controllers.feedback_linearization(model, kp=kp, kd=kd), DEEP, 2.0,
-                                   perturbation_=hsuv.perturbation(delta_f3=bump), integrator="dopri5",
+                                   perturbation=hsuv.perturbation(delta_f3=bump), integrator="dopri5",
                                    rtol=1e-11, atol=1e-13, t_eval=te, continuous_control=True)
     sol = solve_ivp(lambda t, y: [y[1], -kp * y[0] - kd * y[1] + bump(t)], (0, 2), [0, 0], t_eval=te,
                     method="DOP853", rtol=1e-12, atol=1e-15, max_step=0.01)
@@ -167,8 +167,8 @@ def _adaptive_run(regressor, phi, t_end, amplitude=5.0, frequency=0.1, t_eval=No
     dk = phi / SCALE if regressor == "vector" else phi[0] / SCALE
     ctl = hsuv.controllers.adaptive_backstepping(model, regressor=regressor, phi_reference=phi)
     x0 = [20.0, 0.0, 0.0, 0.0, -5000.0, 0.0]
-    return hsuv.simulate_closed_loop(model, ctl, x0, t_end, perturbation_=hsuv.perturbation(delta_k3=dk),
-                                     command_=hsuv.command("sine", amplitude, frequency), integrator="dopri5",
+    return hsuv.simulate_closed_loop(model, ctl, x0, t_end, perturbation=hsuv.perturbation(delta_k3=dk),
+                                     command=hsuv.command("sine", amplitude, frequency), integrator="dopri5",
                                      rtol=1e-10, atol=1e-12, continuous_control=True, t_eval=t_eval)
 
 
@@ -182,7 +182,7 @@ def test_adaptive_lyapunov_non_increasing(regressor):
     te = np.linspace(0.0, 10.0, 10001)
     tr = _adaptive_run(regressor, phi, 10.0, t_eval=te)
     assert tr.ok, tr.message
-    V = tr.V
+    V = tr.lyapunov
     assert V[0] == pytest.approx(float(phi @ phi) / 40.0, rel=1e-14)  # e(0) = 0, phihat(0) = 0
     assert np.max(np.diff(V)) <= 1e-9 * V[0]
     assert V[-1] < 0.9 * V[0]
@@ -239,7 +239,7 @@ def test_boundary_layer_reduces_chattering():
     tv, s_late = {}, {}
     for sw in ("sign", "boundary_layer"):
         tr = hsuv.simulate_closed_loop(model, hsuv.controllers.sliding_mode(model, q_s=0.5, switching=sw), DEEP,
-                                       5.0, perturbation_=pert, integrator="rk4", dt=1e-3)
+                                       5.0, perturbation=pert, integrator="rk4", dt=1e-3)
         assert tr.ok
         tv[sw] = np.sum(np.abs(np.diff(tr.delta_e)))
         s_late[sw] = np.max(np.abs(tr.s[tr.t > 1.0]))
@@ -255,7 +255,7 @@ def test_control_period_holds_elevator(integrator):
     """control_period = 10 ms: delta_e is constant on [k T, (k+1) T) and changes at samples."""
     model = paper_model()
     pert = hsuv.perturbation(delta_f3=lambda t: 0.5 * math.sin(3.0 * t))
-    tr = hsuv.simulate_closed_loop(model, hsuv.controllers.sliding_mode(model), DEEP, 1.0, perturbation_=pert,
+    tr = hsuv.simulate_closed_loop(model, hsuv.controllers.sliding_mode(model), DEEP, 1.0, perturbation=pert,
                                    integrator=integrator, dt=1e-3, control_period=0.01)
     assert tr.ok
     k = np.floor(tr.t / 0.01 + 1e-7).astype(int)
@@ -270,7 +270,7 @@ def test_actuator_saturation():
     """A fast reference (wn 5) and a 40 deg step: delta_e_cmd exceeds 30 deg, delta_e never does."""
     model = paper_model()
     tr = hsuv.simulate_closed_loop(model, hsuv.controllers.sliding_mode(model), DEEP, 2.0,
-                                   reference=hsuv.reference_model(wn=5.0, zeta=0.7), command_=hsuv.command("step", 40.0))
+                                   reference=hsuv.reference_model(wn=5.0, zeta=0.7), command=hsuv.command("step", 40.0))
     dmax = math.radians(30.0)
     assert np.max(np.abs(tr.delta_e_cmd)) > 1.2 * dmax
     assert np.max(np.abs(tr.delta_e)) <= dmax * (1 + 1e-15)
@@ -284,7 +284,7 @@ def test_actuator_rate_limit(period):
     v.delta_rate_max = 0.5
     model = paper_model(vehicle=v)
     tr = hsuv.simulate_closed_loop(model, hsuv.controllers.sliding_mode(model), DEEP, 2.0,
-                                   reference=hsuv.reference_model(wn=5.0, zeta=0.7), command_=hsuv.command("step", 20.0),
+                                   reference=hsuv.reference_model(wn=5.0, zeta=0.7), command=hsuv.command("step", 20.0),
                                    dt=1e-3, control_period=period)
     assert tr.ok
     step = period if period > 0 else 1e-3
@@ -341,8 +341,8 @@ def test_python_controller_matches_cpp_smc():
     """Measured: all columns agree to 5e-17."""
     model = paper_model()
     pert = hsuv.perturbation(delta_f3=1.0, delta_g3=2.0)
-    a = hsuv.simulate_closed_loop(model, hsuv.controllers.sliding_mode(model), DEEP, 2.0, perturbation_=pert)
-    b = hsuv.simulate_closed_loop(model, PySMC(model), DEEP, 2.0, perturbation_=pert)
+    a = hsuv.simulate_closed_loop(model, hsuv.controllers.sliding_mode(model), DEEP, 2.0, perturbation=pert)
+    b = hsuv.simulate_closed_loop(model, PySMC(model), DEEP, 2.0, perturbation=pert)
     assert a.columns == b.columns and len(a) == len(b)
     np.testing.assert_allclose(b.data, a.data, rtol=1e-12, atol=1e-12)
     assert np.max(np.abs(a.delta_e)) > 0.01
@@ -359,8 +359,8 @@ def test_controller_never_sees_perturbation():
     nominal = paper_model()
     ctl = hsuv.controllers.sliding_mode(nominal)
     cmd = hsuv.command("sine", 5.0, 0.2)
-    a = hsuv.simulate_closed_loop(plant, ctl, DEEP, 3.0, command_=cmd)
-    b = hsuv.simulate_closed_loop(nominal, ctl, DEEP, 3.0, command_=cmd)
+    a = hsuv.simulate_closed_loop(plant, ctl, DEEP, 3.0, command=cmd)
+    b = hsuv.simulate_closed_loop(nominal, ctl, DEEP, 3.0, command=cmd)
     assert np.max(np.abs(a.e1)) > 100 * max(np.max(np.abs(b.e1)), 1e-12)
     pert = R.torpedo_533()
     pert["Cy_alpha"] *= 1.2
@@ -375,7 +375,7 @@ def test_controller_never_sees_perturbation():
         n_diff += abs(u_pert - u_nom) > 1e-3 * abs(u_nom) + 1e-9
     assert n_diff > 10
     # an additive plant perturbation is not seen either
-    c = hsuv.simulate_closed_loop(nominal, ctl, DEEP, 3.0, command_=cmd, perturbation_=hsuv.perturbation(delta_f3=1.0))
+    c = hsuv.simulate_closed_loop(nominal, ctl, DEEP, 3.0, command=cmd, perturbation=hsuv.perturbation(delta_f3=1.0))
     for i in range(0, len(c), 211):
         x = np.array([c.v[i], c.alpha[i], c.omega[i], c.theta[i], c.x0[i], c.y0[i]])
         z2r_dot = -c.z1r[i] - 0.3 * c.z2r[i] + c.theta_c[i]
@@ -414,7 +414,7 @@ def test_absurd_gains_stay_finite():
     nothing becomes NaN and the run finishes."""
     model = paper_model()
     tr = hsuv.simulate_closed_loop(model, hsuv.controllers.sliding_mode(model, c=1e4, k=1e6), DEEP, 2.0,
-                                   perturbation_=hsuv.perturbation(delta_f3=1.0))
+                                   perturbation=hsuv.perturbation(delta_f3=1.0))
     assert np.all(np.isfinite(tr.data))
     assert np.max(np.abs(tr.delta_e)) <= math.radians(30.0) * (1 + 1e-15)
 
@@ -460,7 +460,7 @@ def test_continuous_control_logs_applied_elevator(t_eval):
     model = paper_model()
     te = np.linspace(0, 3, 31) if t_eval else None
     tr = hsuv.simulate_closed_loop(model, hsuv.controllers.sliding_mode(model), DEEP, 3.0,
-                                   perturbation_=hsuv.perturbation(delta_f3=1.0), integrator="dopri5",
+                                   perturbation=hsuv.perturbation(delta_f3=1.0), integrator="dopri5",
                                    continuous_control=True, t_eval=te)
     applied = np.clip(tr.delta_e_cmd, -math.radians(30), math.radians(30))
     assert np.max(np.abs(applied)) > 0.01

@@ -227,3 +227,11 @@ def test_montecarlo_to_xarray():
     assert list(da["verdict"].values) == list(df["verdict"])
     with pytest.raises(ValueError, match="rows"):
         traj.to_xarray(df.iloc[:3])
+
+
+def test_a_raw_config_ships_to_dask_workers():
+    from hsuv.montecarlo import _ConfigSource
+
+    cfg = hsuv.load_scenario("paper-fig3").config
+    cfg.controller.sliding_mode.k = 5.5
+    assert pickle.loads(pickle.dumps(_ConfigSource(cfg))).config() == cfg

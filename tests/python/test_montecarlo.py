@@ -225,7 +225,8 @@ def test_dask_local_cluster_equals_local(scen):
             distributed.Client(cluster) as client:
         remote = montecarlo(scen, SPREAD, n=8, seed=4, client=client, chunk_size=3, progress=False)
         auto = montecarlo(scen, SPREAD, n=8, seed=4, client=client, progress=False)
+        raw = montecarlo(scen.config, SPREAD, n=8, seed=4, client=client, chunk_size=3, progress=False)
     assert_bit_identical(local, remote)
     assert_bit_identical(local, auto)
-    with pytest.raises(ValueError, match="Dask"):
-        montecarlo(scen.config, SPREAD, n=2, client=object(), progress=False)
+    # a raw ScenarioConfig pickles to the workers and gives the same table
+    assert_bit_identical(montecarlo(scen.config, SPREAD, n=8, seed=4, progress=False), raw)

@@ -108,7 +108,7 @@ class Proportional:
 
 def test_python_controller_with_nan_diagnostics_is_not_a_success():
     res = load_scenario("paper-fig2", ["simulation.t_end=1"]).run(controller=NanDiagnostics())
-    assert res.ok and np.isnan(res.s).all() and np.isnan(res.V).all()
+    assert res.ok and np.isnan(res.s).all() and np.isnan(res.lyapunov).all()
     assert res.undefined_columns == []  # it gave s and V: they must be finite
     assert res.verdict == "diverged" and not res.success
     assert res.metrics["non_finite"] == 2 * len(res)
@@ -116,13 +116,13 @@ def test_python_controller_with_nan_diagnostics_is_not_a_success():
 
 def test_laws_without_a_sliding_variable_log_it_as_not_defined():
     res = load_scenario("paper-fig2", ["simulation.t_end=2"]).run(controller=Proportional())
-    assert res.undefined_columns == ["s", "V"] and np.isnan(res.s).all() and np.isnan(res.V).all()
+    assert res.undefined_columns == ["s", "lyapunov"] and np.isnan(res.s).all() and np.isnan(res.lyapunov).all()
     assert res.metrics["non_finite"] == 0 and res.verdict == numpy_verdict(res)
     fl = load_scenario("paper-fig2", ["controller.type=feedback_linearization"]).run()
-    assert fl.undefined_columns == ["s"] and np.isnan(fl.s).all() and np.isfinite(fl.V).all()
+    assert fl.undefined_columns == ["s"] and np.isnan(fl.s).all() and np.isfinite(fl.lyapunov).all()
     assert fl.verdict == "tracked"
     pid = load_scenario("paper-fig2", ["controller.type=pid"]).run()
-    assert pid.undefined_columns == ["s", "V"] and np.isnan(pid.s).all()
+    assert pid.undefined_columns == ["s", "lyapunov"] and np.isnan(pid.s).all()
     smc = load_scenario("paper-fig2", ["controller.type=smc"]).run()
     assert smc.undefined_columns == [] and np.isfinite(smc.s).all()
 

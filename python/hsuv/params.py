@@ -232,6 +232,23 @@ def _controller_repr(self) -> str:
 
 _core.Controller.__repr__ = _controller_repr
 
+
+def _fields_repr(*names):
+    def __repr__(self):
+        return f"{type(self).__name__}({', '.join(f'{n}={_fmt_value(getattr(self, n))}' for n in names)})"
+
+    return __repr__
+
+
+# The read-only views the core hands out: the fields that say what they are.
+_core.ControlInput.__repr__ = _fields_repr("t", "x", "theta_c", "z1r", "z2r", "z2r_dot", "in_air", "phase")
+_core.ControlOutput.__repr__ = _fields_repr("delta_cmd", "s", "lyapunov")
+_core.Verdict.__repr__ = _fields_repr("name", "reason")
+_core.SimulationResult.__repr__ = lambda r: (f"SimulationResult({r.log.shape[0]} rows x {len(r.columns)} columns, "
+                                             f"status={r.status.name}, message={r.message!r})")
+_core.Metrics.__repr__ = lambda m: "Metrics(" + ", ".join(f"{k}={_fmt_value(float(v))}"
+                                                          for k, v in m.to_dict().items()) + ")"
+
 VehicleParams.to_dict = vehicle_to_dict
 VehicleParams.from_dict = staticmethod(vehicle_from_dict)
 VehicleParams.copy = _copy_vehicle

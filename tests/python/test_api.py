@@ -214,3 +214,14 @@ def _written(run, tmp_path):
     path = tmp_path / "run.npz"
     run.write(path)
     return path
+
+
+def test_core_views_print_their_fields(run):
+    raw = run._result
+    assert repr(raw).startswith(f"SimulationResult({len(run)} rows x {len(run.columns)} columns, status=success")
+    v = hsuv.metrics.verdict(run)
+    assert repr(v) == f"Verdict(name={v.name!r}, reason={v.reason!r})"
+    assert repr(_core.ControlOutput(0.1, 0.2, 0.3)) == "ControlOutput(delta_cmd=0.1, s=0.2, lyapunov=0.3)"
+    m = _core.compute_metrics(raw, 0.3)
+    assert "max_e1=" in repr(m) and "object at" not in repr(m)
+    assert "ElevatorSchedule(name=" in repr(_core.ElevatorSchedule.constant(0.1))

@@ -15,7 +15,8 @@ lost_tracking, saturated, tumbled, diverged, stalled or failed (completed for an
 by the scenario's [verdict] bounds. ``--check`` makes the exit code say it.
 
 Exit codes: 0 ok, 1 run finished but a requested output could not be written (e.g. matplotlib
-missing), 2 bad usage or invalid scenario/value (message on stderr, no traceback), 3 (with
+missing), 2 bad usage or invalid scenario/value, or an ``--out`` suffix (or parquet without pyarrow)
+refused before the run (message on stderr, no traceback), 3 (with
 ``--check`` only) a run's verdict is not a success (not tracked; not completed for open loop).
 """
 from __future__ import annotations

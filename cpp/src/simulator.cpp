@@ -311,7 +311,7 @@ class ClosedLoopSystem : public SystemBase {
     r[column::delta_e_cmd] = out.delta_cmd;
     r[column::sigma] = sigma;
     r[column::phase] = static_cast<double>(static_cast<int>(regime_));
-    r[column::V] = out.lyapunov;
+    r[column::lyapunov] = out.lyapunov;
     for (int j = 0; j < n_ctrl_; ++j) r[column::count + j] = X[kCtrl + j];
   }
 

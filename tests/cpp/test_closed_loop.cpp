@@ -155,7 +155,7 @@ TEST(ClosedLoop, AdaptiveLyapunovNonIncreasing) {
     const SimulationResult r = adaptive_run(reg, phi, 10.0, 5.0, 0.1, 1e-3);
     ASSERT_TRUE(r.ok()) << r.message;
     ASSERT_EQ(r.log.rows(), 10001);
-    const double V0 = col(r, 0, column::V);
+    const double V0 = col(r, 0, column::lyapunov);
     // V(t) - V(0) = -int (c e1^2 + k s^2 + q_s s l(s)) dt: composite Simpson at even rows
     // (measured residual 7e-10 V(0))
     auto vdot = [&](Eigen::Index i) {
@@ -165,22 +165,22 @@ TEST(ClosedLoop, AdaptiveLyapunovNonIncreasing) {
     double integral = 0.0, worst_identity = 0.0;
     for (Eigen::Index i = 2; i < r.log.rows(); i += 2) {
       integral += 1e-3 / 3.0 * (vdot(i - 2) + 4.0 * vdot(i - 1) + vdot(i));
-      worst_identity = std::max(worst_identity, std::abs(col(r, i, column::V) - V0 - integral));
+      worst_identity = std::max(worst_identity, std::abs(col(r, i, column::lyapunov) - V0 - integral));
     }
     EXPECT_LT(worst_identity, 1e-8 * V0);
     const int n = reg == AdaptiveRegressor::Vector ? 5 : 1;
     EXPECT_NEAR(V0, phi.head(n).squaredNorm() / 40.0, 1e-15);
     double max_inc = -1e300;
     for (Eigen::Index i = 1; i < r.log.rows(); ++i)
-      max_inc = std::max(max_inc, col(r, i, column::V) - col(r, i - 1, column::V));
+      max_inc = std::max(max_inc, col(r, i, column::lyapunov) - col(r, i - 1, column::lyapunov));
     EXPECT_LE(max_inc, 1e-9 * V0);
-    EXPECT_LT(col(r, r.log.rows() - 1, column::V), 0.9 * V0);
+    EXPECT_LT(col(r, r.log.rows() - 1, column::lyapunov), 0.9 * V0);
     // the logged V is e1^2/2 + s^2/2 + |phi - phihat|^2/(2 gamma)
     for (Eigen::Index i = 0; i < r.log.rows(); i += 37) {
       double tilde = 0.0;
       for (int j = 0; j < n; ++j) tilde += std::pow(phi[j] - col(r, i, column::count + j), 2);
       const double e1 = col(r, i, column::e1), s = col(r, i, column::s);
-      EXPECT_NEAR(col(r, i, column::V), 0.5 * e1 * e1 + 0.5 * s * s + tilde / 40.0, 1e-14);
+      EXPECT_NEAR(col(r, i, column::lyapunov), 0.5 * e1 * e1 + 0.5 * s * s + tilde / 40.0, 1e-14);
     }
   }
 }

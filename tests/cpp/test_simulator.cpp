@@ -129,8 +129,8 @@ TEST(Simulator, StallStopsWithMessage) {
   // every column but s and V, which an open-loop elevator does not define (NaN by design)
   EXPECT_EQ(r.undefined_columns, (std::vector<std::string>{"s", "lyapunov"}));
   EXPECT_TRUE(r.log.leftCols(column::s).allFinite());
-  EXPECT_TRUE(r.log.middleCols(column::s + 1, column::V - column::s - 1).allFinite());
-  EXPECT_TRUE(r.log.rightCols(r.log.cols() - column::V - 1).allFinite());
+  EXPECT_TRUE(r.log.middleCols(column::s + 1, column::lyapunov - column::s - 1).allFinite());
+  EXPECT_TRUE(r.log.rightCols(r.log.cols() - column::lyapunov - 1).allFinite());
 }
 
 TEST(Simulator, BadInputsThrow) {

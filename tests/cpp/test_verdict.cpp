@@ -167,13 +167,13 @@ TEST(Verdict, LawsWithoutASlidingVariableLogItAsNotDefined) {
   ASSERT_EQ(r.undefined_columns, std::vector<std::string>{"s"});
   for (Eigen::Index i = 0; i < r.log.rows(); ++i) {
     EXPECT_TRUE(std::isnan(r.log(i, column::s)));
-    EXPECT_TRUE(std::isfinite(r.log(i, column::V)));
+    EXPECT_TRUE(std::isfinite(r.log(i, column::lyapunov)));
   }
   Metrics m = compute_metrics(r, c.plant_vehicle.delta_max);
   EXPECT_EQ(m.non_finite, 0.0);  // s is NaN by design
   EXPECT_EQ(judge(m, r.message, c).kind, VerdictKind::Tracked);
   // A NaN in a column the law defines is counted, and the run is no success.
-  r.log(r.log.rows() / 2, column::V) = kNaN;
+  r.log(r.log.rows() / 2, column::lyapunov) = kNaN;
   r.log(r.log.rows() / 2, column::delta_e_cmd) = std::numeric_limits<double>::infinity();
   m = compute_metrics(r, c.plant_vehicle.delta_max);
   EXPECT_EQ(m.non_finite, 2.0);

@@ -118,7 +118,7 @@ class Simulator {
 
 /// Column indices of the fixed part of the log.
 namespace column {
-enum : int { t = 0, v, alpha, omega, theta, x0, y0, theta_c, z1r, z2r, e1, e2, s, delta_e, delta_e_cmd, sigma, phase, V, count };
+enum : int { t = 0, v, alpha, omega, theta, x0, y0, theta_c, z1r, z2r, e1, e2, s, delta_e, delta_e_cmd, sigma, phase, lyapunov, count };
 }
 
 }  // namespace hsuv

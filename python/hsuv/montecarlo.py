@@ -16,7 +16,9 @@ no grid is asked for: own sin/cos/atan2, see docs/montecarlo.md).
 from __future__ import annotations
 
 import math
+import sys
 import time
+import types
 from collections import namedtuple
 from typing import Mapping
 
@@ -56,6 +58,23 @@ class Trajectories(namedtuple("Trajectories", ["grid", "columns", "data"])):
         """theta - theta_c [rad], (n_runs, n_grid)."""
         return self.column("theta") - self.column("theta_c")
 
+    def to_xarray(self, table=None):
+        """An xarray DataArray ``run x t x column`` with the units of the columns; ``table``
+        (the DataFrame of the same sweep) adds its columns as coordinates of ``run``."""
+        from .files import trajectories_to_xarray
+
+        return trajectories_to_xarray(self, table)
+
+    def __repr__(self) -> str:
+        n, g = self.data.shape[0], len(self.grid)
+        span = f"t = {self.grid[0]:g} .. {self.grid[-1]:g} s" if g else "no grid"
+        return f"Trajectories({n} runs x {g} times ({span}) x columns {list(self.columns)})"
+
+    def _repr_html_(self) -> str:
+        import html
+
+        return f"<pre>{html.escape(repr(self))}</pre>"
+
 
 # ------------------------------------------------------------------------------------------------
 def run_batch(config, names, values, num_threads=None, grid=None, trajectory_columns=None, engine="auto") -> dict:
@@ -83,9 +102,19 @@ def run_batch(config, names, values, num_threads=None, grid=None, trajectory_col
 
 
 # ------------------------------------------------------------------------------------------------
+class _ConfigSource:
+    """A raw ScenarioConfig sent to Dask workers (it pickles field by field)."""
+
+    def __init__(self, config):
+        self._config = config
+
+    def config(self):
+        return _core.copy_config(self._config)
+
+
 class _ScenarioSource:
-    """What a Dask worker needs to rebuild the config: the scenario's data (a plain dict; a
-    ScenarioConfig does not pickle). The file is read on the client, so workers need only hsuv."""
+    """What a Dask worker needs to rebuild the config: the scenario's data (a plain dict, small
+    and readable in a sweep's manifest). The file is read on the client, so workers need only hsuv."""
 
     def __init__(self, data: dict, source):
         self.data, self.source = data, source
@@ -224,9 +253,6 @@ def montecarlo(scenario, uncertainty=None, n: int = 1000, seed: int = 0, num_thr
     run failed) and message. ``success_rate(df)`` is the fraction of runs judged tracked. ``df.attrs`` holds seed, n, sampling, the uncertainty and the nominal values.
     """
     plan = MonteCarloPlan(scenario, uncertainty, n, seed, overrides)
-    if client is not None and plan.source is None:
-        raise ValueError("a raw _core.ScenarioConfig cannot be sent to Dask workers (it does not pickle): "
-                         "pass a scenario name, a .toml path or a hsuv.Scenario")
     want_traj = grid is not None
     cols = list(DEFAULT_TRAJECTORY_COLUMNS if trajectory_columns is None else trajectory_columns)
     g = None if grid is None else np.asarray(grid, dtype=float).ravel()
@@ -260,7 +286,7 @@ def _run_on_dask(client, plan, bounds, threads, grid, cols, bar, engine="auto"):
         from dask.distributed import as_completed
     except ImportError:  # pragma: no cover - depends on the environment
         raise ImportError("client= needs dask.distributed: pip install 'hsuv[dask]'") from None
-    source = client.scatter(plan.source, broadcast=True)
+    source = client.scatter(plan.source if plan.source is not None else _ConfigSource(plan.config), broadcast=True)
     g = None if grid is None else grid.tolist()
     futures = {}
     for k, (a, b) in enumerate(bounds):
@@ -340,3 +366,14 @@ def reproduce_row(scenario, run: int, uncertainty=None, n: int = 1000, seed: int
     df = frame_of(plan.names, values, run_batch(plan.config, plan.names, values, 1, engine=engine), run)
     df.attrs.update(plan.attrs())
     return df
+
+
+class _MonteCarloModule(types.ModuleType):
+    """hsuv.montecarlo is this module and, called, the function montecarlo(): both
+    ``hsuv.montecarlo("paper-fig3", n=100)`` and ``hsuv.montecarlo.run_batch`` work."""
+
+    def __call__(self, *args, **kwargs):
+        return montecarlo(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _MonteCarloModule

@@ -167,23 +167,23 @@ TEST(Verdict, LawsWithoutASlidingVariableLogItAsNotDefined) {
   ASSERT_EQ(r.undefined_columns, std::vector<std::string>{"s"});
   for (Eigen::Index i = 0; i < r.log.rows(); ++i) {
     EXPECT_TRUE(std::isnan(r.log(i, column::s)));
-    EXPECT_TRUE(std::isfinite(r.log(i, column::V)));
+    EXPECT_TRUE(std::isfinite(r.log(i, column::lyapunov)));
   }
   Metrics m = compute_metrics(r, c.plant_vehicle.delta_max);
   EXPECT_EQ(m.non_finite, 0.0);  // s is NaN by design
   EXPECT_EQ(judge(m, r.message, c).kind, VerdictKind::Tracked);
   // A NaN in a column the law defines is counted, and the run is no success.
-  r.log(r.log.rows() / 2, column::V) = kNaN;
+  r.log(r.log.rows() / 2, column::lyapunov) = kNaN;
   r.log(r.log.rows() / 2, column::delta_e_cmd) = std::numeric_limits<double>::infinity();
   m = compute_metrics(r, c.plant_vehicle.delta_max);
   EXPECT_EQ(m.non_finite, 2.0);
   EXPECT_EQ(judge(m, r.message, c).kind, VerdictKind::Diverged);
 
   c.controller.kind = ControllerKind::Pid;
-  EXPECT_EQ(make_simulator(c).run(c.x0).undefined_columns, (std::vector<std::string>{"s", "V"}));
+  EXPECT_EQ(make_simulator(c).run(c.x0).undefined_columns, (std::vector<std::string>{"s", "lyapunov"}));
   c.controller.kind = ControllerKind::OpenLoop;
   r = make_simulator(c).run(c.x0);
-  EXPECT_EQ(r.undefined_columns, (std::vector<std::string>{"s", "V"}));
+  EXPECT_EQ(r.undefined_columns, (std::vector<std::string>{"s", "lyapunov"}));
   EXPECT_EQ(judge(compute_metrics(r, c.plant_vehicle.delta_max), r.message, c).kind, VerdictKind::Completed);
   c.controller.kind = ControllerKind::SlidingMode;
   EXPECT_TRUE(make_simulator(c).run(c.x0).undefined_columns.empty());

@@ -335,6 +335,13 @@ PYBIND11_MODULE(_core, m) {
       .def_static("from_paper", &ReferenceModel::from_paper, py::arg("a1"), py::arg("a2"))
       .def("validate", &ReferenceModel::validate);
 
+  // Before Command: its `kind` field's signature names the enum (type stubs read it).
+  py::enum_<Command::Kind>(m, "CommandKind")
+      .value("sine", Command::Kind::Sine)
+      .value("step", Command::Kind::Step)
+      .value("smooth_step", Command::Kind::SmoothStep)
+      .value("table", Command::Kind::Table)
+      .value("function", Command::Kind::Function);
   py::class_<Command>(m, "Command")
       .def(py::init<>())
       .def_static("sine", &Command::sine, py::arg("amplitude"), py::arg("frequency"), py::arg("offset") = 0.0)
@@ -356,12 +363,6 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("has_function", [](const Command& c) { return static_cast<bool>(c.function); })
       .def("value", &Command::value, py::arg("t"))
       .def("validate", &Command::validate);
-  py::enum_<Command::Kind>(m, "CommandKind")
-      .value("sine", Command::Kind::Sine)
-      .value("step", Command::Kind::Step)
-      .value("smooth_step", Command::Kind::SmoothStep)
-      .value("table", Command::Kind::Table)
-      .value("function", Command::Kind::Function);
 
   py::class_<Perturbation>(m, "Perturbation")
       .def(py::init<>())

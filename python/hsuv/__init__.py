@@ -4,6 +4,8 @@ Catastrophic Course of a High-speed Underwater Vehicle" (corrected: see docs/).
 
 SI units and radians everywhere; degrees only where a name or docstring says so.
 """
+from importlib import metadata as _metadata
+
 from . import _core
 from . import presets
 from .params import DEG, Environment, Thrust, VehicleParams
@@ -16,7 +18,10 @@ from . import metrics
 from .scenario import RunResult, Scenario, list_scenarios, load_scenario
 from .montecarlo import montecarlo
 
-__version__ = "0.1.0"
+try:  # one source: the version in pyproject.toml, read back from the installed package's metadata
+    __version__ = _metadata.version("hsuv")
+except _metadata.PackageNotFoundError:  # pragma: no cover - imported from a source tree, not installed
+    __version__ = "0+unknown"
 
 __all__ = [
     "DEG", "PHASES", "Environment", "Model", "RunResult", "Scenario", "Thrust", "Trajectory", "VehicleParams",

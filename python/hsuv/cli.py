@@ -49,7 +49,10 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     p = _Parser(prog="hsuv", description="Water-exit (catastrophic course) simulator: scenarios, runs, plots.")
+    p.add_argument("--version", action="version", version=f"hsuv {__version__}")
     sub = p.add_subparsers(dest="command", metavar="{list,dump-config,run,sweep}", parser_class=_Parser)
     sub.required = True
     sub.add_parser("list", help="list the shipped scenarios")

@@ -19,6 +19,29 @@ class Trajectory:
 
     verdict = verdict_reason = success = None
 
+    # The log columns, declared for type checkers and IDEs (``__getattr__`` serves them; a run
+    # has the ones in ``columns``, which ``dir()`` lists). Every run: [s], [m/s], [rad], ...
+    t: np.ndarray
+    v: np.ndarray
+    alpha: np.ndarray
+    omega: np.ndarray
+    theta: np.ndarray
+    x0: np.ndarray
+    y0: np.ndarray
+    delta_e: np.ndarray
+    sigma: np.ndarray
+    phase: np.ndarray
+    # Closed-loop runs (simulate_closed_loop, RunResult) also; controller states (phihat_1, ...)
+    # are columns too, known only at run time.
+    theta_c: np.ndarray
+    z1r: np.ndarray
+    z2r: np.ndarray
+    e1: np.ndarray
+    e2: np.ndarray
+    s: np.ndarray
+    delta_e_cmd: np.ndarray
+    V: np.ndarray
+
     def __init__(self, result, columns=None, verdict=None):
         self._result = result
         self._all = list(result.columns)
@@ -53,10 +76,13 @@ class Trajectory:
         col = self._log[:, self._all.index(name)]
         return col.astype(np.int64) if name == "phase" else col
 
-    def __getattr__(self, name: str):
+    def __getattr__(self, name: str) -> np.ndarray:
         if name.startswith("_") or name not in self.__dict__.get("columns", ()):
             raise AttributeError(name)
         return self[name]
+
+    def __dir__(self) -> list:
+        return sorted(set(super().__dir__()) | set(self.columns))
 
     def __len__(self) -> int:
         return self._log.shape[0]

@@ -162,7 +162,10 @@ def test_dump_load_round_trip(name, resolved):
 
 
 def test_dumps_toml_values():
-    import tomllib
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # a dependency of hsuv before 3.11
+        import tomli as tomllib
 
     d = {"name": 'a "quoted" name', "t": {"x": math.inf, "b": True, "l": [1.5, 2], "inline": {"type": "constant", "T0": 1.0}},
          "u": {"sampling": "lhs", "parameters": {"plant.m": {"dist": "normal", "rel_sigma": 0.1}}}}

@@ -1,5 +1,11 @@
 cmake_minimum_required(VERSION 3.18)
-project(hsuv VERSION 0.1.0 LANGUAGES CXX)
+# One version for the Python package and the C++ library: pyproject.toml's.
+file(STRINGS "${CMAKE_CURRENT_SOURCE_DIR}/pyproject.toml" HSUV_VERSION_LINE REGEX "^version = \"[0-9.]+\"$" LIMIT_COUNT 1)
+string(REGEX MATCH "[0-9]+\\.[0-9]+\\.[0-9]+" HSUV_VERSION "${HSUV_VERSION_LINE}")
+if(NOT HSUV_VERSION)
+  message(FATAL_ERROR "no 'version = \"X.Y.Z\"' line in pyproject.toml")
+endif()
+project(hsuv VERSION ${HSUV_VERSION} LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -37,8 +43,12 @@ set_source_files_properties(cpp/src/lanes.cpp PROPERTIES COMPILE_OPTIONS
 # and stall (measured: RK4 closed-loop step 5 % faster without, bench_closed_loop.cpp).
 set_source_files_properties(cpp/src/simulator.cpp PROPERTIES COMPILE_OPTIONS
   "$<$<CXX_COMPILER_ID:GNU>:-fno-tree-vectorize>")
-target_include_directories(hsuv_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cpp/include)
+include(GNUInstallDirs)
+target_include_directories(hsuv_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/cpp/include>
+                                            $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(hsuv_core PUBLIC cxx_std_17)
 target_link_libraries(hsuv_core PUBLIC Eigen3::Eigen Threads::Threads)
+add_library(hsuv::hsuv_core ALIAS hsuv_core)
 target_compile_options(hsuv_core PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
 
 if(HSUV_BUILD_TESTS)
@@ -64,8 +74,26 @@ if(HSUV_BUILD_PYTHON OR SKBUILD)
   find_package(pybind11 CONFIG REQUIRED)
   pybind11_add_module(_core MODULE cpp/bindings/module.cpp)
   target_link_libraries(_core PRIVATE hsuv_core)
-  install(TARGETS _core LIBRARY DESTINATION hsuv)
+  install(TARGETS _core LIBRARY DESTINATION hsuv COMPONENT python)
 endif()
+
+# The C++ library for other CMake projects: `cmake --install build --prefix P` installs the static
+# library, the headers under include/hsuv and lib/cmake/hsuv (find_package(hsuv CONFIG), target
+# hsuv::hsuv_core). Component "cpp"; the wheel installs only component "python".
+include(CMakePackageConfigHelpers)
+set(HSUV_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/hsuv)
+install(TARGETS hsuv_core EXPORT hsuvTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT cpp)
+install(DIRECTORY cpp/include/hsuv DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT cpp
+  FILES_MATCHING PATTERN "*.hpp")
+install(EXPORT hsuvTargets NAMESPACE hsuv:: DESTINATION ${HSUV_INSTALL_CMAKEDIR} COMPONENT cpp)
+configure_package_config_file(cmake/hsuvConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/hsuvConfig.cmake
+  INSTALL_DESTINATION ${HSUV_INSTALL_CMAKEDIR})
+# 0.x: a minor release may break the API, so only the same minor version is compatible.
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/hsuvConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/hsuvConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/hsuvConfigVersion.cmake
+  DESTINATION ${HSUV_INSTALL_CMAKEDIR} COMPONENT cpp)
 
 option(HSUV_BUILD_EXAMPLES "Build the numbered C++ examples (examples/NN_*.cpp)" OFF)
 if(HSUV_BUILD_EXAMPLES)

@@ -13,7 +13,8 @@ from .simulate import simulation_options
 from .trajectory import Trajectory
 
 
-def reference_model(k1: float = 1.0, k2: float = 0.3, wn: float | None = None, zeta: float | None = None):
+def reference_model(k1: float = 1.0, k2: float = 0.3, wn: float | None = None,
+                    zeta: float | None = None) -> _core.ReferenceModel:
     """The unity-DC-gain reference model of eq. (5): z2r_dot = -k1 z1r - k2 z2r + k1 theta_c.
 
     Defaults k1 = 1, k2 = 0.3 are the paper's a1 = -1, a2 = -0.3 read as k1 = |a1|, k2 = |a2| (as
@@ -27,7 +28,7 @@ def reference_model(k1: float = 1.0, k2: float = 0.3, wn: float | None = None, z
 
 
 def command(kind: str = "sine", amplitude_deg: float = 5.0, frequency: float = 0.1, t0: float = 0.0,
-            duration: float = 1.0, offset_deg: float = 0.0, times=None, values_deg=None, function=None):
+            duration: float = 1.0, offset_deg: float = 0.0, times=None, values_deg=None, function=None) -> _core.Command:
     """The pitch command theta_c(t). Amplitudes in DEGREES at this user-facing edge; the C++
     command is in radians. kinds: "sine" (A sin(2 pi F t), F in Hz), "step", "smooth_step"
     (quintic over `duration`), "table" (times [s], values_deg), "function" (callable t -> rad)."""
@@ -52,7 +53,7 @@ def command(kind: str = "sine", amplitude_deg: float = 5.0, frequency: float = 0
 def perturbation(delta_f3=0.0, delta_g3=0.0, delta_k3=None, phi_amplitude=0.0, phi_omega=1.0,
                  phi_scale=(6.0, 45.0, 6.0, 1.0, 1.0), phi_weights=(1.0, 1.0, 1.0, 1.0, 1.0),
                  density_scaled=True, moment_bias=0.0, moment_amplitude=0.0, moment_frequency=0.0,
-                 moment=None):
+                 moment=None) -> _core.Perturbation:
     """Plant-only pitch perturbation (eq. 10; SPEC section 7):
     omega_dot += r(sigma) [Delta f3 + Delta g3 delta_e] + sum Delta k3j d_j + phi(t) dbar, M_z += M_d(t),
     with r = rho(sigma)/rho_water if density_scaled else 1 (SPEC section 7).

@@ -112,7 +112,7 @@ KINDS = {
 }
 
 
-def make(kind: str, model: Model, **settings):
+def make(kind: str, model: Model, **settings) -> _core.Controller:
     """A controller by name ("feedback_linearization", "smc", "adaptive_backstepping", "pid")."""
     if kind not in KINDS:
         raise ValueError(f"controller.type must be one of {', '.join(map(repr, KINDS))}, got {kind!r}")
@@ -122,7 +122,7 @@ def make(kind: str, model: Model, **settings):
     return KINDS[kind](model, **settings)
 
 
-def as_controller(obj):
+def as_controller(obj) -> _core.Controller:
     """A C++ controller as is, or a Python object with evaluate(inp, xc) wrapped for the C++ loop."""
     if isinstance(obj, _core.Controller):
         return obj

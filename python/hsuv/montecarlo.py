@@ -309,7 +309,8 @@ def verdict_counts(df) -> str:
     return f"success rate {rate} ({ok} of {n} runs tracked)" + (f"; {rest}" if rest else "")
 
 
-def reproduce_run(scenario, run: int, uncertainty=None, n: int = 1000, seed: int = 0, overrides=None):
+def reproduce_run(scenario, run: int, uncertainty=None, n: int = 1000, seed: int = 0,
+                  overrides=None) -> _core.ScenarioConfig:
     """The config of run ``run`` of a sweep, alone (its parameters applied): for re-running and
     plotting one row of the table (``hsuv.scenario.run_config(cfg)``, the scalar path: bit for bit
     the row of an engine="scalar" sweep, ~1e-12 relative to a lanes row; ``reproduce_row`` gives

@@ -22,14 +22,14 @@ remus100_environment = _core.presets.remus100_environment
 NAMES = ("torpedo_533", "nps_auv2", "remus100")
 
 
-def vehicle(name: str):
+def vehicle(name: str) -> _core.VehicleParams:
     """The preset vehicle called `name`."""
     if name not in NAMES:
         raise ValueError(f"unknown vehicle preset {name!r}; presets are {', '.join(NAMES)}")
     return globals()[name]()
 
 
-def environment(name: str):
+def environment(name: str) -> _core.Environment:
     """The environment of the preset called `name`."""
     if name not in NAMES:
         raise ValueError(f"unknown vehicle preset {name!r}; presets are {', '.join(NAMES)}")

@@ -651,6 +651,12 @@ class Scenario:
     ``config`` builds a fresh, complete ``_core.ScenarioConfig`` (mutate it freely);
     ``run()`` simulates it; ``to_dict()`` / ``to_toml()`` dump every setting explicitly."""
 
+    data: dict
+    source: str | None
+    name: str
+    description: str
+    uncertainty: dict
+
     def __init__(self, data: dict, overrides=None, source: str | None = None):
         if not isinstance(data, dict):
             raise ValueError("a scenario is a table (dict)")
@@ -773,6 +779,18 @@ class RunResult(Trajectory):
     ``scenario``, ``config``, ``label``, ``controller_name`` (the law that ran). Columns a law
     does not define (s and V without a sliding variable) are NaN, listed in
     ``undefined_columns``."""
+
+    config: _core.ScenarioConfig
+    scenario: Scenario | None
+    metrics: dict
+    label: str
+    controller_name: str
+    closed_loop: bool
+    delta_max: float
+    undefined_columns: list
+    verdict: str
+    verdict_reason: str
+    success: bool
 
     def __init__(self, result, config, scenario=None, label=None, controller_name=None, closed_loop=None):
         super().__init__(result)

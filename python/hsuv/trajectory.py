@@ -17,7 +17,16 @@ class Trajectory:
     simulate_closed_loop judge by the default bounds, a RunResult by its scenario's; else None).
     """
 
-    verdict = verdict_reason = success = None
+    columns: list
+    events: list
+    status: str
+    message: str
+    n_steps: int
+    n_rejected: int
+    n_rhs: int
+    verdict: str | None = None
+    verdict_reason: str | None = None
+    success: bool | None = None
 
     # The log columns, declared for type checkers and IDEs (``__getattr__`` serves them; a run
     # has the ones in ``columns``, which ``dir()`` lists). Every run: [s], [m/s], [rad], ...

@@ -3,7 +3,7 @@
 cmake_minimum_required(VERSION 3.18)
 project(hsuv_consumer LANGUAGES CXX)
 
-find_package(hsuv 0.1 CONFIG REQUIRED)
+find_package(hsuv CONFIG REQUIRED)
 
 add_executable(hsuv_consumer main.cpp)
 target_link_libraries(hsuv_consumer PRIVATE hsuv::hsuv_core)

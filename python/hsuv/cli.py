@@ -2,6 +2,7 @@
 
     hsuv list                                  the shipped scenarios (SPEC section 7)
     hsuv dump-config SCENARIO [--set k=v]...   the scenario as TOML, every setting explicit
+    hsuv schema [--out FILE]                   the JSON Schema of scenario files (for editors)
     hsuv run SCENARIO [--plot FILE] [--out FILE.csv|.npz] [--set k=v]... [--integrator rk4|dopri5]
                       [--dt DT] [--compare]
 
@@ -53,7 +54,7 @@ def _parser() -> argparse.ArgumentParser:
 
     p = _Parser(prog="hsuv", description="Water-exit (catastrophic course) simulator: scenarios, runs, plots.")
     p.add_argument("--version", action="version", version=f"hsuv {__version__}")
-    sub = p.add_subparsers(dest="command", metavar="{list,dump-config,run,sweep}", parser_class=_Parser)
+    sub = p.add_subparsers(dest="command", metavar="{list,dump-config,run,sweep,schema}", parser_class=_Parser)
     sub.required = True
     sub.add_parser("list", help="list the shipped scenarios")
     d = sub.add_parser("dump-config", help="print a scenario as TOML (every setting explicit)")
@@ -71,10 +72,13 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--out", metavar="FILE", help="write the log (.csv or .npz)")
     r.add_argument("--compare", action="store_true",
                    help="run several controllers on the scenario (adaptive_backstepping, smc, feedback_linearization)")
-    r.add_argument("--controllers", default="adaptive_backstepping,smc,feedback_linearization",
-                   help="comma-separated controller types for --compare")
+    r.add_argument("--controllers", default=None,
+                   help="comma-separated controller types for --compare "
+                        "(default adaptive_backstepping,smc,feedback_linearization)")
     r.add_argument("--check", action="store_true",
                    help=f"exit with code {EXIT_VERDICT} unless every run's verdict is tracked (completed for open loop)")
+    sc = sub.add_parser("schema", help="print the JSON Schema of scenario files (for editors)")
+    sc.add_argument("--out", metavar="FILE", help="write it to FILE instead of stdout")
     from . import sweep  # hsuv sweep: python/hsuv/sweep.py (Monte Carlo issue)
 
     sweep.add_cli(sub)
@@ -131,7 +135,7 @@ def _cmd_dump(args):
 
 
 def _cmd_run(args):
-    from .scenario import compare_controllers, load_scenario
+    from .scenario import compare_controllers, controller_model_name, load_scenario
 
     scen = load_scenario(args.scenario, args.overrides)
     run_kw = {}
@@ -140,8 +144,17 @@ def _cmd_run(args):
     if args.dt is not None:
         run_kw["dt"] = args.dt
     note = SPEC_NOTES.get(scen.name, "")
+    if args.controllers is not None and not args.compare:
+        raise UsageError("--controllers chooses the controllers of --compare: give --compare too")
     if args.compare:
-        kinds = [c.strip() for c in args.controllers.split(",") if c.strip()]
+        from .scenario import DEFAULT_COMPARISON
+
+        kinds = list(DEFAULT_COMPARISON)
+        if args.controllers is not None:
+            kinds = [c.strip() for c in args.controllers.split(",") if c.strip()]
+            if not kinds:
+                raise UsageError(f"--controllers {args.controllers!r} names no controller; give types such as "
+                                 "adaptive_backstepping,smc,feedback_linearization,pid,open_loop")
         results = compare_controllers(scen, controllers=kinds, **run_kw)
         print(f"{scen.name}: controller comparison" + (f"  [{note}]" if note else ""))
         for label, res in results.items():
@@ -152,7 +165,7 @@ def _cmd_run(args):
         res = scen.run(**run_kw)
         k = res.config.controller
         print(f"{scen.name}: {res.verdict.upper() if not res.success else res.verdict}, {k.kind.name}, "
-              f"controller model '{k.model.name}', density "
+              f"controller model '{controller_model_name(res.config)}', density "
               f"'{res.config.model.density.name}', {res.config.options.integrator.name}"
               + (f"  [{note}]" if note else ""))
         _print_metrics(res)
@@ -189,11 +202,25 @@ def _cmd_run(args):
     return 0
 
 
+def _cmd_schema(args):
+    from .schema import dumps_schema
+
+    text = dumps_schema()
+    if args.out:
+        with open(args.out, "w", encoding="utf-8") as f:
+            f.write(text)
+        print(f"wrote {args.out}")
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
 def main(argv=None) -> int:
     parser = _parser()
     try:
         args = parser.parse_args(argv)
-        return {"list": _cmd_list, "dump-config": _cmd_dump, "run": _cmd_run, "sweep": lambda a: a.func(a)}[args.command](args)
+        return {"list": _cmd_list, "dump-config": _cmd_dump, "run": _cmd_run, "schema": _cmd_schema,
+                "sweep": lambda a: a.func(a)}[args.command](args)
     except UsageError as exc:
         print(f"hsuv: error: {exc}", file=sys.stderr)
         return 2

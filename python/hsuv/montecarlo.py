@@ -107,7 +107,11 @@ def _resolve(scenario, overrides=None):
         scenario = load_scenario(scenario, overrides=overrides)
     elif overrides:
         scenario = scenario.with_overrides(overrides)
-    return scenario.config, scenario.uncertainty, scenario.name, _ScenarioSource(scenario.data, scenario.source)
+    try:  # the settings that rebuild the live config (an in-place edit included) on a worker
+        source = _ScenarioSource(scenario.settings(), scenario.source)
+    except ValueError:  # an edit no file can say: runs locally only
+        source = None
+    return scenario.config, scenario.uncertainty, scenario.name, source
 
 
 class MonteCarloPlan:
@@ -127,7 +131,7 @@ class MonteCarloPlan:
 
     def samples(self, start: int = 0, stop: int | None = None) -> np.ndarray:
         stop = self.n if stop is None else stop
-        if self.uncertainty.sampling == "lhs":  # generated for the whole set once, then sliced
+        if self.uncertainty.whole_set:  # a design (LHS, Sobol, Halton): generated once, then sliced
             if self._lhs_cache is None:
                 self._lhs_cache = self.uncertainty.sample(self.config, self.n, self.seed)
             return np.ascontiguousarray(self._lhs_cache[start:stop])

@@ -123,6 +123,10 @@ class VehicleParams(metaclass=pybind11_type):
         ...
     def __repr__(self):
         ...
+    def set_diameter(self, d: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    def set_length(self, L: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
     def validate(self) -> None:
         ...
     @property
@@ -849,6 +853,8 @@ class ControllerModel(metaclass=pybind11_type):
     """
     Members:
     
+      auto
+    
       water
     
       scheduled
@@ -857,6 +863,7 @@ class ControllerModel(metaclass=pybind11_type):
     """
     __members__: typing.ClassVar[dict[str, ControllerModel]]
     air: typing.ClassVar[ControllerModel]
+    auto: typing.ClassVar[ControllerModel]
     scheduled: typing.ClassVar[ControllerModel]
     water: typing.ClassVar[ControllerModel]
     @typing.overload
@@ -1329,6 +1336,12 @@ class SimulationOptions(metaclass=pybind11_type):
     def event_tol(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
+    def initial_elevator(self) -> float:
+        ...
+    @initial_elevator.setter
+    def initial_elevator(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
     def max_log_rows(self) -> int:
         ...
     @max_log_rows.setter
@@ -1542,6 +1555,7 @@ class VerdictBounds(metaclass=pybind11_type):
 class ScenarioConfig(metaclass=pybind11_type):
     command: Command
     controller: ControllerConfig
+    controller_vehicle: VehicleParams
     environment: Environment
     model: ModelOptions
     options: SimulationOptions

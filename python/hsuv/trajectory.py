@@ -26,7 +26,39 @@ class Trajectory:
     simulate_closed_loop judge by the default bounds, a RunResult by its scenario's; else None).
     """
 
-    verdict = verdict_reason = success = None
+    columns: list
+    events: list
+    status: str
+    message: str
+    n_steps: int
+    n_rejected: int
+    n_rhs: int
+    verdict: str | None = None
+    verdict_reason: str | None = None
+    success: bool | None = None
+
+    # The log columns, declared for type checkers and IDEs (``__getattr__`` serves them; a run
+    # has the ones in ``columns``, which ``dir()`` lists). Every run: [s], [m/s], [rad], ...
+    t: np.ndarray
+    v: np.ndarray
+    alpha: np.ndarray
+    omega: np.ndarray
+    theta: np.ndarray
+    x0: np.ndarray
+    y0: np.ndarray
+    delta_e: np.ndarray
+    sigma: np.ndarray
+    phase: np.ndarray
+    # Closed-loop runs (simulate_closed_loop, RunResult) also; controller states (phihat_1, ...)
+    # are columns too, known only at run time.
+    theta_c: np.ndarray
+    z1r: np.ndarray
+    z2r: np.ndarray
+    e1: np.ndarray
+    e2: np.ndarray
+    s: np.ndarray
+    delta_e_cmd: np.ndarray
+    lyapunov: np.ndarray
 
     def __init__(self, result, columns=None, verdict=None):
         self._result = result
@@ -72,13 +104,13 @@ class Trajectory:
         col = self._log[:, self._all.index(name)]
         return col.astype(np.int64) if name == "phase" else col
 
-    def __getattr__(self, name: str):
+    def __getattr__(self, name: str) -> np.ndarray:
         cols = self.__dict__.get("columns", ())
         if name.startswith("_") or (name not in cols and COLUMN_ALIASES.get(name) not in cols):
             raise AttributeError(f"{type(self).__name__!r} has no attribute or column {name!r}")
         return self[name]
 
-    def __dir__(self):
+    def __dir__(self) -> list:
         return sorted(set(super().__dir__()) | set(self.__dict__.get("columns", ())))
 
     def __len__(self) -> int:

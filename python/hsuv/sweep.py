@@ -118,9 +118,22 @@ def _load_chunk(path: Path, expected_rows: int, n_names: int):
             d = {k: z[k] for k in z.files}
     except Exception:  # a truncated or foreign file: recompute the chunk
         return None
-    if d.get("values") is None or d["values"].shape != (expected_rows, n_names) or len(d["status"]) != expected_rows:
+    if not _chunk_fits(d, expected_rows, n_names):
         return None
     return d
+
+
+def _chunk_fits(d, rows: int, n_names: int) -> bool:
+    """Every array of a chunk has the rows and columns this sweep expects (a chunk of another
+    sweep, version or writer that is readable but does not fit is recomputed)."""
+    names = _core.Metrics.names()
+    shapes = {"values": (rows, n_names), "metrics": (rows, len(names)), "final_state": (rows, 6),
+              "status": (rows,)}
+    if any(k not in d or d[k].shape != shape for k, shape in shapes.items()):
+        return False
+    if "metric_names" not in d or d["metric_names"].tolist() != list(names):
+        return False
+    return all(v.ndim == 2 and v.shape[0] == rows for k, v in d.items() if k.startswith("traj_"))
 
 
 def _result_of(d) -> dict:

@@ -105,3 +105,16 @@ def test_settle_band_in_degrees(fig3):
     assert e[i] > band_deg * RAD_PER_DEG and e[i] <= band_deg * 0.0175
     m = metrics.compute(fig3, settle_band_deg=band_deg)
     assert m["settling_time"] == t[i]
+
+
+def test_plant_errors_and_the_pid_limit():
+    """plant_errors are relative: plant = nominal (1 + e); the controller keeps the nominal
+    model, while the PID's anti-windup assumes the plant's actuator limit."""
+    cfg = build_config({"vehicle": {"delta_max_deg": 20.0},
+                        "plant_errors": {"delta_max": 0.1, "Cy_alpha": -0.2, "Jz": 0.05},
+                        "controller": {"type": "pid"}})
+    assert close(cfg.vehicle.delta_max, 20.0 * RAD_PER_DEG)
+    assert close(cfg.plant_vehicle.delta_max, 22.0 * RAD_PER_DEG)
+    assert close(cfg.plant_vehicle.Cy_alpha, 0.8 * cfg.vehicle.Cy_alpha)
+    assert close(cfg.plant_vehicle.Jz, 1.05 * cfg.vehicle.Jz)
+    assert close(cfg.controller.pid.delta_max, 22.0 * RAD_PER_DEG)

@@ -6,7 +6,7 @@ import pytest
 
 import hsuv
 from hsuv import sweep
-from hsuv.montecarlo import montecarlo
+from hsuv.montecarlo import MonteCarloPlan, montecarlo, run_batch
 
 pd = pytest.importorskip("pandas")
 
@@ -76,3 +76,18 @@ def test_a_chunk_that_does_not_fit_is_recomputed(scen, reference, tmp_path, how)
     same_table(sweep.load_sweep(tmp_path).table, reference)
     with np.load(path) as z:  # rewritten with the right shapes
         assert z["values"].shape == (CHUNK, 2) and z["metrics"].shape[0] == CHUNK
+
+
+def test_stored_trajectories_are_the_batch_grid_values(scen, tmp_path):
+    """The envelopes a sweep stores (float32) against the C++ batch on the same grid, and the
+    grid itself: 0, 0.1, ..., t_end inclusive."""
+    r = sweep.run_sweep(scen, tmp_path, n=N, seed=4, uncertainty=SPREAD, chunk_size=CHUNK, progress=False)
+    grid = np.arange(41) * 0.1  # t_end = 4.0
+    np.testing.assert_allclose(r.grid, grid, rtol=0, atol=1e-12)
+    plan = MonteCarloPlan(scen, SPREAD, N, 4)
+    b = run_batch(scen.config, plan.names, plan.samples(), 1, r.grid, ["theta", "theta_c", "e1", "delta_e"],
+                  engine="scalar")
+    traj = np.asarray(b["trajectories"]).reshape(N, len(r.grid), 4)
+    np.testing.assert_array_equal(r.trajectories["theta_error"], (traj[:, :, 0] - traj[:, :, 1]).astype(np.float32))
+    np.testing.assert_array_equal(r.trajectories["e1"], traj[:, :, 2].astype(np.float32))
+    np.testing.assert_array_equal(r.trajectories["delta_e"], traj[:, :, 3].astype(np.float32))

@@ -1,4 +1,4 @@
-// The batch's output grid against the simulator's own log (the data the interpolation reads):
+// The batch's outputs: the grid against the simulator's own log (the data the interpolation reads):
 // with the switch exit model and kappa > 0 the velocities jump at the CB crossing, and a grid
 // time equal to a logged time -- the jump's among them -- must give that row exactly (the row at
 // or before the grid time, never an interpolation towards the row before it, which differs by
@@ -60,4 +60,13 @@ TEST(BatchGridJump, GridTimesAtLoggedTimesAndAtTheJumpGiveTheRows) {
     }
   }
   EXPECT_GT(inexact_towards_previous, 0);
+}
+
+// Documented: never more threads than runs (and at least one).
+TEST(BatchThreads, NeverMoreThreadsThanRuns) {
+  EXPECT_EQ(batch_thread_count(8, 1), 1);
+  EXPECT_EQ(batch_thread_count(8, 3), 3);
+  EXPECT_EQ(batch_thread_count(2, 100), 2);
+  EXPECT_EQ(batch_thread_count(0, 1), 1);
+  EXPECT_EQ(batch_thread_count(4, 0), 1);
 }

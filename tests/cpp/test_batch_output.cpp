@@ -70,3 +70,24 @@ TEST(BatchThreads, NeverMoreThreadsThanRuns) {
   EXPECT_EQ(batch_thread_count(0, 1), 1);
   EXPECT_EQ(batch_thread_count(4, 0), 1);
 }
+
+// A run that stops early (here: |omega| passes a low omega_max) has no state after its last log
+// row: the grid says NaN there, and the logged values up to it.
+TEST(BatchGridJump, GridAfterAnEarlyStopIsNaN) {
+  ScenarioConfig c = scenarios::paper_fig3();
+  c.options.omega_max = 0.02;
+  const SimulationResult r = make_simulator(c).run(c.x0);
+  ASSERT_FALSE(r.ok());
+  const double t_last = r.log(r.log.rows() - 1, column::t);
+  ASSERT_LT(t_last, 0.5 * c.options.t_end);
+  BatchOptions o;
+  o.num_threads = 1;
+  o.trajectory_columns = {"theta", "v"};
+  o.grid = {0.0, t_last, t_last + 0.01, 0.5 * c.options.t_end, c.options.t_end};
+  const BatchResult b = run_batch(c, {}, RowMatrix(1, 0), o);
+  EXPECT_EQ(b.trajectories(0, 0), r.log(0, column::theta));
+  EXPECT_EQ(b.trajectories(0, 2), r.log(r.log.rows() - 1, column::theta));  // the last row itself
+  EXPECT_EQ(b.trajectories(0, 3), r.log(r.log.rows() - 1, column::v));
+  for (int k = 2; k < 5; ++k)
+    for (int j = 0; j < 2; ++j) EXPECT_TRUE(std::isnan(b.trajectories(0, 2 * k + j))) << k << " " << j;
+}

@@ -345,10 +345,17 @@ def main(argv=None):
     ap.add_argument("--cxx-flags", default="-O1 -DNDEBUG",
                     help="optimisation flags of the mutation build (default -O1 -DNDEBUG: it compiles several "
                          "times faster than -O3; set when build-mutants/build is first configured)")
+    ap.add_argument("--gtest-filter", metavar="FILTER",
+                    help="run this gtest filter instead of the areas' selections (does a given test kill a "
+                         "mutation on its own?); results go to build-mutants/results-filter.json, not the main table")
     ap.add_argument("--fresh", action="store_true", help="forget the results of earlier runs")
     args = ap.parse_args(argv)
 
     areas, muts = load_catalogue()
+    global RESULTS, REPORT
+    if args.gtest_filter:
+        areas = {name: {**a, "gtest": args.gtest_filter, "cpp_pytest": []} for name, a in areas.items()}
+        RESULTS, REPORT = WORK / "results-filter.json", WORK / "report-filter.md"
     if args.list:
         for a in areas:
             ms = [m for m in muts if m["area"] == a]

@@ -20,6 +20,7 @@ compile is reported as invalid and left out of the rate.
     python tools/mutate.py --area integrators       # one area (repeatable)
     python tools/mutate.py --id dopri5-scale-max    # single mutations (repeatable)
     python tools/mutate.py --survivors              # rerun the survivors of the last run
+    python tools/mutate.py --pending                # only what has no result yet
 
 The report (markdown) goes to build-mutants/report.md and to stdout; the results of every
 mutation to build-mutants/results.json (merged across partial runs, so --area / --id runs
@@ -339,6 +340,7 @@ def main(argv=None):
     ap.add_argument("--area", action="append", default=[], help="run this area only (repeatable)")
     ap.add_argument("--id", action="append", default=[], help="run this mutation only (repeatable)")
     ap.add_argument("--survivors", action="store_true", help="rerun the mutations that survived the last run")
+    ap.add_argument("--pending", action="store_true", help="only mutations without a result yet")
     ap.add_argument("--jobs", type=int, default=2, help="build jobs (default 2)")
     ap.add_argument("--test-timeout", type=float, default=300.0, help="seconds per test run (default 300)")
     ap.add_argument("--build-timeout", type=float, default=1200.0, help="seconds per rebuild (default 1200)")
@@ -386,6 +388,8 @@ def main(argv=None):
         chosen = [m for m in chosen if m["id"] in args.id]
     if args.survivors:
         chosen = [m for m in chosen if results.get(m["id"], {}).get("outcome") == "survived"]
+    if args.pending:
+        chosen = [m for m in chosen if m["id"] not in results]
     bad_ids = {m["id"] for m, _ in bad}
     for m in chosen:
         if m["id"] in bad_ids:

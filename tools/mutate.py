@@ -403,12 +403,15 @@ def main(argv=None):
     sync_scratch()
     configure(args.jobs, args.cxx_flags)
     print("building the unmutated tree ...", flush=True)
-    for target in (["hsuv_tests"] if any(kind_of(m) == "cpp" for m in chosen) else []) + ["_core"]:
+    need_python = any(kind_of(m) == "python" or areas[m["area"]].get("cpp_pytest") for m in chosen)
+    for target in (["hsuv_tests"] if any(kind_of(m) == "cpp" for m in chosen) else []) + \
+            (["_core"] if need_python else []):
         rc, out = build(target, args.jobs, args.build_timeout)
         if rc != 0:
             raise SystemExit(f"the unmutated tree does not build ({target}):\n{out[-4000:]}")
-    install_extension()
-    check_python_import()
+    if need_python:
+        install_extension()
+        check_python_import()
     # The baseline: every selection must pass unmutated, or a "kill" means nothing.
     for kind, cmd in dict.fromkeys((k, tuple(c)) for m in chosen
                                    for k, c in selections(areas[m["area"]], kind_of(m))):

@@ -89,3 +89,23 @@ TEST(EventScan, ShortcutDoesNotSkipADipThroughZero) {
     EXPECT_EQ(r.n_event_scans, 1);
   }
 }
+
+TEST(EventScan, RootExactlyAtAStepEndIsFoundOnce) {
+  // x' = 1 by RK4 steps of 0.25: x is exactly 0.25 k, so g = x - 1 is exactly 0 at the end of
+  // the fourth step. The crossing (g from < 0 to 0) counts in (a, b]; the next step starts at
+  // g = 0, which does not count again.
+  for (int direction : {+1, -1}) {
+    FunctionSystem::Event ev;
+    ev.g = [direction](double, const StateVector& x) { return direction * (x[0] - 1.0); };
+    FunctionSystem sys(1, [](double, const StateVector&, StateVector& dx) { dx[0] = 1.0; }, {ev});
+    StepperOptions o;
+    o.dt = 0.25;
+    StateVector x0(1);
+    x0[0] = 0.0;
+    const OdeSolution sol = solve<Rk4>(sys, 0.0, x0, 2.0, o);
+    ASSERT_EQ(sol.result.status, IntegrationStatus::Success);
+    ASSERT_EQ(sol.events.size(), 1u) << direction;
+    EXPECT_EQ(sol.events[0].t, 1.0);
+    EXPECT_EQ(sol.events[0].direction, direction);
+  }
+}

@@ -17,8 +17,8 @@ SimulationResult dip_run(bool shortcut) {
   ScenarioConfig c = scenarios::paper_fig3();
   c.controller.kind = ControllerKind::OpenLoop;
   c.controller.open_loop_elevator = 0.0;
-  const double omega = 10.0, dt = 0.2;  // theta sweeps -1 .. 1 rad in the first step
-  c.x0 << 1.0, 0.5 * M_PI, omega, -0.5 * omega * dt, 2.9, 0.0;  // centre 2.9 m up, L = 6 m
+  const double omega = 15.0, dt = 0.2;  // theta sweeps -1.5 .. 1.5 rad in the first step
+  c.x0 << 1.0, 0.5 * M_PI, omega, -0.5 * omega * dt, 2.5, 0.0;  // centre 2.5 m up, L = 6 m
   c.options.integrator = IntegratorKind::Rk4;
   c.options.dt = dt;
   c.options.t_end = 2 * dt;
@@ -31,8 +31,8 @@ TEST(SurfaceEvents, ShortcutFindsATailDipInsideOneStep) {
   const ScenarioConfig c = scenarios::paper_fig3();
   ASSERT_EQ(c.vehicle.L, 6.0);
   ASSERT_EQ(c.environment.x_s, 0.0);
-  // the geometry: tail height 2.9 - 3 |cos(theta)| is > 0 at theta = -1 and +1, < 0 at 0
-  ASSERT_GT(2.9 - 3.0 * std::cos(1.0), 0.0);
+  // the geometry: tail height 2.5 - 3 |cos(theta)| is > 0 at theta = -1.5 and +1.5, < 0 at 0
+  ASSERT_GT(2.5 - 3.0 * std::cos(1.5), 2.0);
   const SimulationResult full = dip_run(false), fast = dip_run(true);
   ASSERT_GE(full.events.size(), 2u);
   EXPECT_EQ(full.events[0].name, "tail_reenters");

@@ -121,6 +121,8 @@ def sync_scratch():
             wanted.add(rel)
             dst = SCRATCH / rel
             data = p.read_bytes()
+            if rel == Path("CMakeLists.txt") and AREA_TARGETS:
+                data += AREA_TARGETS.encode()
             if not dst.is_file() or dst.read_bytes() != data:
                 dst.parent.mkdir(parents=True, exist_ok=True)
                 dst.write_bytes(data)
@@ -131,6 +133,31 @@ def sync_scratch():
                 if p.is_file() and p.relative_to(SCRATCH) not in wanted and p.suffix not in (".so", ".pyc") \
                         and not (SKIP_NAMES & set(p.relative_to(SCRATCH).parts)):
                     p.unlink()
+
+
+AREA_TARGETS = ""  # set by main(): the CMake block of the per-area test executables
+
+
+def area_targets_block(areas) -> str:
+    """One gtest executable per area that lists gtest_files (mut_<area>): a header mutation then
+    recompiles the library and that area's tests only, not every test file."""
+    lines = ["", "# --- appended by tools/mutate.py in its scratch copy: one test executable per area ---",
+             "if(HSUV_BUILD_TESTS)"]
+    for name, a in areas.items():
+        files = a.get("gtest_files")
+        if not files:
+            continue
+        srcs = " ".join("${CMAKE_CURRENT_SOURCE_DIR}/" + f for f in files)
+        lines += [f"  add_executable(mut_{name} {srcs})",
+                  f"  target_link_libraries(mut_{name} PRIVATE hsuv_core GTest::gtest GTest::gtest_main)",
+                  f"  target_compile_definitions(mut_{name} PRIVATE "
+                  'HSUV_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests/data")']
+    lines.append("endif()")
+    return "\n".join(lines) + "\n"
+
+
+def test_target(area: dict, name: str) -> str:
+    return f"mut_{name}" if area.get("gtest_files") else "hsuv_tests"
 
 
 def run(cmd, timeout=None, cwd=None, env=None):
@@ -203,7 +230,7 @@ def kind_of(m) -> str:
 
 
 def gtest_command(area: dict):
-    cmd = [str(BUILD / "hsuv_tests"), "--gtest_brief=1", "--gtest_fail_fast"]
+    cmd = [str(BUILD / test_target(area, area["name"])), "--gtest_brief=1", "--gtest_fail_fast"]
     if area.get("gtest"):
         cmd.append("--gtest_filter=" + area["gtest"])
     return cmd
@@ -237,7 +264,7 @@ def apply_and_test(m, area, jobs, build_timeout, test_timeout):
     try:
         path.write_text(original.replace(m["find"], m["replace"], 1))
         if kind == "cpp":
-            targets = ["hsuv_tests"] + (["_core"] if area.get("cpp_pytest") else [])
+            targets = [test_target(area, area["name"])] + (["_core"] if area.get("cpp_pytest") else [])
             for target in targets:
                 brc, bout = build(target, jobs, build_timeout)
                 if brc == "timeout":
@@ -354,7 +381,10 @@ def main(argv=None):
     args = ap.parse_args(argv)
 
     areas, muts = load_catalogue()
-    global RESULTS, REPORT
+    for name, a in areas.items():
+        a["name"] = name
+    global RESULTS, REPORT, AREA_TARGETS
+    AREA_TARGETS = area_targets_block(areas)
     if args.gtest_filter:
         areas = {name: {**a, "gtest": args.gtest_filter, "cpp_pytest": []} for name, a in areas.items()}
         RESULTS, REPORT = WORK / "results-filter.json", WORK / "report-filter.md"
@@ -404,8 +434,8 @@ def main(argv=None):
     configure(args.jobs, args.cxx_flags)
     print("building the unmutated tree ...", flush=True)
     need_python = any(kind_of(m) == "python" or areas[m["area"]].get("cpp_pytest") for m in chosen)
-    for target in (["hsuv_tests"] if any(kind_of(m) == "cpp" for m in chosen) else []) + \
-            (["_core"] if need_python else []):
+    cpp_targets = list(dict.fromkeys(test_target(areas[m["area"]], m["area"]) for m in chosen if kind_of(m) == "cpp"))
+    for target in cpp_targets + (["_core"] if need_python else []):
         rc, out = build(target, args.jobs, args.build_timeout)
         if rc != 0:
             raise SystemExit(f"the unmutated tree does not build ({target}):\n{out[-4000:]}")

@@ -178,7 +178,10 @@ def run(cmd, timeout=None, cwd=None, env=None):
 
 
 def configure(jobs: int, cxx_flags: str):
-    if (BUILD / "CMakeCache.txt").is_file():
+    if (BUILD / "CMakeCache.txt").is_file():  # regenerate (the per-area targets may have changed)
+        rc, out = run(["cmake", "-S", str(SCRATCH), "-B", str(BUILD)])
+        if rc != 0:
+            raise SystemExit("cmake configure failed:\n" + out[-4000:])
         return
     import pybind11  # the extension for the Python tests is built from the same tree
     cmd = ["cmake", "-S", str(SCRATCH), "-B", str(BUILD), "-DCMAKE_BUILD_TYPE=Release", "-DHSUV_BUILD_TESTS=ON",

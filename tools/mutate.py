@@ -147,9 +147,13 @@ def area_targets_block(areas) -> str:
         files = a.get("gtest_files")
         if not files:
             continue
-        srcs = " ".join("${CMAKE_CURRENT_SOURCE_DIR}/" + f for f in files)
+        srcs = " ".join("${CMAKE_CURRENT_SOURCE_DIR}/" + f for f in files + a.get("core_sources", []))
+        # core_sources: the library sources the tests need, compiled into the executable instead
+        # of linking hsuv_core (a header mutation then skips the library's other, slow sources)
+        libs = "Eigen3::Eigen Threads::Threads" if a.get("core_sources") else "hsuv_core"
         lines += [f"  add_executable(mut_{name} {srcs})",
-                  f"  target_link_libraries(mut_{name} PRIVATE hsuv_core GTest::gtest GTest::gtest_main)",
+                  f"  target_include_directories(mut_{name} PRIVATE ${{CMAKE_CURRENT_SOURCE_DIR}}/cpp/include)",
+                  f"  target_link_libraries(mut_{name} PRIVATE {libs} GTest::gtest GTest::gtest_main)",
                   f"  target_compile_definitions(mut_{name} PRIVATE "
                   'HSUV_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests/data")']
     lines.append("endif()")

@@ -21,6 +21,7 @@ compile is reported as invalid and left out of the rate.
     python tools/mutate.py --id dopri5-scale-max    # single mutations (repeatable)
     python tools/mutate.py --survivors              # rerun the survivors of the last run
     python tools/mutate.py --pending                # only what has no result yet
+    python tools/mutate.py --report                 # the report of the results so far
 
 The report (markdown) goes to build-mutants/report.md and to stdout; the results of every
 mutation to build-mutants/results.json (merged across partial runs, so --area / --id runs
@@ -371,6 +372,7 @@ def main(argv=None):
                                  formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
     ap.add_argument("--list", action="store_true", help="print the catalogue and exit")
     ap.add_argument("--check", action="store_true", help="check every anchor matches exactly once and exit")
+    ap.add_argument("--report", action="store_true", help="write the report of the results so far and exit")
     ap.add_argument("--area", action="append", default=[], help="run this area only (repeatable)")
     ap.add_argument("--id", action="append", default=[], help="run this mutation only (repeatable)")
     ap.add_argument("--survivors", action="store_true", help="rerun the mutations that survived the last run")
@@ -412,6 +414,11 @@ def main(argv=None):
         return 1 if bad else 0
 
     results = {} if args.fresh or not RESULTS.is_file() else json.loads(RESULTS.read_text())
+    if args.report:
+        text = report(areas, muts, results)
+        REPORT.write_text(text)
+        print(text)
+        return 0
     chosen = muts
     if args.area:
         unknown = set(args.area) - set(areas)

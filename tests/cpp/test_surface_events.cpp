@@ -17,8 +17,16 @@ SimulationResult dip_run(bool shortcut) {
   ScenarioConfig c = scenarios::paper_fig3();
   c.controller.kind = ControllerKind::OpenLoop;
   c.controller.open_loop_elevator = 0.0;
-  const double omega = 15.0, dt = 0.2;  // theta sweeps -1.5 .. 1.5 rad in the first step
-  c.x0 << 1.0, 0.5 * M_PI, omega, -0.5 * omega * dt, 2.5, 0.0;  // centre 2.5 m up, L = 6 m
+  // a coasting body with its centre of mass on the reference point (no centripetal term
+  // xc omega^2) and no added pitch acceleration: the vertical speed stays small during the step
+  for (VehicleParams* v : {&c.vehicle, &c.plant_vehicle}) {
+    v->thrust = Thrust::constant(0.0);
+    v->xc = 0.0;
+    v->yc = 0.0;
+  }
+  c.perturbation = Perturbation{};
+  const double omega = 20.0, dt = 0.15;  // theta sweeps -1.5 .. 1.5 rad in the first step
+  c.x0 << 0.6, 0.5 * M_PI, omega, -0.5 * omega * dt, 2.7, 0.0;  // centre 2.7 m up, L = 6 m
   c.options.integrator = IntegratorKind::Rk4;
   c.options.dt = dt;
   c.options.t_end = 2 * dt;
@@ -31,13 +39,13 @@ TEST(SurfaceEvents, ShortcutFindsATailDipInsideOneStep) {
   const ScenarioConfig c = scenarios::paper_fig3();
   ASSERT_EQ(c.vehicle.L, 6.0);
   ASSERT_EQ(c.environment.x_s, 0.0);
-  // the geometry: tail height 2.5 - 3 |cos(theta)| is > 0 at theta = -1.5 and +1.5, < 0 at 0
-  ASSERT_GT(2.5 - 3.0 * std::cos(1.5), 2.0);
+  // the geometry: tail height 2.7 - 3 |cos(theta)| is > 0 at theta = -1.5 and +1.5, < 0 at 0
+  ASSERT_GT(2.7 - 3.0 * std::cos(1.5), 2.0);
   const SimulationResult full = dip_run(false), fast = dip_run(true);
   ASSERT_GE(full.events.size(), 2u);
   EXPECT_EQ(full.events[0].name, "tail_reenters");
   EXPECT_EQ(full.events[1].name, "tail_leaves_surface");
-  EXPECT_LT(full.events[1].t, 0.2);  // both inside the first step
+  EXPECT_LT(full.events[1].t, 0.15);  // both inside the first step
   ASSERT_EQ(fast.events.size(), full.events.size());
   for (std::size_t i = 0; i < full.events.size(); ++i) {
     EXPECT_EQ(fast.events[i].name, full.events[i].name) << i;

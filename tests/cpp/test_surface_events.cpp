@@ -1,9 +1,10 @@
 // The closed loop's event-rate bounds against a case built to need them: a slow, coasting
-// vehicle just above the surface, swinging through the vertical at 20 rad/s, whose tail dips into the water and out again
-// within one RK4 step. At both ends of that step every hull point is above the surface, so only
-// the scan of the step's interior sees the dip; the scan shortcut may skip a step only when the
-// bound |dg/dt| <= |x0'| + (L/2)|theta'| rules a dip out. With the shortcut on, the events must
-// be exactly those of the full scan, and the dip's two tail events must be found.
+// vehicle just above the surface, swinging through the vertical at 20 rad/s, whose tail dips
+// into the water and out again within one RK4 step. At both ends of that step every hull point
+// is above the surface, so only the scan of the step's interior sees the dip; the scan shortcut
+// may skip a step only when the bound |dg/dt| <= |x0'| + (L/2)|theta'| rules a dip out. With the
+// shortcut on, the events must be exactly those of the full scan, and the dip's two tail events
+// must be found.
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -207,6 +207,16 @@ Problem growth(double lambda) {
           }};
 }
 
+// A right-hand side with a jump at t = 1.234: the step across it is rejected several times, and
+// a retry that ends before the jump has a tiny error; the controller must then not grow the step
+// ([HNW]: no increase right after a rejection).
+Problem jump() {
+  return {2, [](double t, const Vec& y, Vec& d) {
+            d[0] = t < 1.234 ? 0.5 * y[0] : -3.0 * y[0];
+            d[1] = -y[1];
+          }};
+}
+
 }  // namespace
 
 TEST(Dopri5Controller, ErrorNormAndOneAcceptedUpdate) {
@@ -268,6 +278,12 @@ TEST(Dopri5Controller, GrowthStepSequenceMatchesHairer) {
   // a tiny first step: errors far below 1e-4 (the PI memory's floor) while the step grows
   expect_same_sequence(growth(3.0), {1.0, 1.0}, 4.0, {1e-7, 1e-12, 1e-6});
   expect_same_sequence(growth(-2.0), {1.0, 2.0}, 6.0, {1e-5, 1e-8, 1e-3});
+}
+
+TEST(Dopri5Controller, StepSequenceAcrossAJumpMatchesHairer) {
+  const ReferenceRun ref = reference(jump().f, 0.0, {1.0, 1.0}, 3.0, {1e-6, 1e-9, 1e-3});
+  ASSERT_GE(ref.n_rejected, 2);
+  expect_same_sequence(jump(), {1.0, 1.0}, 3.0, {1e-6, 1e-9, 1e-3});
 }
 
 TEST(Dopri5Controller, AutomaticStartingStepMatchesHairer) {

@@ -15,19 +15,24 @@
 using namespace hsuv;
 
 TEST(EventScan, IllinoisConvergesSuperlinearly) {
-  // exp(t) - c on [0, 3]: convex, regula falsi would keep the right end for ever.
-  for (double c : {1.5, 4.0, 9.0, 17.0}) {
-    int calls = 0;
-    auto g = [&](double t) {
-      ++calls;
-      return std::exp(t) - c;
-    };
-    const double root = std::log(c);
-    const double t = detail::bracket_root(g, 0.0, 1.0 - c, 3.0, std::exp(3.0) - c, 1e-12);
-    EXPECT_GE(t, root - 1e-15);
-    EXPECT_LE(t, root + 1e-12 + 1e-15);
-    // order ~1.44 (Dowell and Jarratt): ~10 evaluations from a bracket of width 3 to 1e-12
-    EXPECT_LE(calls, 16) << c;
+  // exp(t) - c on [0, 3] is convex: regula falsi would keep the right end for ever; log(1 + t) - c
+  // is concave: it would keep the left end. The Illinois halving of the kept end's value makes
+  // both converge superlinearly.
+  for (bool convex : {true, false}) {
+    for (double c : {0.3, 0.7, 1.1, 1.3}) {
+      int calls = 0;
+      auto f = [convex, c](double t) { return convex ? std::exp(t) - 1.0 - c : std::log1p(t) - c; };
+      auto g = [&](double t) {
+        ++calls;
+        return f(t);
+      };
+      const double root = convex ? std::log1p(c) : std::expm1(c);
+      const double t = detail::bracket_root(g, 0.0, f(0.0), 3.0, f(3.0), 1e-12);
+      EXPECT_GE(t, root - 1e-15);
+      EXPECT_LE(t, root + 1e-12 + 1e-15);
+      // order ~1.44 (Dowell and Jarratt): ~10 evaluations from a bracket of width 3 to 1e-12
+      EXPECT_LE(calls, 16) << convex << " " << c;
+    }
   }
 }
 

@@ -31,7 +31,7 @@ add_library(hsuv_core STATIC
 # The lanes kernel (target 4): no FMA contraction and no errno, so every vector width, clone
 # (target_clones) and the one-lane instance give the same bits; `omp simd` pragmas only.
 set_source_files_properties(cpp/src/lanes.cpp PROPERTIES COMPILE_OPTIONS
-  "$<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off;-fno-math-errno;-fno-trapping-math;-fopenmp-simd;-Wno-psabi>")
+  "$<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off;-fno-math-errno;-fno-trapping-math;-fopenmp-simd>")
 # The closed loop (target 1): no auto-vectorisation. Its loops are 13 entries long and read what
 # the right-hand side has just stored as scalars; 2-wide loads of those miss store forwarding
 # and stall (measured: RK4 closed-loop step 5 % faster without, bench_closed_loop.cpp).

@@ -2,7 +2,8 @@
 // in degrees, plotting and file formats live in the Python facade (python/hsuv/).
 //
 // Long calls release the GIL. Python callables (elevator, command, perturbation functions,
-// controllers) re-acquire it for each call: that is the slow path.
+// controllers) re-acquire it for each call: that is the slow path. Long calls also poll Python's
+// signal handlers (PythonInterrupt): Ctrl-C raises KeyboardInterrupt within a few tens of ms.
 #include <pybind11/eigen.h>
 #include <pybind11/functional.h>
 #include <pybind11/numpy.h>
@@ -149,6 +150,49 @@ class PythonController final : public Controller {
   std::vector<std::string> names_;
   std::string name_;
   Eigen::VectorXd initial_;
+};
+
+/// Ctrl-C for long C++ calls: an Interrupt whose poll function (run by the calling thread every
+/// 20 ms while the GIL is released) takes the GIL and runs Python's pending signal handlers. If a
+/// handler raises (KeyboardInterrupt), the exception is kept and the run is interrupted;
+/// raise_if_interrupted() re-raises it once the call has returned and the GIL is held again.
+class PythonInterrupt {
+ public:
+  PythonInterrupt() = default;
+  PythonInterrupt(const PythonInterrupt&) = delete;
+  PythonInterrupt& operator=(const PythonInterrupt&) = delete;
+  ~PythonInterrupt() {
+    if (pending_) {
+      Py_XDECREF(type_);
+      Py_XDECREF(value_);
+      Py_XDECREF(traceback_);
+    }
+  }
+
+  Interrupt* get() { return &interrupt_; }
+
+  /// With the GIL held: raise the exception a signal handler raised during the call, if any.
+  void raise_if_interrupted() {
+    if (!pending_) return;
+    pending_ = false;
+    PyErr_Restore(type_, value_, traceback_);
+    type_ = value_ = traceback_ = nullptr;
+    throw py::error_already_set();
+  }
+
+ private:
+  static bool poll(void* self) {
+    auto* me = static_cast<PythonInterrupt*>(self);
+    py::gil_scoped_acquire gil;
+    if (PyErr_CheckSignals() == 0) return false;
+    PyErr_Fetch(&me->type_, &me->value_, &me->traceback_);  // kept, not left set on the thread
+    me->pending_ = true;
+    return true;
+  }
+
+  PyObject *type_ = nullptr, *value_ = nullptr, *traceback_ = nullptr;
+  bool pending_ = false;
+  Interrupt interrupt_{&PythonInterrupt::poll, this};
 };
 
 }  // namespace
@@ -533,7 +577,9 @@ PYBIND11_MODULE(_core, m) {
       .value("stopped_by_system", IntegrationStatus::StoppedBySystem)
       .value("step_size_too_small", IntegrationStatus::StepSizeTooSmall)
       .value("max_steps_exceeded", IntegrationStatus::MaxStepsExceeded)
-      .value("non_finite_state", IntegrationStatus::NonFiniteState);
+      .value("non_finite_state", IntegrationStatus::NonFiniteState)
+      .value("stalled", IntegrationStatus::Stalled)
+      .value("interrupted", IntegrationStatus::Interrupted);
 
   py::enum_<ControlHold>(m, "ControlHold")
       .value("auto", ControlHold::Auto)
@@ -594,8 +640,14 @@ PYBIND11_MODULE(_core, m) {
              if (xc0 && xc0->size() != sim.controller().num_states())
                throw py::value_error("controller_initial must have num_states = " +
                                      std::to_string(sim.controller().num_states()) + " entries");
-             py::gil_scoped_release release;
-             return sim.run(x, xc0 ? xc0->data() : nullptr);
+             PythonInterrupt interrupt;
+             SimulationResult result;
+             {
+               py::gil_scoped_release release;
+               result = sim.run(x, xc0 ? xc0->data() : nullptr, interrupt.get());
+             }
+             interrupt.raise_if_interrupted();
+             return result;
            },
            py::arg("x0"), py::arg("controller_initial") = py::none())
       .def_property_readonly("columns", &Simulator::columns)
@@ -656,32 +708,95 @@ PYBIND11_MODULE(_core, m) {
         py::arg("settle_band") = 0.2 * kDegree);
 
   // --- generic ODE solver (tests and the slow path) ------------------------------------------------
+  // SciPy's solve_ivp contract where it offers the same feature: backward integration (by time
+  // reversal, s = -t, exact in floating point), events with direction and terminal (bool or a
+  // count), the event state from the dense output at the root (on the event surface), no
+  // right-hand side evaluated past t_end. Refused with TypeError/ValueError: complex values, more
+  // than kMaxStateDim states (the state lives in fixed inline storage so that no step allocates).
   m.def(
       "solve_ode",
-      [](py::function fun, double t0, const Eigen::VectorXd& y0, double t_end, IntegratorKind method,
-         double rtol, double atol, double dt, double h_max, std::vector<py::function> events,
-         std::vector<int> directions, std::vector<bool> terminal) {
-        if (y0.size() < 1 || y0.size() > kMaxStateDim)
-          throw py::value_error("y0 must have 1 to " + std::to_string(kMaxStateDim) + " entries");
+      [](py::function fun, double t0, py::object y0_obj, double t_end, IntegratorKind method, double rtol,
+         double atol, double dt, double h_max, std::vector<py::function> events, std::vector<int> directions,
+         std::vector<py::object> terminal, double event_tol) {
+        const py::module_ np = py::module_::import("numpy");
+        if (np.attr("iscomplexobj")(y0_obj).cast<bool>())
+          throw py::type_error("solve_ode: y0 is complex; only real systems are supported (integrate the real and "
+                               "imaginary parts as separate real states)");
+        py::array_t<double> y0_arr;
+        try {
+          y0_arr = np.attr("asarray")(y0_obj, py::arg("dtype") = np.attr("float64"));
+        } catch (py::error_already_set& e) {
+          throw py::type_error(std::string("solve_ode: y0 must be a sequence of real numbers (") + e.what() + ")");
+        }
+        if (y0_arr.ndim() > 1) throw py::value_error("solve_ode: y0 must be one-dimensional (got " +
+                                                     std::to_string(y0_arr.ndim()) + " dimensions)");
+        const auto n_y = static_cast<int>(y0_arr.size());
+        if (n_y > kMaxStateDim)
+          throw py::value_error("solve_ode: y0 has " + std::to_string(n_y) + " entries; at most " +
+                                std::to_string(kMaxStateDim) +
+                                " (the integrators keep the state in fixed inline storage so that no step allocates)");
+        if (!std::isfinite(t0) || !std::isfinite(t_end))
+          throw py::value_error("solve_ode: t0 and t_end must be finite (got t0 = " + std::to_string(t0) +
+                                ", t_end = " + std::to_string(t_end) + ")");
         if (!directions.empty() && directions.size() != events.size())
-          throw py::value_error("directions must have one entry per event");
+          throw py::value_error("solve_ode: directions must have one entry per event");
         if (!terminal.empty() && terminal.size() != events.size())
-          throw py::value_error("terminal must have one entry per event");
+          throw py::value_error("solve_ode: terminal must have one entry per event");
         if (events.size() > static_cast<std::size_t>(kMaxEvents))
-          throw py::value_error("at most " + std::to_string(kMaxEvents) + " events");
-        const int n = static_cast<int>(y0.size());
-        auto f = make_gil_safe<Eigen::VectorXd, double, Eigen::VectorXd>(std::move(fun));
-        FunctionSystem sys(n, [f, n](double t, const StateVector& x, StateVector& dx) {
-          const Eigen::VectorXd r = f(t, Eigen::VectorXd(x));
-          if (r.size() != n) throw std::invalid_argument("fun must return " + std::to_string(n) + " values");
-          dx = r;
+          throw py::value_error("solve_ode: at most " + std::to_string(kMaxEvents) + " events");
+        for (std::size_t i = 0; i < directions.size(); ++i)
+          if (directions[i] < -1 || directions[i] > 1)
+            throw py::value_error("solve_ode: directions[" + std::to_string(i) + "] must be -1, 0 or 1 (got " +
+                                  std::to_string(directions[i]) + ")");
+        // terminal[i]: a bool (True = stop at the first crossing) or a positive int n (stop at the
+        // n-th); None and 0 mean not terminal (as SciPy).
+        std::vector<int> stop_at(events.size(), 0);
+        for (std::size_t i = 0; i < terminal.size(); ++i) {
+          const py::object& v = terminal[i];
+          const py::object numbers = py::module_::import("numbers");
+          if (v.is_none()) continue;
+          if (py::isinstance<py::bool_>(v) || py::isinstance(v, np.attr("bool_"))) {
+            stop_at[i] = v.cast<bool>() ? 1 : 0;
+          } else if (py::isinstance(v, numbers.attr("Integral")) && v.cast<long long>() >= 0 &&
+                     v.cast<long long>() <= std::numeric_limits<int>::max()) {
+            stop_at[i] = static_cast<int>(v.cast<long long>());
+          } else {
+            throw py::value_error("solve_ode: The `terminal` attribute of each event must be a boolean or positive "
+                                  "integer (terminal[" + std::to_string(i) + "] = " + py::repr(v).cast<std::string>() +
+                                  ")");
+          }
+        }
+        // Backward integration: y'(s) = -f(-s, y) on s in [-t0, -t_end].
+        const bool backward = t_end < t0;
+        const double sign = backward ? -1.0 : 1.0;
+        const int n = n_y;
+        auto fun_holder = std::shared_ptr<py::function>(new py::function(std::move(fun)), [](py::function* p) {
+          py::gil_scoped_acquire gil;
+          delete p;
+        });
+        FunctionSystem sys(n, [fun_holder, n, sign, np](double s, const StateVector& x, StateVector& dx) {
+          py::gil_scoped_acquire gil;
+          py::array_t<double> y(n);
+          std::copy(x.data(), x.data() + n, y.mutable_data());
+          const py::object r = (*fun_holder)(sign * s, y);
+          if (np.attr("iscomplexobj")(r).cast<bool>())
+            throw py::type_error("solve_ode: fun returned complex values; only real systems are supported");
+          const auto a = np.attr("asarray")(r, py::arg("dtype") = np.attr("float64")).cast<py::array_t<double>>();
+          if (a.size() != n)
+            throw py::value_error("solve_ode: fun must return " + std::to_string(n) + " values (got " +
+                                  std::to_string(a.size()) + ")");
+          const auto flat = a.attr("ravel")().cast<py::array_t<double, py::array::c_style | py::array::forcecast>>();
+          for (int j = 0; j < n; ++j) dx[j] = sign * flat.data()[j];
         });
         for (std::size_t i = 0; i < events.size(); ++i) {
           FunctionSystem::Event ev;
           auto g = make_gil_safe<double, double, Eigen::VectorXd>(events[i]);
-          ev.g = [g](double t, const StateVector& x) { return g(t, Eigen::VectorXd(x)); };
-          ev.direction = directions.empty() ? 0 : directions[i];
-          ev.action = (!terminal.empty() && terminal[i]) ? EventAction::Stop : EventAction::Continue;
+          ev.g = [g, sign](double s, const StateVector& x) { return g(sign * s, Eigen::VectorXd(x)); };
+          const int dir = directions.empty() ? 0 : directions[i];
+          ev.direction = backward ? -dir : dir;  // g rising in t falls in s
+          ev.action = stop_at[i] > 0 ? EventAction::Stop : EventAction::Continue;
+          ev.stop_at = std::max(1, stop_at[i]);
+          ev.record_only = true;  // the reported state: the dense output at the root (on g = 0)
           sys.events.push_back(ev);
         }
         StepperOptions so;
@@ -689,23 +804,45 @@ PYBIND11_MODULE(_core, m) {
         so.atol = atol;
         so.dt = dt;
         so.h_max = h_max;
-        StateVector x0 = y0;
+        so.event_tol = event_tol;
+        PythonInterrupt interrupt;
+        so.interrupt = interrupt.get();
+        StateVector x0(n);
+        const auto y0_flat = y0_arr.cast<py::array_t<double, py::array::c_style | py::array::forcecast>>();
+        for (int j = 0; j < n; ++j) x0[j] = y0_flat.data()[j];
+        if (!x0.allFinite()) throw py::value_error("solve_ode: y0 must be finite");
+        try {
+          so.validate();
+        } catch (const std::invalid_argument& e) {
+          throw py::value_error(std::string("solve_ode: ") + e.what());
+        }
         OdeSolution sol;
         {
           py::gil_scoped_release release;
-          sol = method == IntegratorKind::Rk4 ? solve<Rk4>(sys, t0, x0, t_end, so) : solve<Dopri5>(sys, t0, x0, t_end, so);
+          sol = method == IntegratorKind::Rk4 ? solve<Rk4>(sys, sign * t0, x0, sign * t_end, so)
+                                              : solve<Dopri5>(sys, sign * t0, x0, sign * t_end, so);
+        }
+        interrupt.raise_if_interrupted();
+        // A terminal event's step is cut exactly at the root, but the run ends in the event state
+        // (the dense output there, as the reported event state): one row at that time, not two.
+        const std::size_t rows = sol.t.size();
+        if (sol.result.status == IntegrationStatus::TerminalEvent && rows >= 2 && sol.t[rows - 1] == sol.t[rows - 2]) {
+          sol.t.erase(sol.t.end() - 2);
+          sol.x.erase(sol.x.end() - 2);
         }
         Eigen::MatrixXd Y(static_cast<Eigen::Index>(sol.x.size()), n);
         for (std::size_t i = 0; i < sol.x.size(); ++i) Y.row(static_cast<Eigen::Index>(i)) = sol.x[i].transpose();
+        std::vector<double> times(sol.t.size());
+        for (std::size_t i = 0; i < sol.t.size(); ++i) times[i] = sign * sol.t[i];
         py::list evs;
         for (const auto& e : sol.events)
-          evs.append(py::make_tuple(e.index, e.t, Eigen::VectorXd(e.x), e.direction));
+          evs.append(py::make_tuple(e.index, sign * e.t, Eigen::VectorXd(e.x), backward ? -e.direction : e.direction));
         py::dict out;
-        out["t"] = sol.t;
+        out["t"] = times;
         out["y"] = Y;
         out["events"] = evs;
         out["status"] = sol.result.status;
-        out["message"] = sol.result.message;
+        out["message"] = (backward && !sol.result.message.empty()) ? sol.result.message + " (times in it are s = -t)" : sol.result.message;
         out["n_steps"] = sol.result.n_steps;
         out["n_rejected"] = sol.result.n_rejected;
         out["n_rhs"] = sol.result.n_rhs;
@@ -714,7 +851,13 @@ PYBIND11_MODULE(_core, m) {
       py::arg("fun"), py::arg("t0"), py::arg("y0"), py::arg("t_end"), py::arg("method") = IntegratorKind::Dopri5,
       py::arg("rtol") = 1e-6, py::arg("atol") = 1e-9, py::arg("dt") = 1e-3,
       py::arg("h_max") = std::numeric_limits<double>::infinity(), py::arg("events") = std::vector<py::function>{},
-      py::arg("directions") = std::vector<int>{}, py::arg("terminal") = std::vector<bool>{});
+      py::arg("directions") = std::vector<int>{}, py::arg("terminal") = std::vector<py::object>{},
+      py::arg("event_tol") = 4.0 * std::numeric_limits<double>::epsilon(),
+      "Integrates y' = fun(t, y) from t0 to t_end (backwards if t_end < t0) with DOPRI5 (rtol, atol, h_max) or RK4 "
+      "(dt). events: g(t, y) functions, with directions (-1, 0, 1) and terminal (bool, or a positive int n: stop at "
+      "the n-th crossing). event_tol: the absolute time tolerance of event location (at least 4 ulp of t; default "
+      "4 * 2^-52 s, i.e. to machine precision). Returns a dict: t, y (rows), events [(index, t, y, direction)], "
+      "status, message, n_steps, n_rejected, n_rhs.");
 
   // === batch (the robustness issue; cpp/include/hsuv/batch.hpp) ===================================
   // Python callables would be called from every worker thread and serialise on the GIL: rejected.
@@ -742,11 +885,14 @@ PYBIND11_MODULE(_core, m) {
         if (trajectory_columns) o.trajectory_columns = *trajectory_columns;
         o.settle_band = settle_band;
         o.engine = engine;
+        PythonInterrupt interrupt;
+        o.interrupt = interrupt.get();
         BatchResult r;
         {
           py::gil_scoped_release release;
           r = run_batch(config, names, values, o);
         }
+        interrupt.raise_if_interrupted();  // the partial batch is discarded
         const auto n = static_cast<py::ssize_t>(r.metrics.rows());
         const auto G = static_cast<py::ssize_t>(r.grid.size()), C = static_cast<py::ssize_t>(r.trajectory_columns.size());
         py::dict out;

@@ -4,9 +4,12 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <exception>
 #include <limits>
+#include <mutex>
 #include <stdexcept>
 #include <thread>
 
@@ -46,15 +49,120 @@ void interpolate_onto_grid(const RowMatrix& log, const std::vector<double>& grid
   }
 }
 
+/// Records the first exception that escaped a worker (a worker never lets one out: that would
+/// be std::terminate). Never throws: under memory exhaustion the message may stay empty.
+class WorkerErrors {
+ public:
+  void record(std::exception_ptr error) noexcept {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (has_error_) return;
+    has_error_ = true;
+    try {
+      std::rethrow_exception(error);
+    } catch (const std::exception& e) {
+      try {
+        what_ = e.what();
+      } catch (...) {
+      }
+    } catch (...) {
+      try {
+        what_ = "unknown exception";
+      } catch (...) {
+      }
+    }
+  }
+  bool any() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return has_error_;
+  }
+  std::string what() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return what_;
+  }
+
+ private:
+  mutable std::mutex mutex_;
+  bool has_error_ = false;
+  std::string what_;
+};
+
+/// Runs `worker` on n_threads threads (or on this thread for one) and waits for them. The
+/// calling thread, which owns `interrupt`, polls it while it waits (every 20 ms), so an
+/// interruption requested there (Ctrl-C in Python) reaches the workers, which test the flag.
+/// If no thread can be started the caller runs the worker itself.
+template <class Worker>
+void run_on_threads(int n_threads, Interrupt* interrupt, Worker&& worker) {
+  if (n_threads <= 1) {
+    worker();
+    return;
+  }
+  std::mutex mutex;
+  std::condition_variable all_done;
+  int running = 0;
+  auto body = [&]() {
+    worker();
+    std::lock_guard<std::mutex> lock(mutex);
+    if (--running == 0) all_done.notify_all();
+  };
+  std::vector<std::thread> pool;
+  pool.reserve(static_cast<std::size_t>(n_threads));
+  for (int t = 0; t < n_threads; ++t) {
+    try {
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        ++running;
+      }
+      pool.emplace_back(body);
+    } catch (...) {  // could not start a thread: the started ones do all runs
+      std::lock_guard<std::mutex> lock(mutex);
+      --running;
+      break;
+    }
+  }
+  if (pool.empty()) {
+    worker();
+    return;
+  }
+  {
+    std::unique_lock<std::mutex> lock(mutex);
+    while (running > 0) {
+      all_done.wait_for(lock, std::chrono::milliseconds(20));
+      if (interrupt != nullptr) {
+        lock.unlock();
+        interrupt->check();
+        lock.lock();
+      }
+    }
+  }
+  for (auto& th : pool) th.join();
+}
+
+/// Rows no run has written (their status is still kBatchRunFailed with no message): an
+/// interruption or a worker that stopped on an exception (e.g. memory exhaustion) left them.
+void mark_unfinished_rows(BatchResult& res, bool interrupted, const WorkerErrors& errors) {
+  const std::string why = interrupted ? std::string("interrupted before the run finished")
+                                      : "not run: a worker stopped on " +
+                                            (errors.what().empty() ? std::string("an exception") : errors.what());
+  for (std::size_t i = 0; i < res.status.size(); ++i) {
+    if (res.status[i] != kBatchRunFailed || !res.messages[i].empty()) continue;
+    res.status[i] = interrupted ? static_cast<int>(IntegrationStatus::Interrupted) : kBatchRunFailed;
+    res.messages[i] = why;
+  }
+}
+
 /// The lanes engine: each thread runs a LanesKernel group of 16 lanes that pull run indices from
 /// one atomic counter; a run writes only its own row, so the result does not depend on threads.
+/// An exception that escapes a group (the kernel first turns its runs in flight into failed
+/// rows) ends that worker only; the others go on with the remaining runs.
 BatchResult run_lanes_batch(const ScenarioConfig& base, const std::vector<std::string>& names,
                             const Eigen::Ref<const RowMatrix>& values, const BatchOptions& options, int n_threads,
                             BatchResult res) {
   const Eigen::Index N = values.rows();
   const LanesKernel kernel(base, names, options.settle_band);
+  Interrupt* interrupt = options.interrupt;
   std::atomic<long> counter{0};
   auto next = [&]() -> long {
+    if (interrupt != nullptr && interrupt->requested()) return -1;
     const long i = counter.fetch_add(1, std::memory_order_relaxed);
     return i < static_cast<long>(N) ? i : -1;
   };
@@ -71,24 +179,20 @@ BatchResult run_lanes_batch(const ScenarioConfig& base, const std::vector<std::s
     res.messages[static_cast<std::size_t>(i)] = r.message;
   };
   auto failed = [&](long i, const std::exception& e) {
-    res.status[static_cast<std::size_t>(i)] = kBatchRunFailed;
+    res.status[static_cast<std::size_t>(i)] = kBatchRunFailed;  // first: the message may not fit
     res.messages[static_cast<std::size_t>(i)] = e.what();
   };
-  auto worker = [&]() { kernel.run(next, build, done, failed); };
-  if (n_threads <= 1) {
-    worker();
-    return res;
-  }
-  std::vector<std::thread> pool;
-  pool.reserve(static_cast<std::size_t>(n_threads));
-  try {
-    for (int t = 0; t < n_threads; ++t) pool.emplace_back(worker);
-  } catch (...) {
-    for (auto& th : pool) th.join();
-    if (pool.empty()) worker();
-    return res;
-  }
-  for (auto& th : pool) th.join();
+  WorkerErrors errors;
+  auto worker = [&]() noexcept {
+    try {
+      kernel.run(next, build, done, failed, interrupt);
+    } catch (...) {
+      errors.record(std::current_exception());
+    }
+  };
+  run_on_threads(n_threads, interrupt, worker);
+  res.interrupted = interrupt != nullptr && interrupt->requested();
+  mark_unfinished_rows(res, res.interrupted, errors);
   return res;
 }
 
@@ -124,8 +228,10 @@ std::string batch_engine(const ScenarioConfig& base, const std::vector<std::stri
 }
 
 int batch_thread_count(int num_threads, long n_runs) {
-  int n = num_threads;
-  if (n <= 0) n = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  // The runs are CPU-bound: threads beyond the cores only cost memory (a stack and, for the
+  // lanes engine, a group each), so the count is capped at the core count.
+  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  int n = num_threads <= 0 ? cores : std::min(num_threads, cores);
   if (n_runs < n) n = static_cast<int>(std::max(1L, n_runs));
   return n;
 }
@@ -178,7 +284,7 @@ BatchResult run_batch(const ScenarioConfig& base, const std::vector<std::string>
       for (std::size_t j = 0; j < names.size(); ++j) set_parameter(c, names[j], values(i, static_cast<Eigen::Index>(j)));
       c.validate();
       const Simulator sim = make_simulator(c);
-      const SimulationResult r = sim.run(c.x0);
+      const SimulationResult r = sim.run(c.x0, nullptr, options.interrupt);
       const Metrics m = compute_metrics(r, c.plant_vehicle.delta_max, options.settle_band);
       const std::vector<double> mv = m.values();
       for (Eigen::Index k = 0; k < n_metrics; ++k) res.metrics(i, k) = mv[static_cast<std::size_t>(k)];
@@ -188,7 +294,7 @@ BatchResult run_batch(const ScenarioConfig& base, const std::vector<std::string>
       if (!cols.empty()) interpolate_onto_grid(r.log, options.grid, cols, res.trajectories.row(i).data());
     } catch (const std::exception& e) {
       res.status[si] = kBatchRunFailed;
-      res.messages[si] = e.what();
+      res.messages[si] = e.what();  // may throw (out of memory): the worker catches it
     } catch (...) {
       res.status[si] = kBatchRunFailed;
       res.messages[si] = "unknown exception";
@@ -197,26 +303,23 @@ BatchResult run_batch(const ScenarioConfig& base, const std::vector<std::string>
 
   const int n_threads = batch_thread_count(options.num_threads, static_cast<long>(N));
   if (engine == "lanes") return run_lanes_batch(base, names, values, options, n_threads, std::move(res));
-  if (n_threads <= 1) {
-    for (Eigen::Index i = 0; i < N; ++i) run_one(i);
-    return res;
-  }
+  Interrupt* interrupt = options.interrupt;
   std::atomic<Eigen::Index> next{0};
-  auto worker = [&]() {
-    for (Eigen::Index i = next.fetch_add(1, std::memory_order_relaxed); i < N;
-         i = next.fetch_add(1, std::memory_order_relaxed))
-      run_one(i);
+  WorkerErrors errors;
+  auto worker = [&]() noexcept {
+    try {
+      for (Eigen::Index i = next.fetch_add(1, std::memory_order_relaxed); i < N;
+           i = next.fetch_add(1, std::memory_order_relaxed)) {
+        if (interrupt != nullptr && interrupt->check()) break;
+        run_one(i);
+      }
+    } catch (...) {
+      errors.record(std::current_exception());
+    }
   };
-  std::vector<std::thread> pool;
-  pool.reserve(static_cast<std::size_t>(n_threads));
-  try {
-    for (int t = 0; t < n_threads; ++t) pool.emplace_back(worker);
-  } catch (...) {  // could not start a thread: the started ones finish all runs
-    for (auto& th : pool) th.join();
-    if (pool.empty()) worker();
-    return res;
-  }
-  for (auto& th : pool) th.join();
+  run_on_threads(n_threads, interrupt, worker);
+  res.interrupted = interrupt != nullptr && interrupt->requested();
+  mark_unfinished_rows(res, res.interrupted, errors);
   return res;
 }
 

@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <exception>
 #include <limits>
 #include <stdexcept>
 #include <type_traits>
@@ -22,14 +23,29 @@
 
 #if defined(__GNUC__)
 #define HSUV_INLINE inline __attribute__((always_inline))
+// For lambdas that handle lane vectors: a lambda is a function of its own, compiled for the
+// default target even inside a target_clones clone, so at -O0 (nothing inlined) the AVX2 clone
+// would call it with the AVX calling convention for vd arguments and results and the lambda
+// would read them with the SSE one. Forced inlining keeps every such lambda inside its clone.
+#define HSUV_LAMBDA __attribute__((always_inline))
 #else
 #define HSUV_INLINE inline
+#define HSUV_LAMBDA
 #endif
 
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(HSUV_NO_CLONES)
 #define HSUV_CLONES __attribute__((target_clones("avx2", "default")))
 #else
 #define HSUV_CLONES
+#endif
+
+// GCC notes (-Wpsabi) that a function passing or returning a 32-byte vd by value has a
+// different calling convention with and without AVX. No such call exists here: every function
+// and lambda with vd in its signature is forced inline (HSUV_INLINE, HSUV_LAMBDA), so each clone
+// has its own copy and no vd crosses a call (.ci/run checks that a -O0 build of this file defines
+// no function with a vector in its signature). The note is therefore moot and silenced.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wpsabi"
 #endif
 
 #define HSUV_SIMD _Pragma("omp simd")
@@ -364,7 +380,7 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const 
   V hrho = sel(air, F(PA_hrho), F(PS_hrho)), dG = sel(air, F(PA_dG), F(PS_dG));
   // A regime's constant: blended by the lane's regime in the one-lane instance, the lane's
   // current medium (select_medium) in the group.
-#define MED(cur, wet, dry) [&] { if constexpr (General) return sel(air, F(dry), F(wet)); else return F(cur); }()
+#define MED(cur, wet, dry) [&]() HSUV_LAMBDA { if constexpr (General) return sel(air, F(dry), F(wet)); else return F(cur); }()
   V i00 = MED(PC_i00, PS_i00, PA_i00), i11 = sel(air, F(PA_i11), F(PS_i11));
   V i12 = MED(PC_i12, PS_i12, PA_i12), i22 = MED(PC_i22, PS_i22, PA_i22);
   V rr = MED(PC_rr, PS_rr, PA_rr);
@@ -411,7 +427,7 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const 
     const auto cair = (cmode == 2.0) | ((cmode == 1.0) & air);
     V chrho = sel(cair, F(CA_hrho), F(CS_hrho)), cdG = sel(cair, F(CA_dG), F(CS_dG));
     V ci12 = sel(cair, F(CA_i12), F(CS_i12)), ci22 = sel(cair, F(CA_i22), F(CS_i22));
-    V crr = [&] { if constexpr (General) return sel(cair, F(CA_rr), F(CS_rr)); else return F(CC_rr); }();
+    V crr = [&]() HSUV_LAMBDA { if constexpr (General) return sel(cair, F(CA_rr), F(CS_rr)); else return F(CC_rr); }();
     double cMB = 0.0, csdot = 0.0;
     bool ckappa = false;
     if constexpr (General) {
@@ -466,7 +482,7 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const 
       f3 = ci12 * cFy + ci22 * cMz;
       g3 = ci12 * cYd + ci22 * cMd;
     } else {
-#define FMC(name) [&] { if constexpr (General) return sel(cair, F(CA_##name), F(CS_##name)); else return F(CC_##name); }()
+#define FMC(name) [&]() HSUV_LAMBDA { if constexpr (General) return sel(cair, F(CA_##name), F(CS_##name)); else return F(CC_##name); }()
       const V v2 = v * v;
       f3 = FMC(w0) * (v2 * alpha) + FMC(w1) * (v * w) + FMC(w2) * st + FMC(w3) * ct + FMC(w4) * (vx * w);
       g3 = FMC(wu) * v2;
@@ -513,7 +529,7 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const 
           dbar[0] = r * sum;
         }
         V phi_term = splat<V>(0.0);
-        unroll<nc>([&](int j) { phi_term += x[8 + j] * dbar[j]; });
+        unroll<nc>([&](int j) HSUV_LAMBDA { phi_term += x[8 + j] * dbar[j]; });
         numerator = z2rd - f3 - F(G_c) * e2 - (u.backstep ? e1 : splat<V>(0.0)) - phi_term - F(G_k) * s -
                     F(G_q) * lsw;
         // invert
@@ -527,9 +543,9 @@ HSUV_INLINE void eval_lane(const Uniform& u, const Par<N>& p, int l, V t, const 
         const V mg = mu * F(G_gam);
         // The projection only where an estimate is on its bound (AdaptiveBacksteppingSMC: rare).
         auto on_bound = mnot(vabs(x[8]) < phimax);
-        unroll<nc>([&](int j) { on_bound = on_bound | mnot(vabs(x[8 + j]) < phimax); });
+        unroll<nc>([&](int j) HSUV_LAMBDA { on_bound = on_bound | mnot(vabs(x[8 + j]) < phimax); });
         const bool project = any_lane(on_bound);
-        unroll<nc>([&](int j) {
+        unroll<nc>([&](int j) HSUV_LAMBDA {
           const V rate = mg * dbar[j] * s;
           const V xcj = x[8 + j];
           dx[8 + j] = project ? sel(((xcj >= phimax) & (rate > 0.0)) | ((xcj <= -phimax) & (rate < 0.0)),
@@ -640,8 +656,8 @@ void acc_reset(Acc<N>& a, int l) {
 /// One log row (t, e1, delta_e).
 template <int N, class V>
 HSUV_INLINE void acc_row(Acc<N>& a, int l, V t, V e1v, V d, double band, V sat) {
-  auto ld = [&](int f) { return load<V>(&a.v[f][l]); };
-  auto put = [&](int f, V x) { store(&a.v[f][l], x); };
+  auto ld = [&](int f) HSUV_LAMBDA { return load<V>(&a.v[f][l]); };
+  auto put = [&](int f, V x) HSUV_LAMBDA { store(&a.v[f][l], x); };
   const V zero = splat<V>(0.0);
   const V e = vabs(e1v);
   const V tn = ld(A_tne), tt = ld(A_tte);
@@ -876,9 +892,9 @@ void fill_params(Par<N>& P, int l, const ScenarioConfig& c, const Uniform& u) {
   set(Q_mw, 2.0 * kPi * pt.moment_frequency);
 }
 
-LaneRunResult run_scalar(const ScenarioConfig& c, double band) {
+LaneRunResult run_scalar(const ScenarioConfig& c, double band, Interrupt* interrupt) {
   const Simulator sim = make_simulator(c);
-  const SimulationResult r = sim.run(c.x0);
+  const SimulationResult r = sim.run(c.x0, nullptr, interrupt);
   LaneRunResult out;
   out.metrics = compute_metrics(r, c.plant_vehicle.delta_max, band);
   out.message = r.message;
@@ -1083,7 +1099,7 @@ struct LanesKernel::Impl {
   static void run(const LanesKernel& K, const std::function<long()>& next,
                   const std::function<void(long, ScenarioConfig&)>& build,
                   const std::function<void(long, const LaneRunResult&)>& done,
-                  const std::function<void(long, const std::exception&)>& failed) {
+                  const std::function<void(long, const std::exception&)>& failed, Interrupt* interrupt) {
     constexpr int D = kDim<Law>;
     const Uniform u = make_uniform(K.base_, {}, K.settle_band_);
     Uniform uu = u;
@@ -1106,7 +1122,7 @@ struct LanesKernel::Impl {
       g.run_id[l] = -1;
       g.h[l] = 0.0;
       try {
-        done(id, run_scalar(g.cfg[l], K.settle_band_));
+        done(id, run_scalar(g.cfg[l], K.settle_band_, interrupt));
       } catch (const std::exception& e) {
         failed(id, e);
       }
@@ -1141,7 +1157,7 @@ struct LanesKernel::Impl {
           build(id, c);
           const std::shared_ptr<const Controller> ctrl = make_controller(c);  // validates the gains
           if (!lanes_config_reason(c).empty() || !c.x0.allFinite() || !(c.x0[0] > c.options.v_min)) {
-            done(id, run_scalar(c, K.settle_band_));  // throws for an invalid x0, as the scalar path
+            done(id, run_scalar(c, K.settle_band_, interrupt));  // throws for an invalid x0, as the scalar path
             continue;
           }
           const Model plant(c.plant_vehicle, c.environment, c.model);
@@ -1189,7 +1205,41 @@ struct LanesKernel::Impl {
       }
     };
 
-    for (;;) {
+    // Any exception that escapes a lane's own handling: the runs in flight become failed rows
+    // (never std::terminate in a worker), then it propagates to the caller.
+    auto fail_in_flight = [&](const std::exception_ptr& error) noexcept {
+      for (int l = 0; l < W; ++l) {
+        if (!g.active[l]) continue;
+        g.active[l] = false;
+        try {
+          try {
+            std::rethrow_exception(error);
+          } catch (const std::exception& e) {
+            failed(g.run_id[l], e);
+          } catch (...) {
+            failed(g.run_id[l], std::runtime_error("unknown exception"));
+          }
+        } catch (...) {  // `failed` itself could not record it (out of memory): the row stays failed
+        }
+      }
+    };
+    try {
+      step_all(K, g, fill, surface, final_row, scalar_lane, interrupt);
+    } catch (...) {
+      fail_in_flight(std::current_exception());
+      throw;
+    }
+  }
+
+  /// The group's main loop: refill lanes, route lanes near the surface through the one-lane
+  /// system, step the rest together; until no run is left (or the interrupt is requested).
+  template <LawV Law, class Fill, class Surface, class FinalRow, class ScalarLane>
+  static void step_all(const LanesKernel& K, Group<Law>& g, Fill& fill, Surface& surface, FinalRow& final_row,
+                       ScalarLane& scalar_lane, Interrupt* interrupt) {
+    (void)K;
+    constexpr int D = kDim<Law>;
+    for (unsigned iteration = 0;; ++iteration) {
+      if (interrupt != nullptr && iteration % 16 == 0 && interrupt->check()) return;
       int n_active = 0;
       for (int l = 0; l < W; ++l) {
         if (!g.active[l]) fill(l);
@@ -1244,17 +1294,18 @@ LanesKernel::LanesKernel(const ScenarioConfig& base, const std::vector<std::stri
 
 void LanesKernel::run(const std::function<long()>& next, const std::function<void(long, ScenarioConfig&)>& build,
                       const std::function<void(long, const LaneRunResult&)>& done,
-                      const std::function<void(long, const std::exception&)>& failed) const {
+                      const std::function<void(long, const std::exception&)>& failed,
+                      Interrupt* interrupt) const {
   const ControllerConfig& k = base_.controller;
   if (k.kind == ControllerKind::AdaptiveBackstepping) {
     if (k.adaptive.regressor == AdaptiveRegressor::Vector)
-      Impl::run<LawV::AbsVec>(*this, next, build, done, failed);
+      Impl::run<LawV::AbsVec>(*this, next, build, done, failed, interrupt);
     else
-      Impl::run<LawV::AbsScal>(*this, next, build, done, failed);
+      Impl::run<LawV::AbsScal>(*this, next, build, done, failed, interrupt);
   } else if (k.kind == ControllerKind::SlidingMode) {
-    Impl::run<LawV::Smc>(*this, next, build, done, failed);
+    Impl::run<LawV::Smc>(*this, next, build, done, failed, interrupt);
   } else {
-    Impl::run<LawV::Fl>(*this, next, build, done, failed);
+    Impl::run<LawV::Fl>(*this, next, build, done, failed, interrupt);
   }
 }
 

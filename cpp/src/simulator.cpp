@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 #include <type_traits>
@@ -37,6 +38,33 @@ void SimulationOptions::validate() const {
   if (integrator == IntegratorKind::Rk4 && t_end / dt > static_cast<double>(max_steps))
     detail::throw_invalid("SimulationOptions.dt", "such that t_end / dt <= max_steps = " + std::to_string(max_steps) +
                           " (t_end / dt = " + std::to_string(t_end / dt) + ")", dt);
+  // DOPRI5's steps are at most max_step and, without t_eval, each adds a log row: a run needs
+  // at least t_end / max_step steps and rows. (How short the steps may stay is bounded while
+  // running, by the stall detection.)
+  if (integrator == IntegratorKind::Dopri5) {
+    const double h_max = std::min(max_step, t_end);
+    const double min_steps = t_end / h_max;
+    if (min_steps > static_cast<double>(max_steps))
+      detail::throw_invalid("SimulationOptions.max_step",
+                            "such that t_end / max_step <= max_steps = " + std::to_string(max_steps) +
+                                " (t_end / max_step = " + std::to_string(min_steps) + ")",
+                            max_step);
+    if (t_eval.empty() && min_steps > static_cast<double>(max_log_rows))
+      detail::throw_invalid("SimulationOptions.max_step",
+                            "such that t_end / max_step <= max_log_rows = " + std::to_string(max_log_rows) +
+                                " (one log row per step without t_eval; t_end / max_step = " +
+                                std::to_string(min_steps) + ")",
+                            max_step);
+  }
+  // Time resolution: near t_end adjacent doubles are t_end * 2^-52 apart, so a surface event
+  // could not be located to event_tol beyond t_end = event_tol / 2^-52 (4504 s at 1e-12 s).
+  const double t_resolvable = event_tol / std::numeric_limits<double>::epsilon();
+  if (!(t_end <= t_resolvable)) {
+    std::ostringstream bound;
+    bound << "<= event_tol / 2^-52 = " << t_resolvable << " s (beyond it the time grid is coarser than event_tol = "
+          << event_tol << " s; raise event_tol for longer runs)";
+    detail::throw_invalid("SimulationOptions.t_end", bound.str(), t_end);
+  }
   for (std::size_t i = 0; i < t_eval.size(); ++i) {
     const std::string f = "SimulationOptions.t_eval[" + std::to_string(i) + "]";
     detail::require_finite(f, t_eval[i]);
@@ -480,7 +508,8 @@ IntegrationResult drive(ClosedLoopSystem<Law>& sys, double t0, const StateVector
 }
 
 template <class Law>
-SimulationResult run_closed_loop(const Simulator& sim, const Vector6& x0, const double* controller_initial) {
+SimulationResult run_closed_loop(const Simulator& sim, const Vector6& x0, const double* controller_initial,
+                                 Interrupt* interrupt) {
   using System = ClosedLoopSystem<Law>;
   const SimulationOptions& options_ = sim.options();
   const Controller* controller_ = &sim.controller();
@@ -513,6 +542,7 @@ SimulationResult run_closed_loop(const Simulator& sim, const Vector6& x0, const 
   so.max_steps = options_.max_steps;
   so.event_tol = options_.event_tol;
   so.event_scan_shortcut = options_.event_scan_shortcut;
+  so.interrupt = interrupt;
   if (options_.t_eval.empty()) {
     const double per_step = options_.integrator == IntegratorKind::Rk4 ? options_.dt : 1e-3;
     sys.reserve_rows(static_cast<std::size_t>(std::min(options_.t_end / per_step, 2e6)) + 16);
@@ -535,12 +565,15 @@ SimulationResult run_closed_loop(const Simulator& sim, const Vector6& x0, const 
 
 }  // namespace
 
-SimulationResult Simulator::run(const Vector6& x0, const double* controller_initial) const {
+SimulationResult Simulator::run(const Vector6& x0, const double* controller_initial, Interrupt* interrupt) const {
   const Controller* c = controller_.get();
-  if (dynamic_cast<const AdaptiveBacksteppingSMC*>(c)) return run_closed_loop<AdaptiveBacksteppingSMC>(*this, x0, controller_initial);
-  if (dynamic_cast<const SlidingModeController*>(c)) return run_closed_loop<SlidingModeController>(*this, x0, controller_initial);
-  if (dynamic_cast<const FeedbackLinearization*>(c)) return run_closed_loop<FeedbackLinearization>(*this, x0, controller_initial);
-  return run_closed_loop<Controller>(*this, x0, controller_initial);
+  if (dynamic_cast<const AdaptiveBacksteppingSMC*>(c))
+    return run_closed_loop<AdaptiveBacksteppingSMC>(*this, x0, controller_initial, interrupt);
+  if (dynamic_cast<const SlidingModeController*>(c))
+    return run_closed_loop<SlidingModeController>(*this, x0, controller_initial, interrupt);
+  if (dynamic_cast<const FeedbackLinearization*>(c))
+    return run_closed_loop<FeedbackLinearization>(*this, x0, controller_initial, interrupt);
+  return run_closed_loop<Controller>(*this, x0, controller_initial, interrupt);
 }
 
 }  // namespace hsuv

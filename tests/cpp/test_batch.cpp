@@ -4,9 +4,11 @@
 // tests/python/test_montecarlo.py.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <random>
+#include <thread>
 
 #include "hsuv/batch.hpp"
 #include "hsuv/lanes.hpp"
@@ -216,5 +218,7 @@ TEST(Batch, EmptyBatch) {
   EXPECT_EQ(r.metrics.rows(), 0);
   EXPECT_TRUE(r.status.empty());
   EXPECT_EQ(batch_thread_count(0, 0), 1);
-  EXPECT_EQ(batch_thread_count(8, 3), 3);
+  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  EXPECT_EQ(batch_thread_count(8, 3), std::min(3, cores));
+  EXPECT_EQ(batch_thread_count(1500, 1500), cores);  // capped at the core count
 }

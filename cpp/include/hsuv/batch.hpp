@@ -13,7 +13,8 @@
 namespace hsuv {
 
 struct BatchOptions {
-  /// Worker threads; <= 0 = all cores (std::thread::hardware_concurrency). Never more than runs.
+  /// Worker threads; <= 0 = all cores (std::thread::hardware_concurrency). Never more than the
+  /// runs or the cores (the runs are CPU-bound; batch_thread_count).
   int num_threads = 0;
   /// Times of the coarse common output grid [s] (strictly increasing, in [0, t_end]); empty = no
   /// trajectories (memory O(N x metrics)).
@@ -31,6 +32,10 @@ struct BatchOptions {
   /// row); across engines the numbers agree to ~1e-12 relative (different sin/cos/atan2), not bit
   /// for bit. batch_engine() says which engine a batch uses.
   std::string engine = "auto";
+  /// Optional: polled by the calling thread while the workers run (every 20 ms) and tested by
+  /// every run (every few steps). Once requested, no run starts, runs in flight stop, and their
+  /// rows and the rows never started get status IntegrationStatus::Interrupted.
+  Interrupt* interrupt = nullptr;
 
   void validate() const;
 };
@@ -52,6 +57,7 @@ struct BatchResult {
   /// the time a run reached and for a failed run.
   RowMatrix trajectories;
   std::string engine;  ///< the engine that ran the batch: "scalar" or "lanes"
+  bool interrupted = false;  ///< BatchOptions::interrupt was requested: the batch is incomplete
 };
 
 /// Runs N = values.rows() closed-loop runs. Run i copies `base`, applies
@@ -63,6 +69,9 @@ struct BatchResult {
 /// same engine (see BatchOptions::engine).
 ///
 /// One bad run never kills the batch: its exception becomes status kBatchRunFailed and a message.
+/// No exception escapes a worker thread (memory exhaustion included): a worker that cannot go on
+/// stops, its runs in flight become failed rows, and the other workers do the remaining runs
+/// (rows no worker could run say so in their message).
 /// Unknown names, a column count that is not names.size() and bad options throw
 /// std::invalid_argument before any run starts.
 ///

@@ -17,7 +17,8 @@
 //   * Systems are template parameters (no virtual calls); see SystemBase for the concept.
 //   * StateVector has a fixed maximum capacity (kMaxStateDim), so nothing in a step -- nor in
 //     the whole integrate() loop -- touches the heap.
-//   * Only forward integration (t_end >= t0) is supported.
+//   * Only forward integration (t_end >= t0) is supported here; the generic Python solver
+//     integrates backwards by reversing time (s = -t) around it.
 //   * A discontinuous right-hand side (e.g. switching control sign(s)) ruins any adaptive
 //     method's error estimate and order: the step size collapses at the switching surface.
 //     The remedies are a boundary layer (sat(s/phi) instead of sign(s)), an event on s = 0 with
@@ -29,12 +30,15 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <functional>
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <type_traits>
 #include <utility>
 #include <vector>
@@ -60,7 +64,10 @@ enum class IntegrationStatus {
   StoppedBySystem,   ///< System::on_step returned false
   StepSizeTooSmall,  ///< the step size fell below h_min * max(1, |t|)
   MaxStepsExceeded,  ///< more than max_steps accepted steps
-  NonFiniteState     ///< the state became NaN/Inf and could not be avoided by shrinking h
+  NonFiniteState,    ///< the state (or the right-hand side) became NaN/Inf and could not be
+                     ///< avoided by shrinking h
+  Stalled,           ///< DOPRI5's step stayed below the stall floor for stall_steps steps
+  Interrupted        ///< the run's Interrupt was requested (e.g. Ctrl-C in Python)
 };
 
 inline const char* to_string(IntegrationStatus status) {
@@ -71,9 +78,53 @@ inline const char* to_string(IntegrationStatus status) {
     case IntegrationStatus::StepSizeTooSmall: return "StepSizeTooSmall";
     case IntegrationStatus::MaxStepsExceeded: return "MaxStepsExceeded";
     case IntegrationStatus::NonFiniteState: return "NonFiniteState";
+    case IntegrationStatus::Stalled: return "Stalled";
+    case IntegrationStatus::Interrupted: return "Interrupted";
   }
   return "Unknown";
 }
+
+/// Cooperative interruption of long runs (integrate(), batches). request() may be called from
+/// any thread or from a signal handler (it only stores a lock-free atomic flag); the loops test
+/// requested() every few steps. An optional poll function (the Python binding's check for
+/// Ctrl-C) is run by check() on the thread that created the Interrupt only, at most once per
+/// poll_interval, and requests the interruption when it returns true.
+class Interrupt {
+ public:
+  using PollFunction = bool (*)(void* context);
+
+  Interrupt() = default;
+  explicit Interrupt(PollFunction poll, void* context = nullptr,
+                     std::chrono::steady_clock::duration poll_interval = std::chrono::milliseconds(20))
+      : poll_(poll), context_(context), interval_(poll_interval), owner_(std::this_thread::get_id()) {}
+  Interrupt(const Interrupt&) = delete;
+  Interrupt& operator=(const Interrupt&) = delete;
+
+  void request() noexcept { flag_.store(true, std::memory_order_relaxed); }
+  bool requested() const noexcept { return flag_.load(std::memory_order_relaxed); }
+
+  /// requested(), after running the poll function if this is its thread and it is due.
+  /// Cheap enough to call every few steps: a clock read only on the owning thread.
+  bool check() noexcept {
+    if (requested()) return true;
+    if (poll_ != nullptr && std::this_thread::get_id() == owner_) {
+      const auto now = std::chrono::steady_clock::now();
+      if (now - last_poll_ >= interval_) {
+        last_poll_ = now;
+        if (poll_(context_)) request();
+      }
+    }
+    return requested();
+  }
+
+ private:
+  std::atomic<bool> flag_{false};
+  PollFunction poll_ = nullptr;
+  void* context_ = nullptr;
+  std::chrono::steady_clock::duration interval_{};
+  std::chrono::steady_clock::time_point last_poll_{};
+  std::thread::id owner_{};
+};
 
 /// Options shared by both steppers (each uses the fields that concern it).
 struct StepperOptions {
@@ -84,6 +135,14 @@ struct StepperOptions {
   double h_min = 1e-14;  ///< relative to max(1, |t|); a smaller step -> StepSizeTooSmall
   double dt = 1e-3;      ///< RK4 fixed step
   long max_steps = 50'000'000;     ///< maximum number of accepted steps
+  /// Stall detection (DOPRI5): the run stops with Stalled when stall_steps consecutive accepted
+  /// steps are all shorter than stall_step_rel * max(|t|, |t_end - t0|) -- at that pace the
+  /// interval could not be covered (blow-up, chattering or a discontinuous right-hand side).
+  /// Steps cut short to land on t_end, a breakpoint or an event do not count. 0 = off.
+  long stall_steps = 10'000;
+  double stall_step_rel = 1e-9;
+  /// Checked every kInterruptCheckSteps trial steps (nullptr = never interrupted).
+  Interrupt* interrupt = nullptr;
   double event_tol = 1e-12;        ///< absolute time tolerance of event location
   int event_interior_checks = 4;   ///< sign checks at this many interior points of each step
   /// Skip a step's interior event checks when the system's event_rate_bounds prove that no
@@ -107,6 +166,9 @@ struct StepperOptions {
     if (!(h_min > 0.0) || !(h_min < 1.0)) fail("h_min", "in (0, 1)", h_min);
     if (!(dt > 0.0) || !std::isfinite(dt)) fail("dt", "> 0 and finite", dt);
     if (max_steps <= 0) fail("max_steps", "> 0", static_cast<double>(max_steps));
+    if (stall_steps < 0) fail("stall_steps", ">= 0", static_cast<double>(stall_steps));
+    if (!(stall_step_rel > 0.0) || !(stall_step_rel < 1.0))
+      fail("stall_step_rel", "in (0, 1)", stall_step_rel);
     if (!(event_tol > 0.0) || !std::isfinite(event_tol))
       fail("event_tol", "> 0 and finite", event_tol);
     if (event_interior_checks < 0 || event_interior_checks > 1000)
@@ -235,6 +297,9 @@ class Rk4 {
     n_steps_ = n_rejected_ = n_rhs_ = 0;
     restart(t0, x0);
   }
+
+  /// The interval of the run (integrate() calls it after reset): nothing to do for a fixed step.
+  void set_interval(double /*t0*/, double /*t_end*/) {}
 
   /// Restart at (t, x) keeping options and counters (used after an event cut; keep_step is
   /// meaningless for a fixed step).
@@ -373,7 +438,18 @@ class Dopri5 {
     stage_.setZero(n);
     scratch_.setZero(n);
     n_steps_ = n_rejected_ = n_rhs_ = 0;
+    t_bound_ = std::numeric_limits<double>::infinity();
+    span_ = 0.0;
+    n_small_steps_ = 0;
     restart(t0, x0);
+  }
+
+  /// The interval of the run (integrate() calls it after reset): no right-hand side is ever
+  /// evaluated past t_end (the starting-step probe included), and the stall floor scales with
+  /// max(|t|, t_end - t0).
+  void set_interval(double t0, double t_end) {
+    t_bound_ = t_end;
+    span_ = std::abs(t_end - t0);
   }
 
   /// Restart at (t, x) keeping options and counters: the FSAL stage is invalidated (the state or
@@ -397,20 +473,25 @@ class Dopri5 {
   }
 
   /// One accepted step towards t_limit (> t()), never past it; retries rejected trials
-  /// internally. Returns Success, StepSizeTooSmall or NonFiniteState.
+  /// internally. Returns Success, StepSizeTooSmall, NonFiniteState or Stalled. Every step-size
+  /// test is written so that a NaN fails it (a NaN step size ends the run, never loops).
   template <class System>
   IntegrationStatus step(System& sys, double t_limit) {
     if (!(t_limit > t_)) return IntegrationStatus::StepSizeTooSmall;
-    prepare_first_stage(sys);
+    if (!prepare_first_stage(sys)) {
+      h_failed_ = 0.0;
+      return IntegrationStatus::NonFiniteState;  // f(t, x) itself is not finite
+    }
     for (;;) {
       const double h_cap = std::min(h_next_, opts_.h_max);
       // Stretch by up to 1% to land on t_limit (Hairer), but never beyond h_max.
       const double stretch = std::min(1.01, opts_.h_max / h_cap);
       const detail::StepPlan plan = detail::plan_step(t_, t_limit, h_cap, stretch);
-      if (!plan.lands && plan.h < opts_.h_min * std::max(1.0, std::abs(t_))) {
+      if (!(plan.h > 0.0) ||
+          (!plan.lands && !(plan.h >= opts_.h_min * std::max(1.0, std::abs(t_))))) {
         h_failed_ = plan.h;
-        return last_trial_non_finite_ ? IntegrationStatus::NonFiniteState
-                                      : IntegrationStatus::StepSizeTooSmall;
+        return (last_trial_non_finite_ || std::isnan(plan.h)) ? IntegrationStatus::NonFiniteState
+                                                               : IntegrationStatus::StepSizeTooSmall;
       }
       advance(sys, t_, x_, plan.h);
       const double err = error_norm(plan.h);
@@ -433,6 +514,14 @@ class Dopri5 {
         last_rejected_ = false;
         accept(plan.h, plan.lands ? t_limit : t_ + plan.h);
         h_next_ = h_new;
+        if (!plan.lands && opts_.stall_steps > 0) {
+          const bool small = plan.h < opts_.stall_step_rel * std::max(std::abs(t_), span_);
+          n_small_steps_ = small ? n_small_steps_ + 1 : 0;
+          if (n_small_steps_ >= opts_.stall_steps) {
+            h_failed_ = plan.h;
+            return IntegrationStatus::Stalled;  // the step is accepted: t(), x() are valid
+          }
+        }
         return IntegrationStatus::Success;
       }
       reject(plan.h / std::min(1.0 / kFacMin, err_pow / kSafety));
@@ -518,16 +607,19 @@ class Dopri5 {
   enum class Fsal { Invalid, InLastStage, Ready };
 
   /// Makes k_[0] = f(t_, x_): FSAL shift, or a fresh evaluation (+ automatic first step).
+  /// Returns false if a fresh f(t_, x_) is not finite (no step size can help then).
   template <class System>
-  void prepare_first_stage(System& sys) {
+  bool prepare_first_stage(System& sys) {
     if (fsal_ == Fsal::InLastStage) {
       k_[0] = k_[6];
     } else if (fsal_ == Fsal::Invalid) {
       sys.rhs(t_, x_, k_[0]);
       ++n_rhs_;
+      if (!detail::all_finite(k_[0])) return false;
       if (!(h_next_ > 0.0)) h_next_ = initial_step(sys);
     }
     fsal_ = Fsal::Ready;
+    return true;
   }
 
   /// [HNW] II.4 starting step: h0 from |x|/|f|, one explicit Euler probe for the second
@@ -538,8 +630,11 @@ class Dopri5 {
     const double d0 = detail::rms_scaled(x_, scratch_);
     const double d1n = detail::rms_scaled(k_[0], scratch_);
     double h0 = (d0 < 1e-5 || d1n < 1e-5) ? 1e-6 : 0.01 * d0 / d1n;
-    h0 = std::min(h0, opts_.h_max);  // not capped by t_limit: a breakpoint close ahead must
-                                     // not make the first step (and all after it) tiny
+    if (!(h0 > 0.0) || !std::isfinite(h0)) h0 = 1e-6;  // |x| or |f| overflowed the norm
+    // Capped by the interval (the probe must not evaluate f past t_end) but not by t_limit: a
+    // breakpoint close ahead must not make the first step (and all after it) tiny.
+    const double interval = t_bound_ - t_;
+    h0 = std::min({h0, opts_.h_max, interval});
     stage_.noalias() = x_ + h0 * k_[0];
     sys.rhs(t_ + h0, stage_, k_[1]);
     ++n_rhs_;
@@ -554,7 +649,8 @@ class Dopri5 {
     } else {
       h1 = std::pow(0.01 / dmax, 1.0 / order);
     }
-    return std::min({100.0 * h0, h1, opts_.h_max});
+    const double h = std::min({100.0 * h0, h1, opts_.h_max, interval});
+    return h > 0.0 ? h : h0;  // NaN-safe: h1 may be NaN if the probe's f overflowed
   }
 
   /// Stages 2..7 from (t0, y0) with step h, k_[0] = f(t0, y0) given; y1 -> stage_ at the end.
@@ -621,6 +717,8 @@ class Dopri5 {
 
   StepperOptions opts_;
   double t_ = 0.0, t_prev_ = 0.0, h_ = 0.0, h_next_ = 0.0, h_failed_ = 0.0;
+  double t_bound_ = std::numeric_limits<double>::infinity(), span_ = 0.0;
+  long n_small_steps_ = 0;  ///< consecutive accepted steps below the stall floor
   double err_old_ = 1e-4;
   bool last_rejected_ = false, last_trial_non_finite_ = false;
   Fsal fsal_ = Fsal::Invalid;
@@ -940,12 +1038,17 @@ std::string format_message(const char* fmt, Args... args) {
 ///
 /// On return, stepper.t() / stepper.x() hold the final time and state (after a terminal
 /// event's jump map, if any). Never allocates unless a message has to be written on exit.
+/// Trial steps between two Interrupt::check() calls of integrate() (a DOPRI5 closed-loop step
+/// is ~1 us, a Python right-hand side ~10 us: well under the 0.1 s poll budget).
+inline constexpr int kInterruptCheckSteps = 64;
+
 template <class Stepper, class System>
 IntegrationResult integrate(Stepper& stepper, System& sys, double t0, const StateVector& x0,
                             double t_end, const StepperOptions& opts) {
   opts.validate();
   detail::validate_problem(sys, t0, x0, t_end);
   stepper.reset(sys, t0, x0, opts);
+  stepper.set_interval(t0, t_end);
   detail::EventMonitor<Stepper, System> events(stepper, sys, opts);
   events.start(t0, x0);
   detail::call_begin_step(sys, t0, x0);  // the first stage is evaluated after this anyway
@@ -963,7 +1066,15 @@ IntegrationResult integrate(Stepper& stepper, System& sys, double t0, const Stat
     return result;
   };
 
+  int until_interrupt_check = 0;
   while (stepper.t() < t_end) {
+    if (opts.interrupt != nullptr && --until_interrupt_check <= 0) {
+      until_interrupt_check = kInterruptCheckSteps;
+      if (opts.interrupt->check())
+        return finish(IntegrationStatus::Interrupted,
+                      detail::format_message("%s: interrupted at t = %.17g", Stepper::name,
+                                             stepper.t()));
+    }
     if (stepper.n_steps() >= opts.max_steps)
       return finish(IntegrationStatus::MaxStepsExceeded,
                     detail::format_message("%s: max_steps = %.0f reached at t = %.17g",
@@ -971,14 +1082,26 @@ IntegrationResult integrate(Stepper& stepper, System& sys, double t0, const Stat
     const double t_limit =
         (breakpoint > stepper.t() && breakpoint < t_end) ? breakpoint : t_end;
     const IntegrationStatus status = stepper.step(sys, t_limit);
-    if (status != IntegrationStatus::Success) {
-      const char* fmt = status == IntegrationStatus::NonFiniteState
-                            ? "%s: non-finite state; step size shrunk to %.3g at t = %.17g "
-                              "(solution blowing up?)"
-                            : "%s: step size %.3g below h_min * max(1, |t|) at t = %.17g (blow-up, "
-                              "stiffness or a discontinuous right-hand side?)";
+    if (status == IntegrationStatus::Stalled)
       return finish(status,
-                    detail::format_message(fmt, Stepper::name, stepper.h_failed(), stepper.t()));
+                    detail::format_message(
+                        "%s: stalled at t = %.17g: %.0f consecutive steps below %.3g * max(|t|, "
+                        "t_end - t0) (last %.3g s; chattering, a discontinuous right-hand side "
+                        "or a blow-up?)",
+                        Stepper::name, stepper.t(), double(opts.stall_steps), opts.stall_step_rel,
+                        stepper.h_failed()));
+    if (status != IntegrationStatus::Success) {
+      const char* fmt =
+          status == IntegrationStatus::NonFiniteState
+              ? (stepper.h_failed() == 0.0
+                     ? "%s: the right-hand side is not finite at t = %.17g (non-finite "
+                       "derivative of a finite state: overflow or an undefined input?)"
+                     : "%s: non-finite state or derivative at t = %.17g; step size shrunk to %.3g "
+                       "(solution blowing up?)")
+              : "%s: step size below h_min * max(1, |t|) at t = %.17g (%.3g s; blow-up, "
+                "stiffness or a discontinuous right-hand side?)";
+      return finish(status,
+                    detail::format_message(fmt, Stepper::name, stepper.t(), stepper.h_failed()));
     }
     if (!detail::all_finite(stepper.x()))
       return finish(IntegrationStatus::NonFiniteState,
@@ -1021,9 +1144,11 @@ struct FunctionSystem : SystemBase {
     EventFunction g;
     int direction = 0;                               ///< +1 rising, -1 falling, 0 both
     EventAction action = EventAction::Continue;      ///< Stop = terminal
+    int stop_at = 1;  ///< with action Stop: stop at this occurrence (earlier ones only record)
     JumpFunction jump;                               ///< optional jump map (Restart / Stop)
-    bool record_only = false;  ///< declare it record-only (needs action Continue and no jump):
-                               ///< on_event then sees the dense output (SystemBase)
+    bool record_only = false;  ///< declare it record-only (no jump): on_event then sees the
+                               ///< dense output (SystemBase); a Stop still cuts the step there
+    int occurrences = 0;       ///< crossings seen so far (counted by on_event)
   };
 
   FunctionSystem(int dim, RhsFunction f, std::vector<Event> event_list = {})
@@ -1046,8 +1171,11 @@ struct FunctionSystem : SystemBase {
     return breakpoint_function ? breakpoint_function(t) : SystemBase::next_breakpoint(t);
   }
   EventAction on_event(int i, double t, StateVector& x, int /*direction*/) {
-    if (events[i].jump) events[i].jump(t, x);
-    return events[i].action;
+    Event& ev = events[i];
+    ++ev.occurrences;
+    if (ev.action == EventAction::Stop && ev.occurrences < ev.stop_at) return EventAction::Continue;
+    if (ev.jump) ev.jump(t, x);
+    return ev.action;
   }
 };
 

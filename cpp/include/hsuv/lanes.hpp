@@ -50,9 +50,13 @@ class LanesKernel {
   /// base with its parameters, validated; may throw: the exception is passed to `failed`), `done`
   /// receives each finished run. One call = one thread (16 lanes); call from several threads with
   /// a shared `next` for a parallel batch. Results never depend on the scheduling.
+  /// An exception that escapes the group (e.g. std::bad_alloc outside a run's own try, or thrown
+  /// by `done`) first hands each run in flight to `failed`, then propagates. With an
+  /// `interrupt`, the group stops (runs in flight are dropped unreported) once it is requested.
   void run(const std::function<long()>& next, const std::function<void(long, ScenarioConfig&)>& build,
            const std::function<void(long, const LaneRunResult&)>& done,
-           const std::function<void(long, const std::exception&)>& failed) const;
+           const std::function<void(long, const std::exception&)>& failed,
+           Interrupt* interrupt = nullptr) const;
 
   /// One run through the same kernel (lane 0 of a group of one): equals its row in any batch.
   LaneRunResult run_one(const ScenarioConfig& config) const;

@@ -89,8 +89,10 @@ class Simulator {
             Command command = {}, Perturbation perturbation = {}, SimulationOptions options = {});
 
   /// Runs from the public state x0; the reference model starts at (theta(0), omega(0)) and the
-  /// controller states at the controller's initial_states() unless given.
-  SimulationResult run(const Vector6& x0, const double* controller_initial = nullptr) const;
+  /// controller states at the controller's initial_states() unless given. With an `interrupt`,
+  /// the run polls it every few steps and ends with status Interrupted once it is requested.
+  SimulationResult run(const Vector6& x0, const double* controller_initial = nullptr,
+                       Interrupt* interrupt = nullptr) const;
 
   /// Column names of the log: t, v, alpha, omega, theta, x0, y0, theta_c, z1r, z2r, e1, e2, s,
   /// delta_e, delta_e_cmd, sigma, phase, V, then the controller's states.

@@ -717,7 +717,7 @@ PYBIND11_MODULE(_core, m) {
       "solve_ode",
       [](py::function fun, double t0, py::object y0_obj, double t_end, IntegratorKind method, double rtol,
          double atol, double dt, double h_max, std::vector<py::function> events, std::vector<int> directions,
-         std::vector<py::object> terminal, double event_tol) {
+         std::vector<py::object> terminal, double event_tol, std::optional<double> first_step) {
         const py::module_ np = py::module_::import("numpy");
         if (np.attr("iscomplexobj")(y0_obj).cast<bool>())
           throw py::type_error("solve_ode: y0 is complex; only real systems are supported (integrate the real and "
@@ -735,9 +735,12 @@ PYBIND11_MODULE(_core, m) {
           throw py::value_error("solve_ode: y0 has " + std::to_string(n_y) + " entries; at most " +
                                 std::to_string(kMaxStateDim) +
                                 " (the integrators keep the state in fixed inline storage so that no step allocates)");
-        if (!std::isfinite(t0) || !std::isfinite(t_end))
-          throw py::value_error("solve_ode: t0 and t_end must be finite (got t0 = " + std::to_string(t0) +
+        if (!std::isfinite(t0) || std::isnan(t_end))
+          throw py::value_error("solve_ode: t0 must be finite and t_end not NaN (got t0 = " + std::to_string(t0) +
                                 ", t_end = " + std::to_string(t_end) + ")");
+        if (first_step && !(*first_step > 0.0 && *first_step <= std::abs(t_end - t0)))
+          throw py::value_error("solve_ode: first_step must be in (0, |t_end - t0|] (got " +
+                                std::to_string(*first_step) + ")");
         if (!directions.empty() && directions.size() != events.size())
           throw py::value_error("solve_ode: directions must have one entry per event");
         if (!terminal.empty() && terminal.size() != events.size())
@@ -792,8 +795,8 @@ PYBIND11_MODULE(_core, m) {
           FunctionSystem::Event ev;
           auto g = make_gil_safe<double, double, Eigen::VectorXd>(events[i]);
           ev.g = [g, sign](double s, const StateVector& x) { return g(sign * s, Eigen::VectorXd(x)); };
-          const int dir = directions.empty() ? 0 : directions[i];
-          ev.direction = backward ? -dir : dir;  // g rising in t falls in s
+          // As SciPy: the direction of a crossing as the integration proceeds (in s when backwards).
+          ev.direction = directions.empty() ? 0 : directions[i];
           ev.action = stop_at[i] > 0 ? EventAction::Stop : EventAction::Continue;
           ev.stop_at = std::max(1, stop_at[i]);
           ev.record_only = true;  // the reported state: the dense output at the root (on g = 0)
@@ -805,6 +808,7 @@ PYBIND11_MODULE(_core, m) {
         so.dt = dt;
         so.h_max = h_max;
         so.event_tol = event_tol;
+        so.h_init = first_step.value_or(0.0);
         PythonInterrupt interrupt;
         so.interrupt = interrupt.get();
         StateVector x0(n);
@@ -836,7 +840,7 @@ PYBIND11_MODULE(_core, m) {
         for (std::size_t i = 0; i < sol.t.size(); ++i) times[i] = sign * sol.t[i];
         py::list evs;
         for (const auto& e : sol.events)
-          evs.append(py::make_tuple(e.index, sign * e.t, Eigen::VectorXd(e.x), backward ? -e.direction : e.direction));
+          evs.append(py::make_tuple(e.index, sign * e.t, Eigen::VectorXd(e.x), e.direction));
         py::dict out;
         out["t"] = times;
         out["y"] = Y;
@@ -852,11 +856,13 @@ PYBIND11_MODULE(_core, m) {
       py::arg("rtol") = 1e-6, py::arg("atol") = 1e-9, py::arg("dt") = 1e-3,
       py::arg("h_max") = std::numeric_limits<double>::infinity(), py::arg("events") = std::vector<py::function>{},
       py::arg("directions") = std::vector<int>{}, py::arg("terminal") = std::vector<py::object>{},
-      py::arg("event_tol") = 4.0 * std::numeric_limits<double>::epsilon(),
+      py::arg("event_tol") = 4.0 * std::numeric_limits<double>::epsilon(), py::arg("first_step") = py::none(),
       "Integrates y' = fun(t, y) from t0 to t_end (backwards if t_end < t0) with DOPRI5 (rtol, atol, h_max) or RK4 "
-      "(dt). events: g(t, y) functions, with directions (-1, 0, 1) and terminal (bool, or a positive int n: stop at "
+      "(dt). events: g(t, y) functions, with directions (-1, 0, 1: of g as the integration proceeds, so reversed in t "
+      "when integrating backwards, as SciPy) and terminal (bool, or a positive int n: stop at "
       "the n-th crossing). event_tol: the absolute time tolerance of event location (at least 4 ulp of t; default "
-      "4 * 2^-52 s, i.e. to machine precision). Returns a dict: t, y (rows), events [(index, t, y, direction)], "
+      "4 * 2^-52 s, i.e. to machine precision). first_step: DOPRI5's first step (default automatic, never past "
+      "t_end). t_end may be +-inf (the run then ends by a terminal event or max_steps). Returns a dict: t, y (rows), events [(index, t, y, direction)], "
       "status, message, n_steps, n_rejected, n_rhs.");
 
   // === batch (the robustness issue; cpp/include/hsuv/batch.hpp) ===================================

@@ -449,7 +449,7 @@ class Dopri5 {
   /// max(|t|, t_end - t0).
   void set_interval(double t0, double t_end) {
     t_bound_ = t_end;
-    span_ = std::abs(t_end - t0);
+    span_ = std::isfinite(t_end) ? std::abs(t_end - t0) : 0.0;  // t_end = inf: relative to |t|
   }
 
   /// Restart at (t, x) keeping options and counters: the FSAL stage is invalidated (the state or
@@ -1000,8 +1000,9 @@ void validate_problem(const System& sys, double t0, const StateVector& x0, doubl
   if (sys.num_events() < 0 || sys.num_events() > kMaxEvents)
     throw std::invalid_argument("integrate: num_events() = " + std::to_string(sys.num_events()) +
                                 " not in [0, " + std::to_string(kMaxEvents) + "]");
-  if (!std::isfinite(t0) || !std::isfinite(t_end) || t_end < t0)
-    throw std::invalid_argument("integrate: need finite t0 <= t_end (forward integration only)");
+  if (!std::isfinite(t0) || std::isnan(t_end) || t_end < t0)
+    throw std::invalid_argument(
+        "integrate: need a finite t0 <= t_end (forward integration; t_end may be +inf)");
   if (!x0.allFinite()) throw std::invalid_argument("integrate: x0 is not finite");
 }
 

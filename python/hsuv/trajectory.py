@@ -11,8 +11,9 @@ class Trajectory:
     numpy views on one row-major C++ array (``traj.data``). SI units and radians.
 
     Attributes: ``columns``, ``data``, ``events`` (list of SurfaceEvent: name, t, state in the
-    public order, direction), ``status`` ("success", "stopped_by_system", ...), ``message``
-    (why it stopped early), ``ok``, ``n_steps``, ``n_rejected``, ``n_rhs``.
+    public order, direction), ``status`` ("success", "terminal_event", "stopped_by_system",
+    "step_size_too_small", "max_steps_exceeded", "non_finite_state", "stalled"; see
+    docs/integrators.md), ``message`` (why it stopped early), ``ok``, ``n_steps``, ``n_rejected``, ``n_rhs``.
     """
 
     def __init__(self, result, columns=None):

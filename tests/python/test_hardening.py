@@ -1,10 +1,9 @@
 """Runs end in bounded time and memory with a truthful status or a clear message: non-finite
 derivatives, step-size collapse (status "stalled"), budgets checked before a run starts, Ctrl-C
-(KeyboardInterrupt within 0.5 s, measured in a subprocess), batches under an address-space limit.
+(KeyboardInterrupt within 0.5 s of SIGINT, measured in a subprocess), batches under an address-space limit.
 Mirrors tests/cpp/test_hardening.cpp."""
 import math
 import os
-import resource
 import signal
 import subprocess
 import sys
@@ -99,47 +98,46 @@ def test_thread_count_capped():
 
 # --- Ctrl-C -------------------------------------------------------------------------------------------
 
+SETUP = ("import numpy as np\n"
+         "from hsuv.montecarlo import run_batch\n"
+         "cfg = hsuv._core.paper_fig3_config()\n"
+         "values = np.full((200000, 1), cfg.get_parameter('x0.v'))")
 LONG_CALLS = {
     # a long C++ run without Python callbacks (no per-step log: t_eval has two points)
     "simulate": "hsuv.simulate(hsuv.Model(), [20, 0, 0, 0, -200, 0], 400.0, dt=1e-5, t_eval=[0.0, 400.0])",
-    # a long batch on C++ threads, lanes and scalar engines
-    "batch_lanes": "hsuv.montecarlo('paper-fig3', n=200000, num_threads=2, chunk_size=200000, engine='lanes', "
-                   "progress=False)",
-    "batch_scalar": "hsuv.montecarlo('paper-fig3', n=200000, num_threads=2, chunk_size=200000, engine='scalar', "
-                    "progress=False)",
+    # a long batch on C++ worker threads, both engines
+    "batch_lanes": "run_batch(cfg, ['x0.v'], values, num_threads=2, engine='lanes')",
+    "batch_scalar": "run_batch(cfg, ['x0.v'], values, num_threads=2, engine='scalar')",
     # the generic solver with a Python right-hand side (the interpreter's own check)
     "solve_ode": "hsuv._core.solve_ode(lambda t, y: -y, 0.0, [1.0], 1e9, hsuv._core.IntegratorKind.rk4, dt=1e-6)",
 }
 
 
 def sigint_latency(call: str) -> float:
-    """Starts `call` in a fresh interpreter, sends SIGINT 0.5 s into it, and returns the time from
-    the signal to the child's exit with KeyboardInterrupt."""
-    code = textwrap.dedent(f"""
-        import sys, time, hsuv
-        print("ready", flush=True)
-        try:
-            {call}
-        except KeyboardInterrupt:
-            print("interrupted", flush=True)
-            sys.exit(3)
-        print("finished", flush=True)
-    """)
-    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
-    try:
-        assert p.stdout.readline().strip() == "ready"
-        time.sleep(0.5)
-        t0 = time.perf_counter()
-        p.send_signal(signal.SIGINT)
-        rest = p.communicate(timeout=30)[0]
-        latency = time.perf_counter() - t0
-    finally:
-        if p.poll() is None:
-            p.kill()
-            p.wait()
-    assert p.returncode == 3, rest
-    assert "interrupted" in rest
-    return latency
+    """Runs `call` in a fresh interpreter that sends itself SIGINT 1.5 s into it (well inside the C++ part) (from a thread,
+    as a terminal's Ctrl-C would arrive) and returns the child's measured time from the signal to
+    KeyboardInterrupt caught around the call (process start and exit are not part of it)."""
+    code = "\n".join([
+        "import os, signal, sys, threading, time, hsuv",
+        SETUP,
+        "def fire():",
+        "    time.sleep(1.5)",
+        "    sent.append(time.perf_counter())",
+        "    os.kill(os.getpid(), signal.SIGINT)",
+        "sent = []",
+        "threading.Thread(target=fire, daemon=True).start()",
+        "try:",
+        "    " + call,
+        "except KeyboardInterrupt:",
+        "    print('interrupted', time.perf_counter() - sent[0], flush=True)",
+        "    sys.exit(3)",
+        "print('finished', flush=True)",
+    ])
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 3, (p.stdout, p.stderr[-2000:])
+    words = p.stdout.split()
+    assert words[0] == "interrupted"
+    return float(words[1])
 
 
 @pytest.mark.parametrize("name", list(LONG_CALLS))

@@ -141,7 +141,7 @@ struct StepperOptions {
   /// Steps cut short to land on t_end, a breakpoint or an event do not count. 0 = off.
   long stall_steps = 10'000;
   double stall_step_rel = 1e-9;
-  /// Checked every kInterruptCheckSteps trial steps (nullptr = never interrupted).
+  /// Checked by integrate() every kInterruptCheckSteps accepted steps (nullptr = never interrupted).
   Interrupt* interrupt = nullptr;
   double event_tol = 1e-12;        ///< absolute time tolerance of event location
   int event_interior_checks = 4;   ///< sign checks at this many interior points of each step
@@ -1015,6 +1015,10 @@ std::string format_message(const char* fmt, Args... args) {
 
 }  // namespace detail
 
+/// Accepted steps between two Interrupt::check() calls of integrate() (a DOPRI5 closed-loop
+/// step is ~1 us, with a Python right-hand side ~50 us: well under the 0.1 s poll budget).
+inline constexpr int kInterruptCheckSteps = 64;
+
 /// Integrates sys from (t0, x0) to t_end with `stepper` (Rk4 or Dopri5).
 ///
 /// Each step goes towards min(t_end, next breakpoint) and lands on it exactly. After each
@@ -1025,7 +1029,9 @@ std::string format_message(const char* fmt, Args... args) {
 /// the dense output, the step is re-stepped exactly to the post-crossing end of that bracket,
 /// and on_event is called with that state (see SystemBase for the order of the calls). A
 /// Restart/Stop cuts the step there; right after a restart, roots of the same event within a
-/// few event_tol of it are ignored. Every accepted state is checked for finiteness.
+/// few event_tol of it are ignored. Every accepted state is checked for finiteness. The run ends
+/// early with Stalled (DOPRI5's stall detection, StepperOptions::stall_steps) or Interrupted
+/// (opts.interrupt requested; checked every kInterruptCheckSteps accepted steps).
 ///
 /// Shortcuts (optional System hooks, see SystemBase; docs/integrators.md):
 ///  * event_rate_bounds: the interior checks of a step are skipped when, for every event, g has
@@ -1039,9 +1045,6 @@ std::string format_message(const char* fmt, Args... args) {
 ///
 /// On return, stepper.t() / stepper.x() hold the final time and state (after a terminal
 /// event's jump map, if any). Never allocates unless a message has to be written on exit.
-/// Trial steps between two Interrupt::check() calls of integrate() (a DOPRI5 closed-loop step
-/// is ~1 us, a Python right-hand side ~10 us: well under the 0.1 s poll budget).
-inline constexpr int kInterruptCheckSteps = 64;
 
 template <class Stepper, class System>
 IntegrationResult integrate(Stepper& stepper, System& sys, double t0, const StateVector& x0,

@@ -1224,7 +1224,7 @@ struct LanesKernel::Impl {
       }
     };
     try {
-      step_all(K, g, fill, surface, final_row, scalar_lane, interrupt);
+      step_all(g, fill, surface, final_row, scalar_lane, interrupt);
     } catch (...) {
       fail_in_flight(std::current_exception());
       throw;
@@ -1234,9 +1234,8 @@ struct LanesKernel::Impl {
   /// The group's main loop: refill lanes, route lanes near the surface through the one-lane
   /// system, step the rest together; until no run is left (or the interrupt is requested).
   template <LawV Law, class Fill, class Surface, class FinalRow, class ScalarLane>
-  static void step_all(const LanesKernel& K, Group<Law>& g, Fill& fill, Surface& surface, FinalRow& final_row,
-                       ScalarLane& scalar_lane, Interrupt* interrupt) {
-    (void)K;
+  static void step_all(Group<Law>& g, Fill& fill, Surface& surface, FinalRow& final_row, ScalarLane& scalar_lane,
+                       Interrupt* interrupt) {
     constexpr int D = kDim<Law>;
     for (unsigned iteration = 0;; ++iteration) {
       if (interrupt != nullptr && iteration % 16 == 0 && interrupt->check()) return;

@@ -94,15 +94,20 @@ TEST(Hardening, Dopri5ChatterIsStalled) {
   EXPECT_EQ(solve<Dopri5>(sys, 0.0, vec({0.5}), 1.0, o).result.status, IntegrationStatus::MaxStepsExceeded);
 }
 
-// Small steps that are legitimate: a fast transient over a short part of a long interval is not
-// a stall (the steps grow again), nor is a long run at moderate steps.
+// Small steps that are legitimate: a fast transient (a pulse of width 1e-8 s at the start of a
+// 1 s interval) takes a run of steps below the stall floor, then the steps grow again: no stall.
 TEST(Hardening, Dopri5FastTransientIsNoStall) {
-  FunctionSystem sys(1, [](double, const StateVector& x, StateVector& dx) { dx[0] = -1e4 * (x[0] - 1.0); });
+  FunctionSystem sys(1, [](double t, const StateVector&, StateVector& dx) { dx[0] = 1e8 * std::exp(-1e8 * t); });
   StepperOptions o;
-  o.rtol = o.atol = 1e-12;
-  const OdeSolution sol = solve<Dopri5>(sys, 0.0, vec({0.0}), 10.0, o);
-  EXPECT_EQ(sol.result.status, IntegrationStatus::Success) << sol.result.message;
-  EXPECT_NEAR(sol.x.back()[0], 1.0, 1e-9);
+  o.rtol = 1e-10;
+  o.atol = 1e-12;
+  const OdeSolution sol = solve<Dopri5>(sys, 0.0, vec({0.0}), 1.0, o);
+  ASSERT_EQ(sol.result.status, IntegrationStatus::Success) << sol.result.message;
+  EXPECT_NEAR(sol.x.back()[0], 1.0, 1e-8);  // x(1) = 1 - exp(-1e8)
+  long below_floor = 0;
+  for (std::size_t i = 1; i < sol.t.size(); ++i) below_floor += sol.t[i] - sol.t[i - 1] < o.stall_step_rel;
+  EXPECT_GT(below_floor, 10);  // the detection was exercised, and did not fire
+  EXPECT_LT(below_floor, o.stall_steps);
 }
 
 // An Interrupt requested from another thread ends a long run within the check interval.

@@ -360,7 +360,10 @@ Verdict judge(const Metrics& m, const std::string& message, const VerdictBounds&
     const std::string why = message.empty() ? "the run stopped at t = " + number(m.t_final) + " s" : message;
     if (m.status == static_cast<int>(IntegrationStatus::NonFiniteState) || !m.final_state.allFinite())
       return verdict(VerdictKind::Diverged, why);
-    if (v_final < v_min) return verdict(VerdictKind::Stalled, why);
+    // Stalled: the step size collapsed (StepSizeTooSmall, Stalled) or the vehicle came to rest.
+    if (m.status == static_cast<int>(IntegrationStatus::Stalled) ||
+        m.status == static_cast<int>(IntegrationStatus::StepSizeTooSmall) || v_final < v_min)
+      return verdict(VerdictKind::Stalled, why);
     if (omega_final > b.max_omega) return verdict(VerdictKind::Diverged, why);
     return verdict(VerdictKind::Failed, why);
   }

@@ -19,7 +19,9 @@ class Trajectory:
     numpy views on one row-major C++ array (``traj.data``). SI units and radians.
 
     Attributes: ``columns``, ``data``, ``events`` (list of SurfaceEvent: name, t, state in the
-    public order, direction), ``status`` ("success", "stopped_by_system", ...), ``message``
+    public order, direction), ``status`` ("success", "terminal_event", "stopped_by_system",
+    "step_size_too_small", "max_steps_exceeded", "non_finite_state", "stalled", "interrupted"; see
+    docs/integrators.md), ``message``
     (why it stopped early), ``ok`` (reached t_end), ``n_steps``, ``n_rejected``, ``n_rhs``,
     ``units`` (column -> unit);
     ``verdict``, ``verdict_reason`` and ``success`` when the run was judged (hsuv.simulate and

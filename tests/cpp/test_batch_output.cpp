@@ -3,6 +3,8 @@
 // time equal to a logged time -- the jump's among them -- must give that row exactly (the row at
 // or before the grid time, never an interpolation towards the row before it, which differs by
 // round-off where a column changes sign or scale, and by the whole jump if rows coincide).
+#include <algorithm>
+#include <thread>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -62,11 +64,14 @@ TEST(BatchGridJump, GridTimesAtLoggedTimesAndAtTheJumpGiveTheRows) {
   EXPECT_GT(inexact_towards_previous, 0);
 }
 
-// Documented: never more threads than runs (and at least one).
-TEST(BatchThreads, NeverMoreThreadsThanRuns) {
+// Documented: never more threads than runs or cores (and at least one).
+TEST(BatchThreads, NeverMoreThreadsThanRunsOrCores) {
+  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   EXPECT_EQ(batch_thread_count(8, 1), 1);
-  EXPECT_EQ(batch_thread_count(8, 3), 3);
-  EXPECT_EQ(batch_thread_count(2, 100), 2);
+  EXPECT_EQ(batch_thread_count(8, 3), std::min(3, cores));
+  EXPECT_EQ(batch_thread_count(2, 100), std::min(2, cores));
+  EXPECT_EQ(batch_thread_count(0, 100), cores);
+  EXPECT_EQ(batch_thread_count(1 << 20, 1L << 40), cores);
   EXPECT_EQ(batch_thread_count(0, 1), 1);
   EXPECT_EQ(batch_thread_count(4, 0), 1);
 }

@@ -99,8 +99,8 @@ TEST(Verdict, JudgeTakesEachPathInOrder) {
   EXPECT_EQ(judged(m).kind, VerdictKind::Diverged);
 
   // A run that did not reach t_end: the simulator's message is the reason, whatever the status.
-  for (const IntegrationStatus s : {IntegrationStatus::StoppedBySystem, IntegrationStatus::StepSizeTooSmall,
-                                    IntegrationStatus::MaxStepsExceeded, IntegrationStatus::TerminalEvent}) {
+  for (const IntegrationStatus s : {IntegrationStatus::StoppedBySystem, IntegrationStatus::MaxStepsExceeded,
+                                    IntegrationStatus::TerminalEvent, IntegrationStatus::Interrupted}) {
     m = tracking_metrics();
     m.status = static_cast<int>(s);
     v = judged(m, true, "why it stopped");
@@ -112,6 +112,14 @@ TEST(Verdict, JudgeTakesEachPathInOrder) {
     m.final_state[0] = 30.0;
     m.final_state[2] = 60.0;  // |omega| beyond the bound
     EXPECT_EQ(judged(m, true, "x").kind, VerdictKind::Diverged);
+  }
+  // A collapsed step size is a stall, whatever the speed.
+  for (const IntegrationStatus s : {IntegrationStatus::Stalled, IntegrationStatus::StepSizeTooSmall}) {
+    m = tracking_metrics();
+    m.status = static_cast<int>(s);
+    v = judged(m, true, "the step size collapsed");
+    EXPECT_EQ(v.kind, VerdictKind::Stalled);
+    EXPECT_EQ(v.reason, "the step size collapsed");
   }
   m = tracking_metrics();
   m.status = static_cast<int>(IntegrationStatus::NonFiniteState);

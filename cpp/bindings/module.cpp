@@ -9,7 +9,10 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <limits>
 #include <memory>
+#include <string>
+#include <type_traits>
 #include <optional>
 
 #include "hsuv/controllers.hpp"
@@ -25,6 +28,98 @@ using namespace hsuv;
 
 namespace {
 
+/// "'abc' (str)": how a rejected value is shown in a message.
+std::string shown(py::handle value) {
+  return py::repr(value).cast<std::string>() + " (" + Py_TYPE(value.ptr())->tp_name + ")";
+}
+
+bool is_boolean(py::handle value) {  // Python's bool or a NumPy boolean scalar / 0-d array
+  if (PyBool_Check(value.ptr())) return true;
+  if (PyFloat_Check(value.ptr()) || PyLong_Check(value.ptr()) || !py::hasattr(value, "dtype") ||
+      !py::hasattr(value, "ndim"))
+    return false;
+  const py::object dtype = value.attr("dtype");
+  return py::hasattr(dtype, "kind") && py::str(dtype.attr("kind")).cast<std::string>() == "b" &&
+         py::int_(value.attr("ndim")).cast<int>() == 0;
+}
+
+template <class T>
+struct is_eigen_vector : std::false_type {};
+template <int N>
+struct is_eigen_vector<Eigen::Matrix<double, N, 1>> : std::true_type {};
+template <class T>
+struct is_double_list : std::false_type {};
+template <>
+struct is_double_list<std::vector<double>> : std::true_type {};
+
+/// A value set on a bound struct's field from Python, checked: TypeError or ValueError naming the
+/// field, the expected type or bound and the value. Booleans are accepted only by bool fields,
+/// numbers by number fields, sequences of numbers by vector fields (fixed-size ones of that size).
+template <class T>
+T field_value(py::handle value, const std::string& field) {
+  if constexpr (std::is_same_v<T, bool>) {
+    if (!is_boolean(value)) throw py::type_error(field + " must be True or False, got " + shown(value));
+    return py::cast<bool>(value);
+  } else if constexpr (std::is_floating_point_v<T>) {
+    if (is_boolean(value) || PyUnicode_Check(value.ptr()) || PyBytes_Check(value.ptr()))
+      throw py::type_error(field + " must be a number, got " + shown(value));
+    try {
+      return py::cast<T>(value);
+    } catch (const py::cast_error&) {
+      PyErr_Clear();
+      if (PyLong_Check(value.ptr())) throw py::value_error(field + " must be a finite number, got " + shown(value));
+      throw py::type_error(field + " must be a number, got " + shown(value));
+    }
+  } else if constexpr (std::is_integral_v<T>) {
+    if (is_boolean(value) || !PyIndex_Check(value.ptr()))
+      throw py::type_error(field + " must be an integer, got " + shown(value));
+    try {
+      return py::cast<T>(value);
+    } catch (const py::cast_error&) {
+      PyErr_Clear();
+      throw py::value_error(field + " must be an integer in [" + std::to_string(std::numeric_limits<T>::min()) + ", " +
+                            std::to_string(std::numeric_limits<T>::max()) + "], got " + shown(value));
+    }
+  } else if constexpr (is_eigen_vector<T>::value || is_double_list<T>::value) {
+    const py::object numpy = py::module_::import("numpy");
+    py::object arr;
+    try {
+      arr = numpy.attr("asarray")(value);
+    } catch (const py::error_already_set&) {
+      throw py::type_error(field + " must be a sequence of numbers, got " + shown(value));
+    }
+    const std::string kind = py::str(arr.attr("dtype").attr("kind")).cast<std::string>();
+    if (PyUnicode_Check(value.ptr()) || arr.attr("ndim").cast<int>() != 1 || (kind != "f" && kind != "i" && kind != "u"))
+      throw py::type_error(field + " must be a 1-D sequence of numbers, got " + shown(value));
+    const auto v = arr.attr("astype")("float64").cast<std::vector<double>>();
+    if constexpr (is_eigen_vector<T>::value) {
+      if (T::RowsAtCompileTime != Eigen::Dynamic && static_cast<Eigen::Index>(v.size()) != T::RowsAtCompileTime)
+        throw py::value_error(field + " must have " + std::to_string(T::RowsAtCompileTime) + " entries, got " +
+                              std::to_string(v.size()));
+      return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+    } else {
+      return v;
+    }
+  } else {  // an enum or a bound struct: exactly that type
+    const py::handle type = py::type::handle_of(py::cast(T{}));
+    if (!py::isinstance(value, type))
+      throw py::type_error(field + " must be a " + type.attr("__name__").template cast<std::string>() + ", got " +
+                           shown(value));
+    return py::cast<T>(value);
+  }
+}
+
+/// The getter and the checked setter of a bound struct's field (used for every field of every
+/// struct instead of def_readwrite, whose errors name neither the field nor the value).
+template <class C, class T>
+auto field_get(T C::*member) {
+  return [member](const C& self) -> const T& { return self.*member; };
+}
+template <class C, class T>
+auto field_set(T C::*member, std::string field) {
+  return [member, field](C& self, py::handle value) { self.*member = field_value<T>(value, field); };
+}
+
 /// A wrong-length or non-finite state gives ValueError naming the argument (not a TypeError).
 Vector6 as_state(const Eigen::VectorXd& x, const char* name) {
   if (x.size() != 6)
@@ -32,11 +127,6 @@ Vector6 as_state(const Eigen::VectorXd& x, const char* name) {
                           std::to_string(x.size()) + ")");
   for (int i = 0; i < 6; ++i)
     if (!std::isfinite(x[i])) throw py::value_error(std::string(name) + "[" + std::to_string(i) + "] must be finite");
-  return x;
-}
-
-Vector5 as_vector5(const Eigen::VectorXd& x, const char* name) {
-  if (x.size() != 5) throw py::value_error(std::string(name) + " must have 5 entries (got " + std::to_string(x.size()) + ")");
   return x;
 }
 
@@ -77,7 +167,7 @@ class PythonController final : public Controller {
     py::array_t<double> empty(0);
     empty.attr("setflags")(py::arg("write") = false);
     held_->empty_states = empty;
-    n_ = py::hasattr(o, "num_states") ? o.attr("num_states").cast<int>() : 0;
+    n_ = py::hasattr(o, "num_states") ? field_value<int>(o.attr("num_states"), "controller.num_states") : 0;
     if (n_ < 0 || n_ > kMaxStateDim - 9)
       throw py::value_error("controller.num_states must be in [0, " + std::to_string(kMaxStateDim - 9) + "]");
     if (py::hasattr(o, "state_names")) names_ = o.attr("state_names").cast<std::vector<std::string>>();
@@ -166,39 +256,39 @@ PYBIND11_MODULE(_core, m) {
       .def_static("constant", &Thrust::constant, py::arg("T0"))
       .def_static("ramp", &Thrust::ramp, py::arg("T0"), py::arg("rate"))
       .def_static("table", &Thrust::table, py::arg("times"), py::arg("values"))
-      .def_readwrite("kind", &Thrust::kind)
-      .def_readwrite("T0", &Thrust::T0)
-      .def_readwrite("rate", &Thrust::rate)
-      .def_readwrite("times", &Thrust::times)
-      .def_readwrite("values", &Thrust::values)
+      .def_property("kind", field_get(&Thrust::kind), field_set(&Thrust::kind, "Thrust.kind"))
+      .def_property("T0", field_get(&Thrust::T0), field_set(&Thrust::T0, "Thrust.T0"))
+      .def_property("rate", field_get(&Thrust::rate), field_set(&Thrust::rate, "Thrust.rate"))
+      .def_property("times", field_get(&Thrust::times), field_set(&Thrust::times, "Thrust.times"))
+      .def_property("values", field_get(&Thrust::values), field_set(&Thrust::values, "Thrust.values"))
       .def("value", &Thrust::value, py::arg("t"))
       .def("validate", &Thrust::validate);
 
   py::class_<VehicleParams>(m, "VehicleParams")
       .def(py::init<>())
-      .def_readwrite("m", &VehicleParams::m)
-      .def_readwrite("L", &VehicleParams::L)
-      .def_readwrite("d", &VehicleParams::d)
-      .def_readwrite("S", &VehicleParams::S)
-      .def_readwrite("V", &VehicleParams::V)
-      .def_readwrite("Jz", &VehicleParams::Jz)
-      .def_readwrite("xc", &VehicleParams::xc)
-      .def_readwrite("yc", &VehicleParams::yc)
-      .def_readwrite("lambda11", &VehicleParams::lambda11)
-      .def_readwrite("lambda22", &VehicleParams::lambda22)
-      .def_readwrite("lambda26", &VehicleParams::lambda26)
-      .def_readwrite("lambda66", &VehicleParams::lambda66)
-      .def_readwrite("Cx", &VehicleParams::Cx)
-      .def_readwrite("Cy_alpha", &VehicleParams::Cy_alpha)
-      .def_readwrite("Cy_delta", &VehicleParams::Cy_delta)
-      .def_readwrite("Cy_omega", &VehicleParams::Cy_omega)
-      .def_readwrite("mz_alpha", &VehicleParams::mz_alpha)
-      .def_readwrite("mz_delta", &VehicleParams::mz_delta)
-      .def_readwrite("mz_omega", &VehicleParams::mz_omega)
-      .def_readwrite("thrust", &VehicleParams::thrust)
-      .def_readwrite("delta_max", &VehicleParams::delta_max)
-      .def_readwrite("delta_rate_max", &VehicleParams::delta_rate_max)
-      .def_readwrite("actuator_tau", &VehicleParams::actuator_tau)
+      .def_property("m", field_get(&VehicleParams::m), field_set(&VehicleParams::m, "VehicleParams.m"))
+      .def_property("L", field_get(&VehicleParams::L), field_set(&VehicleParams::L, "VehicleParams.L"))
+      .def_property("d", field_get(&VehicleParams::d), field_set(&VehicleParams::d, "VehicleParams.d"))
+      .def_property("S", field_get(&VehicleParams::S), field_set(&VehicleParams::S, "VehicleParams.S"))
+      .def_property("V", field_get(&VehicleParams::V), field_set(&VehicleParams::V, "VehicleParams.V"))
+      .def_property("Jz", field_get(&VehicleParams::Jz), field_set(&VehicleParams::Jz, "VehicleParams.Jz"))
+      .def_property("xc", field_get(&VehicleParams::xc), field_set(&VehicleParams::xc, "VehicleParams.xc"))
+      .def_property("yc", field_get(&VehicleParams::yc), field_set(&VehicleParams::yc, "VehicleParams.yc"))
+      .def_property("lambda11", field_get(&VehicleParams::lambda11), field_set(&VehicleParams::lambda11, "VehicleParams.lambda11"))
+      .def_property("lambda22", field_get(&VehicleParams::lambda22), field_set(&VehicleParams::lambda22, "VehicleParams.lambda22"))
+      .def_property("lambda26", field_get(&VehicleParams::lambda26), field_set(&VehicleParams::lambda26, "VehicleParams.lambda26"))
+      .def_property("lambda66", field_get(&VehicleParams::lambda66), field_set(&VehicleParams::lambda66, "VehicleParams.lambda66"))
+      .def_property("Cx", field_get(&VehicleParams::Cx), field_set(&VehicleParams::Cx, "VehicleParams.Cx"))
+      .def_property("Cy_alpha", field_get(&VehicleParams::Cy_alpha), field_set(&VehicleParams::Cy_alpha, "VehicleParams.Cy_alpha"))
+      .def_property("Cy_delta", field_get(&VehicleParams::Cy_delta), field_set(&VehicleParams::Cy_delta, "VehicleParams.Cy_delta"))
+      .def_property("Cy_omega", field_get(&VehicleParams::Cy_omega), field_set(&VehicleParams::Cy_omega, "VehicleParams.Cy_omega"))
+      .def_property("mz_alpha", field_get(&VehicleParams::mz_alpha), field_set(&VehicleParams::mz_alpha, "VehicleParams.mz_alpha"))
+      .def_property("mz_delta", field_get(&VehicleParams::mz_delta), field_set(&VehicleParams::mz_delta, "VehicleParams.mz_delta"))
+      .def_property("mz_omega", field_get(&VehicleParams::mz_omega), field_set(&VehicleParams::mz_omega, "VehicleParams.mz_omega"))
+      .def_property("thrust", field_get(&VehicleParams::thrust), field_set(&VehicleParams::thrust, "VehicleParams.thrust"))
+      .def_property("delta_max", field_get(&VehicleParams::delta_max), field_set(&VehicleParams::delta_max, "VehicleParams.delta_max"))
+      .def_property("delta_rate_max", field_get(&VehicleParams::delta_rate_max), field_set(&VehicleParams::delta_rate_max, "VehicleParams.delta_rate_max"))
+      .def_property("actuator_tau", field_get(&VehicleParams::actuator_tau), field_set(&VehicleParams::actuator_tau, "VehicleParams.actuator_tau"))
       .def("validate", &VehicleParams::validate);
 
   const Environment env_defaults{};
@@ -210,10 +300,10 @@ PYBIND11_MODULE(_core, m) {
            }),
            py::arg("rho_water") = env_defaults.rho_water, py::arg("rho_air") = env_defaults.rho_air,
            py::arg("g") = env_defaults.g, py::arg("x_s") = env_defaults.x_s)
-      .def_readwrite("rho_water", &Environment::rho_water)
-      .def_readwrite("rho_air", &Environment::rho_air)
-      .def_readwrite("g", &Environment::g)
-      .def_readwrite("x_s", &Environment::x_s)
+      .def_property("rho_water", field_get(&Environment::rho_water), field_set(&Environment::rho_water, "Environment.rho_water"))
+      .def_property("rho_air", field_get(&Environment::rho_air), field_set(&Environment::rho_air, "Environment.rho_air"))
+      .def_property("g", field_get(&Environment::g), field_set(&Environment::g, "Environment.g"))
+      .def_property("x_s", field_get(&Environment::x_s), field_set(&Environment::x_s, "Environment.x_s"))
       .def("validate", &Environment::validate);
 
   py::module_ presets = m.def_submodule("presets", "Vehicle presets (SPEC section 2)");
@@ -238,10 +328,10 @@ PYBIND11_MODULE(_core, m) {
 
   py::class_<ModelOptions>(m, "ModelOptions")
       .def(py::init<>())
-      .def_readwrite("exit_model", &ModelOptions::exit_model)
-      .def_readwrite("density", &ModelOptions::density)
-      .def_readwrite("kappa", &ModelOptions::kappa)
-      .def_readwrite("yc_inertia", &ModelOptions::yc_inertia)
+      .def_property("exit_model", field_get(&ModelOptions::exit_model), field_set(&ModelOptions::exit_model, "ModelOptions.exit_model"))
+      .def_property("density", field_get(&ModelOptions::density), field_set(&ModelOptions::density, "ModelOptions.density"))
+      .def_property("kappa", field_get(&ModelOptions::kappa), field_set(&ModelOptions::kappa, "ModelOptions.kappa"))
+      .def_property("yc_inertia", field_get(&ModelOptions::yc_inertia), field_set(&ModelOptions::yc_inertia, "ModelOptions.yc_inertia"))
       .def("validate", &ModelOptions::validate);
 
   py::class_<Immersion>(m, "Immersion")
@@ -320,8 +410,8 @@ PYBIND11_MODULE(_core, m) {
              return r;
            }),
            py::arg("k1"), py::arg("k2"))
-      .def_readwrite("k1", &ReferenceModel::k1)
-      .def_readwrite("k2", &ReferenceModel::k2)
+      .def_property("k1", field_get(&ReferenceModel::k1), field_set(&ReferenceModel::k1, "ReferenceModel.k1"))
+      .def_property("k2", field_get(&ReferenceModel::k2), field_set(&ReferenceModel::k2, "ReferenceModel.k2"))
       .def_static("from_wn_zeta", &ReferenceModel::from_wn_zeta, py::arg("wn"), py::arg("zeta"))
       .def_static("from_paper", &ReferenceModel::from_paper, py::arg("a1"), py::arg("a2"))
       .def("validate", &ReferenceModel::validate);
@@ -336,14 +426,14 @@ PYBIND11_MODULE(_core, m) {
       .def_static("from_function",
                   [](py::function f) { return Command::from_function(make_gil_safe<double, double>(std::move(f))); },
                   py::arg("function"))
-      .def_readwrite("kind", &Command::kind)
-      .def_readwrite("amplitude", &Command::amplitude)
-      .def_readwrite("frequency", &Command::frequency)
-      .def_readwrite("offset", &Command::offset)
-      .def_readwrite("t0", &Command::t0)
-      .def_readwrite("duration", &Command::duration)
-      .def_readwrite("times", &Command::times)
-      .def_readwrite("values", &Command::values)
+      .def_property("kind", field_get(&Command::kind), field_set(&Command::kind, "Command.kind"))
+      .def_property("amplitude", field_get(&Command::amplitude), field_set(&Command::amplitude, "Command.amplitude"))
+      .def_property("frequency", field_get(&Command::frequency), field_set(&Command::frequency, "Command.frequency"))
+      .def_property("offset", field_get(&Command::offset), field_set(&Command::offset, "Command.offset"))
+      .def_property("t0", field_get(&Command::t0), field_set(&Command::t0, "Command.t0"))
+      .def_property("duration", field_get(&Command::duration), field_set(&Command::duration, "Command.duration"))
+      .def_property("times", field_get(&Command::times), field_set(&Command::times, "Command.times"))
+      .def_property("values", field_get(&Command::values), field_set(&Command::values, "Command.values"))
       .def_property_readonly("has_function", [](const Command& c) { return static_cast<bool>(c.function); })
       .def("value", &Command::value, py::arg("t"))
       .def("validate", &Command::validate);
@@ -356,20 +446,20 @@ PYBIND11_MODULE(_core, m) {
 
   py::class_<Perturbation>(m, "Perturbation")
       .def(py::init<>())
-      .def_readwrite("delta_f3", &Perturbation::delta_f3)
-      .def_readwrite("delta_g3", &Perturbation::delta_g3)
+      .def_property("delta_f3", field_get(&Perturbation::delta_f3), field_set(&Perturbation::delta_f3, "Perturbation.delta_f3"))
+      .def_property("delta_g3", field_get(&Perturbation::delta_g3), field_set(&Perturbation::delta_g3, "Perturbation.delta_g3"))
       .def_property("delta_k3", [](const Perturbation& p) { return p.delta_k3; },
-                    [](Perturbation& p, const Eigen::VectorXd& v) { p.delta_k3 = as_vector5(v, "Perturbation.delta_k3"); })
-      .def_readwrite("phi_amplitude", &Perturbation::phi_amplitude)
-      .def_readwrite("phi_omega", &Perturbation::phi_omega)
+                    field_set(&Perturbation::delta_k3, "Perturbation.delta_k3"))
+      .def_property("phi_amplitude", field_get(&Perturbation::phi_amplitude), field_set(&Perturbation::phi_amplitude, "Perturbation.phi_amplitude"))
+      .def_property("phi_omega", field_get(&Perturbation::phi_omega), field_set(&Perturbation::phi_omega, "Perturbation.phi_omega"))
       .def_property("phi_scale", [](const Perturbation& p) { return p.phi_scale; },
-                    [](Perturbation& p, const Eigen::VectorXd& v) { p.phi_scale = as_vector5(v, "Perturbation.phi_scale"); })
+                    field_set(&Perturbation::phi_scale, "Perturbation.phi_scale"))
       .def_property("phi_weights", [](const Perturbation& p) { return p.phi_weights; },
-                    [](Perturbation& p, const Eigen::VectorXd& v) { p.phi_weights = as_vector5(v, "Perturbation.phi_weights"); })
-      .def_readwrite("density_scaled", &Perturbation::density_scaled)
-      .def_readwrite("moment_bias", &Perturbation::moment_bias)
-      .def_readwrite("moment_amplitude", &Perturbation::moment_amplitude)
-      .def_readwrite("moment_frequency", &Perturbation::moment_frequency)
+                    field_set(&Perturbation::phi_weights, "Perturbation.phi_weights"))
+      .def_property("density_scaled", field_get(&Perturbation::density_scaled), field_set(&Perturbation::density_scaled, "Perturbation.density_scaled"))
+      .def_property("moment_bias", field_get(&Perturbation::moment_bias), field_set(&Perturbation::moment_bias, "Perturbation.moment_bias"))
+      .def_property("moment_amplitude", field_get(&Perturbation::moment_amplitude), field_set(&Perturbation::moment_amplitude, "Perturbation.moment_amplitude"))
+      .def_property("moment_frequency", field_get(&Perturbation::moment_frequency), field_set(&Perturbation::moment_frequency, "Perturbation.moment_frequency"))
       .def("set_delta_f3_function", [](Perturbation& p, py::function f) { p.delta_f3_fn = make_gil_safe<double, double>(std::move(f)); })
       .def("set_delta_g3_function", [](Perturbation& p, py::function f) { p.delta_g3_fn = make_gil_safe<double, double>(std::move(f)); })
       .def("set_moment_function", [](Perturbation& p, py::function f) { p.moment_fn = make_gil_safe<double, double>(std::move(f)); })
@@ -410,9 +500,9 @@ PYBIND11_MODULE(_core, m) {
   py::class_<ControlOutput>(m, "ControlOutput")
       .def(py::init([](double delta_cmd, double s, double lyapunov) { return ControlOutput{delta_cmd, s, lyapunov}; }),
            py::arg("delta_cmd"), py::arg("s") = 0.0, py::arg("lyapunov") = 0.0)
-      .def_readwrite("delta_cmd", &ControlOutput::delta_cmd)
-      .def_readwrite("s", &ControlOutput::s)
-      .def_readwrite("lyapunov", &ControlOutput::lyapunov);
+      .def_property("delta_cmd", field_get(&ControlOutput::delta_cmd), field_set(&ControlOutput::delta_cmd, "ControlOutput.delta_cmd"))
+      .def_property("s", field_get(&ControlOutput::s), field_set(&ControlOutput::s, "ControlOutput.s"))
+      .def_property("lyapunov", field_get(&ControlOutput::lyapunov), field_set(&ControlOutput::lyapunov, "ControlOutput.lyapunov"));
 
   py::class_<Controller, std::shared_ptr<Controller>>(m, "Controller")
       .def_property_readonly("name", &Controller::name)
@@ -456,45 +546,43 @@ PYBIND11_MODULE(_core, m) {
 
   py::class_<SlidingModeGains>(m, "SlidingModeGains")
       .def(py::init<>())
-      .def_readwrite("c", &SlidingModeGains::c)
-      .def_readwrite("k", &SlidingModeGains::k)
-      .def_readwrite("q_s", &SlidingModeGains::q_s)
-      .def_readwrite("delta", &SlidingModeGains::delta)
-      .def_readwrite("switching", &SlidingModeGains::switching)
+      .def_property("c", field_get(&SlidingModeGains::c), field_set(&SlidingModeGains::c, "SlidingModeGains.c"))
+      .def_property("k", field_get(&SlidingModeGains::k), field_set(&SlidingModeGains::k, "SlidingModeGains.k"))
+      .def_property("q_s", field_get(&SlidingModeGains::q_s), field_set(&SlidingModeGains::q_s, "SlidingModeGains.q_s"))
+      .def_property("delta", field_get(&SlidingModeGains::delta), field_set(&SlidingModeGains::delta, "SlidingModeGains.delta"))
+      .def_property("switching", field_get(&SlidingModeGains::switching), field_set(&SlidingModeGains::switching, "SlidingModeGains.switching"))
       .def("validate", &SlidingModeGains::validate);
   py::class_<FeedbackLinearizationGains>(m, "FeedbackLinearizationGains")
       .def(py::init<>())
-      .def_readwrite("kp", &FeedbackLinearizationGains::kp)
-      .def_readwrite("kd", &FeedbackLinearizationGains::kd)
+      .def_property("kp", field_get(&FeedbackLinearizationGains::kp), field_set(&FeedbackLinearizationGains::kp, "FeedbackLinearizationGains.kp"))
+      .def_property("kd", field_get(&FeedbackLinearizationGains::kd), field_set(&FeedbackLinearizationGains::kd, "FeedbackLinearizationGains.kd"))
       .def("validate", &FeedbackLinearizationGains::validate);
   py::enum_<AdaptiveRegressor>(m, "AdaptiveRegressor")
       .value("scalar", AdaptiveRegressor::Scalar)
       .value("vector", AdaptiveRegressor::Vector);
   py::class_<AdaptiveSettings>(m, "AdaptiveSettings")
       .def(py::init<>())
-      .def_readwrite("gains", &AdaptiveSettings::gains)
-      .def_readwrite("gamma", &AdaptiveSettings::gamma)
-      .def_readwrite("regressor", &AdaptiveSettings::regressor)
+      .def_property("gains", field_get(&AdaptiveSettings::gains), field_set(&AdaptiveSettings::gains, "AdaptiveSettings.gains"))
+      .def_property("gamma", field_get(&AdaptiveSettings::gamma), field_set(&AdaptiveSettings::gamma, "AdaptiveSettings.gamma"))
+      .def_property("regressor", field_get(&AdaptiveSettings::regressor), field_set(&AdaptiveSettings::regressor, "AdaptiveSettings.regressor"))
       .def_property("scale", [](const AdaptiveSettings& s) { return s.scale; },
-                    [](AdaptiveSettings& s, const Eigen::VectorXd& v) { s.scale = as_vector5(v, "AdaptiveSettings.scale"); })
+                    field_set(&AdaptiveSettings::scale, "AdaptiveSettings.scale"))
       .def_property("weights", [](const AdaptiveSettings& s) { return s.weights; },
-                    [](AdaptiveSettings& s, const Eigen::VectorXd& v) { s.weights = as_vector5(v, "AdaptiveSettings.weights"); })
+                    field_set(&AdaptiveSettings::weights, "AdaptiveSettings.weights"))
       .def_property("phi_reference", [](const AdaptiveSettings& s) { return s.phi_reference; },
-                    [](AdaptiveSettings& s, const Eigen::VectorXd& v) {
-                      s.phi_reference = as_vector5(v, "AdaptiveSettings.phi_reference");
-                    })
-      .def_readwrite("phi_max", &AdaptiveSettings::phi_max)
-      .def_readwrite("backstep", &AdaptiveSettings::backstep)
-      .def_readwrite("density_scaled", &AdaptiveSettings::density_scaled)
-      .def_readwrite("saturation_fade", &AdaptiveSettings::saturation_fade)
+                    field_set(&AdaptiveSettings::phi_reference, "AdaptiveSettings.phi_reference"))
+      .def_property("phi_max", field_get(&AdaptiveSettings::phi_max), field_set(&AdaptiveSettings::phi_max, "AdaptiveSettings.phi_max"))
+      .def_property("backstep", field_get(&AdaptiveSettings::backstep), field_set(&AdaptiveSettings::backstep, "AdaptiveSettings.backstep"))
+      .def_property("density_scaled", field_get(&AdaptiveSettings::density_scaled), field_set(&AdaptiveSettings::density_scaled, "AdaptiveSettings.density_scaled"))
+      .def_property("saturation_fade", field_get(&AdaptiveSettings::saturation_fade), field_set(&AdaptiveSettings::saturation_fade, "AdaptiveSettings.saturation_fade"))
       .def("validate", &AdaptiveSettings::validate);
   py::class_<PidGains>(m, "PidGains")
       .def(py::init<>())
-      .def_readwrite("kp", &PidGains::kp)
-      .def_readwrite("ki", &PidGains::ki)
-      .def_readwrite("kd", &PidGains::kd)
-      .def_readwrite("k_aw", &PidGains::k_aw)
-      .def_readwrite("delta_max", &PidGains::delta_max)
+      .def_property("kp", field_get(&PidGains::kp), field_set(&PidGains::kp, "PidGains.kp"))
+      .def_property("ki", field_get(&PidGains::ki), field_set(&PidGains::ki, "PidGains.ki"))
+      .def_property("kd", field_get(&PidGains::kd), field_set(&PidGains::kd, "PidGains.kd"))
+      .def_property("k_aw", field_get(&PidGains::k_aw), field_set(&PidGains::k_aw, "PidGains.k_aw"))
+      .def_property("delta_max", field_get(&PidGains::delta_max), field_set(&PidGains::delta_max, "PidGains.delta_max"))
       .def("validate", &PidGains::validate);
 
   py::class_<ModelBasedController, Controller, std::shared_ptr<ModelBasedController>>(m, "ModelBasedController")
@@ -541,21 +629,21 @@ PYBIND11_MODULE(_core, m) {
       .value("continuous", ControlHold::Continuous);
   py::class_<SimulationOptions>(m, "SimulationOptions")
       .def(py::init<>())
-      .def_readwrite("integrator", &SimulationOptions::integrator)
-      .def_readwrite("t_end", &SimulationOptions::t_end)
-      .def_readwrite("dt", &SimulationOptions::dt)
-      .def_readwrite("rtol", &SimulationOptions::rtol)
-      .def_readwrite("atol", &SimulationOptions::atol)
-      .def_readwrite("max_step", &SimulationOptions::max_step)
-      .def_readwrite("control_period", &SimulationOptions::control_period)
-      .def_readwrite("control_hold", &SimulationOptions::control_hold)
+      .def_property("integrator", field_get(&SimulationOptions::integrator), field_set(&SimulationOptions::integrator, "SimulationOptions.integrator"))
+      .def_property("t_end", field_get(&SimulationOptions::t_end), field_set(&SimulationOptions::t_end, "SimulationOptions.t_end"))
+      .def_property("dt", field_get(&SimulationOptions::dt), field_set(&SimulationOptions::dt, "SimulationOptions.dt"))
+      .def_property("rtol", field_get(&SimulationOptions::rtol), field_set(&SimulationOptions::rtol, "SimulationOptions.rtol"))
+      .def_property("atol", field_get(&SimulationOptions::atol), field_set(&SimulationOptions::atol, "SimulationOptions.atol"))
+      .def_property("max_step", field_get(&SimulationOptions::max_step), field_set(&SimulationOptions::max_step, "SimulationOptions.max_step"))
+      .def_property("control_period", field_get(&SimulationOptions::control_period), field_set(&SimulationOptions::control_period, "SimulationOptions.control_period"))
+      .def_property("control_hold", field_get(&SimulationOptions::control_hold), field_set(&SimulationOptions::control_hold, "SimulationOptions.control_hold"))
       .def_property_readonly("continuous_control", &SimulationOptions::continuous_control)
-      .def_readwrite("t_eval", &SimulationOptions::t_eval)
-      .def_readwrite("v_min", &SimulationOptions::v_min)
-      .def_readwrite("omega_max", &SimulationOptions::omega_max)
-      .def_readwrite("max_steps", &SimulationOptions::max_steps)
-      .def_readwrite("max_log_rows", &SimulationOptions::max_log_rows)
-      .def_readwrite("event_tol", &SimulationOptions::event_tol)
+      .def_property("t_eval", field_get(&SimulationOptions::t_eval), field_set(&SimulationOptions::t_eval, "SimulationOptions.t_eval"))
+      .def_property("v_min", field_get(&SimulationOptions::v_min), field_set(&SimulationOptions::v_min, "SimulationOptions.v_min"))
+      .def_property("omega_max", field_get(&SimulationOptions::omega_max), field_set(&SimulationOptions::omega_max, "SimulationOptions.omega_max"))
+      .def_property("max_steps", field_get(&SimulationOptions::max_steps), field_set(&SimulationOptions::max_steps, "SimulationOptions.max_steps"))
+      .def_property("max_log_rows", field_get(&SimulationOptions::max_log_rows), field_set(&SimulationOptions::max_log_rows, "SimulationOptions.max_log_rows"))
+      .def_property("event_tol", field_get(&SimulationOptions::event_tol), field_set(&SimulationOptions::event_tol, "SimulationOptions.event_tol"))
       .def("validate", &SimulationOptions::validate);
 
   py::class_<SurfaceEvent>(m, "SurfaceEvent")
@@ -611,26 +699,28 @@ PYBIND11_MODULE(_core, m) {
       .value("pid", ControllerKind::Pid);
   py::class_<ControllerConfig>(m, "ControllerConfig")
       .def(py::init<>())
-      .def_readwrite("kind", &ControllerConfig::kind)
-      .def_readwrite("model", &ControllerConfig::model)
-      .def_readwrite("feedback_linearization", &ControllerConfig::feedback_linearization)
-      .def_readwrite("sliding_mode", &ControllerConfig::sliding_mode)
-      .def_readwrite("adaptive", &ControllerConfig::adaptive)
-      .def_readwrite("pid", &ControllerConfig::pid)
-      .def_readwrite("open_loop_elevator", &ControllerConfig::open_loop_elevator);
+      .def_property("kind", field_get(&ControllerConfig::kind), field_set(&ControllerConfig::kind, "ControllerConfig.kind"))
+      .def_property("model", field_get(&ControllerConfig::model), field_set(&ControllerConfig::model, "ControllerConfig.model"))
+      .def_property("feedback_linearization", field_get(&ControllerConfig::feedback_linearization), field_set(&ControllerConfig::feedback_linearization, "ControllerConfig.feedback_linearization"))
+      .def_property("sliding_mode", field_get(&ControllerConfig::sliding_mode), field_set(&ControllerConfig::sliding_mode, "ControllerConfig.sliding_mode"))
+      .def_property("adaptive", field_get(&ControllerConfig::adaptive), field_set(&ControllerConfig::adaptive, "ControllerConfig.adaptive"))
+      .def_property("pid", field_get(&ControllerConfig::pid), field_set(&ControllerConfig::pid, "ControllerConfig.pid"))
+      .def_property("open_loop_elevator", field_get(&ControllerConfig::open_loop_elevator), field_set(&ControllerConfig::open_loop_elevator, "ControllerConfig.open_loop_elevator"));
   py::class_<ScenarioConfig>(m, "ScenarioConfig")
       .def(py::init<>())
-      .def_readwrite("vehicle", &ScenarioConfig::vehicle)
-      .def_readwrite("plant_vehicle", &ScenarioConfig::plant_vehicle)
-      .def_readwrite("environment", &ScenarioConfig::environment)
-      .def_readwrite("model", &ScenarioConfig::model)
-      .def_readwrite("controller", &ScenarioConfig::controller)
-      .def_readwrite("reference", &ScenarioConfig::reference)
-      .def_readwrite("command", &ScenarioConfig::command)
-      .def_readwrite("perturbation", &ScenarioConfig::perturbation)
-      .def_readwrite("options", &ScenarioConfig::options)
+      .def_property("vehicle", field_get(&ScenarioConfig::vehicle), field_set(&ScenarioConfig::vehicle, "ScenarioConfig.vehicle"))
+      .def_property("plant_vehicle", field_get(&ScenarioConfig::plant_vehicle), field_set(&ScenarioConfig::plant_vehicle, "ScenarioConfig.plant_vehicle"))
+      .def_property("environment", field_get(&ScenarioConfig::environment), field_set(&ScenarioConfig::environment, "ScenarioConfig.environment"))
+      .def_property("model", field_get(&ScenarioConfig::model), field_set(&ScenarioConfig::model, "ScenarioConfig.model"))
+      .def_property("controller", field_get(&ScenarioConfig::controller), field_set(&ScenarioConfig::controller, "ScenarioConfig.controller"))
+      .def_property("reference", field_get(&ScenarioConfig::reference), field_set(&ScenarioConfig::reference, "ScenarioConfig.reference"))
+      .def_property("command", field_get(&ScenarioConfig::command), field_set(&ScenarioConfig::command, "ScenarioConfig.command"))
+      .def_property("perturbation", field_get(&ScenarioConfig::perturbation), field_set(&ScenarioConfig::perturbation, "ScenarioConfig.perturbation"))
+      .def_property("options", field_get(&ScenarioConfig::options), field_set(&ScenarioConfig::options, "ScenarioConfig.options"))
       .def_property("x0", [](const ScenarioConfig& c) { return c.x0; },
-                    [](ScenarioConfig& c, const Eigen::VectorXd& x) { c.x0 = as_state(x, "x0"); })
+                    [](ScenarioConfig& c, py::handle x) {
+                      c.x0 = as_state(field_value<Eigen::VectorXd>(x, "ScenarioConfig.x0"), "ScenarioConfig.x0");
+                    })
       .def("validate", &ScenarioConfig::validate)
       .def("set_parameter", &set_parameter, py::arg("name"), py::arg("value"))
       .def("get_parameter", &get_parameter, py::arg("name"));

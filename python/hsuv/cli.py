@@ -90,6 +90,30 @@ def _print_metrics(res, out=None):
     print(f"  final speed           {_fmt(float(res.v[-1]))} m/s", file=out)
 
 
+OUT_SUFFIXES = ("csv", "npz")
+
+
+def _out_paths(args) -> list:
+    """The files ``hsuv run --out`` writes (one per controller with --compare)."""
+    if not args.out:
+        return []
+    if not args.compare:
+        return [args.out]
+    stem, _, ext = args.out.rpartition(".")
+    kinds = [c.strip() for c in args.controllers.split(",") if c.strip()]
+    return [f"{stem}-{k}.{ext}" for k in kinds]
+
+
+def _check_outputs(args) -> None:
+    """Output paths and suffixes checked before the run (ValueError with the path and why)."""
+    from ._files import check_output_path, plot_suffixes
+
+    for path in _out_paths(args):
+        check_output_path(path, "--out", OUT_SUFFIXES)
+    if args.plot:
+        check_output_path(args.plot, "--plot", plot_suffixes() or None)
+
+
 def _write_out(res, path):
     if path.endswith(".npz"):
         res.to_npz(path)
@@ -118,6 +142,7 @@ def _cmd_run(args):
     from .scenario import compare_controllers, load_scenario
 
     scen = load_scenario(args.scenario, args.overrides)
+    _check_outputs(args)
     run_kw = {}
     if args.integrator:
         run_kw["integrator"] = args.integrator
@@ -173,11 +198,14 @@ def main(argv=None) -> int:
     except UsageError as exc:
         print(f"hsuv: error: {exc}", file=sys.stderr)
         return 2
-    except ValueError as exc:
+    except (ValueError, TypeError) as exc:
         print(f"hsuv: error: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # e.g. hsuv dump-config X | head
         return 0
+    except OSError as exc:  # an output that became unwritable during the run (disk full ...)
+        print(f"hsuv: error: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

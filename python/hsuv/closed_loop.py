@@ -8,6 +8,7 @@ import numpy as np
 
 from . import _core
 from .controllers import as_controller
+from ._validate import InputTypeError, boolean, number, state, vector
 from .model import Model
 from .simulate import simulation_options
 from .trajectory import Trajectory
@@ -22,8 +23,8 @@ def reference_model(k1: float = 1.0, k2: float = 0.3, wn: float | None = None, z
     if (wn is None) != (zeta is None):
         raise ValueError("reference model: give both wn and zeta, or neither")
     if wn is not None:
-        return _core.ReferenceModel.from_wn_zeta(float(wn), float(zeta))
-    return _core.ReferenceModel(float(k1), float(k2))
+        return _core.ReferenceModel.from_wn_zeta(number(wn, "wn"), number(zeta, "zeta"))
+    return _core.ReferenceModel(number(k1, "k1"), number(k2, "k2"))
 
 
 def command(kind: str = "sine", amplitude_deg: float = 5.0, frequency: float = 0.1, t0: float = 0.0,
@@ -31,17 +32,19 @@ def command(kind: str = "sine", amplitude_deg: float = 5.0, frequency: float = 0
     """The pitch command theta_c(t). Amplitudes in DEGREES at this user-facing edge; the C++
     command is in radians. kinds: "sine" (A sin(2 pi F t), F in Hz), "step", "smooth_step"
     (quintic over `duration`), "table" (times [s], values_deg), "function" (callable t -> rad)."""
-    A, off = math.radians(amplitude_deg), math.radians(offset_deg)
+    A = math.radians(number(amplitude_deg, "command amplitude_deg"))
+    off = math.radians(number(offset_deg, "command offset_deg"))
     if kind == "sine":
-        return _core.Command.sine(A, float(frequency), off)
+        return _core.Command.sine(A, number(frequency, "command frequency"), off)
     if kind == "step":
-        return _core.Command.step(A, float(t0), off)
+        return _core.Command.step(A, number(t0, "command t0"), off)
     if kind == "smooth_step":
-        return _core.Command.smooth_step(A, float(t0), float(duration), off)
+        return _core.Command.smooth_step(A, number(t0, "command t0"), number(duration, "command duration"), off)
     if kind == "table":
         if times is None or values_deg is None:
             raise ValueError("command table needs times and values_deg")
-        return _core.Command.table([float(t) for t in times], [math.radians(v) + off for v in values_deg])
+        times, values_deg = vector(times, "command times"), vector(values_deg, "command values_deg")
+        return _core.Command.table(times.tolist(), (np.radians(values_deg) + off).tolist())
     if kind == "function":
         if not callable(function):
             raise ValueError("command function must be callable t -> theta_c [rad]")
@@ -61,18 +64,20 @@ def perturbation(delta_f3=0.0, delta_g3=0.0, delta_k3=None, phi_amplitude=0.0, p
     if callable(delta_f3):
         p.set_delta_f3_function(lambda t: float(delta_f3(t)))
     else:
-        p.delta_f3 = float(delta_f3)
+        p.delta_f3 = number(delta_f3, "delta_f3")
     if callable(delta_g3):
         p.set_delta_g3_function(lambda t: float(delta_g3(t)))
     else:
-        p.delta_g3 = float(delta_g3)
+        p.delta_g3 = number(delta_g3, "delta_g3")
     if delta_k3 is not None:
-        p.delta_k3 = np.asarray(delta_k3, dtype=float)
-    p.phi_amplitude, p.phi_omega = float(phi_amplitude), float(phi_omega)
-    p.phi_scale = np.asarray(phi_scale, dtype=float)
-    p.phi_weights = np.asarray(phi_weights, dtype=float)
-    p.density_scaled = bool(density_scaled)
-    p.moment_bias, p.moment_amplitude, p.moment_frequency = float(moment_bias), float(moment_amplitude), float(moment_frequency)
+        p.delta_k3 = vector(delta_k3, "delta_k3", 5)
+    p.phi_amplitude, p.phi_omega = number(phi_amplitude, "phi_amplitude"), number(phi_omega, "phi_omega")
+    p.phi_scale = vector(phi_scale, "phi_scale", 5)
+    p.phi_weights = vector(phi_weights, "phi_weights", 5)
+    p.density_scaled = boolean(density_scaled, "density_scaled")
+    p.moment_bias = number(moment_bias, "moment_bias")
+    p.moment_amplitude = number(moment_amplitude, "moment_amplitude")
+    p.moment_frequency = number(moment_frequency, "moment_frequency")
     if moment is not None:
         if not callable(moment):
             raise ValueError("perturbation moment must be callable t -> M_d [N m]")
@@ -94,13 +99,16 @@ def simulate_closed_loop(plant: Model, controller, x0, t_end: float, reference=N
     Log columns: t, v, alpha, omega, theta, x0, y0, theta_c, z1r, z2r, e1, e2, s, delta_e,
     delta_e_cmd, sigma, phase, V, and the controller states (phihat_j, ...)."""
     if not isinstance(plant, _core.Model):
-        raise ValueError("plant must be an hsuv.Model")
-    x0 = np.asarray(x0, dtype=float)
-    if x0.shape != (6,):
-        raise ValueError(f"x0 must have 6 entries [v, alpha, omega, theta, x0, y0], got shape {x0.shape}")
+        raise InputTypeError(f"plant must be an hsuv.Model, got {type(plant).__name__}")
+    x0 = state(x0, "x0")
+    for name, value, kind in (("reference", reference, _core.ReferenceModel), ("command_", command_, _core.Command),
+                              ("perturbation_", perturbation_, _core.Perturbation)):
+        if value is not None and not isinstance(value, kind):
+            raise InputTypeError(f"{name} must be a {kind.__name__} (see hsuv.{name.rstrip('_')}), "
+                            f"got {type(value).__name__}")
     opts = simulation_options(t_end, integrator, dt, rtol, atol, t_eval, max_step, **options)
     sim = _core.Simulator(plant, as_controller(controller), reference if reference is not None else reference_model(),
                           command_ if command_ is not None else command(),
                           perturbation_ if perturbation_ is not None else _core.Perturbation(), opts)
-    xc0 = None if controller_initial is None else np.asarray(controller_initial, dtype=float)
+    xc0 = None if controller_initial is None else vector(controller_initial, "controller_initial")
     return Trajectory(sim.run(x0, xc0))

@@ -24,7 +24,8 @@ from __future__ import annotations
 import numpy as np
 
 from . import _core
-from .model import Model, choice
+from ._validate import InputTypeError, boolean, choice, number, vector
+from .model import Model
 
 CONTROLLER_MODELS = {"water": _core.ControllerModel.water, "scheduled": _core.ControllerModel.scheduled,
                      "air": _core.ControllerModel.air}
@@ -39,7 +40,7 @@ ControlOutput = _core.ControlOutput
 
 def _gains(c=5.0, k=8.0, q_s=0.01, delta=0.05, switching="boundary_layer") -> _core.SlidingModeGains:
     g = _core.SlidingModeGains()
-    g.c, g.k, g.q_s, g.delta = float(c), float(k), float(q_s), float(delta)
+    g.c, g.k, g.q_s, g.delta = number(c, "c"), number(k, "k"), number(q_s, "q_s"), number(delta, "delta")
     g.switching = choice(switching, SWITCHING, "switching")
     g.validate()
     return g
@@ -47,7 +48,7 @@ def _gains(c=5.0, k=8.0, q_s=0.01, delta=0.05, switching="boundary_layer") -> _c
 
 def _require_model(model):
     if not isinstance(model, _core.Model):
-        raise ValueError("model must be an hsuv.Model (the controller's nominal model)")
+        raise InputTypeError(f"model must be an hsuv.Model (the controller's nominal model), got {type(model).__name__}")
     return model
 
 
@@ -55,7 +56,7 @@ def feedback_linearization(model: Model, kp: float = 40.0, kd: float = 13.0,
                            controller_model: str = "water") -> _core.FeedbackLinearization:
     """Plain feedback linearisation (baseline). kp = c k, kd = c + k match the SMC's linear part."""
     g = _core.FeedbackLinearizationGains()
-    g.kp, g.kd = float(kp), float(kd)
+    g.kp, g.kd = number(kp, "kp"), number(kd, "kd")
     g.validate()
     return _core.FeedbackLinearization(_require_model(model), g, choice(controller_model, CONTROLLER_MODELS, "controller_model"))
 
@@ -74,21 +75,22 @@ def adaptive_backstepping(model: Model, c: float = 5.0, k: float = 8.0, q_s: flo
                           saturation_fade: bool = True, phi_reference=None,
                           controller_model: str = "water") -> _core.AdaptiveBacksteppingSMC:
     """Adaptive backstepping SMC, eqs. (12)-(13) corrected. phi_reference (the true parameter,
-    if known) only enters the logged Lyapunov function V."""
+    if known: 5 entries for regressor "vector", 1 for "scalar") only enters the logged Lyapunov
+    function V."""
     s = _core.AdaptiveSettings()
     s.gains = _gains(c, k, q_s, delta, switching)
-    s.gamma = float(gamma)
+    s.gamma = number(gamma, "gamma")
     s.regressor = choice(regressor, REGRESSORS, "regressor")
-    s.scale = np.asarray(scale, dtype=float)
-    s.weights = np.asarray(weights, dtype=float)
-    s.phi_max = float(phi_max)
-    s.backstep = bool(backstep)
-    s.density_scaled = bool(density_scaled)
-    s.saturation_fade = bool(saturation_fade)
-    if phi_reference is not None:
+    s.scale = vector(scale, "scale", 5)
+    s.weights = vector(weights, "weights", 5)
+    s.phi_max = number(phi_max, "phi_max")
+    s.backstep = boolean(backstep, "backstep")
+    s.density_scaled = boolean(density_scaled, "density_scaled")
+    s.saturation_fade = boolean(saturation_fade, "saturation_fade")
+    if phi_reference is not None:  # one entry per adapted parameter: 5 (vector) or 1 (scalar)
         ref = np.zeros(5)
-        pr = np.atleast_1d(np.asarray(phi_reference, dtype=float))
-        ref[: pr.size] = pr
+        n = 5 if s.regressor == _core.AdaptiveRegressor.vector else 1
+        ref[:n] = vector(phi_reference, f"phi_reference (regressor {regressor!r})", n)
         s.phi_reference = ref
     s.validate()
     return _core.AdaptiveBacksteppingSMC(_require_model(model), s, choice(controller_model, CONTROLLER_MODELS, "controller_model"))
@@ -97,7 +99,8 @@ def adaptive_backstepping(model: Model, c: float = 5.0, k: float = 8.0, q_s: flo
 def pid(kp: float = 2.0, ki: float = 1.0, kd: float = 0.5, k_aw: float = 10.0, delta_max: float = np.radians(30.0)) -> _core.PidController:
     """PID on e1 = theta - z1r with back-calculation anti-windup (baseline). Gains in rad/rad."""
     g = _core.PidGains()
-    g.kp, g.ki, g.kd, g.k_aw, g.delta_max = float(kp), float(ki), float(kd), float(k_aw), float(delta_max)
+    g.kp, g.ki, g.kd = number(kp, "kp"), number(ki, "ki"), number(kd, "kd")
+    g.k_aw, g.delta_max = number(k_aw, "k_aw"), number(delta_max, "delta_max")
     g.validate()
     return _core.PidController(g)
 
@@ -112,7 +115,7 @@ KINDS = {
 
 def make(kind: str, model: Model, **settings):
     """A controller by name ("feedback_linearization", "smc", "adaptive_backstepping", "pid")."""
-    if kind not in KINDS:
+    if not isinstance(kind, str) or kind not in KINDS:
         raise ValueError(f"controller.type must be one of {', '.join(map(repr, KINDS))}, got {kind!r}")
     if kind == "pid":
         settings.pop("controller_model", None)
@@ -126,4 +129,5 @@ def as_controller(obj):
         return obj
     if hasattr(obj, "evaluate"):
         return _core.PythonController(obj)
-    raise ValueError("controller must be an hsuv controller or an object with evaluate(inp, xc)")
+    raise InputTypeError(f"controller must be an hsuv controller or an object with evaluate(inp, xc), "
+                    f"got {type(obj).__name__}")

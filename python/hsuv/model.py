@@ -8,22 +8,11 @@ x0 points up, the surface is x0 = x_s. Internally hsuv integrates body velocitie
 from __future__ import annotations
 
 from . import _core
+from ._validate import InputTypeError, boolean, choice, number
 from .params import Environment, VehicleParams
 
 EXIT_MODELS = {"wetted_length": _core.ExitModel.wetted_length, "switch": _core.ExitModel.switch}
 DENSITY_MODES = {"physical": _core.DensityMode.physical, "paper": _core.DensityMode.paper}
-
-
-def choice(value, options: dict, field: str):
-    """Map a user-facing string to its enum, or raise ValueError listing the choices."""
-    if isinstance(value, str):
-        try:
-            return options[value]
-        except KeyError:
-            raise ValueError(f"{field} must be one of {', '.join(map(repr, options))}, got {value!r}") from None
-    if value in options.values():
-        return value
-    raise ValueError(f"{field} must be one of {', '.join(map(repr, options))}, got {value!r}")
 
 
 class Model(_core.Model):
@@ -53,8 +42,12 @@ class Model(_core.Model):
         options = _core.ModelOptions()
         options.exit_model = choice(exit_model, EXIT_MODELS, "exit_model")
         options.density = choice(density, DENSITY_MODES, "density")
-        options.kappa = float(kappa)
-        options.yc_inertia = bool(yc_inertia)
+        options.kappa = number(kappa, "kappa")
+        options.yc_inertia = boolean(yc_inertia, "yc_inertia")
+        if vehicle is not None and not isinstance(vehicle, _core.VehicleParams):
+            raise InputTypeError(f"vehicle must be a VehicleParams, got {type(vehicle).__name__}")
+        if environment is not None and not isinstance(environment, _core.Environment):
+            raise InputTypeError(f"environment must be an Environment, got {type(environment).__name__}")
         super().__init__(vehicle if vehicle is not None else VehicleParams(),
                          environment if environment is not None else Environment(), options)
 

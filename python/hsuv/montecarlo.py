@@ -23,6 +23,7 @@ from typing import Mapping
 import numpy as np
 
 from . import _core
+from ._validate import InputTypeError, MAX_THREADS, check_memory, integer, vector
 from .uncertainty import Uncertainty, parse_uncertainty
 
 __all__ = ["montecarlo", "run_batch", "reproduce_run", "reproduce_row", "MonteCarloPlan", "Trajectories", "STATE_NAMES",
@@ -68,7 +69,11 @@ def run_batch(config, names, values, num_threads=None, grid=None, trajectory_col
     which ran. Row i is bit-identical to the same row alone through the same engine (a batch of
     one, ``reproduce_row``); the two engines agree to ~1e-12 relative, not bit for bit."""
     names = [str(n) for n in names]
-    v = np.asarray(values, dtype=np.float64)
+    try:
+        v = np.asarray(values, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputTypeError(f"values must be an (n_runs, {len(names)}) array of numbers, got "
+                        f"{type(values).__name__}") from None
     if v.ndim == 1 and len(names) == 1:
         v = v[:, None]
     if v.ndim == 1 and len(names) == 0:
@@ -76,8 +81,8 @@ def run_batch(config, names, values, num_threads=None, grid=None, trajectory_col
     if v.ndim != 2 or v.shape[1] != len(names):
         raise ValueError(f"values must have shape (n_runs, {len(names)}) for names {names} (got {v.shape})")
     v = np.ascontiguousarray(v)
-    nt = 0 if num_threads is None else int(num_threads)
-    g = [] if grid is None else np.asarray(grid, dtype=float).ravel().tolist()
+    nt = thread_count(num_threads)
+    g = [] if grid is None else vector(np.ravel(grid) if isinstance(grid, np.ndarray) else grid, "grid").tolist()
     cols = None if trajectory_columns is None else [str(c) for c in trajectory_columns]
     return _core.run_batch(config, names, v, num_threads=nt, grid=g, trajectory_columns=cols, engine=str(engine))
 
@@ -117,13 +122,22 @@ class MonteCarloPlan:
     def __init__(self, scenario, uncertainty=None, n: int = 1000, seed: int = 0, overrides=None):
         self.config, table, self.label, self.source = _resolve(scenario, overrides)
         self.uncertainty: Uncertainty = parse_uncertainty(table if uncertainty is None else uncertainty)
-        if isinstance(n, bool) or int(n) != n or n < 0:
-            raise ValueError(f"n must be a non-negative integer (got {n!r})")
-        self.n, self.seed = int(n), seed
+        self.n, self.seed = integer(n, "n", lo=0), seed
         self.names = self.uncertainty.names
         self.nominal = self.uncertainty.nominal(self.config)
         self._lhs_cache = None
         self.uncertainty.sample(self.config, 0, seed)  # validates the seed now
+
+    def check_memory(self, grid_points: int = 0, columns: int = 0, what: str = "montecarlo") -> None:
+        """ValueError before any run when the table (and the trajectories on a grid of
+        grid_points times and columns columns) of n runs would not fit in memory."""
+        p, m = len(self.names), len(_core.Metrics.names())
+        per_run = 2 * 8 * (p + m + 8) + 128  # the rows, then their concatenation (x 2), messages
+        per_run += 2 * 8 * grid_points * columns
+        if self.uncertainty.sampling == "lhs":
+            per_run += 24 * p  # the whole set's uniforms and normals, generated at once
+        check_memory(f"{what} of n = {self.n} runs" + (f" on a grid of {grid_points} times" if grid_points else ""),
+                     float(self.n) * per_run, "use fewer runs" + (" or a coarser grid" if grid_points else ""))
 
     def samples(self, start: int = 0, stop: int | None = None) -> np.ndarray:
         stop = self.n if stop is None else stop
@@ -136,6 +150,16 @@ class MonteCarloPlan:
     def attrs(self) -> dict:
         return {"scenario": self.label, "n": self.n, "seed": int(self.seed), "sampling": self.uncertainty.sampling,
                 "uncertainty": self.uncertainty.to_dict(), "nominal": dict(self.nominal)}
+
+
+def thread_count(num_threads) -> int:
+    """num_threads checked: None (all cores) is 0, else an integer in [0, MAX_THREADS]."""
+    return 0 if num_threads is None else integer(num_threads, "num_threads", lo=0, hi=MAX_THREADS)
+
+
+def chunk_size_of(chunk_size):
+    """chunk_size checked: None (automatic) or an integer >= 1."""
+    return None if chunk_size is None else integer(chunk_size, "chunk_size", lo=1)
 
 
 def chunk_bounds(n: int, chunk_size: int) -> list:
@@ -221,14 +245,16 @@ def montecarlo(scenario, uncertainty=None, n: int = 1000, seed: int = 0, num_thr
                          "pass a scenario name, a .toml path or a hsuv.Scenario")
     want_traj = grid is not None
     cols = list(DEFAULT_TRAJECTORY_COLUMNS if trajectory_columns is None else trajectory_columns)
-    g = None if grid is None else np.asarray(grid, dtype=float).ravel()
+    g = None if grid is None else vector(np.ravel(grid) if isinstance(grid, np.ndarray) else grid, "grid")
+    chunk_size = chunk_size_of(chunk_size)
+    plan.check_memory(0 if g is None else g.size, len(cols) if want_traj else 0)
     if client is None:
-        threads = _core.batch_thread_count(0 if num_threads is None else int(num_threads), max(plan.n, 1))
-        size = int(chunk_size) if chunk_size else max(64, 16 * threads)
+        threads = _core.batch_thread_count(thread_count(num_threads), max(plan.n, 1))
+        size = chunk_size if chunk_size else max(64, 16 * threads)
     else:
-        threads = 1 if num_threads is None else int(num_threads)
+        threads = 1 if num_threads is None else thread_count(num_threads)
         workers = sum(client.nthreads().values()) or 1
-        size = int(chunk_size) if chunk_size else auto_chunk_size(plan.config, plan.n, workers, engine=engine)
+        size = chunk_size if chunk_size else auto_chunk_size(plan.config, plan.n, workers, engine=engine)
     bounds = chunk_bounds(plan.n, size)
     results = [None] * len(bounds)
     bar = _progress(plan.n, progress, f"montecarlo {plan.label}")
@@ -293,6 +319,7 @@ def reproduce_run(scenario, run: int, uncertainty=None, n: int = 1000, seed: int
     the row of an engine="scalar" sweep, ~1e-12 relative to a lanes row; ``reproduce_row`` gives
     the row itself through the sweep's engine)."""
     plan = MonteCarloPlan(scenario, uncertainty, n, seed, overrides)
+    run = integer(run, "run")
     if not 0 <= run < plan.n:
         raise ValueError(f"run must be in [0, {plan.n}) (got {run})")
     cfg = _core.copy_config(plan.config)  # never change the caller's config
@@ -308,6 +335,7 @@ def reproduce_row(scenario, run: int, uncertainty=None, n: int = 1000, seed: int
     parameter names and values): a one-row DataFrame bit-identical to ``df.loc[[run]]`` for either
     engine (for the lanes engine this is LanesKernel::run_one of the C++ side)."""
     plan = MonteCarloPlan(scenario, uncertainty, n, seed, overrides)
+    run = integer(run, "run")
     if not 0 <= run < plan.n:
         raise ValueError(f"run must be in [0, {plan.n}) (got {run})")
     values = plan.samples(run, run + 1)

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from . import _core
+from . import _validate
 from . import presets as _presets
 from .closed_loop import command as _command
 from .controllers import CONTROLLER_MODELS, REGRESSORS, SWITCHING
@@ -280,6 +281,11 @@ def _num(section, key, value) -> float:
     return float(value)
 
 
+def _int(section, key, value) -> int:
+    """A count (max_steps ...): a whole number in [1, 2**63 - 1] (what the C++ long holds)."""
+    return _validate.integer(_num(section, key, value), f"[{section}] {key}", lo=1, hi=2**63 - 1)
+
+
 def _bool(section, key, value) -> bool:
     if not isinstance(value, (bool, np.bool_)):
         raise ValueError(f"[{section}] {key} must be true or false, got {value!r}")
@@ -451,7 +457,7 @@ def build_config(data: dict) -> _core.ScenarioConfig:
                 raise ValueError("[simulation] give control_hold or continuous_control, not both")
             o.control_hold = CONTROL_HOLDS["continuous" if flag else "auto"]
         elif key in ("max_steps", "max_log_rows"):
-            setattr(o, key, int(_num("simulation", key, value)))
+            setattr(o, key, _int("simulation", key, value))
         else:
             setattr(o, key, _num("simulation", key, value))
 
@@ -707,9 +713,10 @@ class Scenario:
             o.integrator = _choice("simulation", "integrator", integrator, INTEGRATORS)
         for key, value in (("dt", dt), ("rtol", rtol), ("atol", atol)):
             if value is not None:
-                setattr(o, key, float(value))
+                setattr(o, key, _validate.number(value, key, lo=0.0, lo_open=True))
         if t_eval is not None:
-            o.t_eval = np.asarray(t_eval, dtype=float).ravel().tolist()
+            o.t_eval = _validate.vector(np.ravel(t_eval) if isinstance(t_eval, np.ndarray) else t_eval,
+                                        "t_eval").tolist()
         if sim_overrides:
             unknown = [k for k in sim_overrides if k not in SIMULATION_FIELDS or k == "integrator"]
             if unknown:

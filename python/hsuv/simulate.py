@@ -6,12 +6,15 @@ import math
 import numpy as np
 
 from . import _core
-from .model import Model, choice
+from ._validate import InputTypeError, boolean, choice, integer, number, state, vector
+from .model import Model
 from .trajectory import Trajectory
 
 INTEGRATORS = {"rk4": _core.IntegratorKind.rk4, "dopri5": _core.IntegratorKind.dopri5}
 CONTROL_HOLDS = {"auto": _core.ControlHold.auto, "step": _core.ControlHold.step,
                  "continuous": _core.ControlHold.continuous}
+NUMBER_OPTIONS = ("control_period", "v_min", "omega_max", "event_tol")
+INTEGER_OPTIONS = {"max_steps": 2**63 - 1, "max_log_rows": 2**63 - 1}  # C++ long
 OPEN_LOOP_COLUMNS = ("t", "v", "alpha", "omega", "theta", "x0", "y0", "delta_e", "sigma", "phase")
 
 
@@ -20,33 +23,29 @@ def simulation_options(t_end, integrator="rk4", dt=1e-3, rtol=1e-8, atol=1e-10, 
     """SimulationOptions from keyword arguments, validated (ValueError naming the field)."""
     o = _core.SimulationOptions()
     o.integrator = choice(integrator, INTEGRATORS, "integrator")
-    o.t_end = _number(t_end, "t_end")
-    o.dt = _number(dt, "dt")
-    o.rtol = _number(rtol, "rtol")
-    o.atol = _number(atol, "atol")
-    o.max_step = _number(max_step, "max_step")
+    o.t_end = number(t_end, "t_end", lo=0.0, lo_open=True)
+    o.dt = number(dt, "dt", lo=0.0, lo_open=True)
+    o.rtol = number(rtol, "rtol", lo=0.0, lo_open=True)
+    o.atol = number(atol, "atol", lo=0.0, lo_open=True)
+    o.max_step = number(max_step, "max_step", lo=0.0, lo_open=True, finite=False)
     if t_eval is not None:
-        te = np.asarray(t_eval, dtype=float)
-        if te.ndim != 1:
-            raise ValueError("t_eval must be a 1-D sequence of times")
-        o.t_eval = te.tolist()
+        o.t_eval = vector(np.ravel(t_eval) if isinstance(t_eval, np.ndarray) else t_eval, "t_eval").tolist()
     if "continuous_control" in extra:  # shorthand for control_hold="continuous" / "auto"
-        extra.setdefault("control_hold", "continuous" if extra.pop("continuous_control") else "auto")
+        extra.setdefault("control_hold", "continuous" if boolean(extra.pop("continuous_control"),
+                                                                 "continuous_control") else "auto")
     for key, value in extra.items():
         if key == "control_hold":
             value = choice(value, CONTROL_HOLDS, "control_hold")
-        elif key == "continuous_control" or key.startswith("_") or not hasattr(o, key):
-            raise ValueError(f"unknown simulation option {key!r}")
+        elif key in INTEGER_OPTIONS:
+            value = integer(value, key, lo=1, hi=INTEGER_OPTIONS[key])
+        elif key in NUMBER_OPTIONS:
+            value = number(value, key, finite=False)
+        else:
+            raise ValueError(f"unknown simulation option {key!r}; options are control_hold, continuous_control, "
+                             f"{', '.join(NUMBER_OPTIONS + tuple(INTEGER_OPTIONS))}")
         setattr(o, key, value)
     o.validate()
     return o
-
-
-def _number(value, field):
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{field} must be a number, got {value!r}") from None
 
 
 def elevator_controller(elevator):
@@ -57,15 +56,15 @@ def elevator_controller(elevator):
         return elevator
     if callable(elevator):
         return _core.ElevatorSchedule.function(lambda t, x: float(elevator(t, x)))
+    if np.ndim(elevator) == 0:
+        return _core.ElevatorSchedule.constant(number(elevator, "elevator"))
     try:
         arr = np.asarray(elevator, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"elevator must be a number [rad], an (n, 2) table of (t, delta_e) rows or a callable "
-                         f"(t, x) -> delta_e; got {elevator!r}") from None
-    if arr.ndim == 0:
-        if not np.isfinite(arr):
-            raise ValueError("elevator must be finite")
-        return _core.ElevatorSchedule.constant(float(arr))
+        raise InputTypeError(f"elevator must be a number [rad], an (n, 2) table of (t, delta_e) rows or a callable "
+                        f"(t, x) -> delta_e; got {elevator!r}") from None
+    if not np.all(np.isfinite(arr)):
+        raise ValueError("elevator table must be finite")
     if arr.ndim == 2 and arr.shape[1] == 2 and arr.shape[0] >= 1:
         return _core.ElevatorSchedule.table(arr[:, 0].tolist(), arr[:, 1].tolist())
     raise ValueError(f"elevator must be a number, an (n, 2) table of (t, delta_e) rows or a callable; got shape {arr.shape}")
@@ -86,11 +85,9 @@ def simulate(model: Model, x0, t_end: float, elevator=0.0, integrator: str = "rk
     Returns a Trajectory with columns t, v, alpha, omega, theta, x0, y0, delta_e, sigma, phase.
     """
     if not isinstance(model, _core.Model):
-        raise ValueError("model must be an hsuv.Model")
-    x0 = np.asarray(x0, dtype=float)
-    if x0.shape != (6,):
-        raise ValueError(f"x0 must have 6 entries [v, alpha, omega, theta, x0, y0], got shape {x0.shape}")
-    if options.get("control_period", 0.0) > 0.0:
+        raise InputTypeError(f"model must be an hsuv.Model, got {type(model).__name__}")
+    x0 = state(x0, "x0")
+    if "control_period" in options and number(options["control_period"], "control_period") > 0.0:
         control_hold = "auto"
     opts = simulation_options(t_end, integrator, dt, rtol, atol, t_eval, max_step, control_hold=control_hold, **options)
     sim = _core.Simulator(model, elevator_controller(elevator), _core.ReferenceModel(), _core.Command(),

@@ -2,11 +2,16 @@
 
 DIR holds ``manifest.json`` (what the sweep is: scenario data, n, seed, chunk size, the
 uncertainty, the grid; and which chunks are done) and ``chunks/chunk_NNNNNN.npz``, one per
-finished chunk, each written to a temporary file and renamed (``os.replace``), so a chunk file
-exists only when it is complete. Killed and restarted with the same arguments, a sweep skips the
-finished chunks (the chunk files are the truth; the manifest's list is informative) and the final
-table (``results.parquet``, or ``results.csv`` without pyarrow) is the same as an uninterrupted
-run: run i depends only on (seed, i), never on which chunks ran when.
+finished chunk, each written to a temporary file, flushed to disk and renamed (``os.replace``),
+so a chunk file exists only when it is complete. Killed and restarted with the same arguments, a
+sweep skips the finished chunks (the chunk files are the truth; the manifest's list is
+informative) and the final table (``results.parquet``, or ``results.csv`` without pyarrow) is the
+same as an uninterrupted run: run i depends only on (seed, i), never on which chunks ran when.
+
+A chunk is taken only if it proves what it holds: each file carries the fingerprint of its sweep
+(scenario, n, seed, chunk size, uncertainty, grid), its run range, a hash of its parameter
+samples and a checksum of its contents. A chunk of another sweep, of another range, with edited
+contents, a missing array or a wrongly shaped one is reported and recomputed.
 
     hsuv sweep paper-fig3 --n 2000 --plot envelope.png
     hsuv sweep paper-fig3 --n 100000 --out runs/fig3 --dask tcp://scheduler:8786 --plots-dir runs/fig3/plots
@@ -16,22 +21,23 @@ Python: ``run_sweep(...)`` and ``load_sweep(DIR)``.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from . import _core
+from ._files import atomic_write, check_output_path, plot_suffixes
+from ._validate import MAX_THREADS, check_memory, integer, number
 from .montecarlo import (DEFAULT_TRAJECTORY_COLUMNS, MonteCarloPlan, _progress, _require_pandas, _run_chunk_task,
-                         auto_chunk_size, chunk_bounds, frame_of, run_batch)
+                         auto_chunk_size, chunk_bounds, chunk_size_of, frame_of, run_batch, thread_count)
 
 __all__ = ["run_sweep", "load_sweep", "add_cli", "main", "SweepResult", "MANIFEST", "FORMAT"]
 
 MANIFEST = "manifest.json"
-FORMAT = "hsuv-sweep/1"
+FORMAT = "hsuv-sweep/2"
 # What must match for a restart to resume (anything else, e.g. thread count, may change).
 _IDENTITY = ("format", "scenario_data", "n", "seed", "chunk_size", "names", "uncertainty", "grid",
              "trajectory_columns")
@@ -44,36 +50,32 @@ class SweepResult:
     {name: (n_done, n_grid) float32} with theta_error = theta - theta_c, e1, delta_e [rad],
     ``manifest`` and ``complete``."""
 
-    def __init__(self, out, manifest, table, grid, trajectories, complete):
+    def __init__(self, out, manifest, table, grid, trajectories, complete, recomputed=()):
         self.out, self.manifest, self.table, self.grid = Path(out), manifest, table, grid
         self.trajectories, self.complete = trajectories, complete
+        self.recomputed = list(recomputed)  # [(chunk index, why its file was not taken)]
 
     def __repr__(self):
         return f"SweepResult({str(self.out)!r}, runs={len(self.table)}/{self.manifest['n']}, complete={self.complete})"
 
 
 # ------------------------------------------------------------------------------------------------
-def _atomic_write_bytes(path: Path, write) -> None:
-    """write(file) into a temporary file beside path, fsync, then rename over path."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+def _read_manifest(path: Path) -> dict:
+    """The manifest as a dict; ValueError naming the file if it is not one."""
     try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path}: not a readable sweep manifest ({exc}); remove it, or use --force to "
+                         "start the sweep over") from None
+    if not isinstance(manifest, dict) or not isinstance(manifest.get("chunks"), list):
+        raise ValueError(f"{path}: not a sweep manifest (no list of chunks); remove it, or use --force to "
+                         "start the sweep over")
+    return manifest
 
 
 def _write_manifest(out: Path, manifest: dict) -> None:
     text = json.dumps(manifest, indent=1, sort_keys=True, allow_nan=True).encode()
-    _atomic_write_bytes(out / MANIFEST, lambda f: f.write(text))
+    atomic_write(out / MANIFEST, lambda f: f.write(text))
 
 
 def _jsonable(x):
@@ -93,7 +95,36 @@ def _chunk_path(out: Path, k: int) -> Path:
     return out / "chunks" / f"chunk_{k:06d}.npz"
 
 
-def _save_chunk(path: Path, values, result) -> None:
+def _sha256(*parts) -> str:
+    h = hashlib.sha256()
+    for part in parts:
+        h.update(part if isinstance(part, bytes) else str(part).encode())
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def sweep_identity(manifest: dict) -> str:
+    """The fingerprint of what a sweep is (the manifest's identity fields), shared by its chunks."""
+    return _sha256(json.dumps({k: manifest.get(k) for k in _IDENTITY}, sort_keys=True, allow_nan=True))
+
+
+def _samples_hash(values) -> str:
+    v = np.ascontiguousarray(values, dtype=np.float64)
+    return _sha256(str(v.shape), v.tobytes())
+
+
+def _checksum(arrays: dict) -> str:
+    """A hash of every array of a chunk (name, dtype, shape, bytes) but the checksum itself."""
+    parts = []
+    for k in sorted(arrays):
+        if k == "checksum":
+            continue
+        a = np.ascontiguousarray(arrays[k])
+        parts += [k, a.dtype.str, str(a.shape), a.tobytes()]
+    return _sha256(*parts)
+
+
+def _save_chunk(path: Path, values, result, identity: str, start: int, stop: int) -> None:
     traj = result["trajectories"]
     cols = list(result["trajectory_columns"])
     stored = {}
@@ -102,40 +133,93 @@ def _save_chunk(path: Path, values, result) -> None:
         stored["theta_error"] = (col["theta"] - col["theta_c"]).astype(np.float32)
         stored["e1"] = col["e1"].astype(np.float32)
         stored["delta_e"] = col["delta_e"].astype(np.float32)
-    arrays = dict(values=values, metrics=result["metrics"], metric_names=np.array(result["metric_names"]),
-                  final_state=result["final_state"], status=np.asarray(result["status"], dtype=np.int64),
+    arrays = dict(values=np.ascontiguousarray(values, dtype=np.float64), metrics=result["metrics"],
+                  metric_names=np.array(result["metric_names"]), final_state=result["final_state"],
+                  status=np.asarray(result["status"], dtype=np.int64),
                   messages=np.array(list(result["messages"]) or [], dtype=str),
+                  sweep_identity=np.array(identity), run_range=np.array([start, stop], dtype=np.int64),
+                  samples_sha256=np.array(_samples_hash(values)),
                   **{f"traj_{k}": v for k, v in stored.items()})
-    _atomic_write_bytes(path, lambda f: np.savez(f, **arrays))
+    arrays["checksum"] = np.array(_checksum(arrays))
+    atomic_write(path, lambda f: np.savez(f, **arrays))
 
 
-def _load_chunk(path: Path, expected_rows: int, n_names: int):
-    """The chunk's arrays, or None if the file is missing or unreadable (then it is re-run)."""
+_CHUNK_KEYS = ("values", "metrics", "metric_names", "final_state", "status", "messages", "sweep_identity",
+               "run_range", "samples_sha256", "checksum")
+
+
+def _check_chunk(d: dict, identity: str, start: int, stop: int, n_names: int, n_grid: int, samples=None):
+    """Why the arrays d of a chunk file are not chunk start..stop of this sweep, or None."""
+    rows = stop - start
+    keys = _CHUNK_KEYS + (tuple(f"traj_{k}" for k in _STORED_TRAJECTORIES) if n_grid else ())
+    missing = [k for k in keys if k not in d]
+    if missing:
+        return f"lacks {', '.join(missing)}"
+    names = list(_core.Metrics.names())
+    shapes = {"values": (rows, n_names), "metrics": (rows, len(names)), "metric_names": (len(names),),
+              "final_state": (rows, 6), "status": (rows,), "messages": (rows,), "run_range": (2,),
+              "sweep_identity": (), "samples_sha256": (), "checksum": ()}
+    shapes.update({f"traj_{k}": (rows, n_grid) for k in _STORED_TRAJECTORIES if n_grid})
+    for k, shape in shapes.items():
+        if d[k].shape != shape:
+            return f"has {k} of shape {d[k].shape}, expected {shape}"
+    kinds = {"values": "f", "metrics": "f", "final_state": "f", "status": "iu", "run_range": "iu",
+             "metric_names": "U", "messages": "U", "sweep_identity": "U", "samples_sha256": "U", "checksum": "U"}
+    for k, kind in kinds.items():
+        if d[k].dtype.kind not in kind:
+            return f"has {k} of type {d[k].dtype}"
+    if str(d["checksum"]) != _checksum(d):
+        return "does not match its checksum (edited or damaged)"
+    if str(d["sweep_identity"]) != identity:
+        return "belongs to another sweep (scenario, n, seed, chunk size, uncertainty or grid differ)"
+    if d["run_range"].tolist() != [start, stop]:
+        a, b = d["run_range"].tolist()
+        return f"holds runs {a}..{b - 1}, not {start}..{stop - 1}"
+    if str(d["samples_sha256"]) != _samples_hash(d["values"]) or (
+            samples is not None and str(d["samples_sha256"]) != _samples_hash(samples)):
+        return "holds other parameter samples than this sweep's"
+    if d["metric_names"].tolist() != names:
+        return "holds other metrics than this version of hsuv computes"
+    return None
+
+
+def _load_chunk(path: Path, identity: str, start: int, stop: int, n_names: int, n_grid: int, samples=None):
+    """(arrays, None) of a valid chunk file, (None, None) if there is none, (None, why) if the
+    file is not chunk start..stop of this sweep (then it is recomputed)."""
     if not path.is_file():
-        return None
+        return None, None
     try:
         with np.load(path, allow_pickle=False) as z:
             d = {k: z[k] for k in z.files}
-    except Exception:  # a truncated or foreign file: recompute the chunk
-        return None
-    if d.get("values") is None or d["values"].shape != (expected_rows, n_names) or len(d["status"]) != expected_rows:
-        return None
-    return d
+    except Exception as exc:  # a truncated or foreign file: recompute the chunk
+        return None, f"cannot be read ({type(exc).__name__}: {exc})"
+    why = _check_chunk(d, identity, start, stop, n_names, n_grid, samples)
+    return (None, why) if why else (d, None)
+
+
+def _report(message: str) -> None:
+    print(f"hsuv sweep: {message}", file=sys.stderr)
 
 
 def _result_of(d) -> dict:
-    n = len(d["status"])
-    msgs = d["messages"].tolist() if d["messages"].size == n else [""] * n
     return {"metric_names": d["metric_names"].tolist(), "metrics": d["metrics"], "final_state": d["final_state"],
-            "status": d["status"], "messages": msgs}
+            "status": d["status"], "messages": d["messages"].tolist()}
 
 
 # ------------------------------------------------------------------------------------------------
+def grid_points(config, step: float = 0.1) -> int:
+    """How many times the envelope grid 0, step, ..., t_end has (step checked: > 0, finite)."""
+    step = number(step, "grid_step", lo=0.0, lo_open=True)
+    return int(np.floor(config.options.t_end / step + 1e-9)) + 1
+
+
 def default_grid(config, step: float = 0.1) -> np.ndarray:
     """0, step, ..., t_end (the envelope grid)."""
     t_end = config.options.t_end
-    k = int(np.floor(t_end / step + 1e-9))
-    g = np.arange(k + 1) * step
+    k = grid_points(config, step)
+    check_memory(f"a grid of {k} times (grid_step {step} s up to t_end {t_end} s)", 8.0 * k,
+                 "use a larger grid_step")
+    g = np.arange(k) * float(step)
     return g[g <= t_end]
 
 
@@ -162,53 +246,79 @@ def _version():
 
 def run_sweep(scenario, out, n: int = 1000, seed: int = 0, uncertainty=None, overrides=None, chunk_size=None,
               num_threads=None, client=None, grid_step: float = 0.1, progress: bool = True, force: bool = False,
-              max_chunks=None) -> SweepResult:
+              max_chunks=None, report=_report) -> SweepResult:
     """Runs (or resumes) a sweep into directory ``out`` and returns the SweepResult.
 
     Restarting with the same scenario, n, seed, chunk size and uncertainty resumes; different
-    ones raise ValueError unless ``force`` (which discards the old chunks). ``max_chunks`` stops
-    after that many new chunks (as if killed between two chunks; for tests); the result is
-    then partial (``complete`` False) and nothing is lost. With ``client`` (dask.distributed) the
-    chunks run as Dask tasks and are written as they arrive."""
+    ones raise ValueError unless ``force`` (which discards the old chunks). A chunk file that is
+    not what this sweep would write there (another sweep's, another range, edited, damaged) is
+    recomputed and ``report(message)`` says why (default: a line on stderr;
+    ``SweepResult.recomputed`` lists them). ``max_chunks`` stops after that many new chunks (as
+    if killed between two chunks; for tests); the result is then partial (``complete`` False)
+    and nothing is lost. With ``client`` (dask.distributed) the chunks run as Dask tasks and are
+    written as they arrive. Sizes are checked before any work: a grid or a table that would not
+    fit in memory is refused with the numbers."""
     out = Path(out)
     plan = MonteCarloPlan(scenario, uncertainty, n, seed, overrides)
     if plan.source is None:
         raise ValueError("a sweep records its scenario in the manifest: pass a scenario name, path or Scenario, "
                          "not a raw _core.ScenarioConfig")
-    grid = default_grid(plan.config, grid_step)
+    chunk_size = chunk_size_of(chunk_size)
+    threads = thread_count(num_threads)
     columns = list(DEFAULT_TRAJECTORY_COLUMNS)
+    n_grid = grid_points(plan.config, grid_step)
+    plan.check_memory(n_grid, len(columns), "sweep")
+    grid = default_grid(plan.config, grid_step)
     manifest_path = out / MANIFEST
     old = None
     if manifest_path.is_file():
-        old = json.loads(manifest_path.read_text())
+        try:
+            old = _read_manifest(manifest_path)
+        except ValueError:
+            if not force:
+                raise
     if chunk_size is None:  # a resumed sweep keeps its chunking
-        if old is not None and old.get("n") == plan.n and old.get("seed") == plan.seed and "chunk_size" in old:
+        if old is not None and old.get("n") == plan.n and old.get("seed") == plan.seed and \
+                isinstance(old.get("chunk_size"), int) and old["chunk_size"] >= 1:
             chunk_size = int(old["chunk_size"])
         elif client is not None:
             chunk_size = auto_chunk_size(plan.config, plan.n, sum(client.nthreads().values()) or 1)
         else:
-            chunk_size = max(64, 16 * _core.batch_thread_count(0 if num_threads is None else int(num_threads), 1 << 20))
+            chunk_size = max(64, 16 * _core.batch_thread_count(threads, 1 << 20))
     manifest = _plan_manifest(plan, plan.source.data, chunk_size, grid, columns)
+    identity = sweep_identity(manifest)
+    diff = []
     if old is not None:
         diff = [k for k in _IDENTITY if old.get(k) != manifest.get(k)]
         if diff and not force:
             raise ValueError(f"{out} holds a different sweep ({', '.join(diff)} differ): use another --out, "
                              "the same arguments to resume, or --force to start over")
-        if diff and force:
-            for p in (out / "chunks").glob("chunk_*.npz"):
-                p.unlink()
-        else:
+        if not diff:
             manifest["done"] = old.get("done", [])
+    if force and manifest_path.is_file() and (old is None or diff):  # unreadable or different: start over
+        for p in (out / "chunks").glob("chunk_*.npz"):
+            p.unlink()
     (out / "chunks").mkdir(parents=True, exist_ok=True)
-    for stale in (out / "chunks").glob("*.tmp"):  # a temporary file of a killed run
-        stale.unlink()
+    for pattern in ("*.tmp", ".*.tmp"):  # a temporary file of a killed run
+        for stale in (out / "chunks").glob(pattern):
+            stale.unlink(missing_ok=True)
 
     chunks = manifest["chunks"]
-    loaded = {}
+    loaded, recomputed = {}, []
+
+    def load(c, samples=None):
+        d, why = _load_chunk(_chunk_path(out, c["index"]), identity, c["start"], c["stop"], len(plan.names),
+                             grid.size, samples)
+        return d, why
+
     for c in chunks:
-        d = _load_chunk(_chunk_path(out, c["index"]), c["stop"] - c["start"], len(plan.names))
+        d, why = load(c, plan.samples(c["start"], c["stop"]))
         if d is not None:
             loaded[c["index"]] = d
+        elif why is not None:
+            recomputed.append((c["index"], why))
+            if report is not None:
+                report(f"{_chunk_path(out, c['index'])} {why}: recomputing runs {c['start']}..{c['stop'] - 1}")
     manifest["done"] = sorted(loaded)
     _write_manifest(out, manifest)
     todo = [c for c in chunks if c["index"] not in loaded]
@@ -221,8 +331,11 @@ def run_sweep(scenario, out, n: int = 1000, seed: int = 0, uncertainty=None, ove
 
     def finished(c, values, result):
         path = _chunk_path(out, c["index"])
-        _save_chunk(path, values, result)
-        loaded[c["index"]] = _load_chunk(path, c["stop"] - c["start"], len(plan.names))
+        _save_chunk(path, values, result, identity, c["start"], c["stop"])
+        d, why = load(c, values)
+        if d is None:  # what was just written does not read back: the disk is not keeping it
+            raise OSError(f"{path} does not read back as written ({why})")
+        loaded[c["index"]] = d
         manifest["done"] = sorted(loaded)
         _write_manifest(out, manifest)
         if bar is not None:
@@ -230,18 +343,17 @@ def run_sweep(scenario, out, n: int = 1000, seed: int = 0, uncertainty=None, ove
 
     try:
         if client is None:
-            threads = 0 if num_threads is None else int(num_threads)
             for c in todo:
                 values = plan.samples(c["start"], c["stop"])
                 finished(c, values, run_batch(plan.config, plan.names, values, threads, grid, columns))
         elif todo:
             from dask.distributed import as_completed
-            threads = 1 if num_threads is None else int(num_threads)
+            dask_threads = 1 if num_threads is None else threads
             source = client.scatter(plan.source, broadcast=True)
             futures = {}
             for c in todo:
                 values = plan.samples(c["start"], c["stop"])
-                f = client.submit(_run_chunk_task, source, plan.names, values, threads, grid.tolist(), columns,
+                f = client.submit(_run_chunk_task, source, plan.names, values, dask_threads, grid.tolist(), columns,
                                   pure=False)
                 futures[f] = (c, values)
             for f in as_completed(list(futures)):
@@ -251,13 +363,13 @@ def run_sweep(scenario, out, n: int = 1000, seed: int = 0, uncertainty=None, ove
         if bar is not None:
             bar.close()
 
-    result = _collect(out, manifest, loaded, plan.names)
+    result = _collect(out, manifest, loaded, plan.names, recomputed)
     if result.complete:
         _write_table(out, result.table)
     return result
 
 
-def _collect(out, manifest, loaded, names) -> SweepResult:
+def _collect(out, manifest, loaded, names, recomputed=()) -> SweepResult:
     pd = _require_pandas()
     frames, trajs = [], {k: [] for k in _STORED_TRAJECTORIES}
     for c in manifest["chunks"]:
@@ -280,7 +392,7 @@ def _collect(out, manifest, loaded, names) -> SweepResult:
     grid = np.asarray(manifest["grid"])
     traj = {k: (np.concatenate(v, axis=0) if v else np.empty((0, grid.size), np.float32)) for k, v in trajs.items()}
     complete = len(loaded) == len(manifest["chunks"])
-    return SweepResult(out, manifest, table, grid, traj, complete)
+    return SweepResult(out, manifest, table, grid, traj, complete, recomputed)
 
 
 def _write_table(out: Path, table) -> Path:
@@ -288,25 +400,32 @@ def _write_table(out: Path, table) -> Path:
         import pyarrow  # noqa: F401
     except ImportError:
         path = out / "results.csv"
-        _atomic_write_bytes(path, lambda f: f.write(table.to_csv(index=False).encode()))
+        atomic_write(path, lambda f: f.write(table.to_csv(index=False).encode()))
         return path
     path = out / "results.parquet"
-    _atomic_write_bytes(path, lambda f: table.to_parquet(f, index=False))
+    atomic_write(path, lambda f: table.to_parquet(f, index=False))
     return path
 
 
-def load_sweep(out) -> SweepResult:
-    """A sweep directory as a SweepResult (finished chunks only; ``complete`` says if all are)."""
+def load_sweep(out, report=_report) -> SweepResult:
+    """A sweep directory as a SweepResult (valid finished chunks only; ``complete`` says if all
+    are; a chunk file that does not prove to belong here is left out and reported)."""
     out = Path(out)
     if not (out / MANIFEST).is_file():
         raise ValueError(f"{out} is not a sweep directory (no {MANIFEST})")
-    manifest = json.loads((out / MANIFEST).read_text())
-    loaded = {}
+    manifest = _read_manifest(out / MANIFEST)
+    identity = sweep_identity(manifest)
+    loaded, skipped = {}, []
     for c in manifest["chunks"]:
-        d = _load_chunk(_chunk_path(out, c["index"]), c["stop"] - c["start"], len(manifest["names"]))
+        d, why = _load_chunk(_chunk_path(out, c["index"]), identity, c["start"], c["stop"], len(manifest["names"]),
+                             len(manifest["grid"]))
         if d is not None:
             loaded[c["index"]] = d
-    return _collect(out, manifest, loaded, manifest["names"])
+        elif why is not None:
+            skipped.append((c["index"], why))
+            if report is not None:
+                report(f"{_chunk_path(out, c['index'])} {why}: left out")
+    return _collect(out, manifest, loaded, manifest["names"], skipped)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -355,7 +474,11 @@ def _uncertainty_from_args(args):
     return table
 
 
-def _client_from_args(address):
+DASK_CONNECT_TIMEOUT = 10.0
+"""Seconds ``--dask ADDRESS`` waits for the scheduler before giving up with a message."""
+
+
+def _client_from_args(address, timeout: float = DASK_CONNECT_TIMEOUT):
     if not address:
         return None, None
     try:
@@ -363,9 +486,28 @@ def _client_from_args(address):
     except ImportError:
         raise ValueError("--dask needs dask.distributed: pip install 'hsuv[dask]'") from None
     if address.startswith("local:"):
-        cluster = LocalCluster(n_workers=int(address.split(":", 1)[1]), threads_per_worker=1, processes=True)
+        text = address.split(":", 1)[1]
+        try:
+            workers = integer(int(text), "--dask local:N workers", lo=1, hi=MAX_THREADS)
+        except ValueError:
+            raise ValueError(f"--dask local:N needs a number of workers N in [1, {MAX_THREADS}], got {text!r}") from None
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True)
         return Client(cluster), cluster
-    return Client(address), None
+    try:
+        return Client(address, timeout=timeout), None
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        raise ValueError(f"--dask: cannot connect to a Dask scheduler at {address!r} within {timeout:g} s "
+                         f"({type(exc).__name__}: {exc})") from None
+
+
+def check_outputs(out=None, plot=None, plots_dir=None) -> None:
+    """ValueError before a sweep starts if its directory or a requested plot cannot be written."""
+    if out is not None:
+        check_output_path(out, "--out", directory=True)
+    if plot:
+        check_output_path(plot, "--plot", plot_suffixes() or None)
+    if plots_dir:
+        check_output_path(plots_dir, "--plots-dir", directory=True)
 
 
 def _summary(result) -> str:
@@ -388,6 +530,7 @@ def main(args) -> int:
     scenario = load_scenario(args.scenario, overrides=args.overrides or None)
     out = Path(args.out) if args.out else Path(f"sweep-{scenario.name}-n{args.n}-s{args.seed}")
     uncertainty = _uncertainty_from_args(args)
+    check_outputs(out, args.plot, args.plots_dir)
     client, cluster = _client_from_args(args.dask)
     try:
         result = run_sweep(scenario, out, n=args.n, seed=args.seed, uncertainty=uncertainty,
@@ -427,7 +570,7 @@ def _standalone(argv=None) -> int:
     args = parser.parse_args(["sweep"] + list(sys.argv[1:] if argv is None else argv))
     try:
         return args.func(args)
-    except ValueError as exc:
+    except (ValueError, TypeError) as exc:
         print(f"hsuv: error: {exc}", file=sys.stderr)
         return 2
 

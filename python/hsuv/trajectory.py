@@ -1,7 +1,11 @@
 """Simulation output: named numpy columns over the C++ log (no copy)."""
 from __future__ import annotations
 
+import os
+
 import numpy as np
+
+from ._files import atomic_write
 
 PHASES = ("submerged", "crossing", "air")
 
@@ -72,14 +76,21 @@ class Trajectory:
         return pd.DataFrame(self.to_dict())
 
     def to_csv(self, path) -> None:
-        """Write the columns with a header row of their names."""
-        np.savetxt(path, np.column_stack([self[c] for c in self.columns]), delimiter=",",
-                   header=",".join(self.columns), comments="", fmt="%.17g")
+        """Write the columns with a header row of their names (atomically: the file is complete
+        or absent, never truncated)."""
+        table = np.column_stack([self[c] for c in self.columns]) if self.columns else np.empty((len(self), 0))
+        atomic_write(path, lambda f: np.savetxt(f, table, delimiter=",", header=",".join(self.columns),
+                                                comments="", fmt="%.17g"))
 
     def to_npz(self, path) -> None:
-        np.savez(path, **self.to_dict(),
-                 event_names=np.array([e.name for e in self.events], dtype=str),
-                 event_times=np.array([e.t for e in self.events]))
+        """Write the columns and the events as a NumPy .npz archive (atomically; ".npz" is
+        appended to a path without it, as numpy.savez does)."""
+        path = os.fspath(path)
+        if not str(path).endswith(".npz"):
+            path = f"{path}.npz"
+        arrays = dict(self.to_dict(), event_names=np.array([e.name for e in self.events], dtype=str),
+                      event_times=np.array([e.t for e in self.events]))
+        atomic_write(path, lambda f: np.savez(f, **arrays))
 
     def __repr__(self) -> str:
         span = f"t = {self._log[0, 0]:g} .. {self._log[-1, 0]:g} s" if len(self) else "empty"

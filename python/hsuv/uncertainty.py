@@ -31,6 +31,7 @@ from typing import Mapping
 import numpy as np
 
 from . import _core
+from ._validate import integer, number
 
 __all__ = ["Uniform", "Normal", "Choice", "Uncertainty", "parse_uncertainty", "SAMPLING"]
 
@@ -40,13 +41,7 @@ _LHS_COUNTER = [0, 0, 1, 0]  # Philox counter block of the LHS stream (the run s
 
 
 def _finite(name, key, value) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"uncertainty of {name!r}: {key} must be a number (got {value!r})") from None
-    if not math.isfinite(v):
-        raise ValueError(f"uncertainty of {name!r}: {key} must be finite (got {value!r})")
-    return v
+    return number(value, f"uncertainty of {name!r}: {key}")
 
 
 def _non_negative(name, key, value) -> float:
@@ -220,10 +215,9 @@ class Uncertainty:
         """Samples of runs start..stop-1 of a set of n runs: a C-contiguous float64 array
         (stop - start, len(names)). Row i depends only on (seed, start + i) for "random", and on
         (seed, n, start + i) for "lhs", never on the chunking."""
-        n = int(n)
-        if n < 0:
-            raise ValueError(f"n must be >= 0 (got {n})")
-        stop = n if stop is None else int(stop)
+        n = integer(n, "n", lo=0)
+        start = integer(start, "start", lo=0)
+        stop = n if stop is None else integer(stop, "stop", lo=0)
         if not 0 <= start <= stop <= n:
             raise ValueError(f"runs {start}..{stop} are not within 0..{n}")
         seed = _check_seed(seed)
@@ -263,13 +257,7 @@ class Uncertainty:
 
 
 def _check_seed(seed) -> int:
-    try:
-        s = int(seed)
-    except (TypeError, ValueError):
-        raise ValueError(f"seed must be an integer (got {seed!r})") from None
-    if s != seed or not 0 <= s <= _MAX_SEED:
-        raise ValueError(f"seed must be an integer in [0, 2**128) (got {seed!r})")
-    return s
+    return integer(seed, "seed", lo=0, hi=_MAX_SEED)
 
 
 def parse_uncertainty(spec) -> Uncertainty:

@@ -4,8 +4,9 @@
 
 Counts: ok (a result whose status is truthful), refused (TypeError/ValueError naming the field),
 unnamed (refused, but the message does not name the field), exception (any other exception),
-non_finite_success (success status or good verdict with non-finite states), hang (no answer
-within the time limit), known_hang (a DOPRI5 hang of a build without the C++ core's stalled-step
+non_finite_success (success status or good verdict with non-finite states), slow (a truthful
+answer, but after more than --timeout seconds: a legitimately long run), hang (no answer within
+--hard-timeout), known_hang (a DOPRI5 hang of a build without the C++ core's stalled-step
 detection, counted apart) and crash (the worker process died). The cases are those of
 tests/python/test_fuzz.py (tests/python/fuzz_cases.py), drawn by hypothesis.
 """
@@ -29,7 +30,9 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--cases", type=int, default=1000, help="number of cases (default 1000)")
     p.add_argument("--seed", type=int, default=1, help="hypothesis seed (default 1)")
-    p.add_argument("--timeout", type=float, default=5.0, help="seconds per case before it counts as a hang")
+    p.add_argument("--timeout", type=float, default=5.0, help="seconds per case before it counts as slow (default 5)")
+    p.add_argument("--hard-timeout", type=float, default=60.0,
+                   help="seconds per case before it counts as a hang (default 60)")
     p.add_argument("--show", type=int, default=5, help="examples to print per bad kind (default 5)")
     p.add_argument("--json", metavar="FILE", help="write the counts and the examples as JSON")
     args = p.parse_args(argv)
@@ -38,7 +41,7 @@ def main(argv=None) -> int:
     by_entry = collections.defaultdict(collections.Counter)
     examples = collections.defaultdict(list)
     t0 = time.perf_counter()
-    runner = F.Runner(timeout=args.timeout)
+    runner = F.Runner(timeout=args.timeout, hard_timeout=args.hard_timeout)
 
     @hseed(args.seed)
     @settings(max_examples=args.cases, deadline=None, database=None, phases=[Phase.generate],
@@ -50,6 +53,8 @@ def main(argv=None) -> int:
         counts[v] += 1
         by_entry[case["entry"]][v] += 1
         if v not in ("ok", "refused") and len(examples[v]) < args.show:
+            outcome = dict(outcome, answer=outcome["answer"]["kind"] + ": " + outcome["answer"].get("message", "")) \
+                if "answer" in outcome else outcome
             examples[v].append({"case": repr(case)[:400], "outcome": outcome})
         n = sum(counts.values())
         if n % 500 == 0:
@@ -62,7 +67,8 @@ def main(argv=None) -> int:
     total = sum(counts.values())
     refused = counts["refused"] + counts["unnamed"]
     print(f"{total} cases in {time.perf_counter() - t0:.0f} s (seed {args.seed}, {args.timeout:g} s per case)")
-    for kind in ("ok", "refused", "unnamed", "exception", "non_finite_success", "hang", "known_hang", "crash"):
+    for kind in ("ok", "refused", "unnamed", "exception", "non_finite_success", "slow", "hang", "known_hang",
+                 "crash"):
         print(f"  {kind:20s} {counts[kind]}")
     if refused:
         print(f"  messages that do not name the field: {counts['unnamed']} of {refused} "

@@ -128,7 +128,8 @@ class MonteCarloPlan:
         self._lhs_cache = None
         self.uncertainty.sample(self.config, 0, seed)  # validates the seed now
 
-    def check_memory(self, grid_points: int = 0, columns: int = 0, what: str = "montecarlo") -> None:
+    def check_memory(self, grid_points: int = 0, columns: int = 0, what: str = "montecarlo",
+                     coarser: str = "a coarser grid") -> None:
         """ValueError before any run when the table (and the trajectories on a grid of
         grid_points times and columns columns) of n runs would not fit in memory."""
         p, m = len(self.names), len(_core.Metrics.names())
@@ -136,8 +137,9 @@ class MonteCarloPlan:
         per_run += 2 * 8 * grid_points * columns
         if self.uncertainty.sampling == "lhs":
             per_run += 24 * p  # the whole set's uniforms and normals, generated at once
-        check_memory(f"{what} of n = {self.n} runs" + (f" on a grid of {grid_points} times" if grid_points else ""),
-                     float(self.n) * per_run, "use fewer runs" + (" or a coarser grid" if grid_points else ""))
+        on_grid = f" on a grid of {float(grid_points):.3g} times" if grid_points else ""
+        check_memory(f"{what} of n = {self.n} runs{on_grid}", float(self.n) * per_run,
+                     "use fewer runs" + (f" or {coarser}" if grid_points else ""))
 
     def samples(self, start: int = 0, stop: int | None = None) -> np.ndarray:
         stop = self.n if stop is None else stop

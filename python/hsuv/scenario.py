@@ -440,7 +440,7 @@ def build_config(data: dict) -> _core.ScenarioConfig:
             "theta_deg": (3, math.pi / 180), "x0": (4, 1.0), "y0": (5, 1.0)}
     for key, value in sec.items():
         i, f = conv[key]
-        x0[i] = _num("initial", key, value) * f
+        x0[i] = _validate.number(_num("initial", key, value), f"[initial] {key}") * f
     cfg.x0 = x0
 
     # simulation options

@@ -56,13 +56,15 @@ def elevator_controller(elevator):
         return elevator
     if callable(elevator):
         return _core.ElevatorSchedule.function(lambda t, x: float(elevator(t, x)))
-    if np.ndim(elevator) == 0:
+    if isinstance(elevator, (str, bytes)) or np.isscalar(elevator) or elevator is None:
         return _core.ElevatorSchedule.constant(number(elevator, "elevator"))
     try:
         arr = np.asarray(elevator, dtype=float)
     except (TypeError, ValueError):
         raise InputTypeError(f"elevator must be a number [rad], an (n, 2) table of (t, delta_e) rows or a callable "
                         f"(t, x) -> delta_e; got {elevator!r}") from None
+    if arr.ndim == 0:
+        return _core.ElevatorSchedule.constant(number(float(arr), "elevator"))
     if not np.all(np.isfinite(arr)):
         raise ValueError("elevator table must be finite")
     if arr.ndim == 2 and arr.shape[1] == 2 and arr.shape[0] >= 1:

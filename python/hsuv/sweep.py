@@ -267,7 +267,7 @@ def run_sweep(scenario, out, n: int = 1000, seed: int = 0, uncertainty=None, ove
     threads = thread_count(num_threads)
     columns = list(DEFAULT_TRAJECTORY_COLUMNS)
     n_grid = grid_points(plan.config, grid_step)
-    plan.check_memory(n_grid, len(columns), "sweep")
+    plan.check_memory(n_grid, len(columns), "sweep", "a larger grid_step")
     grid = default_grid(plan.config, grid_step)
     manifest_path = out / MANIFEST
     old = None

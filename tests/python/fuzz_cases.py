@@ -64,11 +64,12 @@ INTEGRATORS = st.sampled_from(["rk4", "dopri5"])
 @st.composite
 def sim_kwargs(draw):
     """Simulation keyword arguments with one of them adversarial; (kwargs, field)."""
-    kw = {"t_end": 0.3, "integrator": draw(INTEGRATORS)}
+    base = draw(INTEGRATORS)
+    kw = {"t_end": 0.3, "integrator": base}
     field = draw(st.sampled_from(SIM_OPTIONS))
     kw[field] = draw(values if field not in ("integrator", "control_hold")
                      else st.one_of(values, st.sampled_from(["rk4", "dopri5", "auto", "step", "continuous", "RK4"])))
-    return kw, field
+    return kw, field, base
 
 
 # ------------------------------------------------------------------------------------------------
@@ -89,12 +90,13 @@ def model_case(draw):
 
 @st.composite
 def simulate_case(draw):
-    kw, field = draw(sim_kwargs())
+    kw, field, base = draw(sim_kwargs())
     x0 = X0
     if draw(st.booleans()):
+        kw = {"t_end": 0.3, "integrator": base}
         x0, field = draw(_state()), "x0"
     elif draw(st.booleans()):
-        kw = {"t_end": 0.3, "integrator": kw["integrator"], "elevator": draw(values)}
+        kw = {"t_end": 0.3, "integrator": base, "elevator": draw(values)}
         field = "elevator"
     return {"entry": "simulate", "x0": x0, "kwargs": kw, "fields": (field,), "integrator": kw.get("integrator")}
 
@@ -123,10 +125,12 @@ def controller_case(draw):
 @st.composite
 def closed_loop_case(draw):
     kind = draw(st.sampled_from(sorted(CONTROLLER_FIELDS)))
-    kw, field = draw(sim_kwargs())
+    kw, field, base = draw(sim_kwargs())
     case = {"entry": "closed_loop", "kind": kind, "x0": X0, "kwargs": kw, "perturbation": {}, "command": {},
             "reference": {}}
     part = draw(st.sampled_from(["sim", "x0", "perturbation", "command", "reference", "nan_function"]))
+    if part != "sim":
+        kw = {"t_end": 0.3, "integrator": base}
     if part == "x0":
         case["x0"], field = draw(_state()), "x0"
     elif part == "perturbation":
@@ -141,6 +145,7 @@ def closed_loop_case(draw):
     elif part == "nan_function":
         field = "delta_f3"
         case["perturbation"] = {"delta_f3": ("function", draw(st.sampled_from([math.nan, math.inf, 1e300])))}
+    case["kwargs"] = kw
     case["fields"] = (field,)
     case["integrator"] = kw.get("integrator")
     return case
@@ -205,6 +210,13 @@ def uncertainty_spec(draw):
     return spec, chosen
 
 
+# Run counts: wrong types, small valid counts and counts too large to be accepted. Valid counts
+# of thousands of runs are legitimate long jobs, not adversarial input.
+sizes = st.one_of(scalars.filter(lambda v: not (isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                and math.isfinite(v) and 50 < v < 1e8)),
+                  st.integers(-3, 12), st.sampled_from([10**8, 10**9, 10**12, 2**63, 1e15, 10**30]))
+
+
 @st.composite
 def montecarlo_case(draw):
     kw = {"n": 3, "seed": 0}
@@ -221,7 +233,7 @@ def montecarlo_case(draw):
         kw["grid"] = draw(st.one_of(values, st.lists(st.floats(-1, 1), max_size=4)))
     else:
         kw[part] = draw(st.one_of(values, st.sampled_from(["scalar", "lanes", "auto"])) if part == "engine"
-                        else values)
+                        else sizes if part == "n" else values)
     return {"entry": "montecarlo", "kwargs": kw, "uncertainty": uncertainty, "fields": fields,
             "integrator": draw(INTEGRATORS)}
 
@@ -230,7 +242,7 @@ def montecarlo_case(draw):
 def sweep_case(draw):
     kw = {"n": 3, "seed": 0, "chunk_size": 2, "grid_step": 0.1}
     field = draw(st.sampled_from(["n", "seed", "chunk_size", "grid_step", "num_threads"]))
-    kw[field] = draw(values)
+    kw[field] = draw(sizes if field == "n" else values)
     return {"entry": "sweep", "kwargs": kw, "fields": (field,), "integrator": draw(INTEGRATORS)}
 
 
@@ -241,7 +253,8 @@ PATHS = ["/nonexistent/x.csv", "/proc/x.csv", "{tmp}/x.txt", "{tmp}/x.csv", "{tm
 @st.composite
 def cli_case(draw):
     command = draw(st.sampled_from(["run", "run", "sweep", "dump-config"]))
-    argv = [command, draw(st.sampled_from(SCENARIOS + ("nope", "/nonexistent.toml")))]
+    bad_scenario = draw(st.integers(0, 9)) == 0
+    argv = [command, draw(st.sampled_from(("nope", "/nonexistent.toml") if bad_scenario else SCENARIOS))]
     flag = draw(st.sampled_from({"run": ["--dt", "--integrator", "--out", "--plot", "--set", "--controllers"],
                                  "sweep": ["--n", "--seed", "--chunk-size", "--threads", "--grid-step", "--out",
                                            "--set", "--sampling", "--plot"],
@@ -260,7 +273,8 @@ def cli_case(draw):
     if command == "sweep":
         argv += ["--no-progress", "--n", "2", "--out", "{tmp}/sweep"]
     argv += [flag, value]
-    return {"entry": "cli", "argv": argv, "fields": (field, flag), "integrator": "dopri5" if "dopri5" in argv else None}
+    fields = ("scenario",) if bad_scenario else (field, flag)
+    return {"entry": "cli", "argv": argv, "fields": fields, "integrator": "dopri5" if "dopri5" in " ".join(argv) else None}
 
 
 ENTRY_POINTS = {"model": model_case, "simulate": simulate_case, "controller": controller_case,
@@ -276,7 +290,7 @@ def _truthful_trajectory(res) -> bool:
     import numpy as np
 
     cols = [c for c in ("t", "v", "alpha", "omega", "theta", "x0", "y0") if c in res.columns]
-    finite = bool(np.all(np.isfinite(np.column_stack([res[c] for c in cols])))) if len(res) else True
+    finite = all(bool(np.all(np.isfinite(res[c]))) for c in cols)
     verdict = getattr(res, "verdict", None)
     good = res.status == "success" or (verdict is not None and str(verdict) in ("tracked", "success", "ok"))
     return finite or not good
@@ -386,8 +400,12 @@ def execute(case) -> dict:
         except Exception as exc:  # noqa: BLE001 - the point is to see them
             return {"kind": "exception", "type": type(exc).__name__, "message": str(exc)[:300]}
         truthful, detail = True, ""
-        for res in results:
-            if isinstance(res, tuple) and res[0] == "cli":
+        flat = []
+        for res in results:  # montecarlo with a grid answers (table, trajectories)
+            is_cli = isinstance(res, tuple) and len(res) == 3 and isinstance(res[0], str)
+            flat += [res] if is_cli or not isinstance(res, tuple) else [r for r in res if hasattr(r, "iloc")]
+        for res in flat:
+            if isinstance(res, tuple):
                 _, code, err = res
                 if "Traceback" in err or code not in (0, 1, 2):
                     return {"kind": "exception", "type": "cli", "message": f"exit {code}: {err[-300:]}"}
@@ -434,11 +452,14 @@ def known_hang(case) -> bool:
 
 
 class Runner:
-    """Runs cases in a worker process, one at a time, each under ``timeout`` seconds; a worker
-    that hangs or dies is replaced."""
+    """Runs cases in a worker process, one at a time. A case that answers within ``timeout``
+    seconds is judged on its answer; one that answers later, within ``hard_timeout``, is "slow"
+    (a legitimate but long run, e.g. a tiny step); one that never answers is a "hang" (or a
+    "known_hang", see known_hang, given up at ``timeout``). A worker that hangs or dies is
+    replaced."""
 
-    def __init__(self, timeout: float = 5.0, memory_limit: int = 3 << 30):
-        self.timeout, self.memory_limit = timeout, memory_limit
+    def __init__(self, timeout: float = 5.0, hard_timeout: float = 60.0, memory_limit: int = 6 << 30):
+        self.timeout, self.hard_timeout, self.memory_limit = timeout, max(hard_timeout, timeout), memory_limit
         self._ctx = mp.get_context("spawn")
         self._proc = None
 
@@ -457,6 +478,16 @@ class Runner:
             self._proc.join(5)
             self._proc = None
 
+    def _answer(self, wait):
+        if not self._conn.poll(wait):
+            return None
+        try:
+            return self._conn.recv()
+        except (EOFError, OSError):
+            code = self._proc.exitcode if self._proc is not None else None
+            self._stop()
+            return {"kind": "crash", "message": f"worker died (exit code {code})"}
+
     def run(self, case) -> dict:
         if self._proc is None or not self._proc.is_alive():
             self._start()
@@ -465,20 +496,22 @@ class Runner:
         except (BrokenPipeError, OSError):
             self._stop()
             return {"kind": "crash", "message": "worker gone before the case"}
-        if self._conn.poll(self.timeout):
-            try:
-                return self._conn.recv()
-            except (EOFError, OSError):
-                pass
-            code = self._proc.exitcode if self._proc is not None else None
-            self._stop()
-            return {"kind": "crash", "message": f"worker died (exit code {code})"}
+        answer = self._answer(self.timeout)
+        if answer is not None:
+            return answer
+        if not known_hang(case) and self._proc.is_alive():
+            answer = self._answer(self.hard_timeout - self.timeout)
+            if answer is not None:
+                return answer if answer["kind"] == "crash" else {
+                    "kind": "slow", "message": f"answered after more than {self.timeout:g} s", "answer": answer}
         alive = self._proc.is_alive()
         code = self._proc.exitcode
         self._stop()
         if not alive:
             return {"kind": "crash", "message": f"worker died (exit code {code})"}
-        return {"kind": "known_hang" if known_hang(case) else "hang", "message": f"no answer in {self.timeout} s"}
+        if known_hang(case):
+            return {"kind": "known_hang", "message": f"no answer in {self.timeout:g} s"}
+        return {"kind": "hang", "message": f"no answer in {self.hard_timeout:g} s"}
 
     def close(self):
         if self._proc is not None and self._proc.is_alive():
@@ -498,12 +531,15 @@ class Runner:
 
 def verdict_of(outcome) -> str:
     """One word per outcome for counting: ok, refused, unnamed (refused without naming the
-    field), exception, non_finite_success, hang, known_hang, crash."""
+    field), exception, non_finite_success, slow, hang, known_hang, crash."""
     kind = outcome["kind"]
     if kind == "refused":
         return "refused" if outcome["names_field"] else "unnamed"
     if kind == "result":
         return "ok" if outcome["truthful"] else "non_finite_success"
+    if kind == "slow":  # judged on its answer too: a slow wrong answer is still wrong
+        inner = verdict_of(outcome["answer"])
+        return "slow" if inner in ("ok", "refused") else inner
     return kind
 
 

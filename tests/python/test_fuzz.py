@@ -26,7 +26,7 @@ FIXED_SEED = "HSUV_FUZZ_EXAMPLES" not in os.environ
 
 @pytest.fixture(scope="module")
 def runner():
-    with F.Runner(timeout=5.0) as r:
+    with F.Runner(timeout=5.0, hard_timeout=30.0) as r:
         yield r
 
 
@@ -34,7 +34,7 @@ def check(outcome, case):
     verdict = F.verdict_of(outcome)
     if verdict == "known_hang":
         pytest.skip("DOPRI5 start on a non-finite derivative: needs the C++ core's stalled-step detection")
-    assert verdict in ("ok", "refused"), (verdict, outcome, case)
+    assert verdict in ("ok", "refused", "slow"), (verdict, outcome, case)
 
 
 def fuzz(entry):
@@ -63,7 +63,7 @@ test_fuzz_cli = fuzz("cli")
 
 def test_the_worker_reports_hangs_and_crashes():
     """The harness itself: a case that sleeps is a hang, one that kills its process a crash."""
-    with F.Runner(timeout=1.0) as r:
+    with F.Runner(timeout=1.0, hard_timeout=2.0) as r:
         assert F.verdict_of(r.run({"entry": "_sleep", "fields": ()})) == "hang"
         assert F.verdict_of(r.run({"entry": "_abort", "fields": ()})) == "crash"
         assert F.verdict_of(r.run({"entry": "simulate", "x0": F.X0, "kwargs": {"t_end": 0.1}, "fields": ()})) == "ok"

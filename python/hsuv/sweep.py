@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -210,7 +211,11 @@ def _result_of(d) -> dict:
 def grid_points(config, step: float = 0.1) -> int:
     """How many times the envelope grid 0, step, ..., t_end has (step checked: > 0, finite)."""
     step = number(step, "grid_step", lo=0.0, lo_open=True)
-    return int(np.floor(config.options.t_end / step + 1e-9)) + 1
+    ratio = config.options.t_end / step
+    if not ratio < 1e18:  # far beyond any memory: say so without forming the number
+        raise ValueError(f"grid_step {step!r} s is too small for t_end {config.options.t_end!r} s "
+                         f"({ratio:.3g} grid times)")
+    return math.floor(ratio + 1e-9) + 1
 
 
 def default_grid(config, step: float = 0.1) -> np.ndarray:

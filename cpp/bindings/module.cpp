@@ -130,6 +130,10 @@ Vector6 as_state(const Eigen::VectorXd& x, const char* name) {
   return x;
 }
 
+/// A state given from Python (any sequence of 6 finite numbers), checked like a field.
+Vector6 state_arg(py::handle x, const char* name) { return as_state(field_value<Eigen::VectorXd>(x, name), name); }
+
+
 /// Calls a Python callable with the GIL; the holder's last release takes the GIL too, so the
 /// std::function may be copied and destroyed anywhere.
 template <class R, class... Args>
@@ -365,41 +369,41 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("environment", [](const Model& self) { return self.environment(); })
       .def_property_readonly("options", [](const Model& self) { return self.options(); })
       .def("derivatives",
-           [](const Model& self, double t, const Eigen::VectorXd& x, double delta_e) {
-             return self.derivatives(t, as_state(x, "x"), delta_e);
+           [](const Model& self, double t, py::handle x, double delta_e) {
+             return self.derivatives(t, state_arg(x, "x"), delta_e);
            },
            py::arg("t"), py::arg("x"), py::arg("delta_e"))
-      .def("affine", [](const Model& self, double t, const Eigen::VectorXd& x) { return self.affine(t, as_state(x, "x")); },
+      .def("affine", [](const Model& self, double t, py::handle x) { return self.affine(t, state_arg(x, "x")); },
            py::arg("t"), py::arg("x"))
       .def("f3_g3",
-           [](const Model& self, double t, const Eigen::VectorXd& x) {
-             const PitchChannel pc = self.f3_g3(t, as_state(x, "x"));
+           [](const Model& self, double t, py::handle x) {
+             const PitchChannel pc = self.f3_g3(t, state_arg(x, "x"));
              return py::make_tuple(pc.f3, pc.g3);
            },
            py::arg("t"), py::arg("x"))
-      .def("wetted_fraction", [](const Model& self, const Eigen::VectorXd& x) { return self.wetted_fraction(as_state(x, "x")); },
+      .def("wetted_fraction", [](const Model& self, py::handle x) { return self.wetted_fraction(state_arg(x, "x")); },
            py::arg("x"))
       .def("immersion", py::overload_cast<double, double>(&Model::immersion, py::const_), py::arg("x0"), py::arg("theta"))
       .def("medium", &Model::medium, py::arg("immersion"))
-      .def("regressor", [](const Model&, const Eigen::VectorXd& x) { return Model::regressor(as_state(x, "x")); }, py::arg("x"))
-      .def("k3", [](const Model& self, const Eigen::VectorXd& x) { return self.k3(as_state(x, "x")); }, py::arg("x"))
-      .def("k3", [](const Model& self, double, const Eigen::VectorXd& x) { return self.k3(as_state(x, "x")); },
+      .def("regressor", [](const Model&, py::handle x) { return Model::regressor(state_arg(x, "x")); }, py::arg("x"))
+      .def("k3", [](const Model& self, py::handle x) { return self.k3(state_arg(x, "x")); }, py::arg("x"))
+      .def("k3", [](const Model& self, double, py::handle x) { return self.k3(state_arg(x, "x")); },
            py::arg("t"), py::arg("x"))
       .def("surface_heights",
-           [](const Model& self, const Eigen::VectorXd& x) {
-             const Vector6 xb = Model::to_body(as_state(x, "x"));
+           [](const Model& self, py::handle x) {
+             const Vector6 xb = Model::to_body(state_arg(x, "x"));
              return self.surface_heights(xb.data());
            },
            py::arg("x"))
       .def("switch_jump",
-           [](const Model& self, const Eigen::VectorXd& x, bool to_air) {
-             Vector6 xb = Model::to_body(as_state(x, "x"));
+           [](const Model& self, py::handle x, bool to_air) {
+             Vector6 xb = Model::to_body(state_arg(x, "x"));
              self.apply_switch_jump(xb.data(), to_air);
              return Model::to_public(xb);
            },
            py::arg("x"), py::arg("to_air"))
-      .def_static("to_body", [](const Eigen::VectorXd& x) { return Model::to_body(as_state(x, "x")); })
-      .def_static("to_public", [](const Eigen::VectorXd& x) { return Model::to_public(as_state(x, "xb")); });
+      .def_static("to_body", [](py::handle x) { return Model::to_body(state_arg(x, "x")); })
+      .def_static("to_public", [](py::handle x) { return Model::to_public(state_arg(x, "xb")); });
 
   // --- reference and commands -----------------------------------------------------------------------
   py::class_<ReferenceModel>(m, "ReferenceModel")
@@ -479,11 +483,11 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("z2r", &ControlInput::z2r)
       .def_readonly("z2r_dot", &ControlInput::z2r_dot);
   m.def("make_control_input",
-        [](const Model& model, double t, const Eigen::VectorXd& x, double theta_c, double z1r, double z2r,
+        [](const Model& model, double t, py::handle x, double theta_c, double z1r, double z2r,
            double z2r_dot, bool in_air) {
           ControlInput in;
           in.t = t;
-          in.x = as_state(x, "x");
+          in.x = state_arg(x, "x");
           const Vector6 xb = Model::to_body(in.x);
           in.kin = Kinematics::of_body(xb.data());
           in.theta_c = theta_c;
@@ -719,7 +723,7 @@ PYBIND11_MODULE(_core, m) {
       .def_property("options", field_get(&ScenarioConfig::options), field_set(&ScenarioConfig::options, "ScenarioConfig.options"))
       .def_property("x0", [](const ScenarioConfig& c) { return c.x0; },
                     [](ScenarioConfig& c, py::handle x) {
-                      c.x0 = as_state(field_value<Eigen::VectorXd>(x, "ScenarioConfig.x0"), "ScenarioConfig.x0");
+                      c.x0 = state_arg(x, "ScenarioConfig.x0");
                     })
       .def("validate", &ScenarioConfig::validate)
       .def("set_parameter", &set_parameter, py::arg("name"), py::arg("value"))

@@ -374,11 +374,15 @@ def build_config(data: dict) -> _core.ScenarioConfig:
     plant = _copy_vehicle(vehicle)
     for key, value in data.get("plant_errors", {}).items():
         setattr(plant, key, getattr(vehicle, key) * (1.0 + _num("plant_errors", key, value)))
+    given_in_degrees = {si: key for key, si in (("delta_max_deg", "delta_max"),
+                                                 ("delta_rate_max_deg_s", "delta_rate_max")) if key in sec}
     for which, v in (("vehicle", vehicle), ("plant (vehicle with plant_errors)", plant)):
         try:
             v.validate()
         except ValueError as exc:
-            raise ValueError(f"{which}: {exc}") from None
+            note = "".join(f" (from [vehicle] {key} = {sec[key]!r})" for si, key in given_in_degrees.items()
+                           if f"VehicleParams.{si} " in str(exc))
+            raise ValueError(f"{which}: {exc}{note}") from None
     cfg.vehicle, cfg.plant_vehicle = vehicle, plant
 
     # environment

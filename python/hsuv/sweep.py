@@ -317,7 +317,8 @@ def run_sweep(scenario, out, n: int = 1000, seed: int = 0, uncertainty=None, ove
         return d, why
 
     for c in chunks:
-        d, why = load(c, plan.samples(c["start"], c["stop"]))
+        present = _chunk_path(out, c["index"]).is_file()
+        d, why = load(c, plan.samples(c["start"], c["stop"]) if present else None)
         if d is not None:
             loaded[c["index"]] = d
         elif why is not None:

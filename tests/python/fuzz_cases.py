@@ -238,15 +238,24 @@ def montecarlo_case(draw):
             "integrator": draw(INTEGRATORS)}
 
 
+# Grid steps: wrong types and values, steps of at least 1 ms and steps too small to be accepted;
+# valid steps finer than 1 ms make legitimately large jobs.
+steps = st.one_of(values.filter(lambda v: not (isinstance(v, (int, float)) and not isinstance(v, bool)
+                                               and 1e-16 < v < 1e-3)),
+                  st.sampled_from([1e-12, 1e-15, 1e-300, 5e-324]))
+
+
 @st.composite
 def sweep_case(draw):
     kw = {"n": 3, "seed": 0, "chunk_size": 2, "grid_step": 0.1}
     field = draw(st.sampled_from(["n", "seed", "chunk_size", "grid_step", "num_threads"]))
-    kw[field] = draw(sizes if field == "n" else values)
+    kw[field] = draw(sizes if field == "n" else steps if field == "grid_step" else values)
     return {"entry": "sweep", "kwargs": kw, "fields": (field,), "integrator": draw(INTEGRATORS)}
 
 
-PATHS = ["/nonexistent/x.csv", "/proc/x.csv", "{tmp}/x.txt", "{tmp}/x.csv", "{tmp}/x.npz", "", "{tmp}",
+# Paths inside the case's temporary directory where a sweep could create them (the suite may run
+# as root, who can create directories anywhere).
+PATHS = ["{tmp}/no/such/dir/x.csv", "/proc/x.csv", "{tmp}/x.txt", "{tmp}/x.csv", "{tmp}/x.npz", "", "{tmp}",
          "/proc/self/x.png", "{tmp}/x.png", "{tmp}/x.weird", "/dev/null/x.csv"]
 
 

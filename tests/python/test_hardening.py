@@ -201,12 +201,12 @@ def test_sweep_sizes_are_checked(tmp_path, args, message):
 # ------------------------------------------------------------------------------------------------
 # Output paths and settings checked before the run
 @pytest.mark.parametrize("flag, path, message", [
-    ("--out", "/nonexistent/x.csv", "does not exist"),
+    ("--out", "{tmp}/missing/x.csv", "does not exist"),
     ("--out", "/proc/x.csv", "cannot be written"),
     ("--out", "{tmp}/x.txt", "must end in .csv or .npz"),
     ("--out", "{tmp}", "is a directory"),
     ("--plot", "/proc/x.png", "cannot be written"),
-    ("--plot", "/nonexistent/x.png", "does not exist"),
+    ("--plot", "{tmp}/missing/x.png", "does not exist"),
     ("--plot", "{tmp}/x.notaformat", "must end in one of"),
 ])
 def test_run_output_paths_are_checked_before_the_run(tmp_path, flag, path, message):
@@ -323,6 +323,9 @@ def test_vehicle_field_message():
     (lambda: montecarlo("paper-fig3", {"controller.k": {"dist": "choice", "values": [True]}}, n=2, progress=False),
      TypeError, "values"),
     (lambda: hsuv.load_scenario("paper-fig3").run(dt="0.01"), TypeError, "dt"),
+    (lambda: hsuv.Model().derivatives(0.0, ["a"] * 6, 0.0), TypeError, "x must be"),
+    (lambda: hsuv.Model().f3_g3(0.0, [1.0] * 5), ValueError, "x must have 6 entries"),
+    (lambda: hsuv.load_scenario("paper-fig3", overrides=["initial.v=nan"]), ValueError, "[initial] v"),
 ])
 def test_entry_points_name_the_field(call, exc, field):
     with pytest.raises(exc) as info:

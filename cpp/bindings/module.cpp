@@ -133,7 +133,6 @@ Vector6 as_state(const Eigen::VectorXd& x, const char* name) {
 /// A state given from Python (any sequence of 6 finite numbers), checked like a field.
 Vector6 state_arg(py::handle x, const char* name) { return as_state(field_value<Eigen::VectorXd>(x, name), name); }
 
-
 /// Calls a Python callable with the GIL; the holder's last release takes the GIL too, so the
 /// std::function may be copied and destroyed anywhere.
 template <class R, class... Args>
@@ -179,7 +178,8 @@ class PythonController final : public Controller {
       names_.clear();
       for (int j = 0; j < n_; ++j) names_.push_back("xc_" + std::to_string(j));
     }
-    name_ = py::hasattr(o, "name") ? py::str(o.attr("name")).cast<std::string>() : "python";
+    // its own name, else its class's: a run is titled by the law that ran
+    name_ = py::str(py::hasattr(o, "name") ? o.attr("name") : o.get_type().attr("__name__")).cast<std::string>();
     if (py::hasattr(o, "initial_states") && n_ > 0) {
       initial_ = o.attr("initial_states")().cast<Eigen::VectorXd>();
       if (initial_.size() != n_) throw py::value_error("controller.initial_states() must return num_states values");
@@ -188,6 +188,12 @@ class PythonController final : public Controller {
     }
   }
   std::string name() const override { return name_; }
+  /// A law that answers with a ControlOutput defines its s and V (then they must be finite); one
+  /// that answers with a float defines neither (logged NaN, "not defined").
+  Diagnostics diagnostics() const override {
+    py::gil_scoped_acquire gil;
+    return {held_->returns_output, held_->returns_output};
+  }
   int num_states() const override { return n_; }
   std::vector<std::string> state_names() const override { return names_; }
   void initial_states(double* xc) const override {
@@ -218,6 +224,7 @@ class PythonController final : public Controller {
     }
     if (py::isinstance<ControlOutput>(head)) {
       out = head.cast<ControlOutput>();
+      held_->returns_output = true;
     } else {
       out.delta_cmd = head.cast<double>();
     }
@@ -237,6 +244,7 @@ class PythonController final : public Controller {
  private:
   struct Held {
     py::object obj, method, empty_states;
+    bool returns_output = false;  // evaluate returned a ControlOutput: the law defines s and V
   };
   std::shared_ptr<Held> held_;  // released with the GIL held
   int n_ = 0;
@@ -272,6 +280,8 @@ PYBIND11_MODULE(_core, m) {
       .def(py::init<>())
       .def_property("m", field_get(&VehicleParams::m), field_set(&VehicleParams::m, "VehicleParams.m"))
       .def_property("L", field_get(&VehicleParams::L), field_set(&VehicleParams::L, "VehicleParams.L"))
+      .def("set_length", &VehicleParams::set_length, py::arg("L"))
+      .def("set_diameter", &VehicleParams::set_diameter, py::arg("d"))
       .def_property("d", field_get(&VehicleParams::d), field_set(&VehicleParams::d, "VehicleParams.d"))
       .def_property("S", field_get(&VehicleParams::S), field_set(&VehicleParams::S, "VehicleParams.S"))
       .def_property("V", field_get(&VehicleParams::V), field_set(&VehicleParams::V, "VehicleParams.V"))
@@ -503,7 +513,8 @@ PYBIND11_MODULE(_core, m) {
 
   py::class_<ControlOutput>(m, "ControlOutput")
       .def(py::init([](double delta_cmd, double s, double lyapunov) { return ControlOutput{delta_cmd, s, lyapunov}; }),
-           py::arg("delta_cmd"), py::arg("s") = 0.0, py::arg("lyapunov") = 0.0)
+           py::arg("delta_cmd"), py::arg("s") = std::numeric_limits<double>::quiet_NaN(),
+           py::arg("lyapunov") = std::numeric_limits<double>::quiet_NaN())
       .def_property("delta_cmd", field_get(&ControlOutput::delta_cmd), field_set(&ControlOutput::delta_cmd, "ControlOutput.delta_cmd"))
       .def_property("s", field_get(&ControlOutput::s), field_set(&ControlOutput::s, "ControlOutput.s"))
       .def_property("lyapunov", field_get(&ControlOutput::lyapunov), field_set(&ControlOutput::lyapunov, "ControlOutput.lyapunov"));
@@ -539,6 +550,7 @@ PYBIND11_MODULE(_core, m) {
       });
 
   py::enum_<ControllerModel>(m, "ControllerModel")
+      .value("auto", ControllerModel::Auto)
       .value("water", ControllerModel::Water)
       .value("scheduled", ControllerModel::Scheduled)
       .value("air", ControllerModel::Air);
@@ -641,6 +653,7 @@ PYBIND11_MODULE(_core, m) {
       .def_property("max_step", field_get(&SimulationOptions::max_step), field_set(&SimulationOptions::max_step, "SimulationOptions.max_step"))
       .def_property("control_period", field_get(&SimulationOptions::control_period), field_set(&SimulationOptions::control_period, "SimulationOptions.control_period"))
       .def_property("control_hold", field_get(&SimulationOptions::control_hold), field_set(&SimulationOptions::control_hold, "SimulationOptions.control_hold"))
+      .def_property("initial_elevator", field_get(&SimulationOptions::initial_elevator), field_set(&SimulationOptions::initial_elevator, "SimulationOptions.initial_elevator"))
       .def_property_readonly("continuous_control", &SimulationOptions::continuous_control)
       .def_property("t_eval", field_get(&SimulationOptions::t_eval), field_set(&SimulationOptions::t_eval, "SimulationOptions.t_eval"))
       .def_property("v_min", field_get(&SimulationOptions::v_min), field_set(&SimulationOptions::v_min, "SimulationOptions.v_min"))
@@ -671,6 +684,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("events", &SimulationResult::events)
       .def_property_readonly("status", [](const SimulationResult& r) { return r.status; })
       .def_readonly("message", &SimulationResult::message)
+      .def_readonly("undefined_columns", &SimulationResult::undefined_columns)
       .def_readonly("n_steps", &SimulationResult::n_steps)
       .def_readonly("n_rejected", &SimulationResult::n_rejected)
       .def_readonly("n_rhs", &SimulationResult::n_rhs)
@@ -710,9 +724,19 @@ PYBIND11_MODULE(_core, m) {
       .def_property("adaptive", field_get(&ControllerConfig::adaptive), field_set(&ControllerConfig::adaptive, "ControllerConfig.adaptive"))
       .def_property("pid", field_get(&ControllerConfig::pid), field_set(&ControllerConfig::pid, "ControllerConfig.pid"))
       .def_property("open_loop_elevator", field_get(&ControllerConfig::open_loop_elevator), field_set(&ControllerConfig::open_loop_elevator, "ControllerConfig.open_loop_elevator"));
+  py::class_<VerdictBounds>(m, "VerdictBounds")
+      .def(py::init<>())
+      .def_property("settle_after", field_get(&VerdictBounds::settle_after), field_set(&VerdictBounds::settle_after, "VerdictBounds.settle_after"))
+      .def_property("max_e1_settled", field_get(&VerdictBounds::max_e1_settled), field_set(&VerdictBounds::max_e1_settled, "VerdictBounds.max_e1_settled"))
+      .def_property("max_time_saturated", field_get(&VerdictBounds::max_time_saturated), field_set(&VerdictBounds::max_time_saturated, "VerdictBounds.max_time_saturated"))
+      .def_property("max_theta_error", field_get(&VerdictBounds::max_theta_error), field_set(&VerdictBounds::max_theta_error, "VerdictBounds.max_theta_error"))
+      .def_property("max_omega", field_get(&VerdictBounds::max_omega), field_set(&VerdictBounds::max_omega, "VerdictBounds.max_omega"))
+      .def("validate", &VerdictBounds::validate);
   py::class_<ScenarioConfig>(m, "ScenarioConfig")
       .def(py::init<>())
-      .def_property("vehicle", field_get(&ScenarioConfig::vehicle), field_set(&ScenarioConfig::vehicle, "ScenarioConfig.vehicle"))
+      .def_property("vehicle", [](ScenarioConfig& c) -> VehicleParams& { return c.vehicle; }, &ScenarioConfig::set_vehicle,
+                    py::return_value_policy::reference_internal)
+      .def_property("controller_vehicle", field_get(&ScenarioConfig::vehicle), field_set(&ScenarioConfig::vehicle, "ScenarioConfig.vehicle"))
       .def_property("plant_vehicle", field_get(&ScenarioConfig::plant_vehicle), field_set(&ScenarioConfig::plant_vehicle, "ScenarioConfig.plant_vehicle"))
       .def_property("environment", field_get(&ScenarioConfig::environment), field_set(&ScenarioConfig::environment, "ScenarioConfig.environment"))
       .def_property("model", field_get(&ScenarioConfig::model), field_set(&ScenarioConfig::model, "ScenarioConfig.model"))
@@ -721,10 +745,9 @@ PYBIND11_MODULE(_core, m) {
       .def_property("command", field_get(&ScenarioConfig::command), field_set(&ScenarioConfig::command, "ScenarioConfig.command"))
       .def_property("perturbation", field_get(&ScenarioConfig::perturbation), field_set(&ScenarioConfig::perturbation, "ScenarioConfig.perturbation"))
       .def_property("options", field_get(&ScenarioConfig::options), field_set(&ScenarioConfig::options, "ScenarioConfig.options"))
+      .def_property("verdict", field_get(&ScenarioConfig::verdict), field_set(&ScenarioConfig::verdict, "ScenarioConfig.verdict"))
       .def_property("x0", [](const ScenarioConfig& c) { return c.x0; },
-                    [](ScenarioConfig& c, py::handle x) {
-                      c.x0 = state_arg(x, "ScenarioConfig.x0");
-                    })
+                    [](ScenarioConfig& c, py::handle x) { c.x0 = state_arg(x, "ScenarioConfig.x0"); })
       .def("validate", &ScenarioConfig::validate)
       .def("set_parameter", &set_parameter, py::arg("name"), py::arg("value"))
       .def("get_parameter", &get_parameter, py::arg("name"));
@@ -747,7 +770,24 @@ PYBIND11_MODULE(_core, m) {
       })
       .def_readonly("final_state", &Metrics::final_state);
   m.def("compute_metrics", &compute_metrics, py::arg("result"), py::arg("delta_max"),
-        py::arg("settle_band") = 0.2 * kDegree);
+        py::arg("settle_band") = 0.2 * kDegree, py::arg("settle_after") = VerdictBounds{}.settle_after);
+  py::enum_<VerdictKind>(m, "VerdictKind")
+      .value("tracked", VerdictKind::Tracked)
+      .value("completed", VerdictKind::Completed)
+      .value("lost_tracking", VerdictKind::LostTracking)
+      .value("saturated", VerdictKind::Saturated)
+      .value("tumbled", VerdictKind::Tumbled)
+      .value("diverged", VerdictKind::Diverged)
+      .value("stalled", VerdictKind::Stalled)
+      .value("failed", VerdictKind::Failed);
+  py::class_<Verdict>(m, "Verdict")
+      .def_readonly("kind", &Verdict::kind)
+      .def_property_readonly("name", [](const Verdict& v) { return std::string(to_string(v.kind)); })
+      .def_readonly("reason", &Verdict::reason)
+      .def_property_readonly("ok", &Verdict::ok);
+  m.def("judge", py::overload_cast<const Metrics&, const std::string&, const VerdictBounds&, bool, double>(&judge),
+        py::arg("metrics"), py::arg("message"), py::arg("bounds"), py::arg("closed_loop"), py::arg("v_min"),
+        "The verdict of a run from its metrics (the one judge of single runs and batches).");
 
   // --- generic ODE solver (tests and the slow path) ------------------------------------------------
   m.def(
@@ -849,6 +889,11 @@ PYBIND11_MODULE(_core, m) {
         out["final_state"] = py::cast(std::move(r.final_state));
         out["status"] = py::array_t<int>(static_cast<py::ssize_t>(r.status.size()), r.status.data());
         out["messages"] = r.messages;
+        std::vector<std::string> verdicts;
+        verdicts.reserve(r.verdict.size());
+        for (VerdictKind k : r.verdict) verdicts.emplace_back(to_string(k));
+        out["verdict"] = verdicts;
+        out["verdict_reason"] = r.verdict_reason;
         out["grid"] = py::array_t<double>(G, r.grid.data());
         out["trajectory_columns"] = r.trajectory_columns;
         py::array_t<double> traj({n, G, C});

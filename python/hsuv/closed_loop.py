@@ -56,9 +56,10 @@ def perturbation(delta_f3=0.0, delta_g3=0.0, delta_k3=None, phi_amplitude=0.0, p
                  phi_scale=(6.0, 45.0, 6.0, 1.0, 1.0), phi_weights=(1.0, 1.0, 1.0, 1.0, 1.0),
                  density_scaled=True, moment_bias=0.0, moment_amplitude=0.0, moment_frequency=0.0,
                  moment=None):
-    """Plant-only pitch perturbation (eq. 10; SPEC section 7):
-    omega_dot += r(sigma) [Delta f3 + Delta g3 delta_e] + sum Delta k3j d_j + phi(t) dbar, M_z += M_d(t),
-    with r = rho(sigma)/rho_water if density_scaled else 1 (SPEC section 7).
+    """Plant-only pitch perturbation (eq. 10):
+    omega_dot += r(sigma) [Delta f3 + Delta g3 delta_e + sum Delta k3j d_j + phi(t) dbar], M_z += M_d(t),
+    with r = rho(sigma)/rho_water if density_scaled else 1: every term is a hydrodynamic error and
+    vanishes with the fluid in air (M_d, an external moment, is not scaled).
     delta_f3 / delta_g3 may be numbers or callables of t; moment a callable t -> N m."""
     p = _core.Perturbation()
     if callable(delta_f3):
@@ -105,10 +106,20 @@ def simulate_closed_loop(plant: Model, controller, x0, t_end: float, reference=N
                               ("perturbation_", perturbation_, _core.Perturbation)):
         if value is not None and not isinstance(value, kind):
             raise InputTypeError(f"{name} must be a {kind.__name__} (see hsuv.{name.rstrip('_')}), "
-                            f"got {type(value).__name__}")
+                                 f"got {type(value).__name__}")
     opts = simulation_options(t_end, integrator, dt, rtol, atol, t_eval, max_step, **options)
-    sim = _core.Simulator(plant, as_controller(controller), reference if reference is not None else reference_model(),
+    law = as_controller(controller)
+    sim = _core.Simulator(plant, law, reference if reference is not None else reference_model(),
                           command_ if command_ is not None else command(),
                           perturbation_ if perturbation_ is not None else _core.Perturbation(), opts)
     xc0 = None if controller_initial is None else vector(controller_initial, "controller_initial")
-    return Trajectory(sim.run(x0, xc0))
+    return _judged(sim.run(x0, xc0), plant, opts, closed_loop=not isinstance(law, _core.ElevatorSchedule))
+
+
+def _judged(result, plant, opts, closed_loop, columns=None) -> Trajectory:
+    """A Trajectory with the verdict of the default bounds (_core.VerdictBounds())."""
+    from .metrics import verdict
+
+    v = verdict(result, bounds=_core.VerdictBounds(), closed_loop=closed_loop, delta_max=plant.vehicle.delta_max,
+                v_min=opts.v_min)
+    return Trajectory(result, columns=columns, verdict=v)

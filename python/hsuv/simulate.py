@@ -40,9 +40,11 @@ def simulation_options(t_end, integrator="rk4", dt=1e-3, rtol=1e-8, atol=1e-10, 
             value = integer(value, key, lo=1, hi=INTEGER_OPTIONS[key])
         elif key in NUMBER_OPTIONS:
             value = number(value, key, finite=False)
+        elif key == "initial_elevator":  # NaN: start at the first value of the command
+            value = value if isinstance(value, float) and math.isnan(value) else number(value, key)
         else:
             raise ValueError(f"unknown simulation option {key!r}; options are control_hold, continuous_control, "
-                             f"{', '.join(NUMBER_OPTIONS + tuple(INTEGER_OPTIONS))}")
+                             f"initial_elevator, {', '.join(NUMBER_OPTIONS + tuple(INTEGER_OPTIONS))}")
         setattr(o, key, value)
     o.validate()
     return o
@@ -61,8 +63,8 @@ def elevator_controller(elevator):
     try:
         arr = np.asarray(elevator, dtype=float)
     except (TypeError, ValueError):
-        raise InputTypeError(f"elevator must be a number [rad], an (n, 2) table of (t, delta_e) rows or a callable "
-                        f"(t, x) -> delta_e; got {elevator!r}") from None
+        raise InputTypeError(f"elevator must be a number [rad], an (n, 2) table of (t, delta_e) rows or a "
+                             f"callable (t, x) -> delta_e; got {elevator!r}") from None
     if arr.ndim == 0:
         return _core.ElevatorSchedule.constant(number(float(arr), "elevator"))
     if not np.all(np.isfinite(arr)):
@@ -74,13 +76,17 @@ def elevator_controller(elevator):
 
 def simulate(model: Model, x0, t_end: float, elevator=0.0, integrator: str = "rk4", dt: float = 1e-3,
              rtol: float = 1e-8, atol: float = 1e-10, t_eval=None, max_step: float = math.inf,
-             control_hold: str = "continuous", **options) -> Trajectory:
+             control_hold: str | None = None, initial_elevator: float = 0.0, **options) -> Trajectory:
     """Simulate the plant open-loop from the public state x0 to t_end [s].
 
     The elevator (radians) is a signal of time (and state): by default it is evaluated at every
     stage of the integrator (control_hold="continuous"), so a table or callable is followed
     exactly; control_hold="step" holds it over each step (zero-order hold), control_period=T
-    samples it every T seconds. RK4 uses the
+    samples it every T seconds. The vehicle's actuator acts on this signal: the elevator starts
+    at ``initial_elevator`` [rad] (default 0, neutral; None = at the first value of the signal)
+    and follows with the lag ``actuator_tau`` and at most ``delta_rate_max``. A rate limit
+    without a lag needs sampled control, so the default hold is then "step" (else "continuous").
+    RK4 uses the
     fixed step dt; DOPRI5 adapts its step to rtol/atol (max_step caps it). Both stop their steps
     at the surface events (where sigma has kinks) and report them in ``events``. Output: a row
     per step, or exactly at the times t_eval (dense output). The GIL is released while C++ runs.
@@ -89,9 +95,16 @@ def simulate(model: Model, x0, t_end: float, elevator=0.0, integrator: str = "rk
     if not isinstance(model, _core.Model):
         raise InputTypeError(f"model must be an hsuv.Model, got {type(model).__name__}")
     x0 = state(x0, "x0")
-    if "control_period" in options and number(options["control_period"], "control_period") > 0.0:
-        control_hold = "auto"
-    opts = simulation_options(t_end, integrator, dt, rtol, atol, t_eval, max_step, control_hold=control_hold, **options)
+    if control_hold is None:
+        vehicle = model.vehicle
+        rate_limit_alone = math.isfinite(vehicle.delta_rate_max) and not vehicle.actuator_tau > 0.0
+        periodic = "control_period" in options and number(options["control_period"], "control_period") > 0.0
+        control_hold = "auto" if periodic else ("step" if rate_limit_alone else "continuous")
+    initial = math.nan if initial_elevator is None else number(initial_elevator, "initial_elevator")
+    opts = simulation_options(t_end, integrator, dt, rtol, atol, t_eval, max_step, control_hold=control_hold,
+                              initial_elevator=initial, **options)
     sim = _core.Simulator(model, elevator_controller(elevator), _core.ReferenceModel(), _core.Command(),
                           _core.Perturbation(), opts)
-    return Trajectory(sim.run(x0), columns=OPEN_LOOP_COLUMNS)
+    from .closed_loop import _judged
+
+    return _judged(sim.run(x0), model, opts, closed_loop=False, columns=OPEN_LOOP_COLUMNS)

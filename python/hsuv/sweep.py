@@ -138,6 +138,8 @@ def _save_chunk(path: Path, values, result, identity: str, start: int, stop: int
                   metric_names=np.array(result["metric_names"]), final_state=result["final_state"],
                   status=np.asarray(result["status"], dtype=np.int64),
                   messages=np.array(list(result["messages"]) or [], dtype=str),
+                  verdict=np.array(list(result["verdict"]) or [], dtype=str),
+                  verdict_reason=np.array(list(result["verdict_reason"]) or [], dtype=str),
                   sweep_identity=np.array(identity), run_range=np.array([start, stop], dtype=np.int64),
                   samples_sha256=np.array(_samples_hash(values)),
                   **{f"traj_{k}": v for k, v in stored.items()})
@@ -145,8 +147,8 @@ def _save_chunk(path: Path, values, result, identity: str, start: int, stop: int
     atomic_write(path, lambda f: np.savez(f, **arrays))
 
 
-_CHUNK_KEYS = ("values", "metrics", "metric_names", "final_state", "status", "messages", "sweep_identity",
-               "run_range", "samples_sha256", "checksum")
+_CHUNK_KEYS = ("values", "metrics", "metric_names", "final_state", "status", "messages", "verdict", "verdict_reason",
+               "sweep_identity", "run_range", "samples_sha256", "checksum")
 
 
 def _check_chunk(d: dict, identity: str, start: int, stop: int, n_names: int, n_grid: int, samples=None):
@@ -158,14 +160,16 @@ def _check_chunk(d: dict, identity: str, start: int, stop: int, n_names: int, n_
         return f"lacks {', '.join(missing)}"
     names = list(_core.Metrics.names())
     shapes = {"values": (rows, n_names), "metrics": (rows, len(names)), "metric_names": (len(names),),
-              "final_state": (rows, 6), "status": (rows,), "messages": (rows,), "run_range": (2,),
+              "final_state": (rows, 6), "status": (rows,), "messages": (rows,), "verdict": (rows,),
+              "verdict_reason": (rows,), "run_range": (2,),
               "sweep_identity": (), "samples_sha256": (), "checksum": ()}
     shapes.update({f"traj_{k}": (rows, n_grid) for k in _STORED_TRAJECTORIES if n_grid})
     for k, shape in shapes.items():
         if d[k].shape != shape:
             return f"has {k} of shape {d[k].shape}, expected {shape}"
     kinds = {"values": "f", "metrics": "f", "final_state": "f", "status": "iu", "run_range": "iu",
-             "metric_names": "U", "messages": "U", "sweep_identity": "U", "samples_sha256": "U", "checksum": "U"}
+             "metric_names": "U", "messages": "U", "verdict": "U", "verdict_reason": "U", "sweep_identity": "U",
+             "samples_sha256": "U", "checksum": "U"}
     for k, kind in kinds.items():
         if d[k].dtype.kind not in kind:
             return f"has {k} of type {d[k].dtype}"
@@ -204,7 +208,8 @@ def _report(message: str) -> None:
 
 def _result_of(d) -> dict:
     return {"metric_names": d["metric_names"].tolist(), "metrics": d["metrics"], "final_state": d["final_state"],
-            "status": d["status"], "messages": d["messages"].tolist()}
+            "status": d["status"], "messages": d["messages"].tolist(), "verdict": d["verdict"].tolist(),
+            "verdict_reason": d["verdict_reason"].tolist()}
 
 
 # ------------------------------------------------------------------------------------------------
@@ -390,7 +395,8 @@ def _collect(out, manifest, loaded, names, recomputed=()) -> SweepResult:
         table = pd.concat(frames, ignore_index=True)
     else:
         empty = {"metric_names": _core.Metrics.names(), "metrics": np.empty((0, len(_core.Metrics.names()))),
-                 "final_state": np.empty((0, 6)), "status": np.empty(0, dtype=np.int64), "messages": []}
+                 "final_state": np.empty((0, 6)), "status": np.empty(0, dtype=np.int64), "messages": [],
+                 "verdict": [], "verdict_reason": []}
         table = frame_of(names, np.empty((0, len(names))), empty, 0)
     for key in ("scenario", "n", "seed", "uncertainty", "nominal"):
         table.attrs[key] = manifest[key]
@@ -517,9 +523,12 @@ def check_outputs(out=None, plot=None, plots_dir=None) -> None:
 
 
 def _summary(result) -> str:
+    from .montecarlo import verdict_counts
+
     t = result.table
     ok = t["status"] == 0
-    lines = [f"{len(t)} runs, {int(ok.sum())} reached t_end, {int((t['status'] < 0).sum())} failed"]
+    lines = [verdict_counts(t),
+             f"{len(t)} runs, {int(ok.sum())} reached t_end, {int((t['status'] < 0).sum())} failed"]
     deg = 180.0 / np.pi
     for name in ("rms_e1", "max_e1", "max_e1_after"):
         q = np.nanpercentile(t[name].to_numpy() * deg, [50, 95, 100]) if len(t) else [np.nan] * 3

@@ -16,10 +16,14 @@ class Trajectory:
 
     Attributes: ``columns``, ``data``, ``events`` (list of SurfaceEvent: name, t, state in the
     public order, direction), ``status`` ("success", "stopped_by_system", ...), ``message``
-    (why it stopped early), ``ok``, ``n_steps``, ``n_rejected``, ``n_rhs``.
+    (why it stopped early), ``ok`` (reached t_end), ``n_steps``, ``n_rejected``, ``n_rhs``;
+    ``verdict``, ``verdict_reason`` and ``success`` when the run was judged (hsuv.simulate and
+    simulate_closed_loop judge by the default bounds, a RunResult by its scenario's; else None).
     """
 
-    def __init__(self, result, columns=None):
+    verdict = verdict_reason = success = None
+
+    def __init__(self, result, columns=None, verdict=None):
         self._result = result
         self._all = list(result.columns)
         self._log = result.log
@@ -33,6 +37,8 @@ class Trajectory:
         self.n_steps = result.n_steps
         self.n_rejected = result.n_rejected
         self.n_rhs = result.n_rhs
+        if verdict is not None:  # a _core.Verdict
+            self.verdict, self.verdict_reason, self.success = verdict.name, verdict.reason, bool(verdict.ok)
 
     @property
     def ok(self) -> bool:
@@ -75,21 +81,29 @@ class Trajectory:
 
         return pd.DataFrame(self.to_dict())
 
+    def metadata(self) -> dict:
+        """What a written file carries besides the columns (verdict first, when judged)."""
+        head = {} if self.verdict is None else {"verdict": self.verdict, "verdict_reason": self.verdict_reason}
+        return {**head, "status": self.status, "message": self.message}
+
     def to_csv(self, path) -> None:
-        """Write the columns with a header row of their names (atomically: the file is complete
-        or absent, never truncated)."""
+        """Write the columns with a header row of their names, after ``# key: value`` lines of
+        the metadata (verdict first; np.loadtxt and pandas' comment="#" skip them). Atomically:
+        the file is complete or absent, never truncated."""
+        lines = [f"# {k}: {' '.join(str(v).split())}" for k, v in self.metadata().items()]
         table = np.column_stack([self[c] for c in self.columns]) if self.columns else np.empty((len(self), 0))
-        atomic_write(path, lambda f: np.savetxt(f, table, delimiter=",", header=",".join(self.columns),
+        atomic_write(path, lambda f: np.savetxt(f, table, delimiter=",", header="\n".join(lines + [",".join(self.columns)]),
                                                 comments="", fmt="%.17g"))
 
     def to_npz(self, path) -> None:
-        """Write the columns and the events as a NumPy .npz archive (atomically; ".npz" is
-        appended to a path without it, as numpy.savez does)."""
+        """The columns, the events and the metadata (string fields: verdict, verdict_reason, ...),
+        written atomically (".npz" is appended to a path without it, as numpy.savez does)."""
         path = os.fspath(path)
         if not str(path).endswith(".npz"):
             path = f"{path}.npz"
         arrays = dict(self.to_dict(), event_names=np.array([e.name for e in self.events], dtype=str),
-                      event_times=np.array([e.t for e in self.events]))
+                      event_times=np.array([e.t for e in self.events]),
+                      **{k: np.array(v, dtype=str) for k, v in self.metadata().items()})
         atomic_write(path, lambda f: np.savez(f, **arrays))
 
     def __repr__(self) -> str:

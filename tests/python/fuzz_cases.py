@@ -294,6 +294,9 @@ any_case = st.one_of([s() for s in ENTRY_POINTS.values()])
 
 # ------------------------------------------------------------------------------------------------
 # Running a case (inside the worker)
+GOOD_VERDICTS = ("tracked", "completed")  # the verdicts that read as success
+
+
 def _truthful_trajectory(res) -> bool:
     """Non-finite states never with a success status or a good verdict."""
     import numpy as np
@@ -301,7 +304,7 @@ def _truthful_trajectory(res) -> bool:
     cols = [c for c in ("t", "v", "alpha", "omega", "theta", "x0", "y0") if c in res.columns]
     finite = all(bool(np.all(np.isfinite(res[c]))) for c in cols)
     verdict = getattr(res, "verdict", None)
-    good = res.status == "success" or (verdict is not None and str(verdict) in ("tracked", "success", "ok"))
+    good = res.status == "success" or getattr(res, "success", None) is True or str(verdict) in GOOD_VERDICTS
     return finite or not good
 
 
@@ -312,7 +315,7 @@ def _truthful_table(df) -> bool:
     finite = np.all(np.isfinite(final), axis=1) if len(df) else np.ones(0, bool)
     good = df["status"].to_numpy() == 0
     if "verdict" in df.columns:
-        good |= df["verdict"].astype(str).isin(["tracked"]).to_numpy()
+        good |= df["verdict"].astype(str).isin(GOOD_VERDICTS).to_numpy()
     return bool(np.all(finite | ~good))
 
 

@@ -40,6 +40,11 @@ struct SimulationOptions {
   /// integrator lands on every sample instant), or 0 = per control_hold.
   double control_period = 0.0;
   ControlHold control_hold = ControlHold::Auto;
+  /// Where the actuator starts when it has dynamics (actuator_tau > 0 or a finite
+  /// delta_rate_max) [rad]: NaN (default) = at the first (saturated) command, so a closed loop
+  /// starts without a start-up transient; a number = that deflection (an open-loop run from
+  /// the neutral elevator: 0). An ideal actuator follows the command at once and ignores it.
+  double initial_elevator = std::numeric_limits<double>::quiet_NaN();
   /// Whether the law is evaluated inside the right-hand side under these options.
   bool continuous_control() const {
     if (control_period > 0.0) return false;
@@ -78,6 +83,9 @@ struct SimulationResult {
   std::vector<SurfaceEvent> events;
   IntegrationStatus status = IntegrationStatus::Success;
   std::string message;               ///< why it stopped, if it did not reach t_end
+  /// Log columns that are NaN by design: s and/or V for a law that does not define them
+  /// (Controller::diagnostics()); every other value of a sound run is finite.
+  std::vector<std::string> undefined_columns;
   long n_steps = 0, n_rejected = 0, n_rhs = 0;
   bool ok() const { return status == IntegrationStatus::Success; }
 };

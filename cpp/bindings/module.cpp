@@ -734,9 +734,10 @@ PYBIND11_MODULE(_core, m) {
       .def("validate", &VerdictBounds::validate);
   py::class_<ScenarioConfig>(m, "ScenarioConfig")
       .def(py::init<>())
-      .def_property("vehicle", [](ScenarioConfig& c) -> VehicleParams& { return c.vehicle; }, &ScenarioConfig::set_vehicle,
+      .def_property("vehicle", [](ScenarioConfig& c) -> VehicleParams& { return c.vehicle; },
+                    [](ScenarioConfig& c, py::handle v) { c.set_vehicle(field_value<VehicleParams>(v, "ScenarioConfig.vehicle")); },
                     py::return_value_policy::reference_internal)
-      .def_property("controller_vehicle", field_get(&ScenarioConfig::vehicle), field_set(&ScenarioConfig::vehicle, "ScenarioConfig.vehicle"))
+      .def_property("controller_vehicle", field_get(&ScenarioConfig::vehicle), field_set(&ScenarioConfig::vehicle, "ScenarioConfig.controller_vehicle"))
       .def_property("plant_vehicle", field_get(&ScenarioConfig::plant_vehicle), field_set(&ScenarioConfig::plant_vehicle, "ScenarioConfig.plant_vehicle"))
       .def_property("environment", field_get(&ScenarioConfig::environment), field_set(&ScenarioConfig::environment, "ScenarioConfig.environment"))
       .def_property("model", field_get(&ScenarioConfig::model), field_set(&ScenarioConfig::model, "ScenarioConfig.model"))

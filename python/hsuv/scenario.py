@@ -508,7 +508,7 @@ def build_config(data: dict) -> _core.ScenarioConfig:
 
 
 def _refuse_other_integrator_keys(integrator, keys, where: str):
-    if integrator not in INTEGRATOR_KEYS:
+    if not isinstance(integrator, str) or integrator not in INTEGRATOR_KEYS:
         return  # an unknown integrator is refused with the list of integrators
     for key in keys:
         for other, own in INTEGRATOR_KEYS.items():
@@ -890,8 +890,8 @@ def _drop_keys_of_old_type(base: dict, extra: dict):
     so a key that does not apply to the new type is still refused."""
     for section, readers in (("controller", CONTROLLER_KEYS), ("command", COMMAND_KEYS)):
         new, old = extra.get(section), base.get(section)
-        if not (isinstance(new, dict) and isinstance(old, dict) and "type" in new):
-            continue
+        if not (isinstance(new, dict) and isinstance(old, dict) and isinstance(new.get("type"), str)):
+            continue  # (a type that is not a string is refused when the config is built)
         old_type = old.get("type", "adaptive_backstepping" if section == "controller" else "sine")
         if new["type"] == old_type or new["type"] not in readers:
             continue
@@ -902,7 +902,8 @@ def _drop_keys_of_old_type(base: dict, extra: dict):
             if key not in keep:
                 del old[key]
     new, old = extra.get("simulation"), base.get("simulation")
-    if isinstance(new, dict) and isinstance(old, dict) and new.get("integrator") in INTEGRATOR_KEYS:
+    if isinstance(new, dict) and isinstance(old, dict) and isinstance(new.get("integrator"), str) and \
+            new["integrator"] in INTEGRATOR_KEYS:
         for key in INTEGRATOR_KEYS:
             if key != new["integrator"]:
                 for k in INTEGRATOR_KEYS[key]:

@@ -326,6 +326,8 @@ def test_vehicle_field_message():
     (lambda: hsuv.Model().derivatives(0.0, ["a"] * 6, 0.0), TypeError, "x must be"),
     (lambda: hsuv.Model().f3_g3(0.0, [1.0] * 5), ValueError, "x must have 6 entries"),
     (lambda: hsuv.load_scenario("paper-fig3", overrides=["initial.v=nan"]), ValueError, "[initial] v"),
+    (lambda: hsuv.load_scenario("paper-fig3", overrides={"simulation.integrator": []}), ValueError, "integrator"),
+    (lambda: hsuv.load_scenario("paper-fig3", overrides={"controller.type": [1]}), ValueError, "type"),
 ])
 def test_entry_points_name_the_field(call, exc, field):
     with pytest.raises(exc) as info:

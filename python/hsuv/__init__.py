@@ -4,6 +4,8 @@ Catastrophic Course of a High-speed Underwater Vehicle" (corrected: see docs/).
 
 SI units and radians everywhere; degrees only where a name or docstring says so.
 """
+from importlib import metadata as _metadata
+
 from . import _core
 from . import presets
 from .params import DEG, Environment, Thrust, VehicleParams
@@ -14,12 +16,16 @@ from .closed_loop import command, perturbation, reference_model, simulate_closed
 from .trajectory import PHASES, Trajectory
 from . import metrics
 from .scenario import RunResult, Scenario, list_scenarios, load_scenario
-from .montecarlo import montecarlo
+from . import montecarlo  # a module that is also callable: hsuv.montecarlo(scenario, n=...)
+from .files import load_run
 
-__version__ = "0.1.0"
+try:  # one source: the version in pyproject.toml, read back from the installed package's metadata
+    __version__ = _metadata.version("hsuv")
+except _metadata.PackageNotFoundError:  # pragma: no cover - imported from a source tree, not installed
+    __version__ = "0+unknown"
 
 __all__ = [
     "DEG", "PHASES", "Environment", "Model", "RunResult", "Scenario", "Thrust", "Trajectory", "VehicleParams",
-    "command", "controllers", "list_scenarios", "load_scenario", "metrics", "montecarlo", "perturbation",
+    "command", "controllers", "list_scenarios", "load_run", "load_scenario", "metrics", "montecarlo", "perturbation",
     "presets", "reference_model", "simulate", "simulate_closed_loop",
 ]

@@ -2,7 +2,8 @@
 
     hsuv list                                  the shipped scenarios (SPEC section 7)
     hsuv dump-config SCENARIO [--set k=v]...   the scenario as TOML, every setting explicit
-    hsuv run SCENARIO [--plot FILE] [--out FILE.csv|.npz] [--set k=v]... [--integrator rk4|dopri5]
+    hsuv schema [--out FILE]                   the JSON Schema of scenario files (for editors)
+    hsuv run SCENARIO [--plot FILE] [--out FILE.csv|.npz|.parquet] [--set k=v]... [--integrator rk4|dopri5]
                       [--dt DT] [--compare]
 
 SCENARIO is a shipped name or the path of a .toml file. ``--set section.key=value`` overrides a
@@ -15,7 +16,8 @@ lost_tracking, saturated, tumbled, diverged, stalled or failed (completed for an
 by the scenario's [verdict] bounds. ``--check`` makes the exit code say it.
 
 Exit codes: 0 ok, 1 run finished but a requested output could not be written (e.g. matplotlib
-missing), 2 bad usage or invalid scenario/value (message on stderr, no traceback), 3 (with
+missing), 2 bad usage or invalid scenario/value, or an ``--out`` suffix (or parquet without pyarrow)
+refused before the run (message on stderr, no traceback), 3 (with
 ``--check`` only) a run's verdict is not a success (not tracked; not completed for open loop).
 """
 from __future__ import annotations
@@ -49,8 +51,11 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     p = _Parser(prog="hsuv", description="Water-exit (catastrophic course) simulator: scenarios, runs, plots.")
-    sub = p.add_subparsers(dest="command", metavar="{list,dump-config,run,sweep}", parser_class=_Parser)
+    p.add_argument("--version", action="version", version=f"hsuv {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="{list,dump-config,run,sweep,schema}", parser_class=_Parser)
     sub.required = True
     sub.add_parser("list", help="list the shipped scenarios")
     d = sub.add_parser("dump-config", help="print a scenario as TOML (every setting explicit)")
@@ -65,7 +70,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--integrator", choices=("rk4", "dopri5"), help="override [simulation] integrator")
     r.add_argument("--dt", type=float, help="RK4 step [s]")
     r.add_argument("--plot", metavar="FILE", help="write the figure (PNG, PDF, SVG ...; needs matplotlib)")
-    r.add_argument("--out", metavar="FILE", help="write the log (.csv or .npz)")
+    r.add_argument("--out", metavar="FILE",
+                   help="write the log with its units, verdict and scenario (.csv, .npz or .parquet; hsuv.load_run reads it)")
     r.add_argument("--compare", action="store_true",
                    help="run several controllers on the scenario (adaptive_backstepping, smc, feedback_linearization)")
     r.add_argument("--controllers", default=None,
@@ -73,6 +79,8 @@ def _parser() -> argparse.ArgumentParser:
                         "(default adaptive_backstepping,smc,feedback_linearization)")
     r.add_argument("--check", action="store_true",
                    help=f"exit with code {EXIT_VERDICT} unless every run's verdict is tracked (completed for open loop)")
+    sc = sub.add_parser("schema", help="print the JSON Schema of scenario files (for editors)")
+    sc.add_argument("--out", metavar="FILE", help="write it to FILE instead of stdout")
     from . import sweep  # hsuv sweep: python/hsuv/sweep.py (Monte Carlo issue)
 
     sweep.add_cli(sub)
@@ -129,12 +137,20 @@ def _check_outputs(args) -> None:
 
 
 def _write_out(res, path):
-    if path.endswith(".npz"):
-        res.to_npz(path)
-    elif path.endswith(".csv"):
-        res.to_csv(path)
-    else:
-        raise ValueError(f"--out must end in .csv or .npz, got {path!r}")
+    res.write(path)
+
+
+def _check_outputs(args):
+    """Output paths are checked before the run: a bad suffix or a missing library is exit code 2."""
+    if args.out:
+        from .files import check_output_path
+
+        try:
+            check_output_path(args.out)
+        except ValueError:
+            raise ValueError(f"--out must end in .csv, .npz or .parquet, got {args.out!r}") from None
+        except ImportError as exc:
+            raise ValueError(f"--out {args.out}: {exc}") from None
 
 
 def _cmd_list(args):
@@ -155,6 +171,7 @@ def _cmd_dump(args):
 def _cmd_run(args):
     from .scenario import compare_controllers, controller_model_name, load_scenario
 
+    _check_outputs(args)
     scen = load_scenario(args.scenario, args.overrides)
     _check_outputs(args)
     run_kw = {}
@@ -221,11 +238,25 @@ def _cmd_run(args):
     return 0
 
 
+def _cmd_schema(args):
+    from .schema import dumps_schema
+
+    text = dumps_schema()
+    if args.out:
+        with open(args.out, "w", encoding="utf-8") as f:
+            f.write(text)
+        print(f"wrote {args.out}")
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
 def main(argv=None) -> int:
     parser = _parser()
     try:
         args = parser.parse_args(argv)
-        return {"list": _cmd_list, "dump-config": _cmd_dump, "run": _cmd_run, "sweep": lambda a: a.func(a)}[args.command](args)
+        return {"list": _cmd_list, "dump-config": _cmd_dump, "run": _cmd_run, "schema": _cmd_schema,
+                "sweep": lambda a: a.func(a)}[args.command](args)
     except UsageError as exc:
         print(f"hsuv: error: {exc}", file=sys.stderr)
         return 2

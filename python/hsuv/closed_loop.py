@@ -10,11 +10,12 @@ from . import _core
 from .controllers import as_controller
 from ._validate import InputTypeError, boolean, number, state, vector
 from .model import Model
-from .simulate import simulation_options
+from .simulate import as_initial_state, renamed_argument, simulation_options
 from .trajectory import Trajectory
 
 
-def reference_model(k1: float = 1.0, k2: float = 0.3, wn: float | None = None, zeta: float | None = None):
+def reference_model(k1: float = 1.0, k2: float = 0.3, wn: float | None = None,
+                    zeta: float | None = None) -> _core.ReferenceModel:
     """The unity-DC-gain reference model of eq. (5): z2r_dot = -k1 z1r - k2 z2r + k1 theta_c.
 
     Defaults k1 = 1, k2 = 0.3 are the paper's a1 = -1, a2 = -0.3 read as k1 = |a1|, k2 = |a2| (as
@@ -28,7 +29,7 @@ def reference_model(k1: float = 1.0, k2: float = 0.3, wn: float | None = None, z
 
 
 def command(kind: str = "sine", amplitude_deg: float = 5.0, frequency: float = 0.1, t0: float = 0.0,
-            duration: float = 1.0, offset_deg: float = 0.0, times=None, values_deg=None, function=None):
+            duration: float = 1.0, offset_deg: float = 0.0, times=None, values_deg=None, function=None) -> _core.Command:
     """The pitch command theta_c(t). Amplitudes in DEGREES at this user-facing edge; the C++
     command is in radians. kinds: "sine" (A sin(2 pi F t), F in Hz), "step", "smooth_step"
     (quintic over `duration`), "table" (times [s], values_deg), "function" (callable t -> rad)."""
@@ -55,7 +56,7 @@ def command(kind: str = "sine", amplitude_deg: float = 5.0, frequency: float = 0
 def perturbation(delta_f3=0.0, delta_g3=0.0, delta_k3=None, phi_amplitude=0.0, phi_omega=1.0,
                  phi_scale=(6.0, 45.0, 6.0, 1.0, 1.0), phi_weights=(1.0, 1.0, 1.0, 1.0, 1.0),
                  density_scaled=True, moment_bias=0.0, moment_amplitude=0.0, moment_frequency=0.0,
-                 moment=None):
+                 moment=None) -> _core.Perturbation:
     """Plant-only pitch perturbation (eq. 10):
     omega_dot += r(sigma) [Delta f3 + Delta g3 delta_e + sum Delta k3j d_j + phi(t) dbar], M_z += M_d(t),
     with r = rho(sigma)/rho_water if density_scaled else 1: every term is a hydrodynamic error and
@@ -87,33 +88,41 @@ def perturbation(delta_f3=0.0, delta_g3=0.0, delta_k3=None, phi_amplitude=0.0, p
     return p
 
 
-def simulate_closed_loop(plant: Model, controller, x0, t_end: float, reference=None, command_=None,
-                         perturbation_=None, integrator: str = "rk4", dt: float = 1e-3, rtol: float = 1e-8,
-                         atol: float = 1e-10, t_eval=None, max_step: float = math.inf,
+def simulate_closed_loop(plant: Model, controller, initial_state=None, t_end: float | None = None, reference=None,
+                         command=None, perturbation=None, integrator: str = "rk4", dt: float = 1e-3,
+                         rtol: float = 1e-8, atol: float = 1e-10, t_eval=None, max_step: float = math.inf,
                          controller_initial=None, **options) -> Trajectory:
-    """Closed-loop run from the public state x0 [v, alpha, omega, theta, x0, y0].
+    """Closed-loop run from the public state ``initial_state`` = [v, alpha, omega, theta, x0, y0].
 
-    The reference model starts at (theta(0), omega(0)); the elevator command is sampled at every
-    integrator step (or every `control_period` s) and held, then saturated at delta_max,
-    rate-limited and lagged by the actuator of the plant's VehicleParams. Options:
-    control_period, continuous_control, v_min, omega_max, max_steps, event_tol.
-    Log columns: t, v, alpha, omega, theta, x0, y0, theta_c, z1r, z2r, e1, e2, s, delta_e,
-    delta_e_cmd, sigma, phase, V, and the controller states (phihat_j, ...)."""
+    ``reference``, ``command`` and ``perturbation`` default to reference_model(), command() and
+    none (the old names ``x0=``, ``command_=`` and ``perturbation_=`` still work, with a
+    DeprecationWarning). The reference model starts at (theta(0), omega(0)); the elevator
+    command is sampled at every integrator step (or every `control_period` s) and held, then
+    saturated at delta_max, rate-limited and lagged by the actuator of the plant's
+    VehicleParams. Options: control_period, continuous_control, v_min, omega_max, max_steps,
+    event_tol. Log columns: t, v, alpha, omega, theta, x0, y0, theta_c, z1r, z2r, e1, e2, s,
+    delta_e, delta_e_cmd, sigma, phase, lyapunov, and the controller states (phihat_j, ...)."""
     if not isinstance(plant, _core.Model):
         raise InputTypeError(f"plant must be an hsuv.Model, got {type(plant).__name__}")
-    x0 = state(x0, "x0")
-    for name, value, kind in (("reference", reference, _core.ReferenceModel), ("command_", command_, _core.Command),
-                              ("perturbation_", perturbation_, _core.Perturbation)):
+    x0 = as_initial_state(renamed_argument(options, "x0", "initial_state", initial_state))
+    command = renamed_argument(options, "command_", "command", command)
+    perturbation = renamed_argument(options, "perturbation_", "perturbation", perturbation)
+    if t_end is None:
+        raise TypeError("give t_end [s]")
+    for name, value, kind in (("reference", reference, _core.ReferenceModel), ("command", command, _core.Command),
+                              ("perturbation", perturbation, _core.Perturbation)):
         if value is not None and not isinstance(value, kind):
-            raise InputTypeError(f"{name} must be a {kind.__name__} (see hsuv.{name.rstrip('_')}), "
-                                 f"got {type(value).__name__}")
+            raise InputTypeError(f"{name} must be a {kind.__name__} (see hsuv.{name}), got {type(value).__name__}")
     opts = simulation_options(t_end, integrator, dt, rtol, atol, t_eval, max_step, **options)
     law = as_controller(controller)
     sim = _core.Simulator(plant, law, reference if reference is not None else reference_model(),
-                          command_ if command_ is not None else command(),
-                          perturbation_ if perturbation_ is not None else _core.Perturbation(), opts)
+                          command if command is not None else _default_command(),
+                          perturbation if perturbation is not None else _core.Perturbation(), opts)
     xc0 = None if controller_initial is None else vector(controller_initial, "controller_initial")
     return _judged(sim.run(x0, xc0), plant, opts, closed_loop=not isinstance(law, _core.ElevatorSchedule))
+
+
+_default_command = command  # the parameter `command` of simulate_closed_loop shadows the function
 
 
 def _judged(result, plant, opts, closed_loop, columns=None) -> Trajectory:

@@ -18,7 +18,7 @@ c 5, k 8, q_s 0.01 (the paper's "rho"), delta 0.05, gamma 20.
 Your own controller in Python: any object with ``evaluate(inp, xc)`` returning ``delta_cmd``
 [rad] or ``(delta_cmd, xc_dot)`` (inp is a ControlInput: t, x, theta_c, z1r, z2r, z2r_dot,
 in_air), plus optional ``num_states``, ``state_names``, ``initial_states()``, ``name`` (default:
-the class name). Returning ``ControlOutput(delta_cmd, s, lyapunov)`` logs s and V (then they
+the class name). Returning ``ControlOutput(delta_cmd, s, lyapunov)`` logs the columns s and lyapunov (then they
 must be finite); a float leaves them NaN, "not defined". It runs in
 the C++ loop (the slow path: one Python call per evaluation). See docs/controllers.md.
 """
@@ -116,7 +116,7 @@ KINDS = {
 }
 
 
-def make(kind: str, model: Model, **settings):
+def make(kind: str, model: Model, **settings) -> _core.Controller:
     """A controller by name ("feedback_linearization", "smc", "adaptive_backstepping", "pid")."""
     if not isinstance(kind, str) or kind not in KINDS:
         raise ValueError(f"controller.type must be one of {', '.join(map(repr, KINDS))}, got {kind!r}")
@@ -126,7 +126,7 @@ def make(kind: str, model: Model, **settings):
     return KINDS[kind](model, **settings)
 
 
-def as_controller(obj):
+def as_controller(obj) -> _core.Controller:
     """A C++ controller as is, or a Python object with evaluate(inp, xc) wrapped for the C++ loop."""
     if isinstance(obj, _core.Controller):
         return obj

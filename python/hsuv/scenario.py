@@ -119,8 +119,18 @@ def _require_toml():
     return _toml
 
 
+_TOML_ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
+
+
+def _toml_string(text: str) -> str:
+    """A TOML basic string: quote, backslash and every control character (U+0000..U+001F,
+    U+007F) escaped; everything else as is (UTF-8)."""
+    return '"' + "".join(_TOML_ESCAPES.get(c) or (f"\\u{ord(c):04X}" if ord(c) < 0x20 or ord(c) == 0x7F else c)
+                         for c in text) + '"'
+
+
 def _toml_key(key: str) -> str:
-    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else json.dumps(key)
+    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else _toml_string(key)
 
 
 def _toml_value(value) -> str:
@@ -136,7 +146,7 @@ def _toml_value(value) -> str:
             return "inf" if v > 0 else "-inf"
         return repr(v)
     if isinstance(value, str):
-        return json.dumps(value, ensure_ascii=False)
+        return _toml_string(value)
     if isinstance(value, (list, tuple, np.ndarray)):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     if isinstance(value, dict):
@@ -149,8 +159,13 @@ def _is_leaf(d: dict) -> bool:
 
 
 def dumps_toml(data: dict) -> str:
-    """A small TOML writer for scenario dicts (no dependency): top-level dicts become [tables],
-    deeper dicts of plain values inline tables, deeper dicts of dicts [sub.tables]."""
+    """The TOML writer of scenario dicts: top-level dicts become [tables], deeper dicts of plain
+    values inline tables (one line per uncertain parameter), deeper dicts of dicts [sub.tables].
+    Floats are written with repr (the shortest text that reads back bit for bit), nan and
+    +-inf as TOML's nan and +-inf. Kept in the package rather than taking tomli-w as a
+    dependency: the input is this module's own dicts of numbers, strings, lists and tables, and
+    tomli-w writes every nested table as a [section] (no inline tables). Tested against the
+    reader (tomllib / tomli) on random documents."""
     lines = []
     for key, value in data.items():
         if not isinstance(value, dict):
@@ -729,6 +744,12 @@ class Scenario:
     (``scen.config.options.t_end = 3``) acts on both. ``with_overrides()`` starts from the
     file's settings and refuses a scenario whose config was edited in place."""
 
+    data: dict
+    source: str | None
+    name: str
+    description: str
+    uncertainty: dict
+
     def __init__(self, data: dict, overrides=None, source: str | None = None):
         if not isinstance(data, dict):
             raise ValueError("a scenario is a table (dict)")
@@ -875,6 +896,18 @@ class Scenario:
         return (f"Scenario({self.name!r}, controller={k.kind.name!r}/{controller_model_name(self._config)!r}, "
                 f"density={self._config.model.density.name!r}, t_end={self._config.options.t_end:g})")
 
+    def __reduce__(self):  # rebuilt (and validated) from its data
+        return _rebuild_scenario, (self.data, self.source)
+
+    def _repr_markdown_(self) -> str:
+        head = f"**Scenario `{self.name}`**" + (f": {self.description}" if self.description else "")
+        src = f"\n\nsource: `{self.source}`" if self.source else ""
+        return f"{head}{src}\n\n```toml\n{self.to_toml(resolved=False)}```\n"
+
+
+def _rebuild_scenario(data, source):
+    return Scenario(data, source=source)
+
 
 def controller_model_name(cfg: _core.ScenarioConfig) -> str:
     """The model the configured law inverts, "auto" resolved ("water" in paper density,
@@ -947,6 +980,18 @@ class RunResult(Trajectory):
     does not define (s and V without a sliding variable) are NaN, listed in
     ``undefined_columns``."""
 
+    config: _core.ScenarioConfig
+    scenario: Scenario | None
+    metrics: dict
+    label: str
+    controller_name: str
+    closed_loop: bool
+    delta_max: float
+    undefined_columns: list
+    verdict: str
+    verdict_reason: str
+    success: bool
+
     def __init__(self, result, config, scenario=None, label=None, controller_name=None, closed_loop=None):
         super().__init__(result)
         from . import metrics as _metrics
@@ -966,9 +1011,15 @@ class RunResult(Trajectory):
         self.success = bool(v.ok)
 
     def metadata(self) -> dict:
-        """What the written files carry besides the columns: verdict, reason, status, scenario."""
-        return {**super().metadata(), "scenario": self.scenario.name if self.scenario is not None else "",
-                "controller": self.controller_name, "undefined_columns": ",".join(self.undefined_columns)}
+        """What the written files carry besides the columns: verdict, reason, status, scenario
+        (name, source and the resolved TOML), controller, label, undefined columns, metrics (JSON)."""
+        scen = self.scenario
+        return {**super().metadata(), "scenario": scen.name if scen is not None else "",
+                "scenario_source": (scen.source or "") if scen is not None else "",
+                "controller": self.controller_name, "label": self.label,
+                "undefined_columns": ",".join(self.undefined_columns),
+                "metrics": json.dumps(self.metrics),
+                "scenario_toml": scen.to_toml() if scen is not None else ""}
 
     def metrics_deg(self) -> dict:
         """The metrics with angles in degrees (keys renamed *_deg) for printing."""
@@ -977,7 +1028,7 @@ class RunResult(Trajectory):
         return _metrics.to_degrees(self.metrics)
 
     def __repr__(self):
-        return f"RunResult({self.label!r}, verdict={self.verdict!r}, " + super().__repr__()[len("Trajectory("):]
+        return f"RunResult({self.label!r}, " + super().__repr__()[len("RunResult("):]
 
 
 # ------------------------------------------------------------------------------------------------

@@ -152,15 +152,13 @@ def test_run_out_is_atomic_when_the_write_fails(tmp_path, monkeypatch):
     out = tmp_path / "log.csv"
     out.write_text("previous\n")
 
-    def full_disk(f, *a, **k):
-        f.write(b"t,v\n1,2\n")
+    def full_disk(fd):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(np, "savetxt", full_disk)
+    monkeypatch.setattr(hsuv._files.os, "fsync", full_disk)
     with pytest.raises(OSError):
         res.to_csv(out)
     assert out.read_text() == "previous\n" and sorted(p.name for p in tmp_path.iterdir()) == ["log.csv"]
-    monkeypatch.setattr(np, "savez", full_disk)
     with pytest.raises(OSError):
         res.to_npz(tmp_path / "log.npz")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["log.csv"]

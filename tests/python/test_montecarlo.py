@@ -139,7 +139,8 @@ def test_scenario_default_uncertainty_is_used(scen):
     {"plant.Cy_alpha": {"dist": "choice", "values": []}},
     {"plant.Cy_alpha": {"dist": "uniform", "rel": float("nan")}},
     {"plant.Cy_alpha": 0.2},
-    {"sampling": "sobol", "parameters": {}},
+    {"sampling": "grid", "parameters": {}},
+    {"plant.Cy_alpha": {"dist": "normal", "rel_sigma": 0.1, "low": 2.0, "high": 1.0}},
 ])
 def test_bad_uncertainty_specs_raise(spec):
     with pytest.raises(ValueError):
@@ -225,7 +226,8 @@ def test_dask_local_cluster_equals_local(scen):
             distributed.Client(cluster) as client:
         remote = montecarlo(scen, SPREAD, n=8, seed=4, client=client, chunk_size=3, progress=False)
         auto = montecarlo(scen, SPREAD, n=8, seed=4, client=client, progress=False)
+        raw = montecarlo(scen.config, SPREAD, n=8, seed=4, client=client, chunk_size=3, progress=False)
     assert_bit_identical(local, remote)
     assert_bit_identical(local, auto)
-    with pytest.raises(ValueError, match="Dask"):
-        montecarlo(scen.config, SPREAD, n=2, client=object(), progress=False)
+    # a raw ScenarioConfig pickles to the workers and gives the same table
+    assert_bit_identical(montecarlo(scen.config, SPREAD, n=8, seed=4, progress=False), raw)

@@ -162,7 +162,10 @@ def test_dump_load_round_trip(name, resolved):
 
 
 def test_dumps_toml_values():
-    import tomllib
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # a dependency of hsuv before 3.11
+        import tomli as tomllib
 
     d = {"name": 'a "quoted" name', "t": {"x": math.inf, "b": True, "l": [1.5, 2], "inline": {"type": "constant", "T0": 1.0}},
          "u": {"sampling": "lhs", "parameters": {"plant.m": {"dist": "normal", "rel_sigma": 0.1}}}}
@@ -175,7 +178,7 @@ def test_run_uses_the_config_and_behaves_like_a_trajectory():
     r2 = run_config(s.config)
     np.testing.assert_array_equal(r.data, r2.data)
     for c in ("t", "v", "alpha", "omega", "theta", "x0", "y0", "theta_c", "z1r", "z2r", "e1", "e2", "s", "delta_e",
-              "delta_e_cmd", "sigma", "phase", "V", "phihat_0"):
+              "delta_e_cmd", "sigma", "phase", "lyapunov", "phihat_0"):
         assert c in r.columns
     assert r.t[-1] == pytest.approx(2.0) and r.ok and r.scenario is s
     assert set(hsuv.metrics.NAMES) <= set(r.metrics)
@@ -238,23 +241,7 @@ def _blocks(path, lang):
     return re.findall(rf"```{lang}\n(.*?)```", path.read_text(encoding="utf-8"), flags=re.S)
 
 
-@pytest.mark.parametrize("doc", ["controllers.md", "scenarios.md"])
-def test_docs_python_snippets_run(doc, tmp_path, monkeypatch):
-    pytest.importorskip("matplotlib")
-    import matplotlib
-
-    matplotlib.use("Agg")
-    path = DOCS / doc
-    if not path.is_file():
-        pytest.skip(f"{path} not in this checkout")
-    monkeypatch.chdir(tmp_path)
-    blocks = _blocks(path, "python")
-    assert blocks, f"no python blocks in {doc}"
-    ns = {"__name__": "__docs__"}
-    for i, code in enumerate(blocks):  # one namespace: later blocks may use earlier names
-        exec(compile(code, f"{doc}[python block {i}]", "exec"), ns)
-
-
+# (the Python blocks of every page run in test_docs.py)
 @pytest.mark.parametrize("doc", ["controllers.md", "scenarios.md"])
 def test_docs_shell_snippets_run(doc, tmp_path):
     pytest.importorskip("matplotlib")

@@ -112,9 +112,6 @@ def _print_metrics(res, out=None):
     print(f"  final speed           {_fmt(float(res.v[-1]))} m/s", file=out)
 
 
-OUT_SUFFIXES = ("csv", "npz")
-
-
 def _out_paths(args) -> list:
     """The files ``hsuv run --out`` writes (one per controller with --compare)."""
     if not args.out:
@@ -126,31 +123,25 @@ def _out_paths(args) -> list:
     return [f"{stem}-{k}.{ext}" for k in kinds]
 
 
-def _check_outputs(args) -> None:
-    """Output paths and suffixes checked before the run (ValueError with the path and why)."""
-    from ._files import check_output_path, plot_suffixes
+def _check_outputs(args):
+    """Output paths are checked before the run (exit code 2 with the path and why): the suffix
+    (and the library it needs), and that the file can be created where asked."""
+    from . import _files, files
 
     for path in _out_paths(args):
-        check_output_path(path, "--out", OUT_SUFFIXES)
+        _files.check_output_path(path, "--out")
+        try:
+            files.check_output_path(path)
+        except ValueError:
+            raise ValueError(f"--out must end in .csv, .npz or .parquet, got {path!r}") from None
+        except ImportError as exc:
+            raise ValueError(f"--out {path}: {exc}") from None
     if args.plot:
-        check_output_path(args.plot, "--plot", plot_suffixes() or None)
+        _files.check_output_path(args.plot, "--plot", _files.plot_suffixes() or None)
 
 
 def _write_out(res, path):
     res.write(path)
-
-
-def _check_outputs(args):
-    """Output paths are checked before the run: a bad suffix or a missing library is exit code 2."""
-    if args.out:
-        from .files import check_output_path
-
-        try:
-            check_output_path(args.out)
-        except ValueError:
-            raise ValueError(f"--out must end in .csv, .npz or .parquet, got {args.out!r}") from None
-        except ImportError as exc:
-            raise ValueError(f"--out {args.out}: {exc}") from None
 
 
 def _cmd_list(args):
@@ -173,7 +164,6 @@ def _cmd_run(args):
 
     _check_outputs(args)
     scen = load_scenario(args.scenario, args.overrides)
-    _check_outputs(args)
     run_kw = {}
     if args.integrator:
         run_kw["integrator"] = args.integrator

@@ -23,6 +23,7 @@ VEHICLE_FIELDS = ("m", "L", "d", "S", "V", "Jz", "xc", "yc", "lambda11", "lambda
                   "delta_rate_max", "actuator_tau")
 ENVIRONMENT_FIELDS = ("rho_water", "rho_air", "g", "x_s")
 X0 = [20.0, 0.0, 0.0, 0.0, -20.0, 0.0]
+STATE_FIELD = ("initial_state", "x0")  # the argument's name, and the state's name in the core's messages
 
 
 class Opaque:
@@ -94,11 +95,12 @@ def simulate_case(draw):
     x0 = X0
     if draw(st.booleans()):
         kw = {"t_end": 0.3, "integrator": base}
-        x0, field = draw(_state()), "x0"
+        x0, field = draw(_state()), STATE_FIELD
     elif draw(st.booleans()):
         kw = {"t_end": 0.3, "integrator": base, "elevator": draw(values)}
         field = "elevator"
-    return {"entry": "simulate", "x0": x0, "kwargs": kw, "fields": (field,), "integrator": kw.get("integrator")}
+    fields = field if isinstance(field, tuple) else (field,)
+    return {"entry": "simulate", "x0": x0, "kwargs": kw, "fields": fields, "integrator": kw.get("integrator")}
 
 
 CONTROLLER_FIELDS = {
@@ -132,7 +134,7 @@ def closed_loop_case(draw):
     if part != "sim":
         kw = {"t_end": 0.3, "integrator": base}
     if part == "x0":
-        case["x0"], field = draw(_state()), "x0"
+        case["x0"], field = draw(_state()), STATE_FIELD
     elif part == "perturbation":
         field = draw(st.sampled_from(PERTURBATION_FIELDS))
         case["perturbation"] = {field: draw(st.one_of(values, vectors(5)))}
@@ -146,7 +148,7 @@ def closed_loop_case(draw):
         field = "delta_f3"
         case["perturbation"] = {"delta_f3": ("function", draw(st.sampled_from([math.nan, math.inf, 1e300])))}
     case["kwargs"] = kw
-    case["fields"] = (field,)
+    case["fields"] = field if isinstance(field, tuple) else (field,)
     case["integrator"] = kw.get("integrator")
     return case
 
@@ -282,7 +284,7 @@ def cli_case(draw):
     if command == "sweep":
         argv += ["--no-progress", "--n", "2", "--out", "{tmp}/sweep"]
     argv += [flag, value]
-    fields = ("scenario",) if bad_scenario else (field, flag)
+    fields = ("scenario", field, flag) if bad_scenario else (field, flag)  # two bad values: either may be named
     return {"entry": "cli", "argv": argv, "fields": fields, "integrator": "dopri5" if "dopri5" in " ".join(argv) else None}
 
 
@@ -359,8 +361,8 @@ def _run(case, tmp):
         kw = dict(case["kwargs"])
         t_end = kw.pop("t_end", 0.3)
         return [hsuv.simulate_closed_loop(model, ctl, case["x0"], t_end, reference=hsuv.reference_model(**case["reference"]),
-                                          command_=hsuv.command("sine", **case["command"]),
-                                          perturbation_=hsuv.perturbation(**pert), **kw)]
+                                          command=hsuv.command("sine", **case["command"]),
+                                          perturbation=hsuv.perturbation(**pert), **kw)]
     if entry == "scenario":
         scen = hsuv.load_scenario(case["name"], overrides=[f"simulation.integrator={case['integrator']}",
                                                            "simulation.t_end=0.3"])

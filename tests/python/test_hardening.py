@@ -201,7 +201,7 @@ def test_sweep_sizes_are_checked(tmp_path, args, message):
 @pytest.mark.parametrize("flag, path, message", [
     ("--out", "{tmp}/missing/x.csv", "does not exist"),
     ("--out", "/proc/x.csv", "cannot be written"),
-    ("--out", "{tmp}/x.txt", "must end in .csv or .npz"),
+    ("--out", "{tmp}/x.txt", "must end in .csv, .npz or .parquet"),
     ("--out", "{tmp}", "is a directory"),
     ("--plot", "/proc/x.png", "cannot be written"),
     ("--plot", "{tmp}/missing/x.png", "does not exist"),
@@ -295,7 +295,7 @@ def test_vehicle_field_message():
 
 
 @pytest.mark.parametrize("call, exc, field", [
-    (lambda: hsuv.simulate(hsuv.Model(), ["a", 0, 0, 0, -20, 0], 0.1), TypeError, "x0"),
+    (lambda: hsuv.simulate(hsuv.Model(), ["a", 0, 0, 0, -20, 0], 0.1), TypeError, "initial_state"),
     (lambda: hsuv.simulate(hsuv.Model(), [20, 0, 0, 0, -20], 0.1), ValueError, "x0"),
     (lambda: hsuv.simulate(hsuv.Model(), [20, 0, 0, 0, -20, 0], "1"), TypeError, "t_end"),
     (lambda: hsuv.simulate(hsuv.Model(), [20, 0, 0, 0, -20, 0], 0.1, dt=True), TypeError, "dt"),

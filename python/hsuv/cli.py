@@ -112,21 +112,36 @@ def _print_metrics(res, out=None):
     print(f"  final speed           {_fmt(float(res.v[-1]))} m/s", file=out)
 
 
-def _write_out(res, path):
-    res.write(path)
+def _out_paths(args) -> list:
+    """The files ``hsuv run --out`` writes (one per controller with --compare)."""
+    if not args.out:
+        return []
+    if not args.compare:
+        return [args.out]
+    stem, _, ext = args.out.rpartition(".")
+    kinds = [c.strip() for c in args.controllers.split(",") if c.strip()]
+    return [f"{stem}-{k}.{ext}" for k in kinds]
 
 
 def _check_outputs(args):
-    """Output paths are checked before the run: a bad suffix or a missing library is exit code 2."""
-    if args.out:
-        from .files import check_output_path
+    """Output paths are checked before the run (exit code 2 with the path and why): the suffix
+    (and the library it needs), and that the file can be created where asked."""
+    from . import _files, files
 
+    for path in _out_paths(args):
+        _files.check_output_path(path, "--out")
         try:
-            check_output_path(args.out)
+            files.check_output_path(path)
         except ValueError:
-            raise ValueError(f"--out must end in .csv, .npz or .parquet, got {args.out!r}") from None
+            raise ValueError(f"--out must end in .csv, .npz or .parquet, got {path!r}") from None
         except ImportError as exc:
-            raise ValueError(f"--out {args.out}: {exc}") from None
+            raise ValueError(f"--out {path}: {exc}") from None
+    if args.plot:
+        _files.check_output_path(args.plot, "--plot", _files.plot_suffixes() or None)
+
+
+def _write_out(res, path):
+    res.write(path)
 
 
 def _cmd_list(args):
@@ -235,11 +250,14 @@ def main(argv=None) -> int:
     except UsageError as exc:
         print(f"hsuv: error: {exc}", file=sys.stderr)
         return 2
-    except ValueError as exc:
+    except (ValueError, TypeError) as exc:
         print(f"hsuv: error: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # e.g. hsuv dump-config X | head
         return 0
+    except OSError as exc:  # an output that became unwritable during the run (disk full ...)
+        print(f"hsuv: error: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -24,6 +24,7 @@ import re
 
 import numpy as np
 
+from ._files import atomic_write
 from .trajectory import Trajectory
 
 __all__ = ["UNITS", "column_unit", "load_run", "write_run", "check_output_path", "StoredRun", "Event"]
@@ -128,18 +129,16 @@ def write_run(traj, path) -> None:
     meta = file_metadata(traj)
     columns = list(traj.columns)
     data = np.asarray(traj.data, dtype=float)
+    # Every format goes through a temporary file renamed over the target: never a truncated file.
     if suffix == ".csv":
         cells = [_csv_cell(c) for c in columns]
-        with open(path, "w", encoding="utf-8", newline="\n") as f:
-            for k, v in meta.items():
-                f.write(f"# {k}: {_csv_value(v)}\n")
-            f.write(",".join(columns) + "\n")
-            for row in data.tolist():
-                f.write(",".join(cell(x) for cell, x in zip(cells, row)) + "\n")
+        lines = [f"# {k}: {_csv_value(v)}\n" for k, v in meta.items()] + [",".join(columns) + "\n"]
+        lines += [",".join(cell(x) for cell, x in zip(cells, row)) + "\n" for row in data.tolist()]
+        atomic_write(path, lambda f: f.write("".join(lines).encode("utf-8")))
     elif suffix == ".npz":
-        np.savez(path, **{c: np.array(data[:, i]) for i, c in enumerate(columns)},
-                 columns=np.array(columns, dtype=str),
-                 **{k: np.array(v, dtype=str) for k, v in meta.items()})
+        arrays = dict({c: np.array(data[:, i]) for i, c in enumerate(columns)}, columns=np.array(columns, dtype=str),
+                      **{k: np.array(v, dtype=str) for k, v in meta.items()})
+        atomic_write(path, lambda f: np.savez(f, **arrays))
     else:
         pa = _require_pyarrow()
         import pyarrow.parquet as pq
@@ -148,7 +147,7 @@ def write_run(traj, path) -> None:
         fields = [pa.field(c, pa.float64(), metadata={"unit": u}) for c, u in zip(columns, units)]
         table = pa.Table.from_arrays([pa.array(np.ascontiguousarray(data[:, i])) for i in range(len(columns))],
                                      schema=pa.schema(fields, metadata={"hsuv": json.dumps(meta)}))
-        pq.write_table(table, path)
+        atomic_write(path, lambda f: pq.write_table(table, f))
 
 
 def load_run(path) -> "StoredRun":

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from . import _core
+from . import _validate
 from . import presets as _presets
 from .closed_loop import command as _command
 from .controllers import CONTROLLER_MODELS, REGRESSORS, SWITCHING
@@ -303,6 +304,11 @@ def _num(section, key, value) -> float:
     return float(value)
 
 
+def _int(section, key, value) -> int:
+    """A count (max_steps ...): a whole number in [1, 2**63 - 1] (what the C++ long holds)."""
+    return _validate.integer(_num(section, key, value), f"[{section}] {key}", lo=1, hi=2**63 - 1)
+
+
 def _bool(section, key, value) -> bool:
     if not isinstance(value, (bool, np.bool_)):
         raise ValueError(f"[{section}] {key} must be true or false, got {value!r}")
@@ -406,11 +412,15 @@ def build_config(data: dict) -> _core.ScenarioConfig:
     for key, value in errors.items():
         if key not in ("L", "d"):
             setattr(plant, key, getattr(vehicle, key) * (1.0 + _num("plant_errors", key, value)))
+    given_in_degrees = {si: key for key, si in (("delta_max_deg", "delta_max"),
+                                                 ("delta_rate_max_deg_s", "delta_rate_max")) if key in sec}
     for which, v in (("vehicle", vehicle), ("plant (vehicle with plant_errors)", plant)):
         try:
             v.validate()
         except ValueError as exc:
-            raise ValueError(f"{which}: {exc}") from None
+            note = "".join(f" (from [vehicle] {key} = {sec[key]!r})" for si, key in given_in_degrees.items()
+                           if f"VehicleParams.{si} " in str(exc))
+            raise ValueError(f"{which}: {exc}{note}") from None
     cfg.vehicle, cfg.plant_vehicle = vehicle, plant
 
     # environment
@@ -472,7 +482,7 @@ def build_config(data: dict) -> _core.ScenarioConfig:
             "theta_deg": (3, math.pi / 180), "x0": (4, 1.0), "y0": (5, 1.0)}
     for key, value in sec.items():
         i, f = conv[key]
-        x0[i] = _num("initial", key, value) * f
+        x0[i] = _validate.number(_num("initial", key, value), f"[initial] {key}") * f
     cfg.x0 = x0
 
     # simulation options
@@ -491,7 +501,7 @@ def build_config(data: dict) -> _core.ScenarioConfig:
                 raise ValueError("[simulation] give control_hold or continuous_control, not both")
             o.control_hold = CONTROL_HOLDS["continuous" if flag else "auto"]
         elif key in ("max_steps", "max_log_rows"):
-            setattr(o, key, int(_num("simulation", key, value)))
+            setattr(o, key, _int("simulation", key, value))
         else:
             setattr(o, key, _num("simulation", key, value))
 
@@ -513,7 +523,7 @@ def build_config(data: dict) -> _core.ScenarioConfig:
 
 
 def _refuse_other_integrator_keys(integrator, keys, where: str):
-    if integrator not in INTEGRATOR_KEYS:
+    if not isinstance(integrator, str) or integrator not in INTEGRATOR_KEYS:
         return  # an unknown integrator is refused with the list of integrators
     for key in keys:
         for other, own in INTEGRATOR_KEYS.items():
@@ -855,9 +865,10 @@ class Scenario:
                                       "run():")
         for key, value in (("dt", dt), ("rtol", rtol), ("atol", atol)):
             if value is not None:
-                setattr(o, key, float(value))
+                setattr(o, key, _validate.number(value, key, lo=0.0, lo_open=True))
         if t_eval is not None:
-            o.t_eval = np.asarray(t_eval, dtype=float).ravel().tolist()
+            o.t_eval = _validate.vector(np.ravel(t_eval) if isinstance(t_eval, np.ndarray) else t_eval,
+                                        "t_eval").tolist()
         if sim_overrides:
             unknown = [k for k in sim_overrides if k not in SIMULATION_FIELDS or k == "integrator"]
             if unknown:
@@ -912,8 +923,8 @@ def _drop_keys_of_old_type(base: dict, extra: dict):
     so a key that does not apply to the new type is still refused."""
     for section, readers in (("controller", CONTROLLER_KEYS), ("command", COMMAND_KEYS)):
         new, old = extra.get(section), base.get(section)
-        if not (isinstance(new, dict) and isinstance(old, dict) and "type" in new):
-            continue
+        if not (isinstance(new, dict) and isinstance(old, dict) and isinstance(new.get("type"), str)):
+            continue  # (a type that is not a string is refused when the config is built)
         old_type = old.get("type", "adaptive_backstepping" if section == "controller" else "sine")
         if new["type"] == old_type or new["type"] not in readers:
             continue
@@ -924,7 +935,8 @@ def _drop_keys_of_old_type(base: dict, extra: dict):
             if key not in keep:
                 del old[key]
     new, old = extra.get("simulation"), base.get("simulation")
-    if isinstance(new, dict) and isinstance(old, dict) and new.get("integrator") in INTEGRATOR_KEYS:
+    if isinstance(new, dict) and isinstance(old, dict) and isinstance(new.get("integrator"), str) and \
+            new["integrator"] in INTEGRATOR_KEYS:
         for key in INTEGRATOR_KEYS:
             if key != new["integrator"]:
                 for k in INTEGRATOR_KEYS[key]:

@@ -5,6 +5,7 @@ import warnings
 
 import numpy as np
 
+
 PHASES = ("submerged", "crossing", "air")
 EVENT_NAMES = ("nose_reaches_surface", "cb_crosses_surface", "tail_leaves_surface",
                "nose_submerges", "cb_reenters", "tail_reenters")

@@ -1,5 +1,5 @@
-// Target 1 of the performance issue: hsuv's closed-loop RK4 step (plant + adaptive backstepping
-// SMC + reference model + logging) against a minimal hand-written loop of the same equations.
+// hsuv's closed-loop RK4 step (plant + adaptive backstepping SMC + reference model + logging)
+// against a minimal hand-written loop of the same equations.
 //
 //   cmake -S . -B build -DHSUV_BUILD_BENCHMARKS=ON && cmake --build build -j && ./build/hsuv_bench --benchmark_filter=ClosedLoop
 //
@@ -37,7 +37,7 @@ ScenarioConfig fig2() {
   return c;
 }
 
-/// The hand-written loop: the same equations (SPEC sections 3-6), plain doubles.
+/// The hand-written loop: the same equations (docs/model.md, docs/controllers.md), plain doubles.
 struct Baseline {
   // plant = controller model here (fig2 has no perturbation)
   double m, L, S, Jz, xc, yc, l11, l22, l26, l66, Cx, Cya, Cyd, Cyw, mza, mzd, mzw, T0, dmax;
@@ -238,7 +238,8 @@ static void BM_ClosedLoopPaired(benchmark::State& state) {
 }
 BENCHMARK(BM_ClosedLoopPaired)->Unit(benchmark::kMillisecond);
 
-/// fig3 (the perturbed plant) through hsuv: the scalar single-run loop target 4 compares against.
+/// fig3 (the perturbed plant) through hsuv: the scalar single-run loop that the lane-batched
+/// benchmark (bench_lanes.cpp) compares against.
 static void BM_ClosedLoopHsuvFig3(benchmark::State& state) {
   ScenarioConfig cf = fig2();
   cf.perturbation.delta_f3 = 3.5;

@@ -62,7 +62,7 @@ Immersion Model::immersion(double x0, double theta) const {
   const double c = std::cos(theta);
   const double depth = environment_.x_s - x0;  // > 0 below the surface
   Immersion im;
-  if (std::abs(c) <= 1e-9) {  // horizontal hull: all in or all out (DERIVATION 5.1)
+  if (std::abs(c) <= 1e-9) {  // horizontal hull: all in or all out (sigma undefined)
     im.sigma = depth > 0.0 ? 1.0 : 0.0;
     return im;
   }
@@ -118,7 +118,7 @@ void Model::apply_switch_jump(double* xb, bool to_air) const {
 }
 
 // ------------------------------------------------------------------------------------------------
-// Dynamics (SPEC section 3)
+// Dynamics (eq. (1) corrected, docs/model.md)
 
 BodyAcceleration Model::body_acceleration(double t, const Kinematics& k, const Medium& med,
                                           double sigma_dot) const {

@@ -141,7 +141,7 @@ void VehicleParams::validate() const {
   require_non_negative("VehicleParams.actuator_tau", actuator_tau);
   thrust.validate();
   // The rigid-body mass matrix and the fully wetted one must be positive definite: the pitch
-  // block determinant D = (m + lambda22)(Jz + lambda66) - (m xc + lambda26)^2 (SPEC section 5).
+  // block determinant D = (m + lambda22)(Jz + lambda66) - (m xc + lambda26)^2 (docs/errata.md).
   const double D_air = m * Jz - (m * xc) * (m * xc);
   if (!(D_air > 0.0))
     throw_invalid("VehicleParams.Jz", "> m xc^2 (rigid-body mass matrix positive definite)", Jz);
@@ -174,7 +174,7 @@ Environment torpedo_533_environment() { return Environment{}; }
 
 VehicleParams nps_auv2() {
   // Healey & Lienard (1993) prime coefficients, scaled: forces by rho/2 L^2 -> here on S = L^2,
-  // so C = -Z' per radian with the sign conventions of SPEC section 1 (body y = -z of the source).
+  // so C = -Z' per radian with the sign conventions of docs/model.md (body y = -z of the source).
   const Environment env = nps_auv2_environment();
   VehicleParams p;
   p.L = 5.3;

@@ -1,4 +1,4 @@
-"""Run metrics (SPEC section 7): a thin wrapper of the C++ ``_core.compute_metrics`` (one source
+"""Run metrics (docs/scenarios.md): a thin wrapper of the C++ ``_core.compute_metrics`` (one source
 of truth) for RunResults and Trajectories, conversion to degrees and a summary table.
 
 Metrics (SI, radians) and how C++ computes them from the log:

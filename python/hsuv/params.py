@@ -1,4 +1,4 @@
-"""Parameter structs (SPEC section 2), bound from C++: one source of truth for the defaults.
+"""Parameter structs (docs/model.md), bound from C++: one source of truth for the defaults.
 
 `VehicleParams`, `Environment` and `Thrust` are the C++ structs themselves: SI units, radians.
 This module adds what Python users expect of them and of every other bound parameter struct

@@ -1,6 +1,6 @@
 """Paper-style figures of runs (matplotlib, the optional extra ``hsuv[plot]``).
 
-- ``plot_run(result)``: one run, nine panels like DERIVATION's figures: theta with theta_c and
+- ``plot_run(result)``: one run, nine panels: theta with theta_c and
   the reference-model output z1r; e1; delta_e applied and commanded with the limits; v; alpha;
   the x0-y0 trajectory with the water surface and the CB crossing; omega; sigma; the adaptive
   estimates phihat (or the sliding variable s for laws without estimates). The crossing interval

@@ -1,8 +1,8 @@
-"""Vehicle presets (SPEC section 2). Each returns a fresh `VehicleParams`; the matching
+"""Vehicle presets (docs/model.md). Each returns a fresh `VehicleParams`; the matching
 `*_environment()` returns the environment the vehicle was identified in.
 
 - `torpedo_533`: 533 mm heavyweight-torpedo-class body, the paper's scenarios (engineering
-  estimates: the paper gives no vehicle data; DERIVATION section 7). "T = 3t" read as 3 tonne-force.
+  estimates: the paper gives no vehicle data; docs/model.md). "T = 3t" read as 3 tonne-force.
 - `nps_auv2`: NPS AUV II, Healey & Lienard (1993), IEEE J. Oceanic Eng. 18(3), as in Fossen's MSS
   `npsauv.m`, prime coefficients scaled into this notation (S = L^2). Open-loop pitch-stable.
 - `remus100`: REMUS 100, Prestero (2001), MIT/WHOI thesis. Open-loop pitch-unstable at 20-30 m/s.

@@ -1,7 +1,8 @@
-// Closed-loop tests (SPEC sections 6-7, DERIVATION 6): the sliding variable against the scalar
-// reaching-law ODE (integrated here by a fine RK4), the adaptive Lyapunov function, chattering,
-// sampling / saturation / rate limit / lag plumbing, plant-only perturbations, stops with a
-// message, and the paper's exit-water-model finding. Names match tests/python/test_closed_loop.py.
+// Closed-loop tests (docs/controllers.md, docs/scenarios.md): the sliding variable against the
+// scalar reaching-law ODE (integrated here by a fine RK4), the adaptive Lyapunov function,
+// chattering, sampling / saturation / rate limit / lag plumbing, plant-only perturbations, stops
+// with a message, and the paper's exit-water-model finding. Names match
+// tests/python/test_closed_loop.py.
 #include <gtest/gtest.h>
 
 #include <algorithm>

@@ -1,8 +1,8 @@
-// Tests of the control laws (SPEC section 6, DERIVATION 6.2-6.6) at random states against a
+// Tests of the control laws (docs/controllers.md) at random states against a
 // direct transcription of the laws in this file, with f3, g3 computed by an independent
-// closed-form transcription of SPEC section 5 (nominal torpedo_533 numbers typed in here) and
-// cross-checked with Model::f3_g3 of a fully submerged / fully emerged model. Plus the
-// reference model (Reference.*). Test names match tests/python/test_controllers.py.
+// closed-form transcription of the affine form of docs/model.md (nominal torpedo_533 numbers typed
+// in here) and cross-checked with Model::f3_g3 of a fully submerged / fully emerged model. Plus
+// the reference model (Reference.*). Test names match tests/python/test_controllers.py.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -22,7 +22,7 @@ namespace {
 
 constexpr double kPiT = 3.14159265358979323846;
 
-// ---- SPEC section 5 closed form, nominal torpedo_533 (SPEC section 2) typed in ----------------
+// ---- closed form of f3, g3 (docs/model.md), nominal torpedo_533 typed in ----------------------
 struct SpecPitch {
   double f3, g3;
 };
@@ -95,8 +95,8 @@ ControlInput input_of(const Model& model, const Case& c, double t = 0.3) {
   return in;
 }
 
-/// The controller's (f3h, g3h) by the spec transcription, and the same from Model::f3_g3 of the
-/// state moved fully under water / fully out of it (or left in place for 'scheduled').
+/// The controller's (f3h, g3h) by the closed-form transcription, and the same from Model::f3_g3 of
+/// the state moved fully under water / fully out of it (or left in place for 'scheduled').
 SpecPitch controller_pitch(const Model& model, ControllerModel which, const Vector6& x, double* sigma_out = nullptr) {
   const Environment env = presets::torpedo_533_environment();
   const bool paper = model.options().density == DensityMode::Paper;

@@ -1,4 +1,4 @@
-// Tests of hsuv/integrators.hpp (SPEC section 8): orders by step halving, DETEST A1-A4 and
+// Tests of hsuv/integrators.hpp (docs/integrators.md): orders by step halving, DETEST A1-A4 and
 // D1-D5 against exact solutions, the Arenstorf orbit, events, breakpoints, failures, options,
 // and that integrate() never touches the heap.
 #include "hsuv/integrators.hpp"
@@ -73,7 +73,7 @@ LambdaSystem<F> make_system(int n, F f) {
   return LambdaSystem<F>{{}, n, f};
 }
 
-// ---- DETEST problems (Hull, Enright, Fellen, Sedgwick 1972; SPEC section 8) ----------------
+// ---- DETEST problems (Hull, Enright, Fellen, Sedgwick 1972) ---------------------------------
 
 struct ScalarProblem {
   const char* name;

@@ -1,4 +1,4 @@
-// Model tests (SPEC sections 3-5). Mirrored by tests/python/test_model.py.
+// Model tests (docs/model.md). Mirrored by tests/python/test_model.py.
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
@@ -13,7 +13,8 @@ using namespace hsuv;
 
 namespace {
 
-// Numerical mass-matrix solve of SPEC section 3, written independently of Model's closed form.
+// Numerical mass-matrix solve of eq. (1) corrected (docs/model.md), written independently of
+// Model's closed form.
 Eigen::Vector3d numerical_body_accel(const VehicleParams& p, const Environment& env, const ModelOptions& o,
                                      const Vector6& xb, double delta_e, double sigma, double s_b,
                                      double sigma_dot) {
@@ -133,7 +134,8 @@ TEST(Model, G3NegativeForPositiveSpeed) {
       EXPECT_LT(model.f3_g3(0.0, x).g3, 0.0);
     }
   }
-  // DERIVATION 3.5: g3 = -20.2 at 20 m/s and -55.1 at 33 m/s in water (alpha = 0).
+  // Computed independently for the default vehicle in water (alpha = 0): g3 = -20.2 at 20 m/s
+  // and -55.1 at 33 m/s.
   Vector6 x;
   x << 20.0, 0.0, 0.0, 0.0, -50.0, 0.0;
   EXPECT_NEAR(model.f3_g3(0.0, x).g3, -20.2, 0.05);
@@ -154,7 +156,7 @@ TEST(Model, RegressorReproducesF3) {
     const double sum = model.k3(x).dot(Model::regressor(x));
     EXPECT_NEAR(f3, sum, 1e-11 * std::max(1.0, std::abs(f3)));
   }
-  // DERIVATION 3.4: default parameters in water.
+  // The regressor form of f3 (eq. (10)), default parameters in water.
   Vector6 x;
   x << 30.0, 0.0, 0.0, 0.0, -50.0, 0.0;
   const Vector5 kw = Model(presets::torpedo_533()).k3(x);
@@ -325,7 +327,7 @@ TEST(Model, SwitchJumpConservesGeneralisedMomentum) {
 
 TEST(Model, NpsAuv2PitchEigenvaluesScaleWithSpeed) {
   // Linearised (v_y, omega) dynamics about straight flight, gravity neglected: all entries are
-  // proportional to the speed, so the eigenvalues are too (SPEC: about -6.1, -8.7 at 20 m/s).
+  // proportional to the speed, so the eigenvalues are too (about -6.1, -8.7 at 20 m/s).
   Environment env = presets::nps_auv2_environment();
   env.g = 1e-12;
   const Model model(presets::nps_auv2(), env);

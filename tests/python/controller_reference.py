@@ -1,13 +1,13 @@
-"""Independent NumPy transcription of the control laws of SPEC section 6 (DERIVATION 6.2-6.6).
+"""Independent NumPy transcription of the corrected control laws (docs/controllers.md).
 
-Written from the specification only; it never imports hsuv, so the controller tests can use it
-as an oracle. The controller's model (f3h, g3h) is computed here from the closed forms of SPEC
-section 5 with the nominal parameters of SPEC section 2 (torpedo_533), at the immersion the
+Written from the equations only; it never imports hsuv, so the controller tests can use it
+as an oracle. The controller's model (f3h, g3h) is computed here from the closed forms of the
+affine form (docs/model.md) with the nominal parameters (torpedo_533), at the immersion the
 controller model selects:
 
 * ``water``: sigma = 1 (the paper keeps the controller designed for the water),
 * ``air``: sigma = 0,
-* ``scheduled``: the line-body wetted fraction sigma(x0, theta) of SPEC section 4.
+* ``scheduled``: the line-body wetted fraction sigma(x0, theta) (docs/model.md).
 
 Public state order: x = [v, alpha, omega, theta, x0, y0] (SI units, radians).
 """
@@ -23,7 +23,7 @@ SCALE = np.array([6.0, 45.0, 6.0, 1.0, 1.0])
 
 
 # --------------------------------------------------------------------------------------------
-# Nominal parameters (SPEC section 2), typed in by hand
+# Nominal parameters, typed in by hand
 # --------------------------------------------------------------------------------------------
 def torpedo_533():
     L, d = 6.0, 0.533
@@ -40,7 +40,7 @@ def environment():
 
 
 # --------------------------------------------------------------------------------------------
-# Immersion and medium (SPEC section 4)
+# Immersion and medium (docs/model.md, Water exit)
 # --------------------------------------------------------------------------------------------
 def wetted(x0, theta, p, env):
     """(sigma, s_b) of the line-body model."""
@@ -70,7 +70,7 @@ def density(sigma, env, mode):
 
 
 # --------------------------------------------------------------------------------------------
-# Pitch channel in normal form (SPEC section 5): omega_dot = f3 + g3 delta_e
+# Pitch channel in normal form: omega_dot = f3 + g3 delta_e
 # --------------------------------------------------------------------------------------------
 def f3_g3(x, sigma, s_b, p, env, mode="physical"):
     v, alpha, w, theta = x[0], x[1], x[2], x[3]
@@ -103,7 +103,7 @@ def regressor(x):
 
 
 # --------------------------------------------------------------------------------------------
-# Laws (SPEC section 6)
+# Laws (docs/controllers.md)
 # --------------------------------------------------------------------------------------------
 def switching(kind, s, delta):
     if kind == "sign":
@@ -153,7 +153,8 @@ def dbar(x, sigma, regressor_kind, density_scaled, env, mode, scale=SCALE, weigh
 def absmc_law(x, z1r, z2r, z2r_dot, phihat, c, k, q_s, delta, gamma, kind="boundary_layer",
               regressor_kind="vector", phi_max=50.0, backstep=True, density_scaled=True, saturation_fade=True,
               phi_reference=None, which="water", p=None, env=None, mode="physical"):
-    """Adaptive backstepping SMC (DERIVATION 6.5/6.6). Returns (delta_cmd, s, V, phihat_dot)."""
+    """Adaptive backstepping SMC, eqs. (12)-(13) corrected.
+    Returns (delta_cmd, s, V, phihat_dot)."""
     p, env = p or torpedo_533(), env or environment()
     phihat = np.asarray(phihat, dtype=float)
     e1, e2 = errors(x, z1r, z2r)
@@ -182,7 +183,7 @@ def pid_law(x, z1r, z2r, integral, kp, ki, kd, k_aw, delta_max):
 
 
 # --------------------------------------------------------------------------------------------
-# Reference model (SPEC section 6, eq. 5 corrected): state space for scipy.signal.lsim
+# Reference model (eq. (5) corrected): state space for scipy.signal.lsim
 # --------------------------------------------------------------------------------------------
 def reference_state_space(k1, k2):
     A = np.array([[0.0, 1.0], [-k1, -k2]])

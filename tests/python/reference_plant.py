@@ -1,15 +1,15 @@
-"""Independent NumPy/SciPy reference of the hsuv plant (SPEC.md sections 2-5, DERIVATION.md 2-5).
+"""Independent NumPy/SciPy reference of the hsuv plant (docs/model.md, docs/errata.md).
 
-Written from the specification only; it never imports hsuv, so the tests can use it as an
+Written from the equations only; it never imports hsuv, so the tests can use it as an
 independent oracle. Everything is plain functions on dicts:
 
 * parameters: ``torpedo_533()``, ``nps_auv2()``, ``remus100()`` and their environments,
-  transcribed by hand from SPEC section 2;
-* ``wetted``: the line-body wetted fraction sigma, the wetted centroid s_b and sigma_dot (SPEC 4);
-* ``rhs_body``: the 3x3 mass-matrix form of SPEC 3 in body velocities, solved with
+  transcribed by hand;
+* ``wetted``: the line-body wetted fraction sigma, the wetted centroid s_b and sigma_dot;
+* ``rhs_body``: the 3x3 mass-matrix form of eq. (1) corrected in body velocities, solved with
   ``np.linalg.solve`` (the numerical solve the closed forms are checked against);
 * ``rhs_paper``: the same in the public state order [v, alpha, omega, theta, x0, y0];
-* ``f3_g3``, ``affine``, ``regressor``, ``k3``: the closed forms of SPEC 5;
+* ``f3_g3``, ``affine``, ``regressor``, ``k3``: the closed forms of the affine form (eqs. (2)-(4));
 * ``simulate``: a piecewise ``solve_ivp(DOP853)`` driver that stops at the surface events
   (where sigma has kinks) and restarts from them, applying the jump map of the switch model.
 
@@ -31,7 +31,7 @@ EVENT_NAMES = ("nose_reaches_surface", "cb_crosses_surface", "tail_leaves_surfac
 
 
 # --------------------------------------------------------------------------------------------
-# Parameters (SPEC section 2), transcribed independently of hsuv
+# Parameters, transcribed independently of hsuv
 # --------------------------------------------------------------------------------------------
 def environment(rho_water=1025.0, rho_air=1.225, g=9.80665, x_s=0.0):
     return dict(rho_water=float(rho_water), rho_air=float(rho_air), g=float(g), x_s=float(x_s))
@@ -58,7 +58,7 @@ def nps_auv2_environment():
 
 
 def nps_auv2():
-    """NPS AUV II (SPEC 2, preset 2). Thrust and d are not given by the spec (None)."""
+    """NPS AUV II (preset 2). Thrust and d are not given by the source (None)."""
     env = nps_auv2_environment()
     L = 5.3
     m = 5454.54
@@ -76,7 +76,7 @@ def remus100_environment():
 
 
 def remus100():
-    """REMUS 100 (SPEC 2, preset 3). V from B - W = 3.34 N; xc, d, thrust not given (None)."""
+    """REMUS 100 (preset 3). V from B - W = 3.34 N; xc, d, thrust not given (None)."""
     env = remus100_environment()
     m = 30.48
     V = (m * env["g"] + 3.34) / (env["rho_water"] * env["g"])
@@ -145,7 +145,7 @@ def body_deriv_to_paper(X, Xdot):
 
 
 # --------------------------------------------------------------------------------------------
-# Water exit (SPEC 4, DERIVATION 5.1)
+# Water exit (line-body model, docs/model.md)
 # --------------------------------------------------------------------------------------------
 def wetted(x0, theta, L, x_s=0.0, x0_dot=0.0, omega=0.0):
     """Return (sigma, s_b, sigma_dot) of the line body."""
@@ -245,7 +245,7 @@ def lambda_w(p):
 
 
 def forces(t, X, delta_e, p, env, e: Effective, kappa=0.0, yc_inertia=False):
-    """Force vector F of SPEC 3 including the shed added-mass term."""
+    """Force vector F of eq. (1) corrected, including the shed added-mass term."""
     chi = 1.0 if yc_inertia else 0.0
     vx, vy, w, th, _, _ = X
     v = math.hypot(vx, vy)
@@ -268,9 +268,9 @@ def forces(t, X, delta_e, p, env, e: Effective, kappa=0.0, yc_inertia=False):
 
 def rhs_body(t, X, delta_e, params, env, exit_model="wetted_length", density="physical",
              kappa=0.0, yc_inertia=False, in_air=False, phase=None):
-    """Derivative of the body state [vx, vy, omega, theta, x0, y0] (SPEC 3) by a numerical
+    """Derivative of the body state [vx, vy, omega, theta, x0, y0] by a numerical
     solve of M(sigma) nu_dot = F - kappa sigma_dot Lambda_w nu. phase=None: the stateless
-    (clipped) sigma of SPEC 4; 0/1/2: the regime fixed (see wetted_in_phase)."""
+    (clipped) sigma; 0/1/2: the regime fixed (see wetted_in_phase)."""
     X = [float(s) for s in X]
     e = effective(X, params, env, exit_model, density, in_air, phase)
     F = forces(t, X, float(delta_e), params, env, e, kappa, yc_inertia)
@@ -292,7 +292,7 @@ def sigma_of(x, params, env):
 
 
 # --------------------------------------------------------------------------------------------
-# Closed forms of SPEC 5 (yc_inertia off)
+# Closed forms of the affine form (yc_inertia off)
 # --------------------------------------------------------------------------------------------
 def _closed_parts(t, x, p, env, exit_model, density, kappa, in_air):
     v, alpha, w, th = [float(s) for s in x[:4]]
@@ -314,7 +314,7 @@ def _closed_parts(t, x, p, env, exit_model, density, kappa, in_air):
     P = thrust_value(p, t) - q * S * p["Cx"] - e.dG * math.cos(th) \
         + m * (-v * math.sin(alpha) * w + xc * w * w)
     if kappa != 0.0 and e.sigma_dot != 0.0:
-        # delta-free shed added-mass term (SPEC 4), not in the printed section-5 forms
+        # delta-free shed added-mass term, not in the paper's printed closed forms
         shed = -kappa * e.sigma_dot * (lambda_w(p) @ X[:3])
         P += shed[0]
         Y0 += shed[1]
@@ -332,7 +332,7 @@ def f3_g3(t, x, params, env, exit_model="wetted_length", density="physical", kap
 
 def affine(t, x, params, env, exit_model="wetted_length", density="physical", kappa=0.0,
            in_air=False):
-    """(f, g) 6-vectors in public order; positions have g = 0 (SPEC 5)."""
+    """(f, g) 6-vectors in public order; positions have g = 0."""
     v, alpha, w, th = [float(s) for s in x[:4]]
     k = _closed_parts(t, x, params, env, exit_model, density, kappa, in_air)
     a, b, c, D = k["a"], k["b"], k["c"], k["D"]
@@ -378,7 +378,7 @@ def energy(X, params, sigma, yc_inertia=False):
 
 
 # --------------------------------------------------------------------------------------------
-# Switch jump map (SPEC 4, DERIVATION 5.4)
+# Switch jump map (docs/model.md)
 # --------------------------------------------------------------------------------------------
 def switch_jump(nu_minus, params, kappa, yc_inertia=False):
     nu_minus = np.asarray(nu_minus, dtype=float)

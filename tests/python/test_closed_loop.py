@@ -1,4 +1,4 @@
-"""Closed-loop behaviour (SPEC sections 6-7, DERIVATION 6) against independent references:
+"""Closed-loop behaviour (docs/controllers.md, docs/scenarios.md) against independent references:
 scipy.signal.lsim for the reference model, scalar ODEs solved with scipy for the sliding
 variable, the Lyapunov identity, measured chattering, actuator plumbing and the paper's
 `exit-water-model` finding.
@@ -208,7 +208,7 @@ def test_adaptive_scalar_estimate_converges():
 
 def test_adaptive_vector_estimate_matches_disturbance():
     """5-vector regressor: d1 = v w cos(alpha) and d3 = -v w are almost collinear, so phi itself
-    is not identifiable here (DERIVATION 6.5: phihat converges to phi only under persistent
+    is not identifiable here (phihat converges to phi only under persistent
     excitation; phihat_1 = -phihat_3 throughout, measured phihat(60 s) = (0.18, -0.05, -0.18,
     0.90, 1.44) for phi = (0.5, -0.4, 0.3, 0.8, 1.5)). What converges is the estimated
     disturbance along the trajectory: |(phihat - phi)^T dbar(x)| over 10 s windows falls from
@@ -398,7 +398,8 @@ def test_stall_stops_with_message():
 
 
 def test_tumbling_stops_with_message():
-    """The water-model adaptive SMC in physical density tumbles after exit (DERIVATION 5.5);
+    """The water-model adaptive SMC in physical density tumbles after exit (its model
+    overestimates the elevator's effect in air ~480 times);
     omega_max = 1 rad/s stops it (measured at t = 9.57 s) with the reason in the message."""
     model = hsuv.Model(density="physical")
     ctl = hsuv.controllers.adaptive_backstepping(model, controller_model="water")
@@ -468,11 +469,11 @@ def test_continuous_control_logs_applied_elevator(t_eval):
 
 
 # ------------------------------------------------------------------------------------------------
-# 7. The paper's `exit-water-model` finding (SPEC section 7, DERIVATION 5.5 / Fig. 4)
+# 7. The paper's `exit-water-model` finding (docs/scenarios.md)
 # ------------------------------------------------------------------------------------------------
 def test_exit_water_model_loses_tracking():
     """Physical density, paper-fig2 start (20 m/s, CB 150 m deep, 5 deg 0.1 Hz), SMC, RK4 1 ms.
-    Water controller model: max |e1| after 6 s = 13.8 deg (DERIVATION: -13.8 deg at 10 s).
+    Water controller model: max |e1| after 6 s = 13.8 deg (e1 = -13.8 deg at 10 s).
     Scheduled model: 7e-5 deg after 6 s (7e-4 deg overall)."""
     model = hsuv.Model(density="physical")
     x0 = [20.0, 0.0, 0.0, 0.0, -150.0, 0.0]

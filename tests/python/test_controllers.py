@@ -1,5 +1,5 @@
-"""The control laws of SPEC section 6 at random states, against the independent NumPy
-transcription in controller_reference.py (which computes f3, g3 itself from SPEC section 5 with
+"""The control laws (docs/controllers.md) at random states, against the independent NumPy
+transcription in controller_reference.py (which computes f3, g3 itself from the closed forms with
 the nominal parameters; it never calls hsuv).
 
 Test names match the C++ suite (tests/cpp/test_controllers.cpp): SmcLawMatchesSpec <->
@@ -97,7 +97,7 @@ def test_smc_law_matches_spec(which, density, switching):
 
 
 def test_smc_paper_gains_are_defaults():
-    """c 5, k 8, q_s 0.01, delta 0.05, boundary layer (SPEC section 6)."""
+    """c 5, k 8, q_s 0.01, delta 0.05, boundary layer (the paper's gains)."""
     model = hsuv.Model(density="paper")
     ctl = hsuv.controllers.sliding_mode(model)
     rng = np.random.default_rng(21)
@@ -117,7 +117,7 @@ def test_switching_functions_match_spec():
 
 def test_scheduled_model_in_switch_mode_uses_known_medium():
     """Switch exit model: 'scheduled' inverts the water model until in_air, then the air model,
-    whatever x0 says (SPEC section 4, DERIVATION 5.5)."""
+    whatever x0 says (the medium is the simulator's discrete state)."""
     model = hsuv.Model(exit_model="switch", density="physical")
     ctl = hsuv.controllers.sliding_mode(model, controller_model="scheduled")
     rng = np.random.default_rng(22)
@@ -144,7 +144,7 @@ ADAPTIVE_VARIANTS = [
 @pytest.mark.parametrize("density", DENSITIES)
 @pytest.mark.parametrize("which", MODELS)
 def test_adaptive_law_matches_spec(which, density, variant):
-    """Eqs. (12)-(13) corrected (DERIVATION 6.5/6.6): the command, s, V and phihat_dot, with the
+    """Eqs. (12)-(13) corrected (docs/controllers.md): the command, s, V and phihat_dot, with the
     regressor dbar = r(sigma_hat) d/scale (vector) or r w.(d/scale) (scalar), r = rho/rho_w."""
     model = hsuv.Model(density=density)
     rng = np.random.default_rng(30)

@@ -1,9 +1,9 @@
 """hsuv.Model against the independent NumPy reference (tests/python/reference_plant.py).
 
-The reference builds M(sigma) and F of SPEC section 3 and solves them with np.linalg.solve; the
-closed forms of SPEC section 5 are checked against that solve. Tests named test_reference_* check
-the reference itself (they run without hsuv); every other test needs hsuv and is skipped if it
-does not import.
+The reference builds M(sigma) and F of eq. (1) corrected (docs/model.md) and solves them with
+np.linalg.solve; the closed forms of the affine form are checked against that solve. Tests named
+test_reference_* check the reference itself (they run without hsuv); every other test needs hsuv
+and is skipped if it does not import.
 """
 import math
 import zlib
@@ -124,7 +124,7 @@ def test_reference_free_fall_does_not_spin():
                                        atol=1e-13)
     q = dict(p, yc=0.05)
     d = rp.rhs_paper(0, [10, 0.1, 0, 0.3, 50, 0], 0.0, q, vac)
-    # SPEC 3 equations give +G yc cos(theta)/(Jz - m xc^2); DERIVATION E2 prints a minus (slip)
+    # the corrected eq. (1) gives +G yc cos(theta)/(Jz - m xc^2) (docs/model.md)
     assert d[2] == pytest.approx(q["m"] * 9.80665 * 0.05 * math.cos(0.3)
                                  / (q["Jz"] - q["m"] * q["xc"] ** 2), rel=1e-12)
     assert abs(rp.rhs_paper(0, [10, 0.1, 0, 0.3, 50, 0], 0.0, q, vac, yc_inertia=True)[2]) < 1e-15
@@ -291,7 +291,7 @@ def test_f3_g3_closed_form_vs_numerical_solve(hsuv, preset, density):
                                               (1.0, True)])
 def test_f3_g3_consistent_with_derivatives_general(hsuv, kappa, yc_inertia):
     """omega_dot == f3 + g3 delta_e must hold for every model option (the shed added-mass term
-    and the yc inertia enter f3; the printed closed form of SPEC 5 covers kappa = 0 only)."""
+    and the yc inertia enter f3; the closed forms of the affine form cover kappa = 0 only)."""
     veh, env = vehicle_and_env(hsuv, "torpedo_533")
     veh.yc = 0.04
     model = hsuv.Model(veh, env, kappa=kappa, yc_inertia=yc_inertia)
@@ -385,7 +385,7 @@ def test_g3_negative(hsuv, preset, density):
     model = hsuv.Model(veh, env, density=density)
     for kind, x, de, t in states(29, veh.L, env.x_s, n=25):
         assert model.f3_g3(t, x)[1] < 0.0, (kind, x.tolist())
-    # the DERIVATION 3.5 numbers
+    # g3 of the default vehicle, computed independently of hsuv: -20.2 in water at 20 m/s, -0.114 in air at 33 m/s
     if preset == "torpedo_533" and density == "physical":
         assert model.f3_g3(0, [20, 0, 0, 0, -50, 0])[1] == pytest.approx(-20.2, abs=0.05)
         assert model.f3_g3(0, [33, 0, 0, 0, 50, 0])[1] == pytest.approx(-0.114, abs=0.001)
@@ -421,8 +421,8 @@ def test_free_fall_does_not_spin(hsuv, x0):
 
 
 def test_free_fall_yc_without_inertia_spins_as_derived(hsuv):
-    """DERIVATION E2: eq. (1) without the yc inertia spins in free fall. Solving the SPEC 3
-    equations gives omega_dot = +G yc cos(theta)/(Jz - m xc^2) (E2 prints a minus sign)."""
+    """Eq. (1) without the yc inertia spins in free fall. Solving the corrected eq. (1)
+    gives omega_dot = +G yc cos(theta)/(Jz - m xc^2) (docs/errata.md, docs/model.md)."""
     env = hsuv.Environment(rho_water=1e-9, rho_air=1e-12)
     veh = _vacuum_vehicle(hsuv, 0.05)
     d = hsuv.Model(veh, env, yc_inertia=False).derivatives(0.0, [10, 0.1, 0, 0.3, 50, 0], 0.0)

@@ -1,4 +1,4 @@
-"""Scenarios as data (python/hsuv/scenario.py, SPEC section 7): loading, overrides, unknown keys,
+"""Scenarios as data (python/hsuv/scenario.py, docs/scenarios.md): loading, overrides, unknown keys,
 dump-config round trip, the paper scenarios' claims, and the docs' code snippets."""
 import math
 import os
@@ -192,7 +192,7 @@ def test_run_uses_the_config_and_behaves_like_a_trajectory():
         s.run(foo=1)
 
 
-# --- the paper's claims (SPEC section 7) ---------------------------------------------------------
+# --- the paper's claims (docs/scenarios.md) ------------------------------------------------
 def test_paper_fig2():
     r = load_scenario("paper-fig2").run(integrator="rk4", dt=1e-3)
     assert r.ok
@@ -231,7 +231,8 @@ def test_compare_controllers():
     assert list(res) == ["adaptive_backstepping", "smc", "adaptive_backstepping (regressor=scalar)"]
     assert res["smc"].config.controller.kind == _core.ControllerKind.smc
     assert res["adaptive_backstepping (regressor=scalar)"].columns[-1].startswith("phihat")
-    # SMC keeps the offset Delta/(c k) under water (DERIVATION 6.4), the adaptive law removes it
+    # SMC keeps the offset Delta/(c k) under water (docs/controllers.md), the adaptive law
+    # removes it
     assert res["smc"].metrics["max_e1_before"] > 4.5 * DEG
     assert abs(res["adaptive_backstepping"].e1[-1]) < 0.5 * DEG
 

@@ -86,7 +86,7 @@ def test_reference_is_converged(kappa):
 
 @pytest.mark.parametrize("kappa,expected", [(0.0, "loses"), (0.5, "conserves"), (1.0, "gains")])
 def test_reference_energy_through_exit(kappa, expected):
-    """DERIVATION 2.3: with no external forces E = nu^T M(sigma) nu / 2 obeys
+    """With no external forces E = nu^T M(sigma) nu / 2 obeys
     E_dot = (1/2 - kappa) sigma_dot nu^T Lambda_w nu: conserved for kappa = 1/2."""
     p = dict(rp.torpedo_533(), thrust=0.0)
     vac = rp.environment(rho_water=0.0, rho_air=0.0, g=0.0)
@@ -260,7 +260,7 @@ def test_switch_model_matches_reference(hsuv, kappa):
 
 
 def test_switch_kappa0_close_to_smooth_exit(hsuv):
-    """DERIVATION 5.4: with kappa = 0 the switch agrees with the smooth model to ~1 %."""
+    """With kappa = 0 the switch agrees with the smooth model to ~1 %."""
     veh, env = torpedo(hsuv)
     out = []
     for exit_model in ("wetted_length", "switch"):
@@ -282,9 +282,8 @@ def _run(hsuv, elevator, integrator="dopri5", t_eval=T_EVAL, **options):
 
 
 # A time-varying elevator: hsuv by default samples it once per integrator step and holds it
-# (SPEC 6 "default: every integrator step"); with DOPRI5's long steps (~0.08 s here) that is
-# an O(step) error that rtol does not control. SPEC 8 ("switching control makes the right-hand
-# side discontinuous" for DOPRI5) implies the elevator is evaluated in the right-hand side. Both
+# (docs/integrators.md); with DOPRI5's long steps (~0.08 s here) that is an O(step) error that
+# rtol does not control, so the elevator has to be evaluated in the right-hand side. Both
 # the default and hsuv's continuous_control=True are checked against the exact reference.
 ELEVATOR_MODES = [pytest.param({}, id="default"),
                   pytest.param({"continuous_control": True}, id="continuous_control")]
@@ -464,7 +463,7 @@ def test_simulate_bad_inputs(hsuv, x0, kwargs):
 
 # --- closed forms (mirrors tests/cpp/test_simulator.cpp) -------------------------------------
 def _surge(p, env, v0, x00):
-    """Vertical pure surge: v' = a - b v^2 (SPEC section 3 with theta = alpha = omega = 0)."""
+    """Vertical pure surge: v' = a - b v^2 (eq. (1) with theta = alpha = omega = 0)."""
     M = p["m"] + p["lambda11"]
     dG = p["m"] * env["g"] - env["rho_water"] * env["g"] * p["V"]
     a, b = (p["thrust"] - dG) / M, 0.5 * env["rho_water"] * p["S"] * p["Cx"] / M

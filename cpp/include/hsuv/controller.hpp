@@ -1,4 +1,4 @@
-// The one interface every elevator law implements, closed-loop or open-loop (SPEC section 6).
+// The one interface every elevator law implements, closed-loop or open-loop (docs/controllers.md).
 #pragma once
 
 #include <functional>
@@ -10,8 +10,9 @@
 
 namespace hsuv {
 
-/// What a controller measures and knows at one instant. The full state is measured (DERIVATION
-/// section 10, item 6); `phase` is the plant's regime (the known medium), `in_air` the same as a flag.
+/// What a controller measures and knows at one instant. The full state is measured (the paper
+/// assumes full-state feedback); `phase` is the plant's regime (the known medium), `in_air` the
+/// same as a flag.
 struct ControlInput {
   double t = 0.0;
   Vector6 x = Vector6::Zero();  ///< measured public state [v, alpha, omega, theta, x0, y0]

@@ -1,4 +1,4 @@
-// The paper's control laws and the baselines (SPEC section 6; the paper's sections 3-4).
+// The paper's control laws and the baselines (the paper's sections 3-4; docs/controllers.md).
 //
 // Errors and sliding variable: e1 = theta - z1r, e2 = omega - z2r, s = c e1 + e2 (C = [c, 1]).
 // Every law that inverts the model computes f3h, g3h from its own nominal Model (the plant may be
@@ -35,7 +35,7 @@ enum class Switching {
 
 double switching_value(Switching kind, double s, double delta);
 
-/// Gains of the sliding-mode laws; the defaults are the paper's (SPEC section 6).
+/// Gains of the sliding-mode laws; the defaults are the paper's.
 struct SlidingModeGains {
   double c = 5.0;       ///< sliding-surface slope [1/s]
   double k = 8.0;       ///< proportional reaching gain [1/s]
@@ -103,7 +103,7 @@ class SlidingModeController final : public ModelBasedController {
 
 enum class AdaptiveRegressor { Scalar, Vector };
 
-/// Settings of AdaptiveBacksteppingSMC; the defaults are the paper's gains (SPEC section 6).
+/// Settings of AdaptiveBacksteppingSMC; the defaults are the paper's gains.
 struct AdaptiveSettings {
   SlidingModeGains gains{};
   double gamma = 20.0;              ///< adaptation gain Gamma = gamma I
@@ -118,7 +118,7 @@ struct AdaptiveSettings {
   void validate() const;
 };
 
-/// Adaptive backstepping SMC, eqs. (12)-(13) corrected (SPEC section 6, DERIVATION 6.5):
+/// Adaptive backstepping SMC, eqs. (12)-(13) corrected (docs/controllers.md, docs/errata.md):
 ///   g3h u = z2r_dot - f3h - c e2 - e1 - phihat^T dbar(x) - k s - q_s l(s),
 ///   phihat_dot = gamma dbar(x) s  (faded under saturation, projected onto |phihat_j| <= phi_max),
 /// with V = e1^2/2 + s^2/2 + |phi - phihat|^2/(2 gamma) non-increasing for constant phi.

@@ -1,5 +1,5 @@
-// The longitudinal plant of the paper's eq. (1), corrected (SPEC section 3), with the water exit of
-// SPEC section 4 and the affine form / Lie derivatives of eqs. (2)-(4) (SPEC section 5).
+// The longitudinal plant of the paper's eq. (1), corrected (docs/errata.md), with the water exit
+// and the affine form / Lie derivatives of eqs. (2)-(4) of docs/model.md.
 //
 // Public state (the paper's):  x  = [v, alpha, omega_z, theta, x0, y0]
 // Integrated state (regular at alpha = 0 and through any attitude): xb = [v_x, v_y, omega_z, theta, x0, y0]
@@ -17,13 +17,14 @@
 
 namespace hsuv {
 
-/// How buoyancy, added mass and density change while the hull pierces the surface (SPEC section 4).
+/// How buoyancy, added mass and density change while the hull pierces the surface
+/// (docs/model.md, Water exit).
 enum class ExitModel {
   WettedLength,  ///< continuous: everything scales with the wetted fraction sigma of the length
   Switch,        ///< the paper's "sudden change": sigma jumps 1 -> 0 when the CB crosses the surface
 };
 
-/// Which density the fluid forces use out of the water (SPEC section 4).
+/// Which density the fluid forces use out of the water (docs/model.md, Water exit).
 enum class DensityMode {
   Physical,  ///< rho = rho_air + sigma (rho_water - rho_air): the honest physics
   Paper,     ///< rho = rho_water always: reproduces the paper's simulations
@@ -37,9 +38,9 @@ struct ModelOptions {
   DensityMode density = DensityMode::Physical;
   /// Share of the shed added-mass momentum given back to the body, in [0, 1]: 0 (default) the shed
   /// fluid keeps its momentum, 1 the paper's momentum form d[(M + Lambda) nu]/dt = F, 0.5 energy
-  /// conserving (SPEC section 4, DERIVATION 5.3).
+  /// conserving (docs/model.md explains the default).
   double kappa = 0.0;
-  /// Add the rigid-body y_c inertia coupling the paper's eq. (1) drops (SPEC section 3).
+  /// Add the rigid-body y_c inertia coupling the paper's eq. (1) drops (docs/errata.md).
   bool yc_inertia = false;
 
   void validate() const;
@@ -48,13 +49,14 @@ struct ModelOptions {
 using Vector6 = Eigen::Matrix<double, 6, 1>;
 using Vector5 = Eigen::Matrix<double, 5, 1>;
 
-/// Wetted fraction of the length and the axial centroid of the wetted part (SPEC section 4).
+/// Wetted fraction of the length and the axial centroid of the wetted part
+/// (line-body model, docs/model.md).
 struct Immersion {
   double sigma = 1.0;  ///< 1 fully submerged, 0 clear of the water
   double s_b = 0.0;    ///< axial position of the wetted centroid from O [m]
 };
 
-/// Effective quantities at a wetted fraction (SPEC section 4, model wetted_length).
+/// Effective quantities at a wetted fraction (model wetted_length, docs/model.md).
 struct Medium {
   double sigma = 1.0, s_b = 0.0;
   double rho = 1025.0;  ///< density of the fluid forces [kg/m^3]
@@ -65,7 +67,7 @@ struct Medium {
 /// Inputs to the plant beyond the state: the elevator and plant-only perturbations.
 struct PlantInput {
   double delta_e = 0.0;      ///< elevator deflection [rad]
-  double pitch_accel = 0.0;  ///< added directly to omega_dot [rad/s^2] (SPEC section 7)
+  double pitch_accel = 0.0;  ///< added directly to omega_dot [rad/s^2] (the paper's eq. (10))
   double moment = 0.0;       ///< disturbance pitch moment M_d added to M_z [N m]
 };
 
@@ -121,7 +123,7 @@ class Model {
   /// the switch model's event, the bottom end reaching 0 is where sigma reaches 0.
   std::array<double, 3> surface_heights(const double* xb) const;
 
-  /// The switch model's jump at the CB crossing (SPEC section 4): integrates
+  /// The switch model's jump at the CB crossing (docs/model.md): integrates
   /// d nu / d sigma = -kappa M(sigma)^-1 Lambda_w nu from sigma = 1 to 0 (to_air) or back, so
   /// kappa = 0 keeps the velocities and kappa = 1 keeps the generalised momentum M nu.
   void apply_switch_jump(double* xb, bool to_air) const;
@@ -291,7 +293,7 @@ inline Model::Forces Model::forces(double t, const Kinematics& k, const Medium& 
          chi * p.m * p.yc * w * w;
   f.Mz = q * p.S * p.L * p.mz_alpha * k.alpha + qv * p.S * p.L * p.L * p.mz_omega * w +
          G_ * (p.yc * ct + p.xc * st) + M_B - p.m * p.xc * k.vx * w - chi * p.m * p.yc * k.vy * w;
-  if (sigma_dot != 0.0 && options_.kappa != 0.0) {  // shed added-mass momentum (SPEC section 4)
+  if (sigma_dot != 0.0 && options_.kappa != 0.0) {  // shed added-mass momentum (docs/model.md)
     const double ks = options_.kappa * sigma_dot;
     f.Fx -= ks * p.lambda11 * k.vx;
     f.Fy -= ks * (p.lambda22 * k.vy + p.lambda26 * w);

@@ -1,4 +1,4 @@
-// Vehicle, environment and thrust parameters (SPEC section 2).
+// Vehicle, environment and thrust parameters (docs/model.md).
 //
 // Plain structs with public fields, SI units and radians. `validate()` throws
 // std::invalid_argument naming the field and the bound (the bindings turn it into ValueError).
@@ -14,7 +14,7 @@ inline constexpr double kPi = 3.14159265358979323846;
 inline constexpr double kDegree = kPi / 180.0;  ///< one degree in radians (degrees only at the edges)
 
 /// Thrust profile T(t) [N] along the body x axis through O (no moment).
-/// The paper's "T = 3t" is read as 3 tonne-force, constant (SPEC section 2, erratum E21).
+/// The paper's "T = 3t" is read as 3 tonne-force, constant (docs/errata.md).
 struct Thrust {
   enum class Kind { Constant, Ramp, Table };
   Kind kind = Kind::Constant;
@@ -32,7 +32,7 @@ struct Thrust {
   void validate() const;
 };
 
-/// Rigid body, geometry, hydrodynamic derivatives and elevator limits (SPEC section 2).
+/// Rigid body, geometry, hydrodynamic derivatives and elevator limits.
 /// Coefficients are per radian, referred to the area S and length L; moments about O, the
 /// centre of buoyancy of the fully wetted hull at mid-length.
 struct VehicleParams {

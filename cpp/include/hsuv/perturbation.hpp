@@ -1,4 +1,4 @@
-// Plant-only perturbations of the pitch channel (the paper's eq. 10; SPEC section 7). The
+// Plant-only perturbations of the pitch channel (the paper's eq. (10); docs/scenarios.md). The
 // controller never sees them: relative errors on coefficients are applied by giving the plant a
 // perturbed VehicleParams and the controller the nominal one.
 #pragma once

@@ -1,4 +1,4 @@
-// Vehicle presets (SPEC section 2). Each preset comes with the environment it was identified in;
+// Vehicle presets (docs/model.md). Each preset comes with the environment it was identified in;
 // any vehicle can be combined with any environment.
 #pragma once
 
@@ -8,7 +8,7 @@ namespace hsuv::presets {
 
 /// 533 mm heavyweight-torpedo-class body: the default and the paper's scenarios. The paper gives
 /// no vehicle data; these are engineering estimates (slender-body theory, torpedo practice), see
-/// DERIVATION section 7. "T = 3t" is read as 3 tonne-force, constant.
+/// docs/model.md. "T = 3t" is read as 3 tonne-force, constant.
 VehicleParams torpedo_533();
 Environment torpedo_533_environment();  ///< sea water 1025 kg/m^3, ISA air, g = 9.80665
 

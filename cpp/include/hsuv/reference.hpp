@@ -1,4 +1,5 @@
-// Pitch command and the reference model of the paper's eq. (5) (SPEC section 6).
+// Pitch command and the reference model of the paper's eq. (5), corrected (docs/controllers.md,
+// docs/errata.md).
 #pragma once
 
 #include <functional>

@@ -1,6 +1,6 @@
 // A complete run description in C++ (vehicle, environment, model options, controller,
 // reference, command, perturbation, options, initial state) and the metrics of a run
-// (SPEC section 7). The Python Scenario (TOML files) is converted into a ScenarioConfig, so a
+// (docs/scenarios.md). The Python Scenario (TOML files) is converted into a ScenarioConfig, so a
 // single run and a batch of thousands go through the same code.
 #pragma once
 
@@ -60,7 +60,7 @@ struct ScenarioConfig {
   void validate() const;
 };
 
-/// The paper's scenarios of SPEC section 7 in C++ (the same as the shipped TOML files; a parity
+/// The paper's scenarios (docs/scenarios.md) in C++ (the same as the shipped TOML files; a parity
 /// test compares them with hsuv.load_scenario(...).config).
 namespace scenarios {
 ScenarioConfig paper_fig2();  ///< torpedo_533, wetted_length, density paper, ABSMC (water model), 10 s
@@ -86,7 +86,7 @@ double get_parameter(const ScenarioConfig& config, const std::string& name);
 /// All names set_parameter accepts (for error messages and the Python uncertainty spec).
 std::vector<std::string> parameter_names();
 
-/// Metrics of a run (the controller issue, item 5). Before / during / after split the run at
+/// Metrics of a run (docs/scenarios.md). Before / during / after split the run at
 /// the first nose_reaches_surface and tail_leaves_surface events (no crossing: all "before").
 /// RMS values are time-weighted (trapezoid), so they do not depend on the output grid density.
 struct Metrics {

@@ -57,6 +57,12 @@ def test_command_table_degrees():
         assert g == pytest.approx(e, rel=1e-12, abs=1e-15)
 
 
+def test_verdict_degree_fields():
+    cfg = build_config({"verdict": {"max_e1_settled_deg": 1.7, "max_theta_error_deg": 33.3}})
+    assert close(cfg.verdict.max_e1_settled, 1.7 * RAD_PER_DEG)
+    assert close(cfg.verdict.max_theta_error, 33.3 * RAD_PER_DEG)
+
+
 def test_every_degree_key_is_covered():
     """The tests above cover each *_deg / *_deg_s key a scenario section accepts."""
     from hsuv import scenario as sc
@@ -65,7 +71,7 @@ def test_every_degree_key_is_covered():
         keys |= {(section, n) for n in names or () if n.endswith(("_deg", "_deg_s"))}
     assert len(keys) >= 9
     covered = {"delta_max_deg", "delta_rate_max_deg_s", "alpha_deg", "omega_deg_s", "theta_deg", "elevator_deg",
-               "amplitude_deg", "offset_deg", "values_deg"}
+               "amplitude_deg", "offset_deg", "values_deg", "max_e1_settled_deg", "max_theta_error_deg"}
     assert {n for _, n in keys} <= covered
 
 

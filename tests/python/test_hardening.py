@@ -39,7 +39,7 @@ def test_dopri5_nan_perturbation_ends():
     m = hsuv.Model()
     r, dt = timed(lambda: hsuv.simulate_closed_loop(
         m, hsuv.controllers.sliding_mode(m), [20, 0, 0, 0, -20, 0], 0.5, integrator="dopri5",
-        perturbation_=hsuv.perturbation(delta_f3=lambda t: math.nan)))
+        perturbation=hsuv.perturbation(delta_f3=lambda t: math.nan)))
     assert dt < TIME_LIMIT
     assert r.status == "non_finite_state"
 

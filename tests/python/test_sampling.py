@@ -84,4 +84,4 @@ def test_choice_draws_every_value_equally(config):
     for v in values:
         assert np.mean(x == v) == pytest.approx(1 / len(values), abs=0.03)
     u = np.array([0.0, 0.2499, 0.25, 0.74, 0.75, 0.999999])
-    assert list(Choice(values=values).transform(0.0, u, u)) == [4.0, 4.0, 8.0, 12.0, 16.0, 16.0]
+    assert list(Choice(values=values).transform(0.0, u)) == [4.0, 4.0, 8.0, 12.0, 16.0, 16.0]

@@ -1,4 +1,4 @@
-// Performance target 4: the lanes kernel (vectorised across runs) against the scalar batch.
+// The lanes kernel (vectorised across runs) against the scalar batch.
 // 1000 paper-fig3 runs with +/-20 % on four hydrodynamic parameters, engine scalar vs lanes, on 1
 // and 2 threads: runs/s (items/s) and ns per right-hand-side evaluation per core (counter
 // ns_per_eval: wall time x threads / (runs x 4 evaluations x 10,000 RK4 steps); the scalar path

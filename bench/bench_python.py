@@ -1,6 +1,6 @@
-"""Python-side benchmarks of the performance issue (targets 2, 3 and 5). Reports; asserts nothing.
+"""Python-side benchmarks (DOPRI5 vs solve_ivp, the Python controller, import and CLI start-up). Reports; asserts nothing.
 
-Target 2: hsuv DOPRI5 (rtol 1e-8, continuous control) against scipy's solve_ivp RK45 with a
+DOPRI5 vs solve_ivp: hsuv DOPRI5 (rtol 1e-8, continuous control) against scipy's solve_ivp RK45 with a
           Python right-hand side of the *same closed loop* (paper-fig2: plant of
           tests/python/reference_plant.py + adaptive backstepping SMC of
           tests/python/controller_reference.py + reference model), both piecewise between the
@@ -9,9 +9,9 @@ Target 2: hsuv DOPRI5 (rtol 1e-8, continuous control) against scipy's solve_ivp 
           RHS evaluations are compared at equal rtol and at equal accuracy: hsuv's rtol is
           loosened by factors 2^(k/4), k = 0, 1, ..., while its error stays <= scipy's (the
           contiguous run from k = 0: the error is not monotone in rtol).
-Target 3: a Python controller in the C++ loop: run time minus the same run with the C++ constant
+The Python controller: a Python controller in the C++ loop: run time minus the same run with the C++ constant
           elevator, per control sample.
-Target 5: `import hsuv` (in a fresh interpreter, minus the bare interpreter) and
+Import and CLI start-up: `import hsuv` (in a fresh interpreter, minus the bare interpreter) and
           `hsuv run paper-fig2` (whole process, no plot).
 
     python bench/bench_python.py [--repeat 5] [--json FILE]
@@ -51,7 +51,7 @@ def median_time(fn, repeat):
 
 
 # ----------------------------------------------------------------------------------------------
-# Target 2: the same closed loop in Python
+# DOPRI5 vs solve_ivp: the same closed loop in Python
 # ----------------------------------------------------------------------------------------------
 def python_closed_loop(method, rtol, atol):
     """paper-fig2 (continuous ABSMC) with solve_ivp, piecewise between the surface events.
@@ -148,7 +148,7 @@ def target2(repeat):
 
 
 # ----------------------------------------------------------------------------------------------
-# Target 3: a Python controller in the C++ loop
+# The Python controller: a Python controller in the C++ loop
 # ----------------------------------------------------------------------------------------------
 class ConstantPython:
     name = "python_constant"
@@ -169,7 +169,7 @@ def target3(repeat):
 
 
 # ----------------------------------------------------------------------------------------------
-# Target 5: start-up
+# Import and CLI start-up: start-up
 # ----------------------------------------------------------------------------------------------
 def wall(cmd, repeat):
     ts = []

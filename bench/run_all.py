@@ -4,8 +4,8 @@
 
 1. builds the C++ benchmarks (cmake -DHSUV_BUILD_BENCHMARKS=ON, Release) into --build-dir and
    runs the closed-loop, plant and integrator benchmarks with --benchmark_repetitions=R in
-   random interleaved order, and the lanes batch benchmarks (target 4) R/3 times (medians);
-2. runs bench/bench_python.py (targets 2, 3, 5) against the installed hsuv;
+   random interleaved order, and the lanes batch benchmarks (the lanes batch) R/3 times (medians);
+2. runs bench/bench_python.py (DOPRI5 vs solve_ivp, the Python controller, import and CLI start-up) against the installed hsuv;
 3. writes the table of the targets (measured, target, met) and a bar plot.
 Benchmarks are not tests: nothing here asserts, and CI does not run it.
 """
@@ -35,9 +35,9 @@ def cpp_benchmarks(build, repeat, skip_build):
         sh(["cmake", "--build", str(build), "-j", str(os.cpu_count() or 2), "--target", "hsuv_bench"],
            stdout=subprocess.DEVNULL)
     med = {}
-    # Target 1 (and the plant / integrator figures): repetitions in random interleaved order, so
+    # The closed-loop step vs the hand-written loop (and the plant / integrator figures): repetitions in random interleaved order, so
     # the baseline and hsuv see the same machine (the ratio of medians is what is reported).
-    # Target 4: one iteration per repetition (1,000 runs each), fewer repetitions.
+    # The lanes batch: one iteration per repetition (1,000 runs each), fewer repetitions.
     for name, flt, reps in (("bench_cpp.json", "ClosedLoop|PlantRhs|PaperFig2", repeat),
                             ("bench_lanes.json", "Lanes", max(3, repeat // 3))):
         out = build / name
@@ -122,18 +122,18 @@ def main(argv=None):
          t5["run_fig2_ms"] < 1000),
     ]
     lines = ["# Performance results", "", f"Machine: {mach}.", "",
-             f"Medians of {args.repeat} repetitions (C++ in random interleaved order; target 4: "
+             f"Medians of {args.repeat} repetitions (C++ in random interleaved order; the lanes batch: "
              f"{max(3, args.repeat // 3)}). Reproduce: `python bench/run_all.py`.", "",
              "| target | measured | required | met |", "|---|---|---|---|"]
     lines += [f"| {a} | {b} | {c} | {'yes' if d else 'NO'} |" for a, b, c, d in rows]
     lines += ["", "## Details", "",
-              f"- target 1, separate benchmarks (each run hot after its own kind): BM_ClosedLoopHsuv {hs:.0f} ns, "
+              f"- the closed-loop step vs the hand-written loop, separate benchmarks (each run hot after its own kind): BM_ClosedLoopHsuv {hs:.0f} ns, "
               f"BM_ClosedLoopBaseline {base:.0f} ns per step: {hs / base:.2f}x",
               f"- fig3 through hsuv (scalar single-run loop): {fig3:.0f} ns per step",
-              f"- target 4 (`hsuv_bench --benchmark_filter=Lanes`, 1,000 paper-fig3 runs): ns per evaluation "
+              f"- the lanes batch (`hsuv_bench --benchmark_filter=Lanes`, 1,000 paper-fig3 runs): ns per evaluation "
               f"per core scalar {s1_ns:.0f} / lanes {l1_ns:.0f} (1 thread), {s2_ns:.0f} / {l2_ns:.0f} (2 threads); "
               f"runs/s scalar {s1_rps:.0f} / {s2_rps:.0f}, lanes {l1_rps:.0f} / {l2_rps:.0f} (1 / 2 threads)",
-              "- target 2, both tolerances:", ""]
+              "- DOPRI5 vs solve_ivp, both tolerances:", ""]
     lines += ["| rtol | hsuv ms | hsuv RHS | hsuv err | scipy ms | scipy RHS | scipy err | speed-up | "
               "hsuv at equal accuracy: rtol, RHS, err |",
               "|---|---|---|---|---|---|---|---|---|"]
@@ -141,9 +141,9 @@ def main(argv=None):
         lines.append(f"| {r['rtol']:.0e} | {r['hsuv_ms']:.2f} | {r['hsuv_rhs']} | {r['hsuv_err']:.1e} | "
                      f"{r['scipy_ms']:.0f} | {r['scipy_rhs']} | {r['scipy_err']:.1e} | {r['speedup']:.0f}x | "
                      f"{r['eq_rtol']:.2g}, {r['eq_rhs']}, {r['eq_err']:.1e} |")
-    lines += ["", f"- target 3: open loop {t3['open_loop_ms']:.1f} ms, Python controller {t3['python_ms']:.1f} ms, "
+    lines += ["", f"- the Python controller: open loop {t3['open_loop_ms']:.1f} ms, Python controller {t3['python_ms']:.1f} ms, "
               f"C++ SMC {t3['cpp_smc_ms']:.1f} ms for {t3['samples']} samples",
-              f"- target 5: bare interpreter {t5['interpreter_ms']:.0f} ms", ""]
+              f"- import and CLI start-up: bare interpreter {t5['interpreter_ms']:.0f} ms", ""]
     (HERE / "results.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     try:

@@ -364,7 +364,7 @@ PYBIND11_MODULE(_core, m) {
       .def_property("x_s", field_get(&Environment::x_s), field_set(&Environment::x_s, "Environment.x_s"))
       .def("validate", &Environment::validate);
 
-  py::module_ presets = m.def_submodule("presets", "Vehicle presets (SPEC section 2)");
+  py::module_ presets = m.def_submodule("presets", "Vehicle presets (docs/model.md)");
   presets.def("torpedo_533", &presets::torpedo_533);
   presets.def("torpedo_533_environment", &presets::torpedo_533_environment);
   presets.def("nps_auv2", &presets::nps_auv2);
@@ -1003,7 +1003,7 @@ PYBIND11_MODULE(_core, m) {
       "t_end). t_end may be +-inf (the run then ends by a terminal event or max_steps). Returns a dict: t, y (rows), events [(index, t, y, direction)], "
       "status, message, n_steps, n_rejected, n_rhs.");
 
-  // === batch (the robustness issue; cpp/include/hsuv/batch.hpp) ===================================
+  // === batch (cpp/include/hsuv/batch.hpp) ===================================
   // Python callables would be called from every worker thread and serialise on the GIL: rejected.
   m.attr("kBatchRunFailed") = kBatchRunFailed;
   m.def(

@@ -16,7 +16,12 @@ from .closed_loop import command, perturbation, reference_model, simulate_closed
 from .trajectory import PHASES, Trajectory
 from . import metrics
 from .scenario import RunResult, Scenario, list_scenarios, load_scenario
-from . import montecarlo  # a module that is also callable: hsuv.montecarlo(scenario, n=...)
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # type checkers see the call; at run time the module itself is callable
+    from .montecarlo import montecarlo
+else:
+    from . import montecarlo  # a module that is also callable: hsuv.montecarlo(scenario, n=...)
 from .files import load_run
 
 try:  # one source: the version in pyproject.toml, read back from the installed package's metadata

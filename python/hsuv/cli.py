@@ -1,6 +1,6 @@
 """The ``hsuv`` command (also ``python -m hsuv``).
 
-    hsuv list                                  the shipped scenarios (SPEC section 7)
+    hsuv list                                  the shipped scenarios
     hsuv dump-config SCENARIO [--set k=v]...   the scenario as TOML, every setting explicit
     hsuv schema [--out FILE]                   the JSON Schema of scenario files (for editors)
     hsuv run SCENARIO [--plot FILE] [--out FILE.csv|.npz|.parquet] [--set k=v]... [--integrator rk4|dopri5]
@@ -26,13 +26,13 @@ import argparse
 import math
 import sys
 
-SPEC_NOTES = {
-    "paper-fig2": "SPEC 7 / DERIVATION 8.2: expect max |e1| tiny, CB crossing near 5 s at ~30-33 m/s",
-    "paper-fig3": "SPEC 7 / DERIVATION 8.3: expect |e1| < 1 deg after 5 s (adaptive), SMC keeps ~5 deg offset under water",
-    "paper-phi2": "SPEC 7 / DERIVATION 8.1: phi(t) = 2 sin t, adaptive |e1| about 1 deg",
-    "paper-fig2-physical": "SPEC 7 / DERIVATION 8.2: v ~75 m/s at 10 s, elevator up to ~26 deg after exit",
-    "paper-fig3-physical": "SPEC 7 / DERIVATION 8.3: perturbation vanishes in air; elevator up to ~25 deg",
-    "exit-water-model": "SPEC 7 / DERIVATION 8.4: WARNING expected loss of tracking after the crossing",
+EXPECTED = {
+    "paper-fig2": "expected: max |e1| tiny, CB crossing near 5 s at ~30-33 m/s",
+    "paper-fig3": "expected: |e1| < 1 deg after 5 s (adaptive), SMC keeps ~5 deg offset under water",
+    "paper-phi2": "expected: phi(t) = 2 sin t, adaptive |e1| about 1 deg",
+    "paper-fig2-physical": "expected: v ~75 m/s at 10 s, elevator up to ~26 deg after exit",
+    "paper-fig3-physical": "expected: the perturbation vanishes in air; elevator up to ~25 deg",
+    "exit-water-model": "WARNING: expected loss of tracking after the crossing (the water model in air)",
 }
 
 
@@ -81,7 +81,7 @@ def _parser() -> argparse.ArgumentParser:
                    help=f"exit with code {EXIT_VERDICT} unless every run's verdict is tracked (completed for open loop)")
     sc = sub.add_parser("schema", help="print the JSON Schema of scenario files (for editors)")
     sc.add_argument("--out", metavar="FILE", help="write it to FILE instead of stdout")
-    from . import sweep  # hsuv sweep: python/hsuv/sweep.py (Monte Carlo issue)
+    from . import sweep  # hsuv sweep: python/hsuv/sweep.py
 
     sweep.add_cli(sub)
     return p
@@ -107,7 +107,7 @@ def _print_metrics(res, out=None):
     print(f"  elevator              max |delta_e| {_fmt(m['max_delta_deg'])} deg (limit "
           f"{_fmt(math.degrees(res.delta_max))}), saturated {_fmt(m['time_saturated'])} s, "
           f"total variation {_fmt(m['chattering_deg'])} deg", file=out)
-    print(f"  CB crossing (SPEC 4)  " + (f"t = {_fmt(m['exit_time'])} s at v = {_fmt(m['exit_speed'])} m/s"
+    print(f"  CB crossing           " + (f"t = {_fmt(m['exit_time'])} s at v = {_fmt(m['exit_speed'])} m/s"
                                          if crossed else "none (still submerged)"), file=out)
     print(f"  final speed           {_fmt(float(res.v[-1]))} m/s", file=out)
 
@@ -169,7 +169,7 @@ def _cmd_run(args):
         run_kw["integrator"] = args.integrator
     if args.dt is not None:
         run_kw["dt"] = args.dt
-    note = SPEC_NOTES.get(scen.name, "")
+    note = EXPECTED.get(scen.name, "")
     if args.controllers is not None and not args.compare:
         raise UsageError("--controllers chooses the controllers of --compare: give --compare too")
     if args.compare:

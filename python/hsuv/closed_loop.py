@@ -19,7 +19,7 @@ def reference_model(k1: float = 1.0, k2: float = 0.3, wn: float | None = None,
     """The unity-DC-gain reference model of eq. (5): z2r_dot = -k1 z1r - k2 z2r + k1 theta_c.
 
     Defaults k1 = 1, k2 = 0.3 are the paper's a1 = -1, a2 = -0.3 read as k1 = |a1|, k2 = |a2| (as
-    printed, A = [[0, 1], [-a1, -a2]] with those values is unstable, pole +1.16; SPEC erratum E12).
+    printed, A = [[0, 1], [-a1, -a2]] with those values is unstable, pole +1.16; docs/errata.md).
     Or give wn [rad/s] and zeta."""
     if (wn is None) != (zeta is None):
         raise ValueError("reference model: give both wn and zeta, or neither")

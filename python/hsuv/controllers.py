@@ -1,4 +1,4 @@
-"""Control laws (SPEC section 6; the paper's sections 3-4), C++ classes behind small factories.
+"""Control laws (the paper's sections 3-4, corrected: docs/controllers.md), C++ classes behind small factories.
 
 Errors and sliding variable: e1 = theta - z1r, e2 = omega - z2r, s = c e1 + e2.
 

@@ -1,5 +1,5 @@
-"""The plant: eq. (1) of the paper, corrected (SPEC section 3), with the water exit (section 4)
-and the affine form / Lie derivatives of eqs. (2)-(4) (section 5).
+"""The plant: eq. (1) of the paper, corrected (docs/model.md, docs/errata.md), with the water exit
+and the affine form / Lie derivatives of eqs. (2)-(4).
 
 State order everywhere: x = [v, alpha, omega, theta, x0, y0] (m/s, rad, rad/s, rad, m, m);
 x0 points up, the surface is x0 = x_s. Internally hsuv integrates body velocities

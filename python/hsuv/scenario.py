@@ -1,4 +1,4 @@
-"""Scenarios as data: TOML files -> a complete `_core.ScenarioConfig` (SPEC section 7).
+"""Scenarios as data: TOML files -> a complete `_core.ScenarioConfig`.
 
 A scenario file describes one run: vehicle, environment, model options, the plant-only errors,
 controller, reference model, command, perturbation, initial state and simulation options, plus an
@@ -262,7 +262,7 @@ def _scenario_dir():
 
 
 def list_scenarios() -> list:
-    """Names of the scenarios shipped with hsuv (SPEC section 7 first)."""
+    """Names of the scenarios shipped with hsuv (the paper's first)."""
     names = sorted(p.name[:-5] for p in _scenario_dir().iterdir() if p.name.endswith(".toml"))
     order = ["paper-fig2", "paper-fig3", "paper-phi2", "paper-fig2-physical", "paper-fig3-physical", "exit-water-model"]
     return [n for n in order if n in names] + [n for n in names if n not in order]

@@ -1,4 +1,4 @@
-// Batch runs (the robustness issue): thread-count and chunking invariance (bit-identical), a
+// Batch runs: thread-count and chunking invariance (bit-identical), a
 // single run equals its row through the same engine (scalar: Simulator::run; lanes, the default:
 // LanesKernel::run_one), a bad run does not kill the batch. Mirrored by
 // tests/python/test_montecarlo.py.
@@ -17,7 +17,7 @@ using namespace hsuv;
 
 namespace {
 
-/// paper-fig3 (SPEC section 7) shortened to 6 s: the crossing (~5 s) is included.
+/// paper-fig3 shortened to 6 s: the crossing (~5 s) is included.
 ScenarioConfig fig3_short() {
   ScenarioConfig c = scenarios::paper_fig3();
   c.options.t_end = 6.0;

@@ -1,4 +1,4 @@
-// The lanes kernel (performance target 4): agreement with the scalar batch, determinism across
+// The lanes kernel (vectorised across runs): agreement with the scalar batch, determinism across
 // threads, chunks and lane positions, a single run equals its row, failing runs get the scalar
 // path's status, non-vectorisable scenarios fall back (auto) or raise (lanes).
 #include <gtest/gtest.h>

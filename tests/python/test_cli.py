@@ -39,7 +39,7 @@ def test_dump_config_round_trips():
 def test_run_writes_csv_npz_and_plot(tmp_path):
     p = run("run", "paper-fig2", "--out", "fig2.csv", "--plot", "fig2.png", "--set", "simulation.t_end=6", cwd=tmp_path)
     assert p.returncode == 0, p.stderr
-    assert "CB crossing" in p.stdout and "max" in p.stdout and "SPEC" in p.stdout
+    assert "CB crossing" in p.stdout and "max" in p.stdout and "expected:" in p.stdout
     with open(tmp_path / "fig2.csv") as f:
         rows = [r for r in csv.reader(f) if not r[0].startswith("#")]  # the metadata lines come first
         header = rows[0]

@@ -1,4 +1,4 @@
-"""The lanes engine of the batch (performance target 4) from Python: agreement with the scalar
+"""The lanes engine of the batch (vectorised across runs) from Python: agreement with the scalar
 engine, determinism across threads, the engine keyword of run_batch / montecarlo, errors."""
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-// hsuv/integrators.hpp -- header-only ODE integrators (SPEC section 8).
+// hsuv/integrators.hpp -- header-only ODE integrators (docs/integrators.md).
 //
 //   * Rk4     : classic fourth-order Runge-Kutta, fixed step, 3rd-order continuous extension.
 //   * Dopri5  : Dormand-Prince 5(4), FSAL, PI step-size control, 4th-order dense output.
@@ -23,7 +23,7 @@
 //     method's error estimate and order: the step size collapses at the switching surface.
 //     The remedies are a boundary layer (sat(s/phi) instead of sign(s)), an event on s = 0 with
 //     Restart (the stepper then never integrates across the discontinuity), or the fixed-step
-//     Rk4 with the input held over each step (SPEC section 8).
+//     Rk4 with the input held over each step (zero-order hold).
 #pragma once
 
 #include <Eigen/Core>

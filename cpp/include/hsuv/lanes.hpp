@@ -1,4 +1,4 @@
-// The lanes kernel: closed-loop RK4 runs vectorised across runs (performance target 4).
+// The lanes kernel: closed-loop RK4 runs vectorised across runs (vectorised across runs).
 //
 // 16 runs ("lanes") of one scenario are advanced together in structure-of-arrays form; each lane
 // has its own time and step (after a surface event its grid restarts at the event time, as in
@@ -13,7 +13,7 @@
 // polynomial), IEEE sqrt and division; compiled with -ffp-contract=off, so every lane, clone
 // (AVX-512 / AVX2 / SSE2 via target_clones) and CPU gives the same bits. Against the scalar path
 // (glibc sin/cos/atan2/hypot) the runs differ by round-off only (~1e-13 relative; see
-// docs/performance.md, target 4).
+// docs/performance.md).
 #pragma once
 
 #include <functional>

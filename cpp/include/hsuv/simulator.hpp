@@ -1,4 +1,4 @@
-// Closed- and open-loop simulation through the water exit (SPEC sections 4, 6-8).
+// Closed- and open-loop simulation through the water exit (docs/model.md, docs/integrators.md).
 //
 // The integrated state is [v_x, v_y, omega, theta, x0, y0 | z1r, z2r | controller states |
 // actuator], so the plant, the reference model (eq. 5) and the adaptive estimates (eq. 13) are
@@ -36,7 +36,7 @@ struct SimulationOptions {
   double dt = 1e-3;     ///< RK4 step [s]
   double rtol = 1e-8, atol = 1e-10;  ///< DOPRI5 tolerances
   double max_step = std::numeric_limits<double>::infinity();  ///< DOPRI5 maximum step [s]
-  /// Control sampling (SPEC section 6): a fixed sample period [s] with zero-order hold (the
+  /// Control sampling: a fixed sample period [s] with zero-order hold (the
   /// integrator lands on every sample instant), or 0 = per control_hold.
   double control_period = 0.0;
   ControlHold control_hold = ControlHold::Auto;
@@ -67,7 +67,7 @@ struct SimulationOptions {
   void validate() const;
 };
 
-/// A located surface event (SPEC section 4), the state in the public order.
+/// A located surface event (docs/model.md, "Water exit"), the state in the public order.
 struct SurfaceEvent {
   std::string name;  ///< nose_reaches_surface, cb_crosses_surface, tail_leaves_surface (rising); nose_submerges, cb_reenters, tail_reenters (falling)
   double t = 0.0;

@@ -61,7 +61,9 @@ class ThrustKind(metaclass=pybind11_type):
     def value(self) -> int:
         ...
 class Thrust(metaclass=pybind11_type):
-    kind: ThrustKind
+    __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
+    def __eq__(a, b):
+        ...
     @staticmethod
     def constant(T0: typing.SupportsFloat | typing.SupportsIndex) -> Thrust:
         ...
@@ -73,8 +75,10 @@ class Thrust(metaclass=pybind11_type):
         ...
     def to_dict(thrust: Thrust) -> dict:
         ...
-    def __init__(self) -> None:
-        ...
+    def __init__(self, *args, **kwargs):
+        """
+        Thrust(**fields): the C++ defaults, then the given fields (kind, T0, rate, times, values); an unknown keyword is a TypeError.
+        """
     def __repr__(self):
         ...
     def validate(self) -> None:
@@ -85,29 +89,34 @@ class Thrust(metaclass=pybind11_type):
     def T0(self) -> float:
         ...
     @T0.setter
-    def T0(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def T0(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def kind(self) -> ThrustKind:
+        ...
+    @kind.setter
+    def kind(self, arg1: typing.Any) -> None:
         ...
     @property
     def rate(self) -> float:
         ...
     @rate.setter
-    def rate(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def rate(self, arg1: typing.Any) -> None:
         ...
     @property
     def times(self) -> list[float]:
         ...
     @times.setter
-    def times(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+    def times(self, arg1: typing.Any) -> None:
         ...
     @property
     def values(self) -> list[float]:
         ...
     @values.setter
-    def values(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+    def values(self, arg1: typing.Any) -> None:
         ...
 class VehicleParams(metaclass=pybind11_type):
     __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
-    thrust: Thrust
     def __eq__(a, b):
         ...
     def copy(v: VehicleParams) -> VehicleParams:
@@ -119,9 +128,11 @@ class VehicleParams(metaclass=pybind11_type):
         """
     def to_dict(v: VehicleParams) -> dict:
         ...
-    def __init__(self) -> None:
-        ...
-    def __repr__(self):
+    def __init__(self, *args, **kwargs):
+        """
+        VehicleParams(**fields): the C++ defaults, then the given fields (m, L, d, S, V, Jz, xc, yc, lambda11, lambda22, lambda26, lambda66, Cx, Cy_alpha, Cy_delta, Cy_omega, mz_alpha, mz_delta, mz_omega, thrust, delta_max, delta_rate_max, actuator_tau); an unknown keyword is a TypeError.
+        """
+    def __repr__(self) -> str:
         ...
     def set_diameter(self, d: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
@@ -133,133 +144,139 @@ class VehicleParams(metaclass=pybind11_type):
     def Cx(self) -> float:
         ...
     @Cx.setter
-    def Cx(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def Cx(self, arg1: typing.Any) -> None:
         ...
     @property
     def Cy_alpha(self) -> float:
         ...
     @Cy_alpha.setter
-    def Cy_alpha(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def Cy_alpha(self, arg1: typing.Any) -> None:
         ...
     @property
     def Cy_delta(self) -> float:
         ...
     @Cy_delta.setter
-    def Cy_delta(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def Cy_delta(self, arg1: typing.Any) -> None:
         ...
     @property
     def Cy_omega(self) -> float:
         ...
     @Cy_omega.setter
-    def Cy_omega(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def Cy_omega(self, arg1: typing.Any) -> None:
         ...
     @property
     def Jz(self) -> float:
         ...
     @Jz.setter
-    def Jz(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def Jz(self, arg1: typing.Any) -> None:
         ...
     @property
     def L(self) -> float:
         ...
     @L.setter
-    def L(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def L(self, arg1: typing.Any) -> None:
         ...
     @property
     def S(self) -> float:
         ...
     @S.setter
-    def S(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def S(self, arg1: typing.Any) -> None:
         ...
     @property
     def V(self) -> float:
         ...
     @V.setter
-    def V(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def V(self, arg1: typing.Any) -> None:
         ...
     @property
     def actuator_tau(self) -> float:
         ...
     @actuator_tau.setter
-    def actuator_tau(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def actuator_tau(self, arg1: typing.Any) -> None:
         ...
     @property
     def d(self) -> float:
         ...
     @d.setter
-    def d(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def d(self, arg1: typing.Any) -> None:
         ...
     @property
     def delta_max(self) -> float:
         ...
     @delta_max.setter
-    def delta_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def delta_max(self, arg1: typing.Any) -> None:
         ...
     @property
     def delta_rate_max(self) -> float:
         ...
     @delta_rate_max.setter
-    def delta_rate_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def delta_rate_max(self, arg1: typing.Any) -> None:
         ...
     @property
     def lambda11(self) -> float:
         ...
     @lambda11.setter
-    def lambda11(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def lambda11(self, arg1: typing.Any) -> None:
         ...
     @property
     def lambda22(self) -> float:
         ...
     @lambda22.setter
-    def lambda22(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def lambda22(self, arg1: typing.Any) -> None:
         ...
     @property
     def lambda26(self) -> float:
         ...
     @lambda26.setter
-    def lambda26(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def lambda26(self, arg1: typing.Any) -> None:
         ...
     @property
     def lambda66(self) -> float:
         ...
     @lambda66.setter
-    def lambda66(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def lambda66(self, arg1: typing.Any) -> None:
         ...
     @property
     def m(self) -> float:
         ...
     @m.setter
-    def m(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def m(self, arg1: typing.Any) -> None:
         ...
     @property
     def mz_alpha(self) -> float:
         ...
     @mz_alpha.setter
-    def mz_alpha(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def mz_alpha(self, arg1: typing.Any) -> None:
         ...
     @property
     def mz_delta(self) -> float:
         ...
     @mz_delta.setter
-    def mz_delta(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def mz_delta(self, arg1: typing.Any) -> None:
         ...
     @property
     def mz_omega(self) -> float:
         ...
     @mz_omega.setter
-    def mz_omega(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def mz_omega(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def thrust(self) -> Thrust:
+        ...
+    @thrust.setter
+    def thrust(self, arg1: typing.Any) -> None:
         ...
     @property
     def xc(self) -> float:
         ...
     @xc.setter
-    def xc(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def xc(self, arg1: typing.Any) -> None:
         ...
     @property
     def yc(self) -> float:
         ...
     @yc.setter
-    def yc(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def yc(self, arg1: typing.Any) -> None:
         ...
 class Environment(metaclass=pybind11_type):
     __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
@@ -270,9 +287,11 @@ class Environment(metaclass=pybind11_type):
         ...
     def to_dict(e: Environment) -> dict:
         ...
-    def __init__(self, rho_water: typing.SupportsFloat | typing.SupportsIndex = 1025.0, rho_air: typing.SupportsFloat | typing.SupportsIndex = 1.225, g: typing.SupportsFloat | typing.SupportsIndex = 9.80665, x_s: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> None:
-        ...
-    def __repr__(self):
+    def __init__(self, *args, **kwargs):
+        """
+        Environment(**fields): the C++ defaults, then the given fields (rho_water, rho_air, g, x_s); an unknown keyword is a TypeError.
+        """
+    def __repr__(self) -> str:
         ...
     def validate(self) -> None:
         ...
@@ -280,25 +299,25 @@ class Environment(metaclass=pybind11_type):
     def g(self) -> float:
         ...
     @g.setter
-    def g(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def g(self, arg1: typing.Any) -> None:
         ...
     @property
     def rho_air(self) -> float:
         ...
     @rho_air.setter
-    def rho_air(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def rho_air(self, arg1: typing.Any) -> None:
         ...
     @property
     def rho_water(self) -> float:
         ...
     @rho_water.setter
-    def rho_water(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def rho_water(self, arg1: typing.Any) -> None:
         ...
     @property
     def x_s(self) -> float:
         ...
     @x_s.setter
-    def x_s(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def x_s(self, arg1: typing.Any) -> None:
         ...
 class ExitModel(metaclass=pybind11_type):
     """
@@ -439,18 +458,40 @@ class Phase(metaclass=pybind11_type):
     def value(self) -> int:
         ...
 class ModelOptions(metaclass=pybind11_type):
-    density: DensityMode
-    exit_model: ExitModel
-    yc_inertia: bool
-    def __init__(self) -> None:
+    __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
+    def __eq__(a, b):
+        ...
+    def __init__(self, *args, **kwargs):
+        """
+        ModelOptions(**fields): the C++ defaults, then the given fields (exit_model, density, kappa, yc_inertia); an unknown keyword is a TypeError.
+        """
+    def __repr__(self) -> str:
         ...
     def validate(self) -> None:
+        ...
+    @property
+    def density(self) -> DensityMode:
+        ...
+    @density.setter
+    def density(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def exit_model(self) -> ExitModel:
+        ...
+    @exit_model.setter
+    def exit_model(self, arg1: typing.Any) -> None:
         ...
     @property
     def kappa(self) -> float:
         ...
     @kappa.setter
-    def kappa(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def kappa(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def yc_inertia(self) -> bool:
+        ...
+    @yc_inertia.setter
+    def yc_inertia(self, arg1: typing.Any) -> None:
         ...
 class Immersion(metaclass=pybind11_type):
     @property
@@ -511,36 +552,36 @@ class Kinematics(metaclass=pybind11_type):
         ...
 class Model(metaclass=pybind11_type):
     @staticmethod
-    def to_body(arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 1]"]:
+    def to_body(arg0: typing.Any) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 1]"]:
         ...
     @staticmethod
-    def to_public(arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 1]"]:
+    def to_public(arg0: typing.Any) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 1]"]:
         ...
     def __init__(self, vehicle: VehicleParams, environment: Environment, options: ModelOptions) -> None:
         ...
-    def affine(self, t: typing.SupportsFloat | typing.SupportsIndex, x: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"]) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 1]"]]:
+    def affine(self, t: typing.SupportsFloat | typing.SupportsIndex, x: typing.Any) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 1]"]]:
         ...
-    def derivatives(self, t: typing.SupportsFloat | typing.SupportsIndex, x: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"], delta_e: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 1]"]:
+    def derivatives(self, t: typing.SupportsFloat | typing.SupportsIndex, x: typing.Any, delta_e: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 1]"]:
         ...
-    def f3_g3(self, t: typing.SupportsFloat | typing.SupportsIndex, x: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"]) -> tuple[float, float]:
+    def f3_g3(self, t: typing.SupportsFloat | typing.SupportsIndex, x: typing.Any) -> tuple[float, float]:
         ...
     def immersion(self, x0: typing.SupportsFloat | typing.SupportsIndex, theta: typing.SupportsFloat | typing.SupportsIndex) -> Immersion:
         ...
     @typing.overload
-    def k3(self, x: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]:
+    def k3(self, x: typing.Any) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]:
         ...
     @typing.overload
-    def k3(self, t: typing.SupportsFloat | typing.SupportsIndex, x: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]:
+    def k3(self, t: typing.SupportsFloat | typing.SupportsIndex, x: typing.Any) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]:
         ...
     def medium(self, immersion: Immersion) -> Medium:
         ...
-    def regressor(self, x: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]:
+    def regressor(self, x: typing.Any) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]:
         ...
-    def surface_heights(self, x: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"]) -> typing.Annotated[list[float], "FixedSize(3)"]:
+    def surface_heights(self, x: typing.Any) -> typing.Annotated[list[float], "FixedSize(3)"]:
         ...
-    def switch_jump(self, x: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"], to_air: bool) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 1]"]:
+    def switch_jump(self, x: typing.Any, to_air: bool) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 1]"]:
         ...
-    def wetted_fraction(self, x: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"]) -> float:
+    def wetted_fraction(self, x: typing.Any) -> float:
         ...
     @property
     def environment(self) -> Environment:
@@ -552,17 +593,20 @@ class Model(metaclass=pybind11_type):
     def vehicle(self) -> VehicleParams:
         ...
 class ReferenceModel(metaclass=pybind11_type):
+    __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
+    def __eq__(a, b):
+        ...
     @staticmethod
     def from_paper(a1: typing.SupportsFloat | typing.SupportsIndex, a2: typing.SupportsFloat | typing.SupportsIndex) -> ReferenceModel:
         ...
     @staticmethod
     def from_wn_zeta(wn: typing.SupportsFloat | typing.SupportsIndex, zeta: typing.SupportsFloat | typing.SupportsIndex) -> ReferenceModel:
         ...
-    @typing.overload
-    def __init__(self) -> None:
-        ...
-    @typing.overload
-    def __init__(self, k1: typing.SupportsFloat | typing.SupportsIndex, k2: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def __init__(self, *args, **kwargs):
+        """
+        ReferenceModel(**fields): the C++ defaults, then the given fields (k1, k2); an unknown keyword is a TypeError.
+        """
+    def __repr__(self) -> str:
         ...
     def validate(self) -> None:
         ...
@@ -570,13 +614,13 @@ class ReferenceModel(metaclass=pybind11_type):
     def k1(self) -> float:
         ...
     @k1.setter
-    def k1(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def k1(self, arg1: typing.Any) -> None:
         ...
     @property
     def k2(self) -> float:
         ...
     @k2.setter
-    def k2(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def k2(self, arg1: typing.Any) -> None:
         ...
 class CommandKind(metaclass=pybind11_type):
     """
@@ -633,7 +677,9 @@ class CommandKind(metaclass=pybind11_type):
     def value(self) -> int:
         ...
 class Command(metaclass=pybind11_type):
-    kind: CommandKind
+    __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
+    def __eq__(a, b):
+        ...
     @staticmethod
     def from_function(function: collections.abc.Callable) -> Command:
         ...
@@ -649,7 +695,11 @@ class Command(metaclass=pybind11_type):
     @staticmethod
     def table(times: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], values: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> Command:
         ...
-    def __init__(self) -> None:
+    def __init__(self, *args, **kwargs):
+        """
+        Command(**fields): the C++ defaults, then the given fields (kind, amplitude, frequency, offset, t0, duration, times, values); an unknown keyword is a TypeError.
+        """
+    def __repr__(self) -> str:
         ...
     def validate(self) -> None:
         ...
@@ -659,50 +709,62 @@ class Command(metaclass=pybind11_type):
     def amplitude(self) -> float:
         ...
     @amplitude.setter
-    def amplitude(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def amplitude(self, arg1: typing.Any) -> None:
         ...
     @property
     def duration(self) -> float:
         ...
     @duration.setter
-    def duration(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def duration(self, arg1: typing.Any) -> None:
         ...
     @property
     def frequency(self) -> float:
         ...
     @frequency.setter
-    def frequency(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def frequency(self, arg1: typing.Any) -> None:
         ...
     @property
     def has_function(self) -> bool:
         ...
     @property
+    def kind(self) -> CommandKind:
+        ...
+    @kind.setter
+    def kind(self, arg1: typing.Any) -> None:
+        ...
+    @property
     def offset(self) -> float:
         ...
     @offset.setter
-    def offset(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def offset(self, arg1: typing.Any) -> None:
         ...
     @property
     def t0(self) -> float:
         ...
     @t0.setter
-    def t0(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def t0(self, arg1: typing.Any) -> None:
         ...
     @property
     def times(self) -> list[float]:
         ...
     @times.setter
-    def times(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+    def times(self, arg1: typing.Any) -> None:
         ...
     @property
     def values(self) -> list[float]:
         ...
     @values.setter
-    def values(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+    def values(self, arg1: typing.Any) -> None:
         ...
 class Perturbation(metaclass=pybind11_type):
-    density_scaled: bool
-    def __init__(self) -> None:
+    __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
+    def __eq__(a, b):
+        ...
+    def __init__(self, *args, **kwargs):
+        """
+        Perturbation(**fields): the C++ defaults, then the given fields (delta_f3, delta_g3, delta_k3, phi_amplitude, phi_omega, phi_scale, phi_weights, density_scaled, moment_bias, moment_amplitude, moment_frequency); an unknown keyword is a TypeError.
+        """
+    def __repr__(self) -> str:
         ...
     def active(self) -> bool:
         ...
@@ -718,64 +780,75 @@ class Perturbation(metaclass=pybind11_type):
     def delta_f3(self) -> float:
         ...
     @delta_f3.setter
-    def delta_f3(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def delta_f3(self, arg1: typing.Any) -> None:
         ...
     @property
     def delta_g3(self) -> float:
         ...
     @delta_g3.setter
-    def delta_g3(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def delta_g3(self, arg1: typing.Any) -> None:
         ...
     @property
     def delta_k3(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]:
         ...
     @delta_k3.setter
-    def delta_k3(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"]) -> None:
+    def delta_k3(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def density_scaled(self) -> bool:
+        ...
+    @density_scaled.setter
+    def density_scaled(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def has_function(self) -> bool:
         ...
     @property
     def moment_amplitude(self) -> float:
         ...
     @moment_amplitude.setter
-    def moment_amplitude(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def moment_amplitude(self, arg1: typing.Any) -> None:
         ...
     @property
     def moment_bias(self) -> float:
         ...
     @moment_bias.setter
-    def moment_bias(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def moment_bias(self, arg1: typing.Any) -> None:
         ...
     @property
     def moment_frequency(self) -> float:
         ...
     @moment_frequency.setter
-    def moment_frequency(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def moment_frequency(self, arg1: typing.Any) -> None:
         ...
     @property
     def phi_amplitude(self) -> float:
         ...
     @phi_amplitude.setter
-    def phi_amplitude(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def phi_amplitude(self, arg1: typing.Any) -> None:
         ...
     @property
     def phi_omega(self) -> float:
         ...
     @phi_omega.setter
-    def phi_omega(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def phi_omega(self, arg1: typing.Any) -> None:
         ...
     @property
     def phi_scale(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]:
         ...
     @phi_scale.setter
-    def phi_scale(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"]) -> None:
+    def phi_scale(self, arg1: typing.Any) -> None:
         ...
     @property
     def phi_weights(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]:
         ...
     @phi_weights.setter
-    def phi_weights(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"]) -> None:
+    def phi_weights(self, arg1: typing.Any) -> None:
         ...
 class ControlInput(metaclass=pybind11_type):
     def __init__(self) -> None:
+        ...
+    def __repr__(self):
         ...
     @property
     def in_air(self) -> bool:
@@ -807,25 +880,29 @@ class ControlInput(metaclass=pybind11_type):
 class ControlOutput(metaclass=pybind11_type):
     def __init__(self, delta_cmd: typing.SupportsFloat | typing.SupportsIndex, s: typing.SupportsFloat | typing.SupportsIndex = ..., lyapunov: typing.SupportsFloat | typing.SupportsIndex = ...) -> None:
         ...
+    def __repr__(self):
+        ...
     @property
     def delta_cmd(self) -> float:
         ...
     @delta_cmd.setter
-    def delta_cmd(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def delta_cmd(self, arg1: typing.Any) -> None:
         ...
     @property
     def lyapunov(self) -> float:
         ...
     @lyapunov.setter
-    def lyapunov(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def lyapunov(self, arg1: typing.Any) -> None:
         ...
     @property
     def s(self) -> float:
         ...
     @s.setter
-    def s(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def s(self, arg1: typing.Any) -> None:
         ...
 class Controller(metaclass=pybind11_type):
+    def __repr__(self) -> str:
+        ...
     def evaluate(self, inp: ControlInput, xc: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"]) -> tuple[ControlOutput, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]]:
         ...
     def initial_states(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
@@ -949,8 +1026,14 @@ class Switching(metaclass=pybind11_type):
     def value(self) -> int:
         ...
 class SlidingModeGains(metaclass=pybind11_type):
-    switching: Switching
-    def __init__(self) -> None:
+    __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
+    def __eq__(a, b):
+        ...
+    def __init__(self, *args, **kwargs):
+        """
+        SlidingModeGains(**fields): the C++ defaults, then the given fields (c, k, q_s, delta, switching); an unknown keyword is a TypeError.
+        """
+    def __repr__(self) -> str:
         ...
     def validate(self) -> None:
         ...
@@ -958,28 +1041,41 @@ class SlidingModeGains(metaclass=pybind11_type):
     def c(self) -> float:
         ...
     @c.setter
-    def c(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def c(self, arg1: typing.Any) -> None:
         ...
     @property
     def delta(self) -> float:
         ...
     @delta.setter
-    def delta(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def delta(self, arg1: typing.Any) -> None:
         ...
     @property
     def k(self) -> float:
         ...
     @k.setter
-    def k(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def k(self, arg1: typing.Any) -> None:
         ...
     @property
     def q_s(self) -> float:
         ...
     @q_s.setter
-    def q_s(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def q_s(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def switching(self) -> Switching:
+        ...
+    @switching.setter
+    def switching(self, arg1: typing.Any) -> None:
         ...
 class FeedbackLinearizationGains(metaclass=pybind11_type):
-    def __init__(self) -> None:
+    __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
+    def __eq__(a, b):
+        ...
+    def __init__(self, *args, **kwargs):
+        """
+        FeedbackLinearizationGains(**fields): the C++ defaults, then the given fields (kp, kd); an unknown keyword is a TypeError.
+        """
+    def __repr__(self) -> str:
         ...
     def validate(self) -> None:
         ...
@@ -987,13 +1083,13 @@ class FeedbackLinearizationGains(metaclass=pybind11_type):
     def kd(self) -> float:
         ...
     @kd.setter
-    def kd(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def kd(self, arg1: typing.Any) -> None:
         ...
     @property
     def kp(self) -> float:
         ...
     @kp.setter
-    def kp(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def kp(self, arg1: typing.Any) -> None:
         ...
 class AdaptiveRegressor(metaclass=pybind11_type):
     """
@@ -1041,47 +1137,86 @@ class AdaptiveRegressor(metaclass=pybind11_type):
     def value(self) -> int:
         ...
 class AdaptiveSettings(metaclass=pybind11_type):
-    backstep: bool
-    density_scaled: bool
-    gains: SlidingModeGains
-    regressor: AdaptiveRegressor
-    saturation_fade: bool
-    def __init__(self) -> None:
+    __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
+    def __eq__(a, b):
+        ...
+    def __init__(self, *args, **kwargs):
+        """
+        AdaptiveSettings(**fields): the C++ defaults, then the given fields (gains, gamma, regressor, scale, weights, phi_reference, phi_max, backstep, density_scaled, saturation_fade); an unknown keyword is a TypeError.
+        """
+    def __repr__(self) -> str:
         ...
     def validate(self) -> None:
+        ...
+    @property
+    def backstep(self) -> bool:
+        ...
+    @backstep.setter
+    def backstep(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def density_scaled(self) -> bool:
+        ...
+    @density_scaled.setter
+    def density_scaled(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def gains(self) -> SlidingModeGains:
+        ...
+    @gains.setter
+    def gains(self, arg1: typing.Any) -> None:
         ...
     @property
     def gamma(self) -> float:
         ...
     @gamma.setter
-    def gamma(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def gamma(self, arg1: typing.Any) -> None:
         ...
     @property
     def phi_max(self) -> float:
         ...
     @phi_max.setter
-    def phi_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def phi_max(self, arg1: typing.Any) -> None:
         ...
     @property
     def phi_reference(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]:
         ...
     @phi_reference.setter
-    def phi_reference(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"]) -> None:
+    def phi_reference(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def regressor(self) -> AdaptiveRegressor:
+        ...
+    @regressor.setter
+    def regressor(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def saturation_fade(self) -> bool:
+        ...
+    @saturation_fade.setter
+    def saturation_fade(self, arg1: typing.Any) -> None:
         ...
     @property
     def scale(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]:
         ...
     @scale.setter
-    def scale(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"]) -> None:
+    def scale(self, arg1: typing.Any) -> None:
         ...
     @property
     def weights(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]:
         ...
     @weights.setter
-    def weights(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"]) -> None:
+    def weights(self, arg1: typing.Any) -> None:
         ...
 class PidGains(metaclass=pybind11_type):
-    def __init__(self) -> None:
+    __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
+    def __eq__(a, b):
+        ...
+    def __init__(self, *args, **kwargs):
+        """
+        PidGains(**fields): the C++ defaults, then the given fields (kp, ki, kd, k_aw, delta_max); an unknown keyword is a TypeError.
+        """
+    def __repr__(self) -> str:
         ...
     def validate(self) -> None:
         ...
@@ -1089,31 +1224,31 @@ class PidGains(metaclass=pybind11_type):
     def delta_max(self) -> float:
         ...
     @delta_max.setter
-    def delta_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def delta_max(self, arg1: typing.Any) -> None:
         ...
     @property
     def k_aw(self) -> float:
         ...
     @k_aw.setter
-    def k_aw(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def k_aw(self, arg1: typing.Any) -> None:
         ...
     @property
     def kd(self) -> float:
         ...
     @kd.setter
-    def kd(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def kd(self, arg1: typing.Any) -> None:
         ...
     @property
     def ki(self) -> float:
         ...
     @ki.setter
-    def ki(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def ki(self, arg1: typing.Any) -> None:
         ...
     @property
     def kp(self) -> float:
         ...
     @kp.setter
-    def kp(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def kp(self, arg1: typing.Any) -> None:
         ...
 class ModelBasedController(Controller, metaclass=pybind11_type):
     def pitch_channel(self, arg0: ControlInput) -> tuple[float, float]:
@@ -1211,10 +1346,16 @@ class IntegrationStatus(metaclass=pybind11_type):
       max_steps_exceeded
     
       non_finite_state
+    
+      stalled
+    
+      interrupted
     """
     __members__: typing.ClassVar[dict[str, IntegrationStatus]]
+    interrupted: typing.ClassVar[IntegrationStatus]
     max_steps_exceeded: typing.ClassVar[IntegrationStatus]
     non_finite_state: typing.ClassVar[IntegrationStatus]
+    stalled: typing.ClassVar[IntegrationStatus]
     step_size_too_small: typing.ClassVar[IntegrationStatus]
     stopped_by_system: typing.ClassVar[IntegrationStatus]
     success: typing.ClassVar[IntegrationStatus]
@@ -1302,9 +1443,14 @@ class ControlHold(metaclass=pybind11_type):
     def value(self) -> int:
         ...
 class SimulationOptions(metaclass=pybind11_type):
-    control_hold: ControlHold
-    integrator: IntegratorKind
-    def __init__(self) -> None:
+    __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
+    def __eq__(a, b):
+        ...
+    def __init__(self, *args, **kwargs):
+        """
+        SimulationOptions(**fields): the C++ defaults, then the given fields (integrator, t_end, dt, rtol, atol, max_step, control_period, control_hold, initial_elevator, t_eval, v_min, omega_max, max_steps, max_log_rows, event_tol); an unknown keyword is a TypeError.
+        """
+    def __repr__(self) -> str:
         ...
     def validate(self) -> None:
         ...
@@ -1312,82 +1458,94 @@ class SimulationOptions(metaclass=pybind11_type):
     def atol(self) -> float:
         ...
     @atol.setter
-    def atol(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def atol(self, arg1: typing.Any) -> None:
         ...
     @property
     def continuous_control(self) -> bool:
         ...
     @property
+    def control_hold(self) -> ControlHold:
+        ...
+    @control_hold.setter
+    def control_hold(self, arg1: typing.Any) -> None:
+        ...
+    @property
     def control_period(self) -> float:
         ...
     @control_period.setter
-    def control_period(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def control_period(self, arg1: typing.Any) -> None:
         ...
     @property
     def dt(self) -> float:
         ...
     @dt.setter
-    def dt(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def dt(self, arg1: typing.Any) -> None:
         ...
     @property
     def event_tol(self) -> float:
         ...
     @event_tol.setter
-    def event_tol(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def event_tol(self, arg1: typing.Any) -> None:
         ...
     @property
     def initial_elevator(self) -> float:
         ...
     @initial_elevator.setter
-    def initial_elevator(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def initial_elevator(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def integrator(self) -> IntegratorKind:
+        ...
+    @integrator.setter
+    def integrator(self, arg1: typing.Any) -> None:
         ...
     @property
     def max_log_rows(self) -> int:
         ...
     @max_log_rows.setter
-    def max_log_rows(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+    def max_log_rows(self, arg1: typing.Any) -> None:
         ...
     @property
     def max_step(self) -> float:
         ...
     @max_step.setter
-    def max_step(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def max_step(self, arg1: typing.Any) -> None:
         ...
     @property
     def max_steps(self) -> int:
         ...
     @max_steps.setter
-    def max_steps(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+    def max_steps(self, arg1: typing.Any) -> None:
         ...
     @property
     def omega_max(self) -> float:
         ...
     @omega_max.setter
-    def omega_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def omega_max(self, arg1: typing.Any) -> None:
         ...
     @property
     def rtol(self) -> float:
         ...
     @rtol.setter
-    def rtol(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def rtol(self, arg1: typing.Any) -> None:
         ...
     @property
     def t_end(self) -> float:
         ...
     @t_end.setter
-    def t_end(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def t_end(self, arg1: typing.Any) -> None:
         ...
     @property
     def t_eval(self) -> list[float]:
         ...
     @t_eval.setter
-    def t_eval(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+    def t_eval(self, arg1: typing.Any) -> None:
         ...
     @property
     def v_min(self) -> float:
         ...
     @v_min.setter
-    def v_min(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def v_min(self, arg1: typing.Any) -> None:
         ...
 class SurfaceEvent(metaclass=pybind11_type):
     def __repr__(self) -> str:
@@ -1405,6 +1563,8 @@ class SurfaceEvent(metaclass=pybind11_type):
     def t(self) -> float:
         ...
 class SimulationResult(metaclass=pybind11_type):
+    def __repr__(r):
+        ...
     def ok(self) -> bool:
         ...
     @property
@@ -1503,22 +1663,66 @@ class ControllerKind(metaclass=pybind11_type):
     def value(self) -> int:
         ...
 class ControllerConfig(metaclass=pybind11_type):
-    adaptive: AdaptiveSettings
-    feedback_linearization: FeedbackLinearizationGains
-    kind: ControllerKind
-    model: ControllerModel
-    pid: PidGains
-    sliding_mode: SlidingModeGains
-    def __init__(self) -> None:
+    __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
+    def __eq__(a, b):
+        ...
+    def __repr__(c) -> str:
+        ...
+    def __init__(self, *args, **kwargs):
+        """
+        ControllerConfig(**fields): the C++ defaults, then the given fields (kind, model, feedback_linearization, sliding_mode, adaptive, pid, open_loop_elevator); an unknown keyword is a TypeError.
+        """
+    @property
+    def adaptive(self) -> AdaptiveSettings:
+        ...
+    @adaptive.setter
+    def adaptive(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def feedback_linearization(self) -> FeedbackLinearizationGains:
+        ...
+    @feedback_linearization.setter
+    def feedback_linearization(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def kind(self) -> ControllerKind:
+        ...
+    @kind.setter
+    def kind(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def model(self) -> ControllerModel:
+        ...
+    @model.setter
+    def model(self, arg1: typing.Any) -> None:
         ...
     @property
     def open_loop_elevator(self) -> float:
         ...
     @open_loop_elevator.setter
-    def open_loop_elevator(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def open_loop_elevator(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def pid(self) -> PidGains:
+        ...
+    @pid.setter
+    def pid(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def sliding_mode(self) -> SlidingModeGains:
+        ...
+    @sliding_mode.setter
+    def sliding_mode(self, arg1: typing.Any) -> None:
         ...
 class VerdictBounds(metaclass=pybind11_type):
-    def __init__(self) -> None:
+    __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
+    def __eq__(a, b):
+        ...
+    def __init__(self, *args, **kwargs):
+        """
+        VerdictBounds(**fields): the C++ defaults, then the given fields (settle_after, max_e1_settled, max_time_saturated, max_theta_error, max_omega); an unknown keyword is a TypeError.
+        """
+    def __repr__(self) -> str:
         ...
     def validate(self) -> None:
         ...
@@ -1526,46 +1730,42 @@ class VerdictBounds(metaclass=pybind11_type):
     def max_e1_settled(self) -> float:
         ...
     @max_e1_settled.setter
-    def max_e1_settled(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def max_e1_settled(self, arg1: typing.Any) -> None:
         ...
     @property
     def max_omega(self) -> float:
         ...
     @max_omega.setter
-    def max_omega(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def max_omega(self, arg1: typing.Any) -> None:
         ...
     @property
     def max_theta_error(self) -> float:
         ...
     @max_theta_error.setter
-    def max_theta_error(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def max_theta_error(self, arg1: typing.Any) -> None:
         ...
     @property
     def max_time_saturated(self) -> float:
         ...
     @max_time_saturated.setter
-    def max_time_saturated(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def max_time_saturated(self, arg1: typing.Any) -> None:
         ...
     @property
     def settle_after(self) -> float:
         ...
     @settle_after.setter
-    def settle_after(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def settle_after(self, arg1: typing.Any) -> None:
         ...
 class ScenarioConfig(metaclass=pybind11_type):
-    command: Command
-    controller: ControllerConfig
-    controller_vehicle: VehicleParams
-    environment: Environment
-    model: ModelOptions
-    options: SimulationOptions
-    perturbation: Perturbation
-    plant_vehicle: VehicleParams
-    reference: ReferenceModel
-    vehicle: VehicleParams
-    verdict: VerdictBounds
-    def __init__(self) -> None:
+    __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
+    def __eq__(a, b):
         ...
+    def __repr__(c) -> str:
+        ...
+    def __init__(self, *args, **kwargs):
+        """
+        ScenarioConfig(**fields): the C++ defaults, then the given fields (vehicle, controller_vehicle, plant_vehicle, environment, model, controller, reference, command, perturbation, options, verdict, x0); an unknown keyword is a TypeError.
+        """
     def get_parameter(self, name: str) -> float:
         ...
     def set_parameter(self, name: str, value: typing.SupportsFloat | typing.SupportsIndex) -> None:
@@ -1573,12 +1773,80 @@ class ScenarioConfig(metaclass=pybind11_type):
     def validate(self) -> None:
         ...
     @property
+    def command(self) -> Command:
+        ...
+    @command.setter
+    def command(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def controller(self) -> ControllerConfig:
+        ...
+    @controller.setter
+    def controller(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def controller_vehicle(self) -> VehicleParams:
+        ...
+    @controller_vehicle.setter
+    def controller_vehicle(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def environment(self) -> Environment:
+        ...
+    @environment.setter
+    def environment(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def model(self) -> ModelOptions:
+        ...
+    @model.setter
+    def model(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def options(self) -> SimulationOptions:
+        ...
+    @options.setter
+    def options(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def perturbation(self) -> Perturbation:
+        ...
+    @perturbation.setter
+    def perturbation(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def plant_vehicle(self) -> VehicleParams:
+        ...
+    @plant_vehicle.setter
+    def plant_vehicle(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def reference(self) -> ReferenceModel:
+        ...
+    @reference.setter
+    def reference(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def vehicle(self) -> VehicleParams:
+        ...
+    @vehicle.setter
+    def vehicle(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def verdict(self) -> VerdictBounds:
+        ...
+    @verdict.setter
+    def verdict(self, arg1: typing.Any) -> None:
+        ...
+    @property
     def x0(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 1]"]:
         ...
     @x0.setter
-    def x0(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"]) -> None:
+    def x0(self, arg1: typing.Any) -> None:
         ...
 class Metrics(metaclass=pybind11_type):
+    def __repr__(m):
+        ...
     @staticmethod
     def names() -> list[str]:
         ...
@@ -1653,6 +1921,8 @@ class VerdictKind(metaclass=pybind11_type):
     def value(self) -> int:
         ...
 class Verdict(metaclass=pybind11_type):
+    def __repr__(self):
+        ...
     @property
     def kind(self) -> VerdictKind:
         ...
@@ -1677,7 +1947,7 @@ def judge(metrics: Metrics, message: str, bounds: VerdictBounds, closed_loop: bo
     """
     The verdict of a run from its metrics (the one judge of single runs and batches).
     """
-def make_control_input(model: Model, t: typing.SupportsFloat | typing.SupportsIndex, x: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"], theta_c: typing.SupportsFloat | typing.SupportsIndex, z1r: typing.SupportsFloat | typing.SupportsIndex, z2r: typing.SupportsFloat | typing.SupportsIndex, z2r_dot: typing.SupportsFloat | typing.SupportsIndex, in_air: bool = False) -> ControlInput:
+def make_control_input(model: Model, t: typing.SupportsFloat | typing.SupportsIndex, x: typing.Any, theta_c: typing.SupportsFloat | typing.SupportsIndex, z1r: typing.SupportsFloat | typing.SupportsIndex, z2r: typing.SupportsFloat | typing.SupportsIndex, z2r_dot: typing.SupportsFloat | typing.SupportsIndex, in_air: bool = False) -> ControlInput:
     ...
 def make_controller(config: ScenarioConfig) -> Controller:
     ...
@@ -1693,8 +1963,10 @@ def run_batch(config: ScenarioConfig, names: collections.abc.Sequence[str], valu
     """
     N closed-loop runs of `config`, run i with set_parameter(names[j], values[i, j]); values must be a C-contiguous float64 (N, len(names)) array (use hsuv.montecarlo.run_batch). Releases the GIL; num_threads <= 0 = all cores. Returns a dict of arrays (metrics (N, m), final_state (N, 6), status, messages, trajectories (N, len(grid), len(trajectory_columns)), engine). engine: 'auto' (default: the lanes kernel, vectorised across runs, when the scenario allows it and no grid is given), 'scalar' or 'lanes' (ValueError with the reason if the scenario is not vectorisable).
     """
-def solve_ode(fun: collections.abc.Callable, t0: typing.SupportsFloat | typing.SupportsIndex, y0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"], t_end: typing.SupportsFloat | typing.SupportsIndex, method: IntegratorKind = IntegratorKind.dopri5, rtol: typing.SupportsFloat | typing.SupportsIndex = 1e-06, atol: typing.SupportsFloat | typing.SupportsIndex = 1e-09, dt: typing.SupportsFloat | typing.SupportsIndex = 0.001, h_max: typing.SupportsFloat | typing.SupportsIndex = ..., events: collections.abc.Sequence[collections.abc.Callable] = [], directions: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex] = [], terminal: collections.abc.Sequence[bool] = []) -> dict:
-    ...
+def solve_ode(fun: collections.abc.Callable, t0: typing.SupportsFloat | typing.SupportsIndex, y0: typing.Any, t_end: typing.SupportsFloat | typing.SupportsIndex, method: IntegratorKind = IntegratorKind.dopri5, rtol: typing.SupportsFloat | typing.SupportsIndex = 1e-06, atol: typing.SupportsFloat | typing.SupportsIndex = 1e-09, dt: typing.SupportsFloat | typing.SupportsIndex = 0.001, h_max: typing.SupportsFloat | typing.SupportsIndex = ..., events: collections.abc.Sequence[collections.abc.Callable] = [], directions: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex] = [], terminal: collections.abc.Sequence[typing.Any] = [], event_tol: typing.SupportsFloat | typing.SupportsIndex = 8.881784197001252e-16, first_step: typing.SupportsFloat | typing.SupportsIndex | None = None) -> dict:
+    """
+    Integrates y' = fun(t, y) from t0 to t_end (backwards if t_end < t0) with DOPRI5 (rtol, atol, h_max) or RK4 (dt). events: g(t, y) functions, with directions (-1, 0, 1: of g as the integration proceeds, so reversed in t when integrating backwards, as SciPy) and terminal (bool, or a positive int n: stop at the n-th crossing). event_tol: the absolute time tolerance of event location (at least 4 ulp of t; default 4 * 2^-52 s, i.e. to machine precision). first_step: DOPRI5's first step (default automatic, never past t_end). t_end may be +-inf (the run then ends by a terminal event or max_steps). Returns a dict: t, y (rows), events [(index, t, y, direction)], status, message, n_steps, n_rejected, n_rhs.
+    """
 def switching_value(kind: Switching, s: typing.SupportsFloat | typing.SupportsIndex, delta: typing.SupportsFloat | typing.SupportsIndex) -> float:
     ...
 kBatchRunFailed: int = -1

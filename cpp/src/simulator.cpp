@@ -39,6 +39,14 @@ void SimulationOptions::validate() const {
   if (integrator == IntegratorKind::Rk4 && t_end / dt > static_cast<double>(max_steps))
     detail::throw_invalid("SimulationOptions.dt", "such that t_end / dt <= max_steps = " + std::to_string(max_steps) +
                           " (t_end / dt = " + std::to_string(t_end / dt) + ")", dt);
+  // Both integrators land on every sample instant of a control_period: a run needs at least
+  // t_end / control_period steps.
+  if (control_period > 0.0 && t_end / control_period > static_cast<double>(max_steps))
+    detail::throw_invalid("SimulationOptions.control_period",
+                          "such that t_end / control_period <= max_steps = " + std::to_string(max_steps) +
+                              " (the integrator stops at every sample; t_end / control_period = " +
+                              std::to_string(t_end / control_period) + ")",
+                          control_period);
   // DOPRI5's steps are at most max_step and, without t_eval, each adds a log row: a run needs
   // at least t_end / max_step steps and rows. (How short the steps may stay is bounded while
   // running, by the stall detection.)

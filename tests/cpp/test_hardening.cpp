@@ -214,6 +214,21 @@ TEST(Hardening, SimulationBudgetsCheckedUpFront) {
   o.t_eval.clear();
   o.t_end = 1e300;
   EXPECT_THROW(o.validate(), std::invalid_argument);
+  // A control period makes both integrators stop at every sample: 1e301 samples are refused,
+  // 1e4 (t_end 10 s, period 1 ms) are not.
+  for (const IntegratorKind kind : {IntegratorKind::Rk4, IntegratorKind::Dopri5}) {
+    SimulationOptions p;
+    p.integrator = kind;
+    p.control_period = 1e-300;
+    try {
+      p.validate();
+      ADD_FAILURE() << "a control period of 1e-300 s was accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("control_period"), std::string::npos) << e.what();
+    }
+    p.control_period = 1e-3;
+    EXPECT_NO_THROW(p.validate());
+  }
 }
 
 // Thread counts are capped at the core count.

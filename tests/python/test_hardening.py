@@ -165,3 +165,14 @@ def test_lanes_batch_under_address_space_limit_never_terminates():
         assert p.returncode == 0, p.stderr[-2000:]
         assert "terminate" not in p.stderr
         assert "rows 1500" in p.stdout or "memory error" in p.stdout
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "dopri5"])
+def test_tiny_control_period_refused_up_front(integrator):
+    """Both integrators stop at every sample of a control period: 1e-300 s would be 1e301 steps
+    (a fuzz case that ran until killed); it is refused before the run, naming the field."""
+    scen = hsuv.load_scenario("paper-fig3", [f"simulation.integrator={integrator}"])
+    t0 = time.perf_counter()
+    with pytest.raises(ValueError, match="control_period"):
+        scen.run(control_period=1e-300)
+    assert time.perf_counter() - t0 < 5.0

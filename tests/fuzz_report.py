@@ -6,8 +6,7 @@ Counts: ok (a result whose status is truthful), refused (TypeError/ValueError na
 unnamed (refused, but the message does not name the field), exception (any other exception),
 non_finite_success (success status or good verdict with non-finite states), slow (a truthful
 answer, but after more than --timeout seconds: a legitimately long run), hang (no answer within
---hard-timeout), known_hang (a DOPRI5 hang of a build without the C++ core's stalled-step
-detection, counted apart) and crash (the worker process died). The cases are those of
+--hard-timeout) and crash (the worker process died). The cases are those of
 tests/python/test_fuzz.py (tests/python/fuzz_cases.py), drawn by hypothesis.
 """
 from __future__ import annotations
@@ -67,7 +66,7 @@ def main(argv=None) -> int:
     total = sum(counts.values())
     refused = counts["refused"] + counts["unnamed"]
     print(f"{total} cases in {time.perf_counter() - t0:.0f} s (seed {args.seed}, {args.timeout:g} s per case)")
-    for kind in ("ok", "refused", "unnamed", "exception", "non_finite_success", "slow", "hang", "known_hang",
+    for kind in ("ok", "refused", "unnamed", "exception", "non_finite_success", "slow", "hang",
                  "crash"):
         print(f"  {kind:20s} {counts[kind]}")
     if refused:

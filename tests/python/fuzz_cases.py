@@ -457,20 +457,11 @@ def _worker(conn, memory_limit):
         conn.send(execute(case))
 
 
-def known_hang(case) -> bool:
-    """A DOPRI5 run that cannot return in a build without the stalled-step detection of the C++
-    core (the integrator's NaN start step; see the core's IntegrationStatus)."""
-    from hsuv import _core
-
-    return case.get("integrator") == "dopri5" and not hasattr(_core.IntegrationStatus, "stalled")
-
-
 class Runner:
     """Runs cases in a worker process, one at a time. A case that answers within ``timeout``
     seconds is judged on its answer; one that answers later, within ``hard_timeout``, is "slow"
-    (a legitimate but long run, e.g. a tiny step); one that never answers is a "hang" (or a
-    "known_hang", see known_hang, given up at ``timeout``). A worker that hangs or dies is
-    replaced."""
+    (a legitimate but long run, e.g. a tiny step); one that never answers is a "hang". A worker
+    that hangs or dies is replaced."""
 
     def __init__(self, timeout: float = 5.0, hard_timeout: float = 60.0, memory_limit: int = 6 << 30):
         self.timeout, self.hard_timeout, self.memory_limit = timeout, max(hard_timeout, timeout), memory_limit
@@ -513,7 +504,7 @@ class Runner:
         answer = self._answer(self.timeout)
         if answer is not None:
             return answer
-        if not known_hang(case) and self._proc.is_alive():
+        if self._proc.is_alive():
             answer = self._answer(self.hard_timeout - self.timeout)
             if answer is not None:
                 return answer if answer["kind"] == "crash" else {
@@ -523,8 +514,6 @@ class Runner:
         self._stop()
         if not alive:
             return {"kind": "crash", "message": f"worker died (exit code {code})"}
-        if known_hang(case):
-            return {"kind": "known_hang", "message": f"no answer in {self.timeout:g} s"}
         return {"kind": "hang", "message": f"no answer in {self.hard_timeout:g} s"}
 
     def close(self):
@@ -545,7 +534,7 @@ class Runner:
 
 def verdict_of(outcome) -> str:
     """One word per outcome for counting: ok, refused, unnamed (refused without naming the
-    field), exception, non_finite_success, slow, hang, known_hang, crash."""
+    field), exception, non_finite_success, slow, hang, crash."""
     kind = outcome["kind"]
     if kind == "refused":
         return "refused" if outcome["names_field"] else "unnamed"

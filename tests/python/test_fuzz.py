@@ -5,9 +5,7 @@ under a time limit and must end in a TypeError/ValueError whose message names th
 result whose status (and verdict) is truthful: never a hang, a crash, another exception or a
 success with non-finite states.
 
-CI runs a fixed-seed budget (FUZZ_EXAMPLES per entry point, about two minutes in all); a
-DOPRI5 case that cannot return in a build without the core's stalled-step detection (see
-fuzz_cases.known_hang) is given up after the time limit instead of failing;
+CI runs a fixed-seed budget (FUZZ_EXAMPLES per entry point, about two minutes in all);
 HSUV_FUZZ_EXAMPLES=N runs N examples per entry point with a random seed (see docs/testing.md).
 """
 import os
@@ -32,14 +30,8 @@ def runner():
         yield r
 
 
-KNOWN = []  # DOPRI5 cases given up on in a build without the C++ core's stalled-step detection
-
-
 def check(outcome, case):
     verdict = F.verdict_of(outcome)
-    if verdict == "known_hang":
-        KNOWN.append(case)
-        return
     assert verdict in ("ok", "refused", "slow"), (verdict, outcome, case)
 
 

@@ -53,7 +53,7 @@ BUILD = WORK / "build"
 RESULTS = WORK / "results.json"
 REPORT = WORK / "report.md"
 # What the scratch copy mirrors (the tests read docs/ and examples/ too).
-MIRRORED = ("CMakeLists.txt", "pyproject.toml", "README.md", "cpp", "python", "tests", "docs", "examples")
+MIRRORED = ("CMakeLists.txt", "pyproject.toml", "README.md", "cmake", "cpp", "python", "tests", "docs", "examples")
 SKIP_NAMES = {"__pycache__", ".pytest_cache"}
 
 

@@ -91,3 +91,27 @@ def test_stored_trajectories_are_the_batch_grid_values(scen, tmp_path):
     np.testing.assert_array_equal(r.trajectories["theta_error"], (traj[:, :, 0] - traj[:, :, 1]).astype(np.float32))
     np.testing.assert_array_equal(r.trajectories["e1"], traj[:, :, 2].astype(np.float32))
     np.testing.assert_array_equal(r.trajectories["delta_e"], traj[:, :, 3].astype(np.float32))
+
+
+@pytest.mark.parametrize("how", sorted(BAD))
+def test_a_resealed_chunk_that_does_not_fit_is_recomputed(scen, reference, tmp_path, how):
+    """The same chunks, but re-sealed: checksum and samples hash recomputed over the edited
+    arrays, as a buggy writer of the right sweep would leave them. Only the shape checks can
+    tell (a chunk must hold the rows and columns of its run range), and the table stays right."""
+    first = sweep.run_sweep(scen, tmp_path, n=N, seed=4, uncertainty=SPREAD, chunk_size=CHUNK, progress=False)
+    path = tmp_path / "chunks" / "chunk_000001.npz"
+    with np.load(path) as z:
+        d = {k: z[k] for k in z.files}
+    BAD[how](d)
+    d["samples_sha256"] = np.array(sweep._samples_hash(d["values"]))
+    d["checksum"] = np.array(sweep._checksum(d))
+    np.savez(path, **d)
+    (tmp_path / "results.parquet").unlink(missing_ok=True)
+    (tmp_path / "results.csv").unlink(missing_ok=True)
+    # Reading the directory (which has no samples to compare with) leaves the chunk out.
+    partial = sweep.load_sweep(tmp_path, report=None)
+    assert not partial.complete and len(partial.table) == N - CHUNK
+    again = sweep.run_sweep(scen, tmp_path, n=N, seed=4, uncertainty=SPREAD, chunk_size=CHUNK, progress=False)
+    assert again.complete
+    same_table(again.table, reference)
+    np.testing.assert_array_equal(again.trajectories["theta_error"], first.trajectories["theta_error"])

@@ -33,11 +33,11 @@ add_library(hsuv_core STATIC
   cpp/src/scenario.cpp
   cpp/src/batch.cpp
   cpp/src/lanes.cpp
+  cpp/src/linearize.cpp
 )
-# The lanes kernel (target 4): no FMA contraction and no errno, so every vector width, clone
-# (target_clones) and the one-lane instance give the same bits; `omp simd` pragmas only.
+# The lanes kernel: no errno and no trapping math, so sqrt is one instruction per vector.
 set_source_files_properties(cpp/src/lanes.cpp PROPERTIES COMPILE_OPTIONS
-  "$<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off;-fno-math-errno;-fno-trapping-math;-fopenmp-simd>")
+  "$<$<CXX_COMPILER_ID:GNU,Clang>:-fno-math-errno;-fno-trapping-math>")
 # The closed loop (target 1): no auto-vectorisation. Its loops are 13 entries long and read what
 # the right-hand side has just stored as scalars; 2-wide loads of those miss store forwarding
 # and stall (measured: RK4 closed-loop step 5 % faster without, bench_closed_loop.cpp).
@@ -50,6 +50,10 @@ target_compile_features(hsuv_core PUBLIC cxx_std_17)
 target_link_libraries(hsuv_core PUBLIC Eigen3::Eigen Threads::Threads)
 add_library(hsuv::hsuv_core ALIAS hsuv_core)
 target_compile_options(hsuv_core PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
+# No fused multiply-add contraction anywhere the templated physics is instantiated (the core, the
+# bindings, the tests, a consumer's code): every scalar type and vector width then performs the
+# same IEEE operations, so the batch lanes equal the double instance bit for bit.
+target_compile_options(hsuv_core PUBLIC $<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off>)
 
 if(HSUV_BUILD_TESTS)
   enable_testing()

@@ -437,8 +437,17 @@ PYBIND11_MODULE(_core, m) {
            py::arg("t"), py::arg("x"))
       .def("wetted_fraction", [](const Model& self, py::handle x) { return self.wetted_fraction(state_arg(x, "x")); },
            py::arg("x"))
-      .def("immersion", py::overload_cast<double, double>(&Model::immersion, py::const_), py::arg("x0"), py::arg("theta"))
-      .def("medium", &Model::medium, py::arg("immersion"))
+      .def("immersion", [](const Model& self, double x0, double theta) { return self.immersion(x0, theta); },
+           py::arg("x0"), py::arg("theta"))
+      .def("medium", [](const Model& self, const Immersion& im) { return self.medium(im); }, py::arg("immersion"))
+      .def("linearize",
+           [](const Model& self, double t, py::handle x, double delta_e) {
+             const Model::Linearization lin = self.linearize(t, state_arg(x, "x"), delta_e);
+             return py::make_tuple(Eigen::MatrixXd(lin.A), Eigen::VectorXd(lin.B));
+           },
+           py::arg("t"), py::arg("x"), py::arg("delta_e"),
+           "(A, B): the exact Jacobians d x_dot / d x (6 x 6) and d x_dot / d delta_e (6,) of derivatives() at "
+           "(t, x, delta_e), public state [v, alpha, omega, theta, x0, y0], SI units and radians.")
       .def("regressor", [](const Model&, py::handle x) { return Model::regressor(state_arg(x, "x")); }, py::arg("x"))
       .def("k3", [](const Model& self, py::handle x) { return self.k3(state_arg(x, "x")); }, py::arg("x"))
       .def("k3", [](const Model& self, double, py::handle x) { return self.k3(state_arg(x, "x")); },

@@ -64,7 +64,32 @@ ControllerModel resolve_controller_model(ControllerModel which, DensityMode dens
 }
 
 ModelBasedController::ModelBasedController(Model model, ControllerModel which)
-    : model_(std::move(model)), which_(resolve_controller_model(which, model_.options().density)) {}
+    : model_(std::move(model)), which_(resolve_controller_model(which, model_.options().density)) {
+  // The unused gains keep their defaults (a law reads only its own).
+  const double dmax = model_.vehicle().delta_max;
+  const SlidingModeGains smc{};
+  const FeedbackLinearizationGains fl{};
+  const AdaptiveSettings adaptive{};
+  coefficients_.c = smc.c;
+  coefficients_.k = smc.k;
+  coefficients_.q_s = smc.q_s;
+  coefficients_.delta = smc.delta;
+  coefficients_.kp = fl.kp;
+  coefficients_.kd = fl.kd;
+  coefficients_.gamma = adaptive.gamma;
+  coefficients_.phi_max = adaptive.phi_max;
+  coefficients_.limit = 1000.0 * dmax;
+  coefficients_.fade_top = 1.1 * dmax;
+  coefficients_.fade_gain = 1.0 / (0.1 * dmax);  // a reciprocal: the law multiplies
+}
+
+void ModelBasedController::set_sliding_mode_gains(const SlidingModeGains& g) {
+  coefficients_.c = g.c;
+  coefficients_.k = g.k;
+  coefficients_.q_s = g.q_s;
+  coefficients_.delta = g.delta;
+  law_options_.switching = g.switching;
+}
 
 // ------------------------------------------------------------------------------------------------
 void FeedbackLinearizationGains::validate() const {
@@ -75,12 +100,15 @@ void FeedbackLinearizationGains::validate() const {
 FeedbackLinearization::FeedbackLinearization(Model model, Gains gains, ControllerModel which)
     : ModelBasedController(std::move(model), which), gains_(gains) {
   gains_.validate();
+  coefficients_.kp = gains_.kp;
+  coefficients_.kd = gains_.kd;
 }
 
 // ------------------------------------------------------------------------------------------------
 SlidingModeController::SlidingModeController(Model model, SlidingModeGains gains, ControllerModel which)
     : ModelBasedController(std::move(model), which), gains_(gains) {
   gains_.validate();
+  set_sliding_mode_gains(gains_);
 }
 
 // ------------------------------------------------------------------------------------------------
@@ -98,8 +126,16 @@ void AdaptiveSettings::validate() const {
 AdaptiveBacksteppingSMC::AdaptiveBacksteppingSMC(Model model, Settings settings, ControllerModel which)
     : ModelBasedController(std::move(model), which), settings_(settings) {
   settings_.validate();
-  for (int j = 0; j < 5; ++j) inverse_scale_[j] = 1.0 / settings_.scale[j];
-  fade_gain_ = 1.0 / (0.1 * model_.vehicle().delta_max);
+  set_sliding_mode_gains(settings_.gains);
+  coefficients_.gamma = settings_.gamma;
+  coefficients_.phi_max = settings_.phi_max;
+  law_options_.backstep = settings_.backstep;
+  law_options_.density_scaled = settings_.density_scaled;
+  law_options_.saturation_fade = settings_.saturation_fade;
+  for (int j = 0; j < 5; ++j) {
+    law_options_.inverse_scale[j] = 1.0 / settings_.scale[j];  // the law multiplies
+    law_options_.weights[j] = settings_.weights[j];
+  }
 }
 
 std::vector<std::string> AdaptiveBacksteppingSMC::state_names() const {

@@ -11,37 +11,66 @@ void ModelOptions::validate() const {
   if (kappa < 0.0 || kappa > 1.0) detail::throw_invalid("ModelOptions.kappa", "in [0, 1]", kappa);
 }
 
+PlantCoefficients plant_coefficients(const VehicleParams& v, const Environment& e, const ModelOptions& o) {
+  PlantCoefficients c{};
+  c.m = v.m;
+  c.L = v.L;
+  c.S = v.S;
+  c.Jz = v.Jz;
+  c.xc = v.xc;
+  c.yc = v.yc;
+  c.lambda11 = v.lambda11;
+  c.lambda22 = v.lambda22;
+  c.lambda26 = v.lambda26;
+  c.lambda66 = v.lambda66;
+  c.Cx = v.Cx;
+  c.Cy_alpha = v.Cy_alpha;
+  c.Cy_delta = v.Cy_delta;
+  c.Cy_omega = v.Cy_omega;
+  c.mz_alpha = v.mz_alpha;
+  c.mz_delta = v.mz_delta;
+  c.mz_omega = v.mz_omega;
+  c.thrust0 = v.thrust.T0;
+  c.thrust_rate = v.thrust.kind == Thrust::Kind::Ramp ? v.thrust.rate : 0.0;
+  c.rho_water = e.rho_water;
+  c.rho_air = e.rho_air;
+  c.x_s = e.x_s;
+  c.kappa = o.kappa;
+  c.G = v.m * e.g;
+  c.B_w = e.rho_water * e.g * v.V;
+  c.m_xc = v.m * v.xc;
+  c.wet = physics::make_fixed_medium(c, o.density, 1.0);
+  c.dry = physics::make_fixed_medium(c, o.density, 0.0);
+  return c;
+}
+
 Model::Model(VehicleParams vehicle, Environment environment, ModelOptions options)
     : vehicle_(std::move(vehicle)), environment_(environment), options_(options) {
   vehicle_.validate();
   environment_.validate();
   options_.validate();
-  G_ = vehicle_.m * environment_.g;
-  B_w_ = environment_.rho_water * environment_.g * vehicle_.V;
-  wet_ = make_fixed_medium(1.0);
-  dry_ = make_fixed_medium(0.0);
+  coef_ = plant_coefficients(vehicle_, environment_, options_);
 }
 
-Model::FixedMedium Model::make_fixed_medium(double sigma) const {
+FixedMediumT<double> physics::make_fixed_medium(const PlantCoefficients& p, DensityMode density, double sigma) {
   // Collects the coefficients of forces() (with s_b = 0, sigma_dot = 0, chi = 0) times the rows
   // of pitch_inverse(): F_y = qS(Cy_a alpha + Cy_d delta) + qv S L Cy_w omega + dG sin - m v_x omega,
   // M_z = qSL(mz_a alpha + mz_d delta) + qv S L^2 mz_w omega + G (yc cos + xc sin) - m xc v_x omega,
   // F_x = T - qS Cx - dG cos + m (v_y omega + xc omega^2), with q = rho v^2 / 2, qv = rho v / 2.
-  const VehicleParams& p = vehicle_;
-  const Medium med = medium(Immersion{sigma, 0.0});
-  const PitchInverse v =
+  const Medium med = medium(p, density, Immersion{sigma, 0.0});
+  const InverseMassT<double> v =
       pitch_inverse(p.m + med.lambda11, p.m + med.lambda22, p.m * p.xc + med.lambda26, p.Jz + med.lambda66);
-  const double h = 0.5 * med.rho, dG = G_ - med.B;
+  const double h = 0.5 * med.rho, dG = p.G - med.B;
   // Per row (i_y, i_m) = (i11, i12) for v_y_dot or (i12, i22) for omega_dot.
   auto row = [&](double iy, double im, double* out, double& out_u) {
     out[0] = h * p.S * (iy * p.Cy_alpha + im * p.L * p.mz_alpha);
     out[1] = h * p.S * p.L * (iy * p.Cy_omega + im * p.L * p.mz_omega);
-    out[2] = iy * dG + im * G_ * p.xc;
-    out[3] = im * G_ * p.yc;
+    out[2] = iy * dG + im * p.G * p.xc;
+    out[3] = im * p.G * p.yc;
     out[4] = -p.m * (iy + im * p.xc);
     out_u = h * p.S * (iy * p.Cy_delta + im * p.L * p.mz_delta);
   };
-  FixedMedium f{};
+  FixedMediumT<double> f{};
   f.i00 = v.i00;
   f.i12 = v.i12;
   f.i22 = v.i22;
@@ -51,6 +80,7 @@ Model::FixedMedium Model::make_fixed_medium(double sigma) const {
   f.x_ww = v.i00 * p.m * p.xc;
   row(v.i11, v.i12, f.vy, f.vy_u);
   row(v.i12, v.i22, f.w, f.w_u);
+  f.rho_ratio = med.rho / p.rho_water;
   return f;
 }
 
@@ -59,7 +89,7 @@ Model::FixedMedium Model::make_fixed_medium(double sigma) const {
 
 Immersion Model::immersion(double x0, double theta) const {
   const double L = vehicle_.L;
-  const double c = std::cos(theta);
+  const double c = math::cos(theta);
   const double depth = environment_.x_s - x0;  // > 0 below the surface
   Immersion im;
   if (std::abs(c) <= 1e-9) {  // horizontal hull: all in or all out (sigma undefined)
@@ -77,7 +107,7 @@ Phase Model::regime_of(double x0, double theta) const {
 }
 
 std::array<double, 3> Model::surface_heights(const double* xb) const {
-  const double half = 0.5 * vehicle_.L * std::abs(std::cos(xb[3]));
+  const double half = 0.5 * vehicle_.L * std::abs(math::cos(xb[3]));
   const double h = xb[4] - environment_.x_s;
   return {h + half, h, h - half};
 }
@@ -123,14 +153,14 @@ void Model::apply_switch_jump(double* xb, bool to_air) const {
 BodyAcceleration Model::body_acceleration(double t, const Kinematics& k, const Medium& med,
                                           double sigma_dot) const {
   const VehicleParams& p = vehicle_;
-  const Forces f = forces(t, k, med, sigma_dot);
+  const physics::ForcesT<double> f = physics::forces(coef_, options_, thrust_at(t), k, med, sigma_dot, true);
   const double e = options_.yc_inertia ? -p.m * p.yc : -0.0 * p.m * p.yc;
-  const detail::InverseMass v = detail::inverse_mass(p.m + med.lambda11, p.m + med.lambda22, p.m * p.xc + med.lambda26,
-                                     p.Jz + med.lambda66, e);
+  const physics::InverseMassT<double> v = physics::inverse_mass(
+      p.m + med.lambda11, p.m + med.lambda22, p.m * p.xc + med.lambda26, p.Jz + med.lambda66, e);
   BodyAcceleration out;
   out.inverse_mass << v.i00, v.i01, v.i02, v.i01, v.i11, v.i12, v.i02, v.i12, v.i22;
-  out.drift << detail::dot3(v.i00, v.i01, v.i02, f.Fx, f.Fy, f.Mz), detail::dot3(v.i01, v.i11, v.i12, f.Fx, f.Fy, f.Mz),
-      detail::dot3_last(v.i02, v.i12, v.i22, f.Fx, f.Fy, f.Mz);
+  out.drift << physics::dot3(v.i00, v.i01, v.i02, f.Fx, f.Fy, f.Mz), physics::dot3(v.i01, v.i11, v.i12, f.Fx, f.Fy, f.Mz),
+      physics::dot3_last(v.i02, v.i12, v.i22, f.Fx, f.Fy, f.Mz);
   out.control << v.i01 * f.Yd + v.i02 * f.Md, v.i11 * f.Yd + v.i12 * f.Md, v.i12 * f.Yd + v.i22 * f.Md;
   return out;
 }
@@ -138,6 +168,61 @@ BodyAcceleration Model::body_acceleration(double t, const Kinematics& k, const M
 void Model::body_derivatives(double t, const double* xb, const PlantInput& input, Phase regime,
                              double* xb_dot) const {
   body_derivatives(t, Kinematics::of_body(xb), input, regime, xb_dot);
+}
+
+Model::Linearization Model::linearize_body(double t, const Vector6& xb, double delta_e, Phase regime) const {
+  // Seven independent variables: the six body states and the elevator.
+  AutoDiff x[6];
+  for (int i = 0; i < 6; ++i) x[i] = AutoDiff(xb[i], kAutoDiffVariables, i);
+  PlantInputT<AutoDiff> input;
+  input.delta_e = AutoDiff(delta_e, kAutoDiffVariables, 6);
+  input.pitch_accel = AutoDiff(0.0);
+  input.moment = AutoDiff(0.0);
+  const KinematicsT<AutoDiff> k = KinematicsT<AutoDiff>::of_body(x);
+  AutoDiff dx[6];
+  body_derivatives(AutoDiff(t), k, input, regime, dx);
+  Linearization out;
+  for (int i = 0; i < 6; ++i) {
+    const auto& d = dx[i].derivatives();
+    out.x_dot[i] = dx[i].value();
+    out.A.row(i) = d.template head<6>().transpose();
+    out.B[i] = d[6];
+  }
+  return out;
+}
+
+Model::Linearization Model::linearize(double t, const Vector6& x, double delta_e) const {
+  // Chain rule through the change of coordinates: x -> xb -> xb_dot -> x_dot.
+  for (int i = 0; i < 6; ++i)
+    if (!std::isfinite(x[i])) detail::throw_invalid("x[" + std::to_string(i) + "]", "finite", x[i]);
+  if (!(x[0] > 0.0)) detail::throw_invalid("x[0] (v)", "> 0: alpha is undefined at rest", x[0]);
+  detail::require_finite("delta_e", delta_e);
+  AutoDiff xp[6], xb[6];
+  for (int i = 0; i < 6; ++i) xp[i] = AutoDiff(x[i], kAutoDiffVariables, i);
+  xb[0] = xp[0] * Eigen::cos(xp[1]);
+  xb[1] = -xp[0] * Eigen::sin(xp[1]);
+  for (int i = 2; i < 6; ++i) xb[i] = xp[i];
+  PlantInputT<AutoDiff> input;
+  input.delta_e = AutoDiff(delta_e, kAutoDiffVariables, 6);
+  input.pitch_accel = AutoDiff(0.0);
+  input.moment = AutoDiff(0.0);
+  const KinematicsT<AutoDiff> k = KinematicsT<AutoDiff>::of_body(xb);
+  AutoDiff dxb[6];
+  body_derivatives(AutoDiff(t), k, input, regime_of(x), dxb);
+  // public rate: v_dot = (vx vx_dot + vy vy_dot) / v, alpha_dot = -(vx vy_dot - vy vx_dot) / v^2
+  const AutoDiff v2 = xb[0] * xb[0] + xb[1] * xb[1];
+  AutoDiff dx[6];
+  dx[0] = (xb[0] * dxb[0] + xb[1] * dxb[1]) / Eigen::sqrt(v2);
+  dx[1] = -(xb[0] * dxb[1] - xb[1] * dxb[0]) / v2;
+  for (int i = 2; i < 6; ++i) dx[i] = dxb[i];
+  Linearization out;
+  for (int i = 0; i < 6; ++i) {
+    const auto& d = dx[i].derivatives();
+    out.x_dot[i] = dx[i].value();
+    out.A.row(i) = d.template head<6>().transpose();
+    out.B[i] = d[6];
+  }
+  return out;
 }
 
 // ------------------------------------------------------------------------------------------------
@@ -153,15 +238,15 @@ void require_public_state(const Vector6& x) {
 
 Vector6 Model::to_body(const Vector6& x) {
   Vector6 xb = x;
-  xb[0] = x[0] * std::cos(x[1]);
-  xb[1] = -x[0] * std::sin(x[1]);
+  xb[0] = x[0] * math::cos(x[1]);
+  xb[1] = -x[0] * math::sin(x[1]);
   return xb;
 }
 
 Vector6 Model::to_public(const Vector6& xb) {
   Vector6 x = xb;
-  x[0] = std::hypot(xb[0], xb[1]);
-  x[1] = -std::atan2(xb[1], xb[0]);
+  x[0] = std::sqrt(xb[0] * xb[0] + xb[1] * xb[1]);  // as KinematicsT::of_body
+  x[1] = -math::atan2(xb[1], xb[0]);
   return x;
 }
 
@@ -223,13 +308,13 @@ Vector5 Model::k3(const Medium& med) const {
   const VehicleParams& p = vehicle_;
   const double a = p.m + med.lambda22, b = p.m * p.xc + med.lambda26, c = p.Jz + med.lambda66;
   const double D = a * c - b * b;
-  const double dG = G_ - med.B;
+  const double dG = coef_.G - med.B;
   Vector5 k;
   k << p.m * (med.lambda26 - med.lambda22 * p.xc) / D,
        0.5 * med.rho * p.S * (b * p.Cy_alpha - a * p.L * p.mz_alpha) / D,
        0.5 * med.rho * p.S * p.L * (b * p.Cy_omega - a * p.L * p.mz_omega) / D,
-       (a * (G_ * p.xc - med.s_b * med.B) - b * dG) / D,
-       a * G_ * p.yc / D;
+       (a * (coef_.G * p.xc - med.s_b * med.B) - b * dG) / D,
+       a * coef_.G * p.yc / D;
   return k;
 }
 

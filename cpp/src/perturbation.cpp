@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "hsuv/laws.hpp"
+
 namespace hsuv {
 
 bool Perturbation::active() const {
@@ -24,26 +26,34 @@ void Perturbation::validate() const {
   }
 }
 
+PerturbationCoefficientsT<double> perturbation_coefficients(const Perturbation& p) {
+  PerturbationCoefficientsT<double> c{};
+  c.delta_f3 = p.delta_f3;
+  c.delta_g3 = p.delta_g3;
+  for (int j = 0; j < 5; ++j) {
+    c.delta_k3[j] = p.delta_k3[j];
+    c.phi_weights[j] = p.phi_weights[j];
+    c.phi_scale[j] = p.phi_scale[j];
+  }
+  c.phi_amplitude = p.phi_amplitude;
+  c.phi_omega = p.phi_omega;
+  c.moment_bias = p.moment_bias;
+  c.moment_amplitude = p.moment_amplitude;
+  c.moment_omega = 2.0 * kPi * p.moment_frequency;
+  return c;
+}
+
 PlantInput Perturbation::apply(double t, const Kinematics& k, double rho_ratio, double delta_e) const {
+  // The templated terms (perturbation.hpp) on coefficients formed per call: cheap next to a
+  // Python callable, and the functions of time replace their constants here.
+  const PerturbationCoefficientsT<double> c = perturbation_coefficients(*this);
+  double d[5];
+  laws::regressor(k, d);
   PlantInput out;
   out.delta_e = delta_e;
-  const double df3 = delta_f3_fn ? delta_f3_fn(t) : delta_f3;
-  const double dg3 = delta_g3_fn ? delta_g3_fn(t) : delta_g3;
-  // Every term is a hydrodynamic error: it scales with the fluid's density and vanishes in air.
-  double accel = df3 + dg3 * delta_e;
-  if (!delta_k3.isZero(0.0) || phi_amplitude != 0.0) {
-    const Vector5 d = Model::regressor(k);
-    accel += delta_k3.dot(d);
-    if (phi_amplitude != 0.0) {
-      double dbar = 0.0;
-      for (int j = 0; j < 5; ++j) dbar += phi_weights[j] * d[j] / phi_scale[j];
-      accel += phi_amplitude * std::sin(phi_omega * t) * dbar;
-    }
-  }
-  if (density_scaled) accel *= rho_ratio;
-  out.pitch_accel = accel;
-  out.moment = moment_fn ? moment_fn(t)
-                         : moment_bias + moment_amplitude * std::sin(2.0 * kPi * moment_frequency * t);
+  out.pitch_accel = physics::perturbation_accel(c, structured(), density_scaled, delta_f3_fn ? delta_f3_fn(t) : delta_f3,
+                                                delta_g3_fn ? delta_g3_fn(t) : delta_g3, t, d, rho_ratio, delta_e);
+  out.moment = moment_fn ? moment_fn(t) : physics::perturbation_moment(c, t);
   return out;
 }
 

@@ -76,12 +76,9 @@ Command Command::from_function(std::function<double(double)> f) {
 
 double Command::value(double t) const {
   switch (kind) {
-    case Kind::Sine: return offset + amplitude * std::sin(2.0 * kPi * frequency * t);
-    case Kind::Step: return offset + (t >= t0 ? amplitude : 0.0);
-    case Kind::SmoothStep: {
-      const double u = std::clamp((t - t0) / duration, 0.0, 1.0);
-      return offset + amplitude * u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
-    }
+    case Kind::Sine:
+    case Kind::Step:
+    case Kind::SmoothStep: return physics::command_value(*this, t);
     case Kind::Table: return offset + detail::interpolate(times, values, t);
     case Kind::Function: return offset + function(t);
   }

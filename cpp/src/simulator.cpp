@@ -139,7 +139,9 @@ class ClosedLoopSystem : public SystemBase {
         rate_max_(plant_.vehicle().delta_rate_max),
         continuous_(opt_.continuous_control()),
         evaluate_in_rhs_(continuous_ || n_ctrl_ > 0),
-        perturbed_(sim.perturbation().active()) {
+        perturbed_(sim.perturbation().active()),
+        pert_(perturbation_coefficients(sim.perturbation())),
+        pert_structured_(sim.perturbation().structured()) {
     if (continuous_ && std::isfinite(rate_max_) && !lag_)
       throw std::invalid_argument(
           "VehicleParams.delta_rate_max needs a sampled control (control_hold step or a control_period) or actuator_tau > 0");
@@ -198,7 +200,7 @@ class ClosedLoopSystem : public SystemBase {
     if (perturbed_) {
       const Immersion im = plant_.immersion(in.kin, regime_);
       const double r = plant_.medium(im).rho / plant_.environment().rho_water;
-      input = sim_.perturbation().apply(t, in.kin, r, applied);
+      input = perturbation_input(t, in.kin, r, applied);
     }
     plant_.body_derivatives(t, in.kin, input, regime_, dX.data());
     dX[kRef] = X[kRef + 1];
@@ -228,14 +230,7 @@ class ClosedLoopSystem : public SystemBase {
   }
 
   /// The regime after event i in `direction`, or the current one if the event is no change.
-  Phase regime_after(int i, int direction) const {
-    if (switch_model_) {  // sigma does not depend on the ends in switch mode
-      return i == 1 ? (direction > 0 ? Phase::Air : Phase::Submerged) : regime_;
-    }
-    if (i == 0) return direction > 0 ? Phase::Crossing : Phase::Submerged;
-    if (i == 2) return direction > 0 ? Phase::Air : Phase::Crossing;
-    return regime_;  // the CB crossing is no kink of sigma
-  }
+  Phase regime_after(int i, int direction) const { return plant_.regime_after(regime_, i, direction); }
   /// Events that change no regime are only recorded (on_event returns Continue, X unchanged):
   /// with DOPRI5 the recorded state is then the 4th-order dense output (no re-step, 6 right-hand
   /// sides saved per such event). RK4 keeps the exact re-step: its continuous extension is only
@@ -417,7 +412,21 @@ class ClosedLoopSystem : public SystemBase {
     in.z1r = X[kRef];
     in.z2r = X[kRef + 1];
     const ReferenceModel& ref = sim_.reference();
-    in.z2r_dot = -ref.k1 * in.z1r - ref.k2 * in.z2r + ref.k1 * in.theta_c;
+    in.z2r_dot = physics::reference_accel(ref, in.z1r, in.z2r, in.theta_c);
+  }
+
+  /// The perturbation's inputs (Perturbation::apply, with the coefficients formed once).
+  PlantInput perturbation_input(double t, const Kinematics& k, double rho_ratio, double applied) const {
+    const Perturbation& p = sim_.perturbation();
+    double d[5];
+    laws::regressor(k, d);
+    PlantInput out;
+    out.delta_e = applied;
+    out.pitch_accel = physics::perturbation_accel(pert_, pert_structured_, p.density_scaled,
+                                                  p.delta_f3_fn ? p.delta_f3_fn(t) : p.delta_f3,
+                                                  p.delta_g3_fn ? p.delta_g3_fn(t) : p.delta_g3, t, d, rho_ratio, applied);
+    out.moment = p.moment_fn ? p.moment_fn(t) : physics::perturbation_moment(pert_, t);
+    return out;
   }
 
   /// theta_c(t), remembered for the last t (RK4's two midpoint stages share it).
@@ -494,6 +503,8 @@ class ClosedLoopSystem : public SystemBase {
   const bool continuous_;
   const bool evaluate_in_rhs_;
   const bool perturbed_;
+  const PerturbationCoefficientsT<double> pert_;
+  const bool pert_structured_;
   Phase regime_ = Phase::Submerged;
   Phase pending_regime_ = Phase::Submerged;
   bool has_pending_regime_ = false;

@@ -33,7 +33,9 @@ class Model(_core.Model):
     ``derivatives(t, x, delta_e)`` x_dot (eq. 1); ``affine(t, x)`` -> (f, g) with
     x_dot = f + g delta_e (eq. 2); ``f3_g3(t, x)`` -> (L_f^2 h, L_g L_f h) for h = theta (eq. 4);
     ``lie_derivatives(t, x)``; ``wetted_fraction(x)``; ``regressor(x)`` d(x) and ``k3(x)`` with
-    f3 = k3 . d (eq. 10).
+    f3 = k3 . d (eq. 10); ``linearize(t, x, delta_e)`` -> (A, B), the exact Jacobians
+    A = d x_dot / d x (6 x 6) and B = d x_dot / d delta_e (6,) by automatic differentiation of the
+    same equations (docs/model.md, Linearisation).
     """
 
     def __init__(self, vehicle: VehicleParams | None = None, environment: Environment | None = None,

@@ -1,6 +1,7 @@
-// The lanes kernel (vectorised across runs): agreement with the scalar batch, determinism across
-// threads, chunks and lane positions, a single run equals its row, failing runs get the scalar
-// path's status, non-vectorisable scenarios fall back (auto) or raise (lanes).
+// The lanes kernel (vectorised across runs): its rows equal the scalar batch's bit for bit (the
+// same templated physics on Batch), determinism across threads, chunks and lane positions, a
+// single run equals its row, failing runs get the scalar path's status, non-vectorisable
+// scenarios fall back (auto) or raise (lanes).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -9,8 +10,10 @@
 
 #include "hsuv/batch.hpp"
 #include "hsuv/lanes.hpp"
+#include "engine_parity.hpp"
 
 using namespace hsuv;
+using hsuv::testing::expect_engines_bit_identical;
 
 namespace {
 
@@ -39,20 +42,6 @@ BatchResult batch(const ScenarioConfig& c, const std::vector<std::string>& names
   return run_batch(c, names, v, o);
 }
 
-/// Largest relative difference |a - b| / max(|a|, |b|, floor) over all entries (NaN == NaN).
-template <class A, class B>
-double max_rel(const A& a, const B& b, double floor) {
-  double worst = 0.0;
-  for (Eigen::Index i = 0; i < a.rows(); ++i)
-    for (Eigen::Index j = 0; j < a.cols(); ++j) {
-      const double x = a(i, j), y = b(i, j);
-      if (std::isnan(x) && std::isnan(y)) continue;
-      if (std::isnan(x) != std::isnan(y)) return INFINITY;
-      worst = std::max(worst, std::abs(x - y) / std::max({std::abs(x), std::abs(y), floor}));
-    }
-  return worst;
-}
-
 bool rows_equal(const BatchResult& a, Eigen::Index ia, const BatchResult& b, Eigen::Index ib) {
   return std::memcmp(a.metrics.row(ia).data(), b.metrics.row(ib).data(), sizeof(double) * a.metrics.cols()) == 0 &&
          std::memcmp(a.final_state.row(ia).data(), b.final_state.row(ib).data(), sizeof(double) * 6) == 0 &&
@@ -61,26 +50,14 @@ bool rows_equal(const BatchResult& a, Eigen::Index ia, const BatchResult& b, Eig
 
 }  // namespace
 
-TEST(Lanes, AgreesWithScalarBatchOnFig3WithHydrodynamicUncertainty) {
+TEST(Lanes, EqualsTheScalarBatchBitForBitOnFig3WithHydrodynamicUncertainty) {
   const ScenarioConfig c = fig3();
   const RowMatrix v = perturbed(c, kHydro, 40, 7);
-  const BatchResult s = batch(c, kHydro, v, "scalar", 2);
-  const BatchResult l = batch(c, kHydro, v, "lanes", 2);
-  EXPECT_EQ(s.engine, "scalar");
-  EXPECT_EQ(l.engine, "lanes");
-  for (Eigen::Index i = 0; i < v.rows(); ++i) {
-    EXPECT_EQ(s.status[i], 0);
-    EXPECT_EQ(l.status[i], s.status[i]);
-  }
-  // Relative to max(|a|, |b|, 1e-3 of the column's scale): metrics are O(1e-3 .. 1e2).
-  const double rel_metrics = max_rel(s.metrics, l.metrics, 1e-9);
-  const double rel_state = max_rel(s.final_state, l.final_state, 1e-6);
-  std::printf("lanes vs scalar: max relative difference metrics %.3g, final state %.3g\n", rel_metrics, rel_state);
-  EXPECT_LT(rel_metrics, 1e-11);
-  EXPECT_LT(rel_state, 1e-12);
+  const auto r = expect_engines_bit_identical(c, kHydro, v, 2);
+  for (Eigen::Index i = 0; i < v.rows(); ++i) EXPECT_EQ(r.scalar.status[i], 0);
 }
 
-TEST(Lanes, OtherLawsAndModelsAgreeWithScalar) {
+TEST(Lanes, OtherLawsAndModelsEqualTheScalarBatchBitForBit) {
   struct Case {
     const char* name;
     ScenarioConfig c;
@@ -115,11 +92,6 @@ TEST(Lanes, OtherLawsAndModelsAgreeWithScalar) {
     c.perturbation.moment_amplitude = 2000.0;
     c.perturbation.moment_frequency = 0.3;
     c.perturbation.delta_k3[1] = 1e-4;
-    // In the last millisecond of this crossing the elevator moves by ~0.2 rad per step (g3 falls
-    // with the density): the 1 ms grid after the nose event, located to event_tol, moves the
-    // summed |delta_e steps| (chattering) by ~event_tol x 1e3 rad/s. Locating the events to
-    // 1e-14 s keeps that below the round-off the check is about.
-    c.options.event_tol = 1e-14;
     cases.push_back({"absmc physical scheduled kappa 0.5, moment, dk3", c});
   }
   {
@@ -130,29 +102,7 @@ TEST(Lanes, OtherLawsAndModelsAgreeWithScalar) {
   for (auto& k : cases) {
     const std::vector<std::string> names = {"plant.Cy_alpha", "plant.mz_alpha", "x0.v"};
     const RowMatrix v = perturbed(k.c, names, 18, 3);
-    const BatchResult s = batch(k.c, names, v, "scalar");
-    const BatchResult l = batch(k.c, names, v, "lanes");
-    // The scalar path's own conditioning: x0.v moved by one ulp. A run that this moves by more
-    // than 1e-11 (a near-grazing surface event: physical density with a disturbance moment in
-    // air) cannot agree to round-off with any other arithmetic; it is left out of the check.
-    RowMatrix v_ulp = v;
-    for (Eigen::Index i = 0; i < v.rows(); ++i) v_ulp(i, 2) = std::nextafter(v(i, 2), 1e9);
-    const BatchResult s_ulp = batch(k.c, names, v_ulp, "scalar");
-    double rm = 0.0, rs = 0.0;
-    int skipped = 0;
-    for (Eigen::Index i = 0; i < v.rows(); ++i) {
-      EXPECT_EQ(l.status[i], s.status[i]) << k.name << " run " << i;
-      if (max_rel(s.final_state.row(i), s_ulp.final_state.row(i), 1e-6) > 1e-11) {
-        ++skipped;
-        continue;
-      }
-      rm = std::max(rm, max_rel(s.metrics.row(i), l.metrics.row(i), 1e-9));
-      rs = std::max(rs, max_rel(s.final_state.row(i), l.final_state.row(i), 1e-6));
-    }
-    std::printf("%s: metrics %.3g, final state %.3g (%d ill-conditioned runs left out)\n", k.name, rm, rs, skipped);
-    EXPECT_LE(skipped, 3) << k.name;
-    EXPECT_LT(rm, 1e-10) << k.name;
-    EXPECT_LT(rs, 1e-10) << k.name;
+    expect_engines_bit_identical(k.c, names, v, 1, k.name);
   }
 }
 

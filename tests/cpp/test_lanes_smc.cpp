@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "hsuv/batch.hpp"
+#include "engine_parity.hpp"
 
 using namespace hsuv;
 
@@ -24,27 +25,10 @@ TEST(LanesSmc, GainsVariedPerRunAgreeWithScalar) {
       v(i, 2) = 0.5 + 0.2 * (i % 5);     // q_s: large enough to matter
       v(i, 3) = 0.02 + 0.01 * (i % 4);   // delta
     }
-    BatchOptions o;
-    o.num_threads = 1;
-    o.engine = "scalar";
-    const BatchResult s = run_batch(c, names, v, o);
-    o.engine = "lanes";
-    const BatchResult l = run_batch(c, names, v, o);
-    ASSERT_EQ(l.engine, "lanes");
-    double worst = 0.0;
+    const auto r = hsuv::testing::expect_engines_bit_identical(c, names, v);
     for (Eigen::Index i = 0; i < n; ++i) {
-      ASSERT_EQ(s.status[i], 0) << s.messages[i];
-      EXPECT_EQ(l.status[i], 0) << l.messages[i];
-      for (Eigen::Index k = 0; k < s.metrics.cols(); ++k) {
-        const double a = s.metrics(i, k), b = l.metrics(i, k);
-        if (std::isnan(a) && std::isnan(b)) continue;
-        worst = std::max(worst, std::abs(a - b) / std::max({std::abs(a), std::abs(b), 1e-9}));
-      }
-      for (int j = 0; j < 6; ++j)
-        worst = std::max(worst, std::abs(s.final_state(i, j) - l.final_state(i, j)) /
-                                    std::max({std::abs(s.final_state(i, j)), 1e-6}));
+      ASSERT_EQ(r.scalar.status[i], 0) << r.scalar.messages[i];
+      EXPECT_EQ(r.lanes.status[i], 0) << r.lanes.messages[i];
     }
-    std::printf("lanes vs scalar, SMC gains per run: max relative difference %.3g\n", worst);
-    EXPECT_LT(worst, 1e-10);
   }
 }

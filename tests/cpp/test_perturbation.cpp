@@ -9,6 +9,7 @@
 #include "hsuv/batch.hpp"
 #include "hsuv/perturbation.hpp"
 #include "hsuv/scenario.hpp"
+#include "engine_parity.hpp"
 
 using namespace hsuv;
 
@@ -99,28 +100,15 @@ TEST(Perturbation, LanesKernelScalesLikeTheScalarPath) {
   c.perturbation.delta_k3 << -0.0007, -0.008, 0.08, -0.0076, 0.0;
   c.perturbation.phi_amplitude = 1.0;
   c.options.t_end = 9.0;
-  c.options.event_tol = 1e-14;
   const std::vector<std::string> names = {"perturbation.delta_k3_3", "perturbation.phi_amplitude"};
   RowMatrix v(6, 2);
   for (int i = 0; i < 6; ++i) {
     v(i, 0) = 0.02 * (i + 1);
     v(i, 1) = 0.5 * i;
   }
-  BatchOptions o;
-  o.num_threads = 1;
-  o.engine = "scalar";
-  const BatchResult s = run_batch(c, names, v, o);
-  o.engine = "lanes";
-  const BatchResult l = run_batch(c, names, v, o);
-  ASSERT_EQ(l.engine, "lanes");
-  for (Eigen::Index i = 0; i < v.rows(); ++i) {
-    EXPECT_EQ(s.status[i], 0) << i;
-    EXPECT_EQ(l.status[i], s.status[i]) << i;
-    for (int j = 0; j < 6; ++j) {
-      const double a = s.final_state(i, j), b = l.final_state(i, j);
-      EXPECT_LE(std::abs(a - b), 1e-10 * std::max({std::abs(a), std::abs(b), 1.0})) << "run " << i << " state " << j;
-    }
-  }
+  const auto r = hsuv::testing::expect_engines_bit_identical(c, names, v);
+  const BatchResult& s = r.scalar;
+  for (Eigen::Index i = 0; i < v.rows(); ++i) EXPECT_EQ(s.status[i], 0) << i;
   // and the scaled errors leave the run tracking (a few degrees, as paper-fig3-physical): the
   // crossing and the air do not tumble
   const std::vector<std::string> names_m = Metrics::names();

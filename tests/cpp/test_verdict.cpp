@@ -9,6 +9,7 @@
 
 #include "hsuv/batch.hpp"
 #include "hsuv/lanes.hpp"
+#include "engine_parity.hpp"
 
 using namespace hsuv;
 
@@ -213,13 +214,9 @@ TEST(Verdict, ScalarAndLanesEnginesGiveTheSameVerdictPerRun) {
     for (std::size_t j = 0; j < names.size(); ++j)
       values(i, static_cast<Eigen::Index>(j)) = get_parameter(c, names[j]) * (1.0 + u(gen));
   values(0, 0) = kNaN;  // a run that fails to start: failed in both engines
-  BatchOptions o;
-  o.num_threads = 2;
-  o.engine = "scalar";
-  const BatchResult scalar = run_batch(c, names, values, o);
-  o.engine = "lanes";
-  const BatchResult lanes = run_batch(c, names, values, o);
-  ASSERT_EQ(lanes.engine, "lanes");
+  const auto both = hsuv::testing::expect_engines_bit_identical(c, names, values, 2);
+  const BatchResult& scalar = both.scalar;
+  const BatchResult& lanes = both.lanes;
   const auto col = [&](const char* name) {
     const auto it = std::find(scalar.metric_names.begin(), scalar.metric_names.end(), name);
     return static_cast<Eigen::Index>(it - scalar.metric_names.begin());
@@ -231,9 +228,6 @@ TEST(Verdict, ScalarAndLanesEnginesGiveTheSameVerdictPerRun) {
       EXPECT_EQ(scalar.verdict[i], VerdictKind::Failed);
       continue;
     }
-    for (const char* name : {"max_e1_settled", "max_omega", "max_theta_error"})
-      EXPECT_NEAR(scalar.metrics(i, col(name)), lanes.metrics(i, col(name)), 1e-9 * (1.0 + scalar.metrics(i, col(name))))
-          << name << " run " << i;
     EXPECT_EQ(lanes.metrics(i, col("non_finite")), 0.0);
     tracked += scalar.verdict[i] == VerdictKind::Tracked;
     lost += scalar.verdict[i] == VerdictKind::LostTracking;

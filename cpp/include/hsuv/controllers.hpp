@@ -10,8 +10,19 @@
 #include <memory>
 
 #include "hsuv/controller.hpp"
+#include "hsuv/laws.hpp"
 
 namespace hsuv {
+
+/// What a law reads at one instant, on any scalar (ControlInput is its double form).
+template <class T>
+struct LawInputT {
+  T t;
+  KinematicsT<T> kin;
+  Phase phase;          ///< the plant's regime (the known medium)
+  T e1, e2;             ///< theta - z1r, omega - z2r
+  T z2r_dot;
+};
 
 /// Which model the controller inverts after the water exit.
 enum class ControllerModel {
@@ -25,13 +36,6 @@ enum class ControllerModel {
 /// change at the exit, so the water model fits; in physical density the fin authority falls with
 /// the wetted fraction and only the scheduled model follows it. Other choices are returned as given.
 ControllerModel resolve_controller_model(ControllerModel which, DensityMode density);
-
-/// Switching function of the sliding-mode terms.
-enum class Switching {
-  Sign,           ///< sign(s): the ideal law; discontinuous right-hand side (use RK4 or the boundary layer)
-  BoundaryLayer,  ///< eq. (16): l(s) = s / (|s| + delta)
-  Saturation,     ///< sat(s / delta)
-};
 
 double switching_value(Switching kind, double s, double delta);
 
@@ -54,16 +58,31 @@ class ModelBasedController : public Controller {
   /// The controller's (f3h, g3h) at a measured state.
   PitchChannel pitch_channel(const ControlInput& in) const;
   /// The immersion the controller's model uses at a measured state.
-  Immersion immersion(const ControlInput& in) const;
+  Immersion immersion(const ControlInput& in) const { return immersion(in.kin, in.phase); }
+  template <class T>
+  ImmersionT<T> immersion(const KinematicsT<T>& k, Phase plant_regime) const;
   /// The regime the controller's model is in: submerged (water), air, or the plant's known
   /// regime (scheduled), so its shed-mass rate acts exactly where the plant's does.
-  Phase regime(const ControlInput& in) const;
+  Phase regime(const ControlInput& in) const { return regime(in.phase); }
+  Phase regime(Phase plant_regime) const;
+  /// (f3h, g3h) and r(sigma_hat) = rho / rho_water of the controller's model, on any scalar.
+  template <class T>
+  PitchChannelT<T> pitch_channel(const LawInputT<T>& in, T* rho_ratio) const;
+  /// The controller's medium's density over rho_water at a measured state (the adaptive
+  /// regressor's r(sigma_hat)).
+  double rho_ratio(const ControlInput& in) const;
   /// delta = numerator / g3h, kept finite when g3h vanishes (|delta| <= 1000 delta_max).
   double invert(double numerator, double g3h) const;
+  /// The numbers and options of the law (laws.hpp), formed once: what the lanes kernel packs.
+  const LawCoefficientsT<double>& coefficients() const { return coefficients_; }
+  const LawOptions& law_options() const { return law_options_; }
 
  protected:
   Model model_;
   ControllerModel which_;
+  LawCoefficientsT<double> coefficients_{};
+  LawOptions law_options_{};
+  void set_sliding_mode_gains(const SlidingModeGains& g);
 };
 
 struct FeedbackLinearizationGains {
@@ -81,6 +100,9 @@ class FeedbackLinearization final : public ModelBasedController {
   std::string name() const override { return "feedback_linearization"; }
   Diagnostics diagnostics() const override { return {false, true}; }
   ControlOutput evaluate(const ControlInput& in, const double* xc, double* xc_dot) const override;
+  /// The law on any scalar (evaluate() is its double instance).
+  template <class T>
+  LawOutputT<T> law(const LawInputT<T>& in, const T* xc, T* xc_dot) const;
   const Gains& gains() const { return gains_; }
 
  private:
@@ -95,13 +117,13 @@ class SlidingModeController final : public ModelBasedController {
   std::string name() const override { return "smc"; }
   Diagnostics diagnostics() const override { return {true, true}; }
   ControlOutput evaluate(const ControlInput& in, const double* xc, double* xc_dot) const override;
+  template <class T>
+  LawOutputT<T> law(const LawInputT<T>& in, const T* xc, T* xc_dot) const;
   const SlidingModeGains& gains() const { return gains_; }
 
  private:
   SlidingModeGains gains_;
 };
-
-enum class AdaptiveRegressor { Scalar, Vector };
 
 /// Settings of AdaptiveBacksteppingSMC; the defaults are the paper's gains.
 struct AdaptiveSettings {
@@ -135,15 +157,14 @@ class AdaptiveBacksteppingSMC final : public ModelBasedController {
   int num_states() const override { return settings_.regressor == Regressor::Vector ? 5 : 1; }
   std::vector<std::string> state_names() const override;
   ControlOutput evaluate(const ControlInput& in, const double* xc, double* xc_dot) const override;
+  template <class T>
+  LawOutputT<T> law(const LawInputT<T>& in, const T* xc, T* xc_dot) const;
   /// dbar(x) at the controller's immersion; writes num_states() entries.
   void regressor(const ControlInput& in, const Immersion& im, double* dbar) const;
   const Settings& settings() const { return settings_; }
 
  private:
   Settings settings_;
-  // Reciprocals formed once: the law multiplies (a division's latency sits on its critical path).
-  double inverse_scale_[5];  ///< 1 / scale_j
-  double fade_gain_;         ///< 1 / (0.1 delta_max)
 };
 
 struct PidGains {
@@ -174,164 +195,108 @@ class PidController final : public Controller {
 
 // ------------------------------------------------------------------------------------------------
 // The laws' hot path, inline: the simulator calls the final classes' evaluate() by its qualified
-// name (no virtual dispatch) and the compiler fuses law and plant into one right-hand side.
+// name (no virtual dispatch) and the compiler fuses law and plant into one right-hand side. The
+// laws themselves are laws.hpp's templates.
 
-inline double switching_value(Switching kind, double s, double delta) {
-  switch (kind) {
-    case Switching::Sign: return s > 0.0 ? 1.0 : (s < 0.0 ? -1.0 : 0.0);
-    case Switching::BoundaryLayer: return s / (std::abs(s) + delta);
-    case Switching::Saturation: return std::clamp(s / delta, -1.0, 1.0);
-  }
-  return 0.0;
-}
+inline double switching_value(Switching kind, double s, double delta) { return laws::switching_value(kind, s, delta); }
 
-
-inline Immersion ModelBasedController::immersion(const ControlInput& in) const {
+template <class T>
+inline ImmersionT<T> ModelBasedController::immersion(const KinematicsT<T>& k, Phase plant_regime) const {
   switch (which_) {
     case ControllerModel::Auto:  // resolved at construction: never reached
-    case ControllerModel::Water: return Immersion{1.0, 0.0};
-    case ControllerModel::Air: return Immersion{0.0, 0.0};
-    case ControllerModel::Scheduled: return model_.immersion(in.kin, in.phase);
+    case ControllerModel::Water: return ImmersionT<T>{T(1.0), T(0.0)};
+    case ControllerModel::Air: return ImmersionT<T>{T(0.0), T(0.0)};
+    case ControllerModel::Scheduled: return model_.immersion(k, plant_regime);
   }
-  return Immersion{};
+  return ImmersionT<T>{};
 }
 
-inline Phase ModelBasedController::regime(const ControlInput& in) const {
+inline Phase ModelBasedController::regime(Phase plant_regime) const {
   switch (which_) {
     case ControllerModel::Auto:
     case ControllerModel::Water: return Phase::Submerged;
     case ControllerModel::Air: return Phase::Air;
-    case ControllerModel::Scheduled: return in.phase;
+    case ControllerModel::Scheduled: return plant_regime;
   }
   return Phase::Submerged;
+}
+
+template <class T>
+inline PitchChannelT<T> ModelBasedController::pitch_channel(const LawInputT<T>& in, T* rho_ratio) const {
+  const ImmersionT<T> im = immersion(in.kin, in.phase);
+  if (rho_ratio != nullptr) *rho_ratio = model_.medium(im).rho / model_.environment().rho_water;
+  return model_.pitch_channel(in.t, in.kin, im, regime(in.phase));
 }
 
 inline PitchChannel ModelBasedController::pitch_channel(const ControlInput& in) const {
   return model_.pitch_channel(in.t, in.kin, immersion(in), regime(in));
 }
 
+inline double ModelBasedController::rho_ratio(const ControlInput& in) const {
+  return model_.medium(immersion(in)).rho / model_.environment().rho_water;
+}
+
 inline double ModelBasedController::invert(double numerator, double g3h) const {
-  const double limit = 1000.0 * model_.vehicle().delta_max;
-  if (!(std::abs(g3h) > 1e-300)) return numerator > 0 ? -limit : limit;  // g3 < 0
-  return std::clamp(numerator * (1.0 / g3h), -limit, limit);  // 1 / g3h is ready before the numerator
+  return laws::invert(numerator, g3h, coefficients_.limit);
 }
 
 namespace detail {
+inline LawInputT<double> law_input_of(const ControlInput& in) {
+  return {in.t, in.kin, in.phase, in.x[3] - in.z1r, in.x[2] - in.z2r, in.z2r_dot};
+}
+inline ControlOutput output_of(const LawOutputT<double>& o) {
+  ControlOutput out;
+  out.delta_cmd = o.delta_cmd;
+  out.s = o.s;
+  out.lyapunov = o.lyapunov;
+  return out;
+}
 struct TrackingErrors {
   double e1, e2;
 };
 inline TrackingErrors errors_of(const ControlInput& in) { return {in.x[3] - in.z1r, in.x[2] - in.z2r}; }
 }  // namespace detail
 
-
-inline ControlOutput FeedbackLinearization::evaluate(const ControlInput& in, const double*, double*) const {
-  const auto [e1, e2] = detail::errors_of(in);
-  const PitchChannel pc = pitch_channel(in);
-  ControlOutput out;
-  out.delta_cmd = invert(in.z2r_dot - pc.f3 - gains_.kd * e2 - gains_.kp * e1, pc.g3);
-  out.lyapunov = 0.5 * (gains_.kp * e1 * e1 + e2 * e2);
-  return out;
+template <class T>
+inline LawOutputT<T> FeedbackLinearization::law(const LawInputT<T>& in, const T*, T*) const {
+  return laws::feedback_linearization(coefficients_, in.e1, in.e2, in.z2r_dot, pitch_channel<T>(in, nullptr));
+}
+inline ControlOutput FeedbackLinearization::evaluate(const ControlInput& in, const double* xc, double* xc_dot) const {
+  return detail::output_of(law(detail::law_input_of(in), xc, xc_dot));
 }
 
-
-inline ControlOutput SlidingModeController::evaluate(const ControlInput& in, const double*, double*) const {
-  const auto [e1, e2] = detail::errors_of(in);
-  const SlidingModeGains& g = gains_;
-  const double s = g.c * e1 + e2;
-  const PitchChannel pc = pitch_channel(in);
-  ControlOutput out;
-  out.s = s;
-  out.delta_cmd = invert(in.z2r_dot - pc.f3 - g.c * e2 - g.k * s - g.q_s * switching_value(g.switching, s, g.delta), pc.g3);
-  out.lyapunov = 0.5 * s * s;
-  return out;
+template <class T>
+inline LawOutputT<T> SlidingModeController::law(const LawInputT<T>& in, const T*, T*) const {
+  return laws::sliding_mode(coefficients_, law_options_.switching, in.e1, in.e2, in.z2r_dot, pitch_channel<T>(in, nullptr));
 }
-
+inline ControlOutput SlidingModeController::evaluate(const ControlInput& in, const double* xc, double* xc_dot) const {
+  return detail::output_of(law(detail::law_input_of(in), xc, xc_dot));
+}
 
 inline void AdaptiveBacksteppingSMC::regressor(const ControlInput& in, const Immersion& im, double* dbar) const {
-  const Settings& st = settings_;
-  const Kinematics& k = in.kin;
-  const double d[5] = {k.vx * k.omega, -k.v * k.v * k.alpha, -k.v * k.omega, k.sin_theta, k.cos_theta};  // Model::regressor
-  double r = 1.0;
-  if (st.density_scaled) r = model_.medium(im).rho / model_.environment().rho_water;
-  if (st.regressor == Regressor::Vector) {
-    for (int j = 0; j < 5; ++j) dbar[j] = r * d[j] * inverse_scale_[j];
+  double d[5];
+  laws::regressor(in.kin, d);
+  const double r = settings_.density_scaled ? model_.medium(im).rho / model_.environment().rho_water : 1.0;
+  if (settings_.regressor == Regressor::Vector) {
+    laws::scaled_regressor<5>(law_options_, r, d, dbar);
   } else {
-    double sum = 0.0;
-    for (int j = 0; j < 5; ++j) sum += st.weights[j] * d[j] * inverse_scale_[j];
-    dbar[0] = r * sum;
+    laws::scaled_regressor<1>(law_options_, r, d, dbar);
   }
 }
 
-namespace detail {
-/// The adaptive law's sums and rates over its N = 1 or 5 estimates (a compile-time N: unrolled,
-/// and the projection is branch-free).
-template <int N>
-inline double adaptive_phi_term(const double* xc, const double* dbar) {
-  double phi_term = 0.0;
-  for (int j = 0; j < N; ++j) phi_term += xc[j] * dbar[j];
-  return phi_term;
+template <class T>
+inline LawOutputT<T> AdaptiveBacksteppingSMC::law(const LawInputT<T>& in, const T* xc, T* xc_dot) const {
+  T r;
+  const PitchChannelT<T> pc = pitch_channel<T>(in, &r);
+  T d[5];
+  laws::regressor(in.kin, d);
+  const double* phi_ref = settings_.phi_reference.data();
+  return settings_.regressor == Regressor::Vector
+             ? laws::adaptive_backstepping<5>(coefficients_, law_options_, in.e1, in.e2, in.z2r_dot, pc, r, d, xc, xc_dot, phi_ref)
+             : laws::adaptive_backstepping<1>(coefficients_, law_options_, in.e1, in.e2, in.z2r_dot, pc, r, d, xc, xc_dot, phi_ref);
 }
-template <int N>
-inline double adaptive_tilde(const double* phi_reference, const double* xc) {
-  double tilde = 0.0;
-  for (int j = 0; j < N; ++j) tilde += (phi_reference[j] - xc[j]) * (phi_reference[j] - xc[j]);
-  return tilde;
-}
-template <int N>
-inline void adaptive_rates(double mu_gamma, double s, double phi_max, const double* xc, const double* dbar,
-                           double* xc_dot) {
-  bool on_bound = false;
-  for (int j = 0; j < N; ++j) {
-    xc_dot[j] = mu_gamma * dbar[j] * s;
-    on_bound |= !(std::abs(xc[j]) < phi_max);
-  }
-  if (!on_bound) return;  // the usual case: every estimate inside the projection bound
-  for (int j = 0; j < N; ++j) {
-    // Projection: rates pointing out of |phihat_j| <= phi_max are zeroed.
-    const double rate = xc_dot[j];
-    if ((xc[j] >= phi_max && rate > 0.0) || (xc[j] <= -phi_max && rate < 0.0)) xc_dot[j] = 0.0;
-  }
-}
-}  // namespace detail
-
 inline ControlOutput AdaptiveBacksteppingSMC::evaluate(const ControlInput& in, const double* xc, double* xc_dot) const {
-  const Settings& st = settings_;
-  const SlidingModeGains& g = st.gains;
-  const auto [e1, e2] = detail::errors_of(in);
-  const double s = g.c * e1 + e2;
-  const Immersion im = immersion(in);
-  const PitchChannel pc = model_.pitch_channel(in.t, in.kin, im, regime(in));
-  const bool vector = st.regressor == Regressor::Vector;
-  double dbar[5];
-  regressor(in, im, dbar);
-  const double phi_term = vector ? detail::adaptive_phi_term<5>(xc, dbar) : detail::adaptive_phi_term<1>(xc, dbar);
-
-  const double numerator = in.z2r_dot - pc.f3 - g.c * e2 - (st.backstep ? e1 : 0.0) - phi_term - g.k * s -
-                           g.q_s * switching_value(g.switching, s, g.delta);
-  ControlOutput out;
-  out.s = s;
-  out.delta_cmd = invert(numerator, pc.g3);
-  const double* phi_ref = st.phi_reference.data();
-  const double tilde = vector ? detail::adaptive_tilde<5>(phi_ref, xc) : detail::adaptive_tilde<1>(phi_ref, xc);
-  out.lyapunov = 0.5 * ((st.backstep ? e1 * e1 : 0.0) + s * s) + (st.gamma > 0 ? 0.5 * tilde / st.gamma : 0.0);
-
-  if (xc_dot != nullptr) {
-    // Lipschitz fade of adaptation while the actuator saturates (a hard freeze would make the
-    // closed loop discontinuous): mu = clip((1.1 dmax - |u|) / (0.1 dmax), 0, 1).
-    double mu = 1.0;
-    if (st.saturation_fade) {
-      const double dmax = model_.vehicle().delta_max;
-      mu = std::clamp((1.1 * dmax - std::abs(out.delta_cmd)) * fade_gain_, 0.0, 1.0);
-    }
-    const double mu_gamma = mu * st.gamma;
-    if (vector) {
-      detail::adaptive_rates<5>(mu_gamma, s, st.phi_max, xc, dbar, xc_dot);
-    } else {
-      detail::adaptive_rates<1>(mu_gamma, s, st.phi_max, xc, dbar, xc_dot);
-    }
-  }
-  return out;
+  return detail::output_of(law(detail::law_input_of(in), xc, xc_dot));
 }
-
 
 }  // namespace hsuv

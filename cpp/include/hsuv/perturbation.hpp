@@ -32,8 +32,56 @@ struct Perturbation {
 
   bool active() const;
   void validate() const;
+  /// Whether the state-dependent terms (Delta k3 . d, phi(t) dbar) are present.
+  bool structured() const { return !delta_k3.isZero(0.0) || phi_amplitude != 0.0; }
   /// The pitch acceleration and disturbance moment this perturbation adds at one instant.
   PlantInput apply(double t, const Kinematics& k, double rho_ratio, double delta_e) const;
 };
+
+/// A perturbation's numbers (without the functions of time), per run in a batch.
+template <class P>
+struct PerturbationCoefficientsT {
+  P delta_f3, delta_g3, delta_k3[5];
+  P phi_amplitude, phi_omega, phi_weights[5], phi_scale[5];
+  P moment_bias, moment_amplitude, moment_omega;  ///< moment_omega = 2 pi moment_frequency [rad/s]
+
+  template <class Self, class F>
+  static void for_each_field(Self& s, F&& f) {
+    f(s.delta_f3), f(s.delta_g3);
+    for (auto& x : s.delta_k3) f(x);
+    f(s.phi_amplitude), f(s.phi_omega);
+    for (auto& x : s.phi_weights) f(x);
+    for (auto& x : s.phi_scale) f(x);
+    f(s.moment_bias), f(s.moment_amplitude), f(s.moment_omega);
+  }
+};
+PerturbationCoefficientsT<double> perturbation_coefficients(const Perturbation& p);
+
+namespace physics {
+/// The perturbation's pitch acceleration r(sigma) [Delta f3 + Delta g3 delta_e + Delta k3 . d +
+/// phi(t) dbar] (the state terms only when `structured`), with Delta f3 and Delta g3 given.
+template <class T, class P>
+HSUV_INLINE T perturbation_accel(const PerturbationCoefficientsT<P>& c, bool structured, bool density_scaled,
+                                 const T& delta_f3, const T& delta_g3, const T& t, const T* d, const T& rho_ratio,
+                                 const T& delta_e) {
+  // Every term is a hydrodynamic error: it scales with the fluid's density and vanishes in air.
+  T accel = delta_f3 + delta_g3 * delta_e;
+  if (structured) {
+    T model_error = c.delta_k3[0] * d[0];
+    for (int j = 1; j < 5; ++j) model_error += c.delta_k3[j] * d[j];
+    accel += model_error;
+    T dbar = T(0.0);
+    for (int j = 0; j < 5; ++j) dbar += c.phi_weights[j] * d[j] / c.phi_scale[j];
+    accel = math::select(c.phi_amplitude != 0.0, T(accel + c.phi_amplitude * math::sin(T(c.phi_omega * t)) * dbar),
+                         accel);
+  }
+  return density_scaled ? T(rho_ratio * accel) : accel;
+}
+/// M_d(t) = bias + amplitude sin(2 pi f t) [N m] (never scaled).
+template <class T, class P>
+HSUV_INLINE T perturbation_moment(const PerturbationCoefficientsT<P>& c, const T& t) {
+  return c.moment_bias + c.moment_amplitude * math::sin(T(c.moment_omega * t));
+}
+}  // namespace physics
 
 }  // namespace hsuv

@@ -5,6 +5,8 @@
 #include <functional>
 #include <vector>
 
+#include "hsuv/scalar.hpp"
+
 namespace hsuv {
 
 /// Second-order reference model with unity DC gain (eq. 5, corrected: erratum E12):
@@ -42,6 +44,28 @@ struct Command {
 
   double value(double t) const;
   void validate() const;
+  /// Whether value() is the templated closed form (sine, step, smooth step).
+  bool closed_form() const { return kind == Kind::Sine || kind == Kind::Step || kind == Kind::SmoothStep; }
 };
+
+namespace physics {
+/// theta_c(t) of the closed-form kinds (Command::closed_form()), on any scalar.
+template <class T>
+HSUV_INLINE T command_value(const Command& c, const T& t) {
+  switch (c.kind) {
+    case Command::Kind::Sine: return c.offset + c.amplitude * math::sin(T(2.0 * 3.14159265358979323846 * c.frequency * t));
+    case Command::Kind::Step: return c.offset + math::select(t >= c.t0, T(c.amplitude), T(0.0));
+    default: {
+      const T u = math::clamp(T((t - c.t0) / c.duration), T(0.0), T(1.0));
+      return c.offset + c.amplitude * u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+    }
+  }
+}
+/// The reference model's acceleration z2r_dot = -k1 z1r - k2 z2r + k1 theta_c.
+template <class T>
+HSUV_INLINE T reference_accel(const ReferenceModel& r, const T& z1r, const T& z2r, const T& theta_c) {
+  return -r.k1 * z1r - r.k2 * z2r + r.k1 * theta_c;
+}
+}  // namespace physics
 
 }  // namespace hsuv

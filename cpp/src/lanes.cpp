@@ -115,12 +115,14 @@ void pack(LaneCoefficientsT<B>& dst, int i, const LaneCoefficientsT<double>& src
 
 /// One evaluation of the closed loop in a fixed medium: ClosedLoopSystem::rhs of the scalar path
 /// (and, with `sample`, its sample: held = clamp(delta_cmd)), on any scalar.
+/// `theta_c` is the command at t: computed here unless `have_theta_c` (stages at the same time
+/// share it, as the scalar path's command_at does).
 template <LawKind Law, class T>
 HSUV_INLINE void evaluate(const Uniform& u, const LaneCoefficientsT<T>& c, const T& t, const T* x, bool sample,
-                          T& held, T* dx, T* theta_c = nullptr) {
+                          T& held, T* dx, T& theta_c, bool have_theta_c) {
   const KinematicsT<T> k = KinematicsT<T>::of_body(x);
-  const T tc = physics::command_value(u.command, t);
-  if (theta_c != nullptr) *theta_c = tc;  // for the log row of a sample
+  if (!have_theta_c) theta_c = physics::command_value(u.command, t);
+  const T tc = theta_c;
   const T z1r = x[6], z2r = x[7];
   const T z2r_dot = physics::reference_accel(u.reference, z1r, z2r, tc);
   T d[5];
@@ -366,6 +368,7 @@ struct Group {
   Acc<W> Ac;
   alignas(64) double X[D][W];
   alignas(64) double t[W], h[W], held[W];
+  alignas(64) double length[W], surface[W];  // the plant's L and x_s (the surface test of every step)
   Phase regime[W];
   bool active[W];
   long run_id[W];
@@ -380,6 +383,8 @@ struct Group {
       for (int i = 0; i < D; ++i) X[i][l] = 0.0;
       X[0][l] = 1.0;
       t[l] = h[l] = held[l] = 0.0;
+      length[l] = 1.0;
+      surface[l] = 0.0;
       regime[l] = Phase::Submerged;
       active[l] = false;
       run_id[l] = -1;
@@ -509,8 +514,8 @@ HSUV_CLONES void step_group(Group<Law>& g) {
     const B t = B::load(&g.t[l]), h = B::load(&g.h[l]);
     // stage 1 at the accepted point, with the sample (held = clamp(delta_cmd)) and the log row
     B held = B::load(&g.held[l]);
-    B theta_c;
-    evaluate<Law>(u, c, t, x0, true, held, k[0], &theta_c);
+    B theta_c, theta_c_mid;
+    evaluate<Law>(u, c, t, x0, true, held, k[0], theta_c, false);
     held.store(&g.held[l]);
     acc_row(g.Ac, l, t, x0[3] - x0[6], held, x0[2], x0[3], theta_c, u, c.saturated);
     for (int s = 1; s < 4; ++s) {
@@ -518,7 +523,8 @@ HSUV_CLONES void step_group(Group<Law>& g) {
       const B ts = t + step;
       for (int i = 0; i < D; ++i) x[i] = x0[i] + step * k[s - 1][i];
       B hs = held;
-      evaluate<Law>(u, c, ts, x, false, hs, k[s]);
+      // stages 2 and 3 are both at t0 + h/2: one command for the two
+      evaluate<Law>(u, c, ts, x, false, hs, k[s], s == 3 ? theta_c : theta_c_mid, s == 2);
     }
     const B h6 = h / 6.0;
     for (int i = 0; i < D; ++i) (x0[i] + h6 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i])).store(&g.X[i][l]);
@@ -629,6 +635,8 @@ struct LanesKernel::Impl {
             continue;
           }
           run.plant = std::make_unique<Model>(c.plant_vehicle, c.environment, c.model);
+          g.length[l] = c.plant_vehicle.L;
+          g.surface[l] = c.environment.x_s;
           run.perturbation = perturbation_coefficients(c.perturbation);
           run.perturbed = c.perturbation.active();
           run.structured = c.perturbation.structured();
@@ -713,8 +721,8 @@ struct LanesKernel::Impl {
         if (!g.active[l]) fill(l);
         // a lane that may reach the surface in its next step goes through the one-lane system
         while (g.active[l] && (g.regime[l] == Phase::Crossing ||
-                               !LaneSystem<Law>::far(g.X[0][l], g.X[1][l], g.X[4][l], g.run[l].plant->vehicle().L,
-                                                     g.run[l].plant->environment().x_s, g.u.dt))) {
+                               !LaneSystem<Law>::far(g.X[0][l], g.X[1][l], g.X[4][l], g.length[l], g.surface[l],
+                                                     g.u.dt))) {
           surface(l);
           if (!g.active[l]) fill(l);
         }
@@ -738,8 +746,8 @@ struct LanesKernel::Impl {
         double zero = 0.0;  // x * 0 is NaN exactly for a non-finite x: one test, no branch per entry
         for (int i = 0; i < D; ++i) zero += g.X[i][l] * 0.0;
         const bool finite = zero == 0.0;
-        const double v = std::sqrt(g.X[0][l] * g.X[0][l] + g.X[1][l] * g.X[1][l]);
-        if (!finite || v < g.u.v_min || std::abs(g.X[2][l]) > g.u.omega_max) {
+        const double v2 = g.X[0][l] * g.X[0][l] + g.X[1][l] * g.X[1][l];
+        if (!finite || v2 < g.u.v_min * g.u.v_min || std::abs(g.X[2][l]) > g.u.omega_max) {
           scalar_lane(l);
           continue;
         }

@@ -73,9 +73,7 @@ struct Batch {
   raw_type v;
 
   Batch() = default;
-  HSUV_INLINE Batch(double x) {  // NOLINT: broadcast, as a literal in an expression of doubles
-    for (int i = 0; i < W; ++i) v[i] = x;
-  }
+  HSUV_INLINE Batch(double x) : v(raw_type{} + x) {}  // NOLINT: broadcast (one instruction), as a literal would
   HSUV_INLINE static Batch raw(raw_type r) {
     Batch b;
     b.v = r;
@@ -182,9 +180,20 @@ HSUV_INLINE Batch<W> select(BatchMask<W> m, Batch<W> a, Batch<W> b) {
 HSUV_INLINE bool any(bool m) { return m; }
 template <int W>
 HSUV_INLINE bool any(BatchMask<W> m) {
-  bool r = false;
-  for (int i = 0; i < W; ++i) r |= m.m[i] != 0;
-  return r;
+  // OR-fold by halves (shuffles, no per-lane extraction), then one lane
+  typedef typename BatchMask<W>::raw_type vl;
+  vl r = m.m;
+  if constexpr (W == 8) {
+    r |= __builtin_shuffle(r, vl{4, 5, 6, 7, 0, 1, 2, 3});
+    r |= __builtin_shuffle(r, vl{2, 3, 0, 1, 6, 7, 4, 5});
+    r |= __builtin_shuffle(r, vl{1, 0, 3, 2, 5, 4, 7, 6});
+  } else if constexpr (W == 4) {
+    r |= __builtin_shuffle(r, vl{2, 3, 0, 1});
+    r |= __builtin_shuffle(r, vl{1, 0, 3, 2});
+  } else {
+    r |= __builtin_shuffle(r, vl{1, 0});
+  }
+  return r[0] != 0;
 }
 HSUV_INLINE bool mask_not(bool m) { return !m; }
 template <int W>
@@ -205,6 +214,13 @@ HSUV_INLINE Batch<W> copysign(Batch<W> x, Batch<W> y) {
   typedef typename BatchMask<W>::raw_type vl;
   constexpr long long sign = static_cast<long long>(0x8000000000000000ULL);
   return Batch<W>::raw((typename Batch<W>::raw_type)(((vl)x.v & ~sign) | ((vl)y.v & sign)));
+}
+/// Whether the sign bit is set (x < 0, or x = -0).
+HSUV_INLINE bool sign_bit(double x) { return std::signbit(x); }
+template <int W>
+HSUV_INLINE BatchMask<W> sign_bit(Batch<W> x) {
+  typedef typename BatchMask<W>::raw_type vl;
+  return {(vl)x.v < vl{}};
 }
 HSUV_INLINE double sqrt(double x) { return std::sqrt(x); }
 template <int W>
@@ -307,12 +323,11 @@ template <class V>
 HSUV_INLINE V atan2(V y, V x) {
   const V ax = abs(x), ay = abs(y);
   const auto swap = ay > ax;
-  const V n = select(swap, ax, ay), d = select(swap, ay, ax);
-  const auto nonzero = d > 0.0;  // atan2(+-0, +-0): the ratio is 0, not 1
-  const auto c1 = (n >= 0.4375 * d) & nonzero, c2 = (n >= 0.6875 * d) & nonzero;
+  const V n = select(swap, ax, ay);
+  const V d = select(n == 0.0, V(1.0), select(swap, ay, ax));  // atan2(+-0, +-0): the ratio 0 / 1
+  const auto c1 = n >= 0.4375 * d, c2 = n >= 0.6875 * d;
   const V num = select(c2, n - d, select(c1, 2.0 * n - d, n));
-  V den = select(c2, n + d, select(c1, 2.0 * d + n, d));
-  den = select(d == 0.0, V(1.0), den);
+  const V den = select(c2, n + d, select(c1, 2.0 * d + n, d));
   const V u = num / den;
   const V hi = select(c2, V(7.85398163397448278999e-01), select(c1, V(4.63647609000806093515e-01), V(0.0)));
   const V lo = select(c2, V(3.06161699786838301793e-17), select(c1, V(2.26987774529616870924e-17), V(0.0)));
@@ -328,7 +343,7 @@ HSUV_INLINE V atan2(V y, V x) {
                               w * (-5.83357013379057348645e-02 + w * -3.65315727442169155270e-02))));
   V r = hi - ((u * (s1 + s2) - lo) - u);
   r = select(swap, (1.57079632679489655800e+00 - r) + 6.12323399573676603587e-17, r);
-  r = select(copysign(V(1.0), x) < 0.0, (3.1415926535897931160e+00 - r) + 1.2246467991473531772e-16, r);  // x < 0 or -0
+  r = select(sign_bit(x), (3.1415926535897931160e+00 - r) + 1.2246467991473531772e-16, r);  // x < 0 or x = -0
   return copysign(r, y);
 }
 

@@ -17,6 +17,7 @@
 #include <optional>
 
 #include "hsuv/controllers.hpp"
+#include "hsuv/fields.hpp"
 #include "hsuv/integrators.hpp"
 #include "hsuv/model.hpp"
 #include "hsuv/presets.hpp"
@@ -119,6 +120,35 @@ auto field_get(T C::*member) {
 template <class C, class T>
 auto field_set(T C::*member, std::string field) {
   return [member, field](C& self, py::handle value) { self.*member = field_value<T>(value, field); };
+}
+
+/// Binds every field of Owner's list (fields.hpp) as a property with the checked setter, and
+/// `fields()`: the list as (name, default, bound, doc) tuples, the default that of a
+/// default-constructed Owner. The Python facade builds its keyword lists and defaults from it.
+template <class Class>
+Class bind_fields(Class cls) {
+  using Owner = typename Class::type;
+  const std::string owner = py::str(cls.attr("__name__")).cast<std::string>();
+  for_each_field<Owner>([&](const auto& f) {
+    using T = typename std::decay_t<decltype(f)>::value_type;
+    if (!f.is_bound()) return;
+    const std::string doc = std::string(f.doc) + (bound_text(f)[0] != '\0' ? std::string("; ") + bound_text(f) : "");
+    if constexpr (is_eigen_vector<T>::value) {  // a copy: an in-place edit of a view would skip the setter
+      cls.def_property(f.name, [member = f.member](const Owner& self) -> T { return self.*member; },
+                       field_set(f.member, owner + "." + f.name), doc.c_str());
+    } else {
+      cls.def_property(f.name, field_get(f.member), field_set(f.member, owner + "." + f.name), doc.c_str());
+    }
+  });
+  cls.def_static("fields", [] {
+    const Owner defaults{};
+    py::list out;
+    for_each_field<Owner>([&](const auto& f) {
+      if (f.is_bound()) out.append(py::make_tuple(f.name, py::cast(defaults.*(f.member)), bound_text(f), f.doc));
+    });
+    return out;
+  }, "The fields as (name, default, bound, doc) tuples, in declaration order.");
+  return cls;
 }
 
 /// A wrong-length or non-finite state gives ValueError naming the argument (not a TypeError).
@@ -307,50 +337,22 @@ PYBIND11_MODULE(_core, m) {
       .value("constant", Thrust::Kind::Constant)
       .value("ramp", Thrust::Kind::Ramp)
       .value("table", Thrust::Kind::Table);
-  py::class_<Thrust>(m, "Thrust")
+  bind_fields(py::class_<Thrust>(m, "Thrust"))
       .def(py::init<>())
       .def_static("constant", &Thrust::constant, py::arg("T0"))
       .def_static("ramp", &Thrust::ramp, py::arg("T0"), py::arg("rate"))
       .def_static("table", &Thrust::table, py::arg("times"), py::arg("values"))
-      .def_property("kind", field_get(&Thrust::kind), field_set(&Thrust::kind, "Thrust.kind"))
-      .def_property("T0", field_get(&Thrust::T0), field_set(&Thrust::T0, "Thrust.T0"))
-      .def_property("rate", field_get(&Thrust::rate), field_set(&Thrust::rate, "Thrust.rate"))
-      .def_property("times", field_get(&Thrust::times), field_set(&Thrust::times, "Thrust.times"))
-      .def_property("values", field_get(&Thrust::values), field_set(&Thrust::values, "Thrust.values"))
       .def("value", &Thrust::value, py::arg("t"))
       .def("validate", &Thrust::validate);
 
-  py::class_<VehicleParams>(m, "VehicleParams")
+  bind_fields(py::class_<VehicleParams>(m, "VehicleParams"))
       .def(py::init<>())
-      .def_property("m", field_get(&VehicleParams::m), field_set(&VehicleParams::m, "VehicleParams.m"))
-      .def_property("L", field_get(&VehicleParams::L), field_set(&VehicleParams::L, "VehicleParams.L"))
       .def("set_length", &VehicleParams::set_length, py::arg("L"))
       .def("set_diameter", &VehicleParams::set_diameter, py::arg("d"))
-      .def_property("d", field_get(&VehicleParams::d), field_set(&VehicleParams::d, "VehicleParams.d"))
-      .def_property("S", field_get(&VehicleParams::S), field_set(&VehicleParams::S, "VehicleParams.S"))
-      .def_property("V", field_get(&VehicleParams::V), field_set(&VehicleParams::V, "VehicleParams.V"))
-      .def_property("Jz", field_get(&VehicleParams::Jz), field_set(&VehicleParams::Jz, "VehicleParams.Jz"))
-      .def_property("xc", field_get(&VehicleParams::xc), field_set(&VehicleParams::xc, "VehicleParams.xc"))
-      .def_property("yc", field_get(&VehicleParams::yc), field_set(&VehicleParams::yc, "VehicleParams.yc"))
-      .def_property("lambda11", field_get(&VehicleParams::lambda11), field_set(&VehicleParams::lambda11, "VehicleParams.lambda11"))
-      .def_property("lambda22", field_get(&VehicleParams::lambda22), field_set(&VehicleParams::lambda22, "VehicleParams.lambda22"))
-      .def_property("lambda26", field_get(&VehicleParams::lambda26), field_set(&VehicleParams::lambda26, "VehicleParams.lambda26"))
-      .def_property("lambda66", field_get(&VehicleParams::lambda66), field_set(&VehicleParams::lambda66, "VehicleParams.lambda66"))
-      .def_property("Cx", field_get(&VehicleParams::Cx), field_set(&VehicleParams::Cx, "VehicleParams.Cx"))
-      .def_property("Cy_alpha", field_get(&VehicleParams::Cy_alpha), field_set(&VehicleParams::Cy_alpha, "VehicleParams.Cy_alpha"))
-      .def_property("Cy_delta", field_get(&VehicleParams::Cy_delta), field_set(&VehicleParams::Cy_delta, "VehicleParams.Cy_delta"))
-      .def_property("Cy_omega", field_get(&VehicleParams::Cy_omega), field_set(&VehicleParams::Cy_omega, "VehicleParams.Cy_omega"))
-      .def_property("mz_alpha", field_get(&VehicleParams::mz_alpha), field_set(&VehicleParams::mz_alpha, "VehicleParams.mz_alpha"))
-      .def_property("mz_delta", field_get(&VehicleParams::mz_delta), field_set(&VehicleParams::mz_delta, "VehicleParams.mz_delta"))
-      .def_property("mz_omega", field_get(&VehicleParams::mz_omega), field_set(&VehicleParams::mz_omega, "VehicleParams.mz_omega"))
-      .def_property("thrust", field_get(&VehicleParams::thrust), field_set(&VehicleParams::thrust, "VehicleParams.thrust"))
-      .def_property("delta_max", field_get(&VehicleParams::delta_max), field_set(&VehicleParams::delta_max, "VehicleParams.delta_max"))
-      .def_property("delta_rate_max", field_get(&VehicleParams::delta_rate_max), field_set(&VehicleParams::delta_rate_max, "VehicleParams.delta_rate_max"))
-      .def_property("actuator_tau", field_get(&VehicleParams::actuator_tau), field_set(&VehicleParams::actuator_tau, "VehicleParams.actuator_tau"))
       .def("validate", &VehicleParams::validate);
 
   const Environment env_defaults{};
-  py::class_<Environment>(m, "Environment")
+  bind_fields(py::class_<Environment>(m, "Environment"))
       .def(py::init([](double rho_water, double rho_air, double g, double x_s) {
              Environment e{rho_water, rho_air, g, x_s};
              e.validate();
@@ -358,10 +360,6 @@ PYBIND11_MODULE(_core, m) {
            }),
            py::arg("rho_water") = env_defaults.rho_water, py::arg("rho_air") = env_defaults.rho_air,
            py::arg("g") = env_defaults.g, py::arg("x_s") = env_defaults.x_s)
-      .def_property("rho_water", field_get(&Environment::rho_water), field_set(&Environment::rho_water, "Environment.rho_water"))
-      .def_property("rho_air", field_get(&Environment::rho_air), field_set(&Environment::rho_air, "Environment.rho_air"))
-      .def_property("g", field_get(&Environment::g), field_set(&Environment::g, "Environment.g"))
-      .def_property("x_s", field_get(&Environment::x_s), field_set(&Environment::x_s, "Environment.x_s"))
       .def("validate", &Environment::validate);
 
   py::module_ presets = m.def_submodule("presets", "Vehicle presets (docs/model.md)");
@@ -384,12 +382,8 @@ PYBIND11_MODULE(_core, m) {
       .value("crossing", Phase::Crossing)
       .value("air", Phase::Air);
 
-  py::class_<ModelOptions>(m, "ModelOptions")
+  bind_fields(py::class_<ModelOptions>(m, "ModelOptions"))
       .def(py::init<>())
-      .def_property("exit_model", field_get(&ModelOptions::exit_model), field_set(&ModelOptions::exit_model, "ModelOptions.exit_model"))
-      .def_property("density", field_get(&ModelOptions::density), field_set(&ModelOptions::density, "ModelOptions.density"))
-      .def_property("kappa", field_get(&ModelOptions::kappa), field_set(&ModelOptions::kappa, "ModelOptions.kappa"))
-      .def_property("yc_inertia", field_get(&ModelOptions::yc_inertia), field_set(&ModelOptions::yc_inertia, "ModelOptions.yc_inertia"))
       .def("validate", &ModelOptions::validate);
 
   py::class_<Immersion>(m, "Immersion")
@@ -460,7 +454,7 @@ PYBIND11_MODULE(_core, m) {
       .def_static("to_public", [](py::handle x) { return Model::to_public(state_arg(x, "xb")); });
 
   // --- reference and commands -----------------------------------------------------------------------
-  py::class_<ReferenceModel>(m, "ReferenceModel")
+  bind_fields(py::class_<ReferenceModel>(m, "ReferenceModel"))
       .def(py::init<>())
       .def(py::init([](double k1, double k2) {
              ReferenceModel r{k1, k2};
@@ -468,8 +462,6 @@ PYBIND11_MODULE(_core, m) {
              return r;
            }),
            py::arg("k1"), py::arg("k2"))
-      .def_property("k1", field_get(&ReferenceModel::k1), field_set(&ReferenceModel::k1, "ReferenceModel.k1"))
-      .def_property("k2", field_get(&ReferenceModel::k2), field_set(&ReferenceModel::k2, "ReferenceModel.k2"))
       .def_static("from_wn_zeta", &ReferenceModel::from_wn_zeta, py::arg("wn"), py::arg("zeta"))
       .def_static("from_paper", &ReferenceModel::from_paper, py::arg("a1"), py::arg("a2"))
       .def("validate", &ReferenceModel::validate);
@@ -481,7 +473,7 @@ PYBIND11_MODULE(_core, m) {
       .value("smooth_step", Command::Kind::SmoothStep)
       .value("table", Command::Kind::Table)
       .value("function", Command::Kind::Function);
-  py::class_<Command>(m, "Command")
+  bind_fields(py::class_<Command>(m, "Command"))
       .def(py::init<>())
       .def_static("sine", &Command::sine, py::arg("amplitude"), py::arg("frequency"), py::arg("offset") = 0.0)
       .def_static("step", &Command::step, py::arg("amplitude"), py::arg("t0") = 0.0, py::arg("offset") = 0.0)
@@ -491,34 +483,12 @@ PYBIND11_MODULE(_core, m) {
       .def_static("from_function",
                   [](py::function f) { return Command::from_function(make_gil_safe<double, double>(std::move(f))); },
                   py::arg("function"))
-      .def_property("kind", field_get(&Command::kind), field_set(&Command::kind, "Command.kind"))
-      .def_property("amplitude", field_get(&Command::amplitude), field_set(&Command::amplitude, "Command.amplitude"))
-      .def_property("frequency", field_get(&Command::frequency), field_set(&Command::frequency, "Command.frequency"))
-      .def_property("offset", field_get(&Command::offset), field_set(&Command::offset, "Command.offset"))
-      .def_property("t0", field_get(&Command::t0), field_set(&Command::t0, "Command.t0"))
-      .def_property("duration", field_get(&Command::duration), field_set(&Command::duration, "Command.duration"))
-      .def_property("times", field_get(&Command::times), field_set(&Command::times, "Command.times"))
-      .def_property("values", field_get(&Command::values), field_set(&Command::values, "Command.values"))
       .def_property_readonly("has_function", [](const Command& c) { return static_cast<bool>(c.function); })
       .def("value", &Command::value, py::arg("t"))
       .def("validate", &Command::validate);
 
-  py::class_<Perturbation>(m, "Perturbation")
+  bind_fields(py::class_<Perturbation>(m, "Perturbation"))
       .def(py::init<>())
-      .def_property("delta_f3", field_get(&Perturbation::delta_f3), field_set(&Perturbation::delta_f3, "Perturbation.delta_f3"))
-      .def_property("delta_g3", field_get(&Perturbation::delta_g3), field_set(&Perturbation::delta_g3, "Perturbation.delta_g3"))
-      .def_property("delta_k3", [](const Perturbation& p) { return p.delta_k3; },
-                    field_set(&Perturbation::delta_k3, "Perturbation.delta_k3"))
-      .def_property("phi_amplitude", field_get(&Perturbation::phi_amplitude), field_set(&Perturbation::phi_amplitude, "Perturbation.phi_amplitude"))
-      .def_property("phi_omega", field_get(&Perturbation::phi_omega), field_set(&Perturbation::phi_omega, "Perturbation.phi_omega"))
-      .def_property("phi_scale", [](const Perturbation& p) { return p.phi_scale; },
-                    field_set(&Perturbation::phi_scale, "Perturbation.phi_scale"))
-      .def_property("phi_weights", [](const Perturbation& p) { return p.phi_weights; },
-                    field_set(&Perturbation::phi_weights, "Perturbation.phi_weights"))
-      .def_property("density_scaled", field_get(&Perturbation::density_scaled), field_set(&Perturbation::density_scaled, "Perturbation.density_scaled"))
-      .def_property("moment_bias", field_get(&Perturbation::moment_bias), field_set(&Perturbation::moment_bias, "Perturbation.moment_bias"))
-      .def_property("moment_amplitude", field_get(&Perturbation::moment_amplitude), field_set(&Perturbation::moment_amplitude, "Perturbation.moment_amplitude"))
-      .def_property("moment_frequency", field_get(&Perturbation::moment_frequency), field_set(&Perturbation::moment_frequency, "Perturbation.moment_frequency"))
       .def("set_delta_f3_function", [](Perturbation& p, py::function f) { p.delta_f3_fn = make_gil_safe<double, double>(std::move(f)); })
       .def("set_delta_g3_function", [](Perturbation& p, py::function f) { p.delta_g3_fn = make_gil_safe<double, double>(std::move(f)); })
       .def("set_moment_function", [](Perturbation& p, py::function f) { p.moment_fn = make_gil_safe<double, double>(std::move(f)); })
@@ -607,45 +577,20 @@ PYBIND11_MODULE(_core, m) {
       .value("saturation", Switching::Saturation);
   m.def("switching_value", &switching_value, py::arg("kind"), py::arg("s"), py::arg("delta"));
 
-  py::class_<SlidingModeGains>(m, "SlidingModeGains")
+  bind_fields(py::class_<SlidingModeGains>(m, "SlidingModeGains"))
       .def(py::init<>())
-      .def_property("c", field_get(&SlidingModeGains::c), field_set(&SlidingModeGains::c, "SlidingModeGains.c"))
-      .def_property("k", field_get(&SlidingModeGains::k), field_set(&SlidingModeGains::k, "SlidingModeGains.k"))
-      .def_property("q_s", field_get(&SlidingModeGains::q_s), field_set(&SlidingModeGains::q_s, "SlidingModeGains.q_s"))
-      .def_property("delta", field_get(&SlidingModeGains::delta), field_set(&SlidingModeGains::delta, "SlidingModeGains.delta"))
-      .def_property("switching", field_get(&SlidingModeGains::switching), field_set(&SlidingModeGains::switching, "SlidingModeGains.switching"))
       .def("validate", &SlidingModeGains::validate);
-  py::class_<FeedbackLinearizationGains>(m, "FeedbackLinearizationGains")
+  bind_fields(py::class_<FeedbackLinearizationGains>(m, "FeedbackLinearizationGains"))
       .def(py::init<>())
-      .def_property("kp", field_get(&FeedbackLinearizationGains::kp), field_set(&FeedbackLinearizationGains::kp, "FeedbackLinearizationGains.kp"))
-      .def_property("kd", field_get(&FeedbackLinearizationGains::kd), field_set(&FeedbackLinearizationGains::kd, "FeedbackLinearizationGains.kd"))
       .def("validate", &FeedbackLinearizationGains::validate);
   py::enum_<AdaptiveRegressor>(m, "AdaptiveRegressor")
       .value("scalar", AdaptiveRegressor::Scalar)
       .value("vector", AdaptiveRegressor::Vector);
-  py::class_<AdaptiveSettings>(m, "AdaptiveSettings")
+  bind_fields(py::class_<AdaptiveSettings>(m, "AdaptiveSettings"))
       .def(py::init<>())
-      .def_property("gains", field_get(&AdaptiveSettings::gains), field_set(&AdaptiveSettings::gains, "AdaptiveSettings.gains"))
-      .def_property("gamma", field_get(&AdaptiveSettings::gamma), field_set(&AdaptiveSettings::gamma, "AdaptiveSettings.gamma"))
-      .def_property("regressor", field_get(&AdaptiveSettings::regressor), field_set(&AdaptiveSettings::regressor, "AdaptiveSettings.regressor"))
-      .def_property("scale", [](const AdaptiveSettings& s) { return s.scale; },
-                    field_set(&AdaptiveSettings::scale, "AdaptiveSettings.scale"))
-      .def_property("weights", [](const AdaptiveSettings& s) { return s.weights; },
-                    field_set(&AdaptiveSettings::weights, "AdaptiveSettings.weights"))
-      .def_property("phi_reference", [](const AdaptiveSettings& s) { return s.phi_reference; },
-                    field_set(&AdaptiveSettings::phi_reference, "AdaptiveSettings.phi_reference"))
-      .def_property("phi_max", field_get(&AdaptiveSettings::phi_max), field_set(&AdaptiveSettings::phi_max, "AdaptiveSettings.phi_max"))
-      .def_property("backstep", field_get(&AdaptiveSettings::backstep), field_set(&AdaptiveSettings::backstep, "AdaptiveSettings.backstep"))
-      .def_property("density_scaled", field_get(&AdaptiveSettings::density_scaled), field_set(&AdaptiveSettings::density_scaled, "AdaptiveSettings.density_scaled"))
-      .def_property("saturation_fade", field_get(&AdaptiveSettings::saturation_fade), field_set(&AdaptiveSettings::saturation_fade, "AdaptiveSettings.saturation_fade"))
       .def("validate", &AdaptiveSettings::validate);
-  py::class_<PidGains>(m, "PidGains")
+  bind_fields(py::class_<PidGains>(m, "PidGains"))
       .def(py::init<>())
-      .def_property("kp", field_get(&PidGains::kp), field_set(&PidGains::kp, "PidGains.kp"))
-      .def_property("ki", field_get(&PidGains::ki), field_set(&PidGains::ki, "PidGains.ki"))
-      .def_property("kd", field_get(&PidGains::kd), field_set(&PidGains::kd, "PidGains.kd"))
-      .def_property("k_aw", field_get(&PidGains::k_aw), field_set(&PidGains::k_aw, "PidGains.k_aw"))
-      .def_property("delta_max", field_get(&PidGains::delta_max), field_set(&PidGains::delta_max, "PidGains.delta_max"))
       .def("validate", &PidGains::validate);
 
   py::class_<ModelBasedController, Controller, std::shared_ptr<ModelBasedController>>(m, "ModelBasedController")
@@ -692,24 +637,9 @@ PYBIND11_MODULE(_core, m) {
       .value("auto", ControlHold::Auto)
       .value("step", ControlHold::Step)
       .value("continuous", ControlHold::Continuous);
-  py::class_<SimulationOptions>(m, "SimulationOptions")
+  bind_fields(py::class_<SimulationOptions>(m, "SimulationOptions"))
       .def(py::init<>())
-      .def_property("integrator", field_get(&SimulationOptions::integrator), field_set(&SimulationOptions::integrator, "SimulationOptions.integrator"))
-      .def_property("t_end", field_get(&SimulationOptions::t_end), field_set(&SimulationOptions::t_end, "SimulationOptions.t_end"))
-      .def_property("dt", field_get(&SimulationOptions::dt), field_set(&SimulationOptions::dt, "SimulationOptions.dt"))
-      .def_property("rtol", field_get(&SimulationOptions::rtol), field_set(&SimulationOptions::rtol, "SimulationOptions.rtol"))
-      .def_property("atol", field_get(&SimulationOptions::atol), field_set(&SimulationOptions::atol, "SimulationOptions.atol"))
-      .def_property("max_step", field_get(&SimulationOptions::max_step), field_set(&SimulationOptions::max_step, "SimulationOptions.max_step"))
-      .def_property("control_period", field_get(&SimulationOptions::control_period), field_set(&SimulationOptions::control_period, "SimulationOptions.control_period"))
-      .def_property("control_hold", field_get(&SimulationOptions::control_hold), field_set(&SimulationOptions::control_hold, "SimulationOptions.control_hold"))
-      .def_property("initial_elevator", field_get(&SimulationOptions::initial_elevator), field_set(&SimulationOptions::initial_elevator, "SimulationOptions.initial_elevator"))
       .def_property_readonly("continuous_control", &SimulationOptions::continuous_control)
-      .def_property("t_eval", field_get(&SimulationOptions::t_eval), field_set(&SimulationOptions::t_eval, "SimulationOptions.t_eval"))
-      .def_property("v_min", field_get(&SimulationOptions::v_min), field_set(&SimulationOptions::v_min, "SimulationOptions.v_min"))
-      .def_property("omega_max", field_get(&SimulationOptions::omega_max), field_set(&SimulationOptions::omega_max, "SimulationOptions.omega_max"))
-      .def_property("max_steps", field_get(&SimulationOptions::max_steps), field_set(&SimulationOptions::max_steps, "SimulationOptions.max_steps"))
-      .def_property("max_log_rows", field_get(&SimulationOptions::max_log_rows), field_set(&SimulationOptions::max_log_rows, "SimulationOptions.max_log_rows"))
-      .def_property("event_tol", field_get(&SimulationOptions::event_tol), field_set(&SimulationOptions::event_tol, "SimulationOptions.event_tol"))
       .def("validate", &SimulationOptions::validate);
 
   py::class_<SurfaceEvent>(m, "SurfaceEvent")
@@ -770,22 +700,10 @@ PYBIND11_MODULE(_core, m) {
       .value("smc", ControllerKind::SlidingMode)
       .value("adaptive_backstepping", ControllerKind::AdaptiveBackstepping)
       .value("pid", ControllerKind::Pid);
-  py::class_<ControllerConfig>(m, "ControllerConfig")
+  bind_fields(py::class_<ControllerConfig>(m, "ControllerConfig"))
+      .def(py::init<>());
+  bind_fields(py::class_<VerdictBounds>(m, "VerdictBounds"))
       .def(py::init<>())
-      .def_property("kind", field_get(&ControllerConfig::kind), field_set(&ControllerConfig::kind, "ControllerConfig.kind"))
-      .def_property("model", field_get(&ControllerConfig::model), field_set(&ControllerConfig::model, "ControllerConfig.model"))
-      .def_property("feedback_linearization", field_get(&ControllerConfig::feedback_linearization), field_set(&ControllerConfig::feedback_linearization, "ControllerConfig.feedback_linearization"))
-      .def_property("sliding_mode", field_get(&ControllerConfig::sliding_mode), field_set(&ControllerConfig::sliding_mode, "ControllerConfig.sliding_mode"))
-      .def_property("adaptive", field_get(&ControllerConfig::adaptive), field_set(&ControllerConfig::adaptive, "ControllerConfig.adaptive"))
-      .def_property("pid", field_get(&ControllerConfig::pid), field_set(&ControllerConfig::pid, "ControllerConfig.pid"))
-      .def_property("open_loop_elevator", field_get(&ControllerConfig::open_loop_elevator), field_set(&ControllerConfig::open_loop_elevator, "ControllerConfig.open_loop_elevator"));
-  py::class_<VerdictBounds>(m, "VerdictBounds")
-      .def(py::init<>())
-      .def_property("settle_after", field_get(&VerdictBounds::settle_after), field_set(&VerdictBounds::settle_after, "VerdictBounds.settle_after"))
-      .def_property("max_e1_settled", field_get(&VerdictBounds::max_e1_settled), field_set(&VerdictBounds::max_e1_settled, "VerdictBounds.max_e1_settled"))
-      .def_property("max_time_saturated", field_get(&VerdictBounds::max_time_saturated), field_set(&VerdictBounds::max_time_saturated, "VerdictBounds.max_time_saturated"))
-      .def_property("max_theta_error", field_get(&VerdictBounds::max_theta_error), field_set(&VerdictBounds::max_theta_error, "VerdictBounds.max_theta_error"))
-      .def_property("max_omega", field_get(&VerdictBounds::max_omega), field_set(&VerdictBounds::max_omega, "VerdictBounds.max_omega"))
       .def("validate", &VerdictBounds::validate);
   py::class_<ScenarioConfig>(m, "ScenarioConfig")
       .def(py::init<>())

@@ -5,6 +5,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "hsuv/fields.hpp"
 #include "hsuv/presets.hpp"
 
 namespace hsuv {
@@ -94,8 +95,7 @@ double Thrust::value(double t) const {
 }
 
 void Thrust::validate() const {
-  require_finite("Thrust.T0", T0);
-  require_finite("Thrust.rate", rate);
+  check_fields(*this);
   if (kind == Kind::Table) detail::validate_table("Thrust", times, values);
 }
 
@@ -115,31 +115,11 @@ void VehicleParams::set_diameter(double new_d) {
 }
 
 void VehicleParams::validate() const {
-  require_positive("VehicleParams.m", m);
-  require_positive("VehicleParams.L", L);
-  require_positive("VehicleParams.d", d);
-  require_positive("VehicleParams.S", S);
-  require_non_negative("VehicleParams.V", V);
-  require_positive("VehicleParams.Jz", Jz);
-  require_finite("VehicleParams.xc", xc);
-  require_finite("VehicleParams.yc", yc);
-  require_non_negative("VehicleParams.lambda11", lambda11);
-  require_non_negative("VehicleParams.lambda22", lambda22);
-  require_finite("VehicleParams.lambda26", lambda26);
-  require_non_negative("VehicleParams.lambda66", lambda66);
-  require_non_negative("VehicleParams.Cx", Cx);
-  for (auto [name, value] : {std::pair{"Cy_alpha", Cy_alpha}, {"Cy_delta", Cy_delta}, {"Cy_omega", Cy_omega},
-                             {"mz_alpha", mz_alpha}, {"mz_delta", mz_delta}, {"mz_omega", mz_omega}})
-    require_finite(std::string("VehicleParams.") + name, value);
+  check_fields(*this);  // the bound of each field, and thrust.validate() (fields.hpp)
   if (std::abs(xc) >= L / 2) throw_invalid("VehicleParams.xc", "inside the hull, |xc| < L/2", xc);
   if (std::abs(yc) >= L / 2) throw_invalid("VehicleParams.yc", "inside the hull, |yc| < L/2", yc);
-  require_positive("VehicleParams.delta_max", delta_max);
   if (delta_max > 1.5707963267948966)
     throw_invalid("VehicleParams.delta_max", "<= pi/2 rad (90 deg)", delta_max);
-  if (std::isnan(delta_rate_max) || !(delta_rate_max > 0.0))
-    throw_invalid("VehicleParams.delta_rate_max", "> 0 (inf = no rate limit)", delta_rate_max);
-  require_non_negative("VehicleParams.actuator_tau", actuator_tau);
-  thrust.validate();
   // The rigid-body mass matrix and the fully wetted one must be positive definite: the pitch
   // block determinant D = (m + lambda22)(Jz + lambda66) - (m xc + lambda26)^2 (docs/errata.md).
   const double D_air = m * Jz - (m * xc) * (m * xc);
@@ -154,12 +134,9 @@ void VehicleParams::validate() const {
 }
 
 void Environment::validate() const {
-  require_positive("Environment.rho_water", rho_water);
-  require_non_negative("Environment.rho_air", rho_air);
+  check_fields(*this);
   if (rho_air > rho_water) throw_invalid("Environment.rho_air", "<= Environment.rho_water (" +
                                          std::to_string(rho_water) + ")", rho_air);
-  require_positive("Environment.g", g);
-  require_finite("Environment.x_s", x_s);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -1,72 +1,63 @@
 #include "hsuv/scenario.hpp"
 
+#include "hsuv/fields.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <iomanip>
 #include <sstream>
 #include <stdexcept>
+#include <type_traits>
 #include <utility>
 
 namespace hsuv {
 
 namespace {
 
-using VehicleField = double VehicleParams::*;
-const std::vector<std::pair<const char*, VehicleField>>& vehicle_fields() {
-  static const std::vector<std::pair<const char*, VehicleField>> fields = {
-      {"m", &VehicleParams::m},
-      {"L", &VehicleParams::L},
-      {"d", &VehicleParams::d},
-      {"S", &VehicleParams::S},
-      {"V", &VehicleParams::V},
-      {"Jz", &VehicleParams::Jz},
-      {"xc", &VehicleParams::xc},
-      {"yc", &VehicleParams::yc},
-      {"lambda11", &VehicleParams::lambda11},
-      {"lambda22", &VehicleParams::lambda22},
-      {"lambda26", &VehicleParams::lambda26},
-      {"lambda66", &VehicleParams::lambda66},
-      {"Cx", &VehicleParams::Cx},
-      {"Cy_alpha", &VehicleParams::Cy_alpha},
-      {"Cy_delta", &VehicleParams::Cy_delta},
-      {"Cy_omega", &VehicleParams::Cy_omega},
-      {"mz_alpha", &VehicleParams::mz_alpha},
-      {"mz_delta", &VehicleParams::mz_delta},
-      {"mz_omega", &VehicleParams::mz_omega},
-      {"delta_max", &VehicleParams::delta_max},
-      {"delta_rate_max", &VehicleParams::delta_rate_max},
-      {"actuator_tau", &VehicleParams::actuator_tau},
+// The names of the number fields come from the field lists (fields.hpp).
+const auto& vehicle_fields() { return parameter_fields<VehicleParams>(); }
+const auto& environment_fields() { return parameter_fields<Environment>(); }
+const auto& perturbation_fields() { return parameter_fields<Perturbation>(); }
+
+/// Calls visit(slot) for the field `name` of every controller settings struct that has one (the
+/// SMC gains live in sliding_mode and in adaptive.gains, kp in the FL and PID gains: all kept in
+/// step); the first visited is the one get_parameter reads. Returns whether any had it.
+template <class Visit>
+bool visit_controller_field(ControllerConfig& k, const std::string& name, Visit&& visit) {
+  bool found = false;
+  auto in = [&](auto& gains) {
+    using Gains = std::decay_t<decltype(gains)>;
+    for (const auto& [n, member] : parameter_fields<Gains>())
+      if (name == n) {
+        visit(gains.*member);
+        found = true;
+      }
   };
-  return fields;
+  in(k.sliding_mode);
+  in(k.adaptive.gains);
+  in(k.adaptive);
+  in(k.feedback_linearization);
+  in(k.pid);
+  return found;
 }
 
-using EnvironmentField = double Environment::*;
-const std::vector<std::pair<const char*, EnvironmentField>>& environment_fields() {
-  static const std::vector<std::pair<const char*, EnvironmentField>> fields = {
-      {"rho_water", &Environment::rho_water},
-      {"rho_air", &Environment::rho_air},
-      {"g", &Environment::g},
-      {"x_s", &Environment::x_s},
+/// controller.<name> for each number field of the controllers' settings, once each.
+std::vector<std::string> controller_field_names() {
+  std::vector<std::string> names;
+  auto add = [&](auto tag) {
+    for (const auto& [n, member] : parameter_fields<typename decltype(tag)::type>()) {
+      (void)member;
+      if (std::find(names.begin(), names.end(), n) == names.end()) names.emplace_back(n);
+    }
   };
-  return fields;
-}
-
-using PerturbationField = double Perturbation::*;
-const std::vector<std::pair<const char*, PerturbationField>>& perturbation_fields() {
-  static const std::vector<std::pair<const char*, PerturbationField>> fields = {
-      {"delta_f3", &Perturbation::delta_f3},
-      {"delta_g3", &Perturbation::delta_g3},
-      {"phi_amplitude", &Perturbation::phi_amplitude},
-      {"phi_omega", &Perturbation::phi_omega},
-      {"moment_bias", &Perturbation::moment_bias},
-      {"moment_amplitude", &Perturbation::moment_amplitude},
-      {"moment_frequency", &Perturbation::moment_frequency},
-  };
-  return fields;
+  add(std::common_type<SlidingModeGains>{});
+  add(std::common_type<AdaptiveSettings>{});
+  add(std::common_type<FeedbackLinearizationGains>{});
+  add(std::common_type<PidGains>{});
+  return names;
 }
 
 const char* const kStateNames[6] = {"v", "alpha", "omega", "theta", "x0", "y0"};
-const char* const kControllerFields[] = {"c", "k", "q_s", "delta", "gamma", "phi_max", "kp", "ki", "kd", "k_aw"};
 
 template <class Table>
 auto find_field(const Table& table, const std::string& name) -> decltype(table.front().second) {
@@ -99,18 +90,7 @@ void visit_parameter(Config& c, const std::string& name, Visit&& visit) {
     for (int i = 0; i < 6; ++i)
       if (field == kStateNames[i]) return visit(c.x0[i]);
   } else if (group == "controller") {
-    ControllerConfig& k = c.controller;
-    // The SMC gains live in two structs (SMC and the adaptive law): keep both in step.
-    if (field == "c") { visit(k.sliding_mode.c); return visit(k.adaptive.gains.c); }
-    if (field == "k") { visit(k.sliding_mode.k); return visit(k.adaptive.gains.k); }
-    if (field == "q_s") { visit(k.sliding_mode.q_s); return visit(k.adaptive.gains.q_s); }
-    if (field == "delta") { visit(k.sliding_mode.delta); return visit(k.adaptive.gains.delta); }
-    if (field == "gamma") return visit(k.adaptive.gamma);
-    if (field == "phi_max") return visit(k.adaptive.phi_max);
-    if (field == "kp") { visit(k.feedback_linearization.kp); return visit(k.pid.kp); }
-    if (field == "kd") { visit(k.feedback_linearization.kd); return visit(k.pid.kd); }
-    if (field == "ki") return visit(k.pid.ki);
-    if (field == "k_aw") return visit(k.pid.k_aw);
+    if (visit_controller_field(c.controller, field, visit)) return;
   }
   throw std::invalid_argument("unknown parameter '" + name +
                               "': names are plant.<field>, vehicle.<field>, environment.<field>, "
@@ -223,7 +203,7 @@ std::vector<std::string> parameter_names() {
     (void)f;
     names.push_back(std::string("environment.") + n);
   }
-  for (const char* n : kControllerFields) names.push_back(std::string("controller.") + n);
+  for (const auto& n : controller_field_names()) names.push_back("controller." + n);
   for (const auto& [n, f] : perturbation_fields()) {
     (void)f;
     names.push_back(std::string("perturbation.") + n);

@@ -13,8 +13,20 @@ from .model import Model
 from .simulate import as_initial_state, renamed_argument, simulation_options
 from .trajectory import Trajectory
 
+# The defaults of the keyword arguments below are those of the C++ structs (never restated here).
+_REFERENCE = _core.ReferenceModel()
+_COMMAND = _core.Command()
+_PERTURBATION = _core.Perturbation()
+_OPTIONS = _core.SimulationOptions()
 
-def reference_model(k1: float = 1.0, k2: float = 0.3, wn: float | None = None,
+
+def _degrees(x: float) -> float:
+    """A C++ default in radians as the degrees of a signature (5.0, not 5.000000000000001)."""
+    d = float(f"{math.degrees(x):.12g}")
+    return d if math.radians(d) == x else math.degrees(x)
+
+
+def reference_model(k1: float = _REFERENCE.k1, k2: float = _REFERENCE.k2, wn: float | None = None,
                     zeta: float | None = None) -> _core.ReferenceModel:
     """The unity-DC-gain reference model of eq. (5): z2r_dot = -k1 z1r - k2 z2r + k1 theta_c.
 
@@ -28,8 +40,9 @@ def reference_model(k1: float = 1.0, k2: float = 0.3, wn: float | None = None,
     return _core.ReferenceModel(number(k1, "k1"), number(k2, "k2"))
 
 
-def command(kind: str = "sine", amplitude_deg: float = 5.0, frequency: float = 0.1, t0: float = 0.0,
-            duration: float = 1.0, offset_deg: float = 0.0, times=None, values_deg=None, function=None) -> _core.Command:
+def command(kind: str = _COMMAND.kind.name, amplitude_deg: float = _degrees(_COMMAND.amplitude),
+            frequency: float = _COMMAND.frequency, t0: float = _COMMAND.t0, duration: float = _COMMAND.duration,
+            offset_deg: float = _degrees(_COMMAND.offset), times=None, values_deg=None, function=None) -> _core.Command:
     """The pitch command theta_c(t). Amplitudes in DEGREES at this user-facing edge; the C++
     command is in radians. kinds: "sine" (A sin(2 pi F t), F in Hz), "step", "smooth_step"
     (quintic over `duration`), "table" (times [s], values_deg), "function" (callable t -> rad)."""
@@ -53,9 +66,11 @@ def command(kind: str = "sine", amplitude_deg: float = 5.0, frequency: float = 0
     raise ValueError(f"command.type must be 'sine', 'step', 'smooth_step', 'table' or 'function', got {kind!r}")
 
 
-def perturbation(delta_f3=0.0, delta_g3=0.0, delta_k3=None, phi_amplitude=0.0, phi_omega=1.0,
-                 phi_scale=(6.0, 45.0, 6.0, 1.0, 1.0), phi_weights=(1.0, 1.0, 1.0, 1.0, 1.0),
-                 density_scaled=True, moment_bias=0.0, moment_amplitude=0.0, moment_frequency=0.0,
+def perturbation(delta_f3=_PERTURBATION.delta_f3, delta_g3=_PERTURBATION.delta_g3, delta_k3=None,
+                 phi_amplitude=_PERTURBATION.phi_amplitude, phi_omega=_PERTURBATION.phi_omega,
+                 phi_scale=tuple(_PERTURBATION.phi_scale.tolist()), phi_weights=tuple(_PERTURBATION.phi_weights.tolist()),
+                 density_scaled=_PERTURBATION.density_scaled, moment_bias=_PERTURBATION.moment_bias,
+                 moment_amplitude=_PERTURBATION.moment_amplitude, moment_frequency=_PERTURBATION.moment_frequency,
                  moment=None) -> _core.Perturbation:
     """Plant-only pitch perturbation (eq. 10):
     omega_dot += r(sigma) [Delta f3 + Delta g3 delta_e + sum Delta k3j d_j + phi(t) dbar], M_z += M_d(t),
@@ -89,8 +104,9 @@ def perturbation(delta_f3=0.0, delta_g3=0.0, delta_k3=None, phi_amplitude=0.0, p
 
 
 def simulate_closed_loop(plant: Model, controller, initial_state=None, t_end: float | None = None, reference=None,
-                         command=None, perturbation=None, integrator: str = "rk4", dt: float = 1e-3,
-                         rtol: float = 1e-8, atol: float = 1e-10, t_eval=None, max_step: float = math.inf,
+                         command=None, perturbation=None, integrator: str = _OPTIONS.integrator.name,
+                         dt: float = _OPTIONS.dt, rtol: float = _OPTIONS.rtol, atol: float = _OPTIONS.atol, t_eval=None,
+                         max_step: float = _OPTIONS.max_step,
                          controller_initial=None, **options) -> Trajectory:
     """Closed-loop run from the public state ``initial_state`` = [v, alpha, omega, theta, x0, y0].
 

@@ -40,8 +40,15 @@ Controller = _core.Controller
 ControlInput = _core.ControlInput
 ControlOutput = _core.ControlOutput
 
+# The defaults of the keyword arguments below are those of the C++ structs (never restated here).
+_SMC = _core.SlidingModeGains()
+_FL = _core.FeedbackLinearizationGains()
+_ADAPTIVE = _core.AdaptiveSettings()
+_PID = _core.PidGains()
+_MODEL = _core.ControllerConfig().model.name
 
-def _gains(c=5.0, k=8.0, q_s=0.01, delta=0.05, switching="boundary_layer") -> _core.SlidingModeGains:
+
+def _gains(c=_SMC.c, k=_SMC.k, q_s=_SMC.q_s, delta=_SMC.delta, switching=_SMC.switching.name) -> _core.SlidingModeGains:
     g = _core.SlidingModeGains()
     g.c, g.k, g.q_s, g.delta = number(c, "c"), number(k, "k"), number(q_s, "q_s"), number(delta, "delta")
     g.switching = choice(switching, SWITCHING, "switching")
@@ -55,8 +62,8 @@ def _require_model(model):
     return model
 
 
-def feedback_linearization(model: Model, kp: float = 40.0, kd: float = 13.0,
-                           controller_model: str = "auto") -> _core.FeedbackLinearization:
+def feedback_linearization(model: Model, kp: float = _FL.kp, kd: float = _FL.kd,
+                           controller_model: str = _MODEL) -> _core.FeedbackLinearization:
     """Plain feedback linearisation (baseline). kp = c k, kd = c + k match the SMC's linear part."""
     g = _core.FeedbackLinearizationGains()
     g.kp, g.kd = number(kp, "kp"), number(kd, "kd")
@@ -64,19 +71,21 @@ def feedback_linearization(model: Model, kp: float = 40.0, kd: float = 13.0,
     return _core.FeedbackLinearization(_require_model(model), g, choice(controller_model, CONTROLLER_MODELS, "controller_model"))
 
 
-def sliding_mode(model: Model, c: float = 5.0, k: float = 8.0, q_s: float = 0.01, delta: float = 0.05,
-                 switching: str = "boundary_layer", controller_model: str = "auto") -> _core.SlidingModeController:
+def sliding_mode(model: Model, c: float = _SMC.c, k: float = _SMC.k, q_s: float = _SMC.q_s, delta: float = _SMC.delta,
+                 switching: str = _SMC.switching.name, controller_model: str = _MODEL) -> _core.SlidingModeController:
     """Model-following nonlinear SMC, eq. (9) corrected."""
     return _core.SlidingModeController(_require_model(model), _gains(c, k, q_s, delta, switching),
                                        choice(controller_model, CONTROLLER_MODELS, "controller_model"))
 
 
-def adaptive_backstepping(model: Model, c: float = 5.0, k: float = 8.0, q_s: float = 0.01, delta: float = 0.05,
-                          switching: str = "boundary_layer", gamma: float = 20.0, regressor: str = "vector",
-                          scale=(6.0, 45.0, 6.0, 1.0, 1.0), weights=(1.0, 1.0, 1.0, 1.0, 1.0),
-                          phi_max: float = 50.0, backstep: bool = True, density_scaled: bool = True,
-                          saturation_fade: bool = True, phi_reference=None,
-                          controller_model: str = "auto") -> _core.AdaptiveBacksteppingSMC:
+def adaptive_backstepping(model: Model, c: float = _SMC.c, k: float = _SMC.k, q_s: float = _SMC.q_s,
+                          delta: float = _SMC.delta, switching: str = _SMC.switching.name,
+                          gamma: float = _ADAPTIVE.gamma, regressor: str = _ADAPTIVE.regressor.name,
+                          scale=tuple(_ADAPTIVE.scale.tolist()), weights=tuple(_ADAPTIVE.weights.tolist()),
+                          phi_max: float = _ADAPTIVE.phi_max, backstep: bool = _ADAPTIVE.backstep,
+                          density_scaled: bool = _ADAPTIVE.density_scaled,
+                          saturation_fade: bool = _ADAPTIVE.saturation_fade, phi_reference=None,
+                          controller_model: str = _MODEL) -> _core.AdaptiveBacksteppingSMC:
     """Adaptive backstepping SMC, eqs. (12)-(13) corrected. phi_reference (the true parameter,
     if known: 5 entries for regressor "vector", 1 for "scalar") only enters the logged Lyapunov
     function V."""
@@ -99,7 +108,8 @@ def adaptive_backstepping(model: Model, c: float = 5.0, k: float = 8.0, q_s: flo
     return _core.AdaptiveBacksteppingSMC(_require_model(model), s, choice(controller_model, CONTROLLER_MODELS, "controller_model"))
 
 
-def pid(kp: float = 2.0, ki: float = 1.0, kd: float = 0.5, k_aw: float = 10.0, delta_max: float = np.radians(30.0)) -> _core.PidController:
+def pid(kp: float = _PID.kp, ki: float = _PID.ki, kd: float = _PID.kd, k_aw: float = _PID.k_aw,
+        delta_max: float = _PID.delta_max) -> _core.PidController:
     """PID on e1 = theta - z1r with back-calculation anti-windup (baseline). Gains in rad/rad."""
     g = _core.PidGains()
     g.kp, g.ki, g.kd = number(kp, "kp"), number(ki, "ki"), number(kd, "kd")

@@ -13,6 +13,7 @@ from .params import Environment, VehicleParams
 
 EXIT_MODELS = {"wetted_length": _core.ExitModel.wetted_length, "switch": _core.ExitModel.switch}
 DENSITY_MODES = {"physical": _core.DensityMode.physical, "paper": _core.DensityMode.paper}
+_OPTIONS = _core.ModelOptions()  # the defaults of the C++ struct
 
 
 class Model(_core.Model):
@@ -37,8 +38,8 @@ class Model(_core.Model):
     """
 
     def __init__(self, vehicle: VehicleParams | None = None, environment: Environment | None = None,
-                 exit_model: str = "wetted_length", density: str = "physical", kappa: float = 0.0,
-                 yc_inertia: bool = False):
+                 exit_model: str = _OPTIONS.exit_model.name, density: str = _OPTIONS.density.name,
+                 kappa: float = _OPTIONS.kappa, yc_inertia: bool = _OPTIONS.yc_inertia):
         options = _core.ModelOptions()
         options.exit_model = choice(exit_model, EXIT_MODELS, "exit_model")
         options.density = choice(density, DENSITY_MODES, "density")

@@ -16,13 +16,21 @@ VehicleParams = _core.VehicleParams
 Environment = _core.Environment
 Thrust = _core.Thrust
 
-VEHICLE_FIELDS = (
-    "m", "L", "d", "S", "V", "Jz", "xc", "yc",
-    "lambda11", "lambda22", "lambda26", "lambda66",
-    "Cx", "Cy_alpha", "Cy_delta", "Cy_omega", "mz_alpha", "mz_delta", "mz_omega",
-    "delta_max", "delta_rate_max", "actuator_tau",
-)
-ENVIRONMENT_FIELDS = ("rho_water", "rho_air", "g", "x_s")
+
+
+def field_names(cls, numbers_only: bool = False) -> tuple:
+    """The fields of a bound struct as the C++ field list declares them (``cls.fields()``), in
+    declaration order; ``numbers_only``: the float fields (a vehicle's thrust is a struct)."""
+    return tuple(name for name, default, _, _ in cls.fields() if not numbers_only or isinstance(default, float))
+
+
+def field_defaults(cls) -> dict:
+    """{field: default} of a bound struct: the values of a default-constructed C++ struct."""
+    return {name: default for name, default, _, _ in cls.fields()}
+
+
+VEHICLE_FIELDS = field_names(VehicleParams, numbers_only=True)
+ENVIRONMENT_FIELDS = field_names(Environment)
 
 
 def thrust_to_dict(thrust: Thrust) -> dict:

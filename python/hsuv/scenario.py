@@ -33,7 +33,7 @@ from . import presets as _presets
 from .closed_loop import command as _command
 from .controllers import CONTROLLER_MODELS, REGRESSORS, SWITCHING
 from .model import DENSITY_MODES, EXIT_MODELS, choice
-from .params import ENVIRONMENT_FIELDS, VEHICLE_FIELDS, thrust_from_dict, thrust_to_dict
+from .params import ENVIRONMENT_FIELDS, VEHICLE_FIELDS, field_names, thrust_from_dict, thrust_to_dict
 from .simulate import CONTROL_HOLDS, INTEGRATORS
 from .trajectory import Trajectory
 
@@ -79,8 +79,7 @@ COMMAND_KEYS = {
     "smooth_step": ("amplitude_deg", "t0", "duration", "offset_deg"),
     "table": ("times", "values_deg", "offset_deg"),
 }
-PERTURBATION_FIELDS = ("delta_f3", "delta_g3", "delta_k3", "phi_amplitude", "phi_omega", "phi_scale", "phi_weights",
-                       "density_scaled", "moment_bias", "moment_amplitude", "moment_frequency")
+PERTURBATION_FIELDS = field_names(_core.Perturbation)
 # continuous_control = true is a shorthand for control_hold = "continuous" (false: "auto").
 SIMULATION_FIELDS = ("t_end", "integrator", "dt", "rtol", "atol", "max_step", "control_period", "control_hold",
                      "continuous_control", "v_min", "omega_max", "max_steps", "max_log_rows", "event_tol")
@@ -615,28 +614,26 @@ def config_to_dict(cfg: _core.ScenarioConfig) -> dict:
         return out
 
     k = cfg.controller
-    sm = ("c", "k", "q_s", "delta", "switching")
+    sm = field_names(_core.SlidingModeGains)
     return {
         "vehicle": {**_vehicle_fields(cfg.vehicle), "thrust": thrust_to_dict(cfg.vehicle.thrust)},
         "plant_vehicle": {**_vehicle_fields(cfg.plant_vehicle), "thrust": thrust_to_dict(cfg.plant_vehicle.thrust)},
         "environment": fields(cfg.environment, ENVIRONMENT_FIELDS),
-        "model": fields(cfg.model, ("exit_model", "density", "kappa", "yc_inertia")),
+        "model": fields(cfg.model, field_names(_core.ModelOptions)),
         "controller": {
             "kind": k.kind.name, "model": k.model.name, "open_loop_elevator": k.open_loop_elevator,
-            "feedback_linearization": fields(k.feedback_linearization, ("kp", "kd")),
+            "feedback_linearization": fields(k.feedback_linearization, field_names(_core.FeedbackLinearizationGains)),
             "sliding_mode": fields(k.sliding_mode, sm),
-            "adaptive": {**fields(k.adaptive, ("gamma", "regressor", "scale", "weights", "phi_reference", "phi_max",
-                                                "backstep", "density_scaled", "saturation_fade")),
+            "adaptive": {**fields(k.adaptive, tuple(f for f in field_names(_core.AdaptiveSettings) if f != "gains")),
                          "gains": fields(k.adaptive.gains, sm)},
-            "pid": fields(k.pid, ("kp", "ki", "kd", "k_aw", "delta_max")),
+            "pid": fields(k.pid, field_names(_core.PidGains)),
         },
-        "reference": fields(cfg.reference, ("k1", "k2")),
-        "command": {"kind": cfg.command.kind.name,
-                    **fields(cfg.command, ("amplitude", "frequency", "offset", "t0", "duration", "times", "values"))},
+        "reference": fields(cfg.reference, field_names(_core.ReferenceModel)),
+        "command": fields(cfg.command, field_names(_core.Command)),
         "perturbation": fields(cfg.perturbation, PERTURBATION_FIELDS),
         "options": fields(cfg.options, SIMULATION_FIELDS + ("t_eval",)),
         "x0": np.asarray(cfg.x0).tolist(),
-        "verdict": fields(cfg.verdict, tuple(f for f, _ in VERDICT_FIELDS.values())),
+        "verdict": fields(cfg.verdict, field_names(_core.VerdictBounds)),
     }
 
 

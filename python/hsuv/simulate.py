@@ -17,11 +17,12 @@ CONTROL_HOLDS = {"auto": _core.ControlHold.auto, "step": _core.ControlHold.step,
                  "continuous": _core.ControlHold.continuous}
 NUMBER_OPTIONS = ("control_period", "v_min", "omega_max", "event_tol")
 INTEGER_OPTIONS = {"max_steps": 2**63 - 1, "max_log_rows": 2**63 - 1}  # C++ long
+_OPTIONS = _core.SimulationOptions()  # the defaults of the C++ struct (never restated here)
 OPEN_LOOP_COLUMNS = ("t", "v", "alpha", "omega", "theta", "x0", "y0", "delta_e", "sigma", "phase")
 
 
-def simulation_options(t_end, integrator="rk4", dt=1e-3, rtol=1e-8, atol=1e-10, t_eval=None,
-                       max_step=math.inf, **extra) -> _core.SimulationOptions:
+def simulation_options(t_end, integrator=_OPTIONS.integrator.name, dt=_OPTIONS.dt, rtol=_OPTIONS.rtol,
+                       atol=_OPTIONS.atol, t_eval=None, max_step=_OPTIONS.max_step, **extra) -> _core.SimulationOptions:
     """SimulationOptions from keyword arguments, validated (ValueError naming the field)."""
     o = _core.SimulationOptions()
     o.integrator = choice(integrator, INTEGRATORS, "integrator")
@@ -112,8 +113,9 @@ def elevator_controller(elevator):
     raise ValueError(f"elevator must be a number, an (n, 2) table of (t, delta_e) rows or a callable; got shape {arr.shape}")
 
 
-def simulate(model: Model, initial_state=None, t_end: float | None = None, elevator=0.0, integrator: str = "rk4",
-             dt: float = 1e-3, rtol: float = 1e-8, atol: float = 1e-10, t_eval=None, max_step: float = math.inf,
+def simulate(model: Model, initial_state=None, t_end: float | None = None, elevator=0.0,
+             integrator: str = _OPTIONS.integrator.name, dt: float = _OPTIONS.dt, rtol: float = _OPTIONS.rtol,
+             atol: float = _OPTIONS.atol, t_eval=None, max_step: float = _OPTIONS.max_step,
              control_hold: str | None = None, initial_elevator: float = 0.0, **options) -> Trajectory:
     """Simulate the plant open-loop from the public state ``initial_state`` = [v, alpha,
     omega, theta, x0, y0] (``x0=`` is its old name) to t_end [s].

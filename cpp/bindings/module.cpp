@@ -13,6 +13,7 @@
 #include <limits>
 #include <memory>
 #include <string>
+#include <tuple>
 #include <type_traits>
 #include <optional>
 
@@ -142,9 +143,9 @@ Class bind_fields(Class cls) {
   });
   cls.def_static("fields", [] {
     const Owner defaults{};
-    py::list out;
+    std::vector<std::tuple<std::string, py::object, std::string, std::string>> out;
     for_each_field<Owner>([&](const auto& f) {
-      if (f.is_bound()) out.append(py::make_tuple(f.name, py::cast(defaults.*(f.member)), bound_text(f), f.doc));
+      if (f.is_bound()) out.emplace_back(f.name, py::cast(defaults.*(f.member)), bound_text(f), f.doc);
     });
     return out;
   }, "The fields as (name, default, bound, doc) tuples, in declaration order.");

@@ -68,6 +68,11 @@ class Thrust(metaclass=pybind11_type):
     def constant(T0: typing.SupportsFloat | typing.SupportsIndex) -> Thrust:
         ...
     @staticmethod
+    def fields() -> list[tuple[str, typing.Any, str, str]]:
+        """
+        The fields as (name, default, bound, doc) tuples, in declaration order.
+        """
+    @staticmethod
     def ramp(T0: typing.SupportsFloat | typing.SupportsIndex, rate: typing.SupportsFloat | typing.SupportsIndex) -> Thrust:
         ...
     @staticmethod
@@ -87,31 +92,41 @@ class Thrust(metaclass=pybind11_type):
         ...
     @property
     def T0(self) -> float:
-        ...
+        """
+        constant value, or ramp start [N]; finite
+        """
     @T0.setter
     def T0(self, arg1: typing.Any) -> None:
         ...
     @property
     def kind(self) -> ThrustKind:
-        ...
+        """
+        constant, ramp or table
+        """
     @kind.setter
     def kind(self, arg1: typing.Any) -> None:
         ...
     @property
     def rate(self) -> float:
-        ...
+        """
+        ramp slope [N/s]: T = T0 + rate t; finite
+        """
     @rate.setter
     def rate(self, arg1: typing.Any) -> None:
         ...
     @property
     def times(self) -> list[float]:
-        ...
+        """
+        table abscissae [s], strictly increasing
+        """
     @times.setter
     def times(self, arg1: typing.Any) -> None:
         ...
     @property
     def values(self) -> list[float]:
-        ...
+        """
+        table values [N]; linear interpolation, held beyond the ends
+        """
     @values.setter
     def values(self, arg1: typing.Any) -> None:
         ...
@@ -121,6 +136,11 @@ class VehicleParams(metaclass=pybind11_type):
         ...
     def copy(v: VehicleParams) -> VehicleParams:
         ...
+    @staticmethod
+    def fields() -> list[tuple[str, typing.Any, str, str]]:
+        """
+        The fields as (name, default, bound, doc) tuples, in declaration order.
+        """
     @staticmethod
     def from_dict(d: dict, base: VehicleParams | None = None) -> VehicleParams:
         """
@@ -142,139 +162,185 @@ class VehicleParams(metaclass=pybind11_type):
         ...
     @property
     def Cx(self) -> float:
-        ...
+        """
+        axial drag coefficient [-]; >= 0
+        """
     @Cx.setter
     def Cx(self, arg1: typing.Any) -> None:
         ...
     @property
     def Cy_alpha(self) -> float:
-        ...
+        """
+        lift derivative C_y^alpha [1/rad]; finite
+        """
     @Cy_alpha.setter
     def Cy_alpha(self, arg1: typing.Any) -> None:
         ...
     @property
     def Cy_delta(self) -> float:
-        ...
+        """
+        elevator lift derivative C_y^delta [1/rad]; finite
+        """
     @Cy_delta.setter
     def Cy_delta(self, arg1: typing.Any) -> None:
         ...
     @property
     def Cy_omega(self) -> float:
-        ...
+        """
+        lift derivative C_y^omega_bar [1/rad]; finite
+        """
     @Cy_omega.setter
     def Cy_omega(self, arg1: typing.Any) -> None:
         ...
     @property
     def Jz(self) -> float:
-        ...
+        """
+        pitch moment of inertia about O [kg m^2]; > 0
+        """
     @Jz.setter
     def Jz(self, arg1: typing.Any) -> None:
         ...
     @property
     def L(self) -> float:
-        ...
+        """
+        length, also the reference length [m]; > 0
+        """
     @L.setter
     def L(self, arg1: typing.Any) -> None:
         ...
     @property
     def S(self) -> float:
-        ...
+        """
+        reference area of the coefficients [m^2]; > 0
+        """
     @S.setter
     def S(self, arg1: typing.Any) -> None:
         ...
     @property
     def V(self) -> float:
-        ...
+        """
+        displaced volume, fully submerged [m^3]; >= 0
+        """
     @V.setter
     def V(self, arg1: typing.Any) -> None:
         ...
     @property
     def actuator_tau(self) -> float:
-        ...
+        """
+        first-order actuator lag [s]; 0 = none; >= 0
+        """
     @actuator_tau.setter
     def actuator_tau(self, arg1: typing.Any) -> None:
         ...
     @property
     def d(self) -> float:
-        ...
+        """
+        hull diameter [m]; > 0
+        """
     @d.setter
     def d(self, arg1: typing.Any) -> None:
         ...
     @property
     def delta_max(self) -> float:
-        ...
+        """
+        elevator limit [rad]; > 0
+        """
     @delta_max.setter
     def delta_max(self, arg1: typing.Any) -> None:
         ...
     @property
     def delta_rate_max(self) -> float:
-        ...
+        """
+        elevator rate limit [rad/s]; inf = none; > 0 (inf = no rate limit)
+        """
     @delta_rate_max.setter
     def delta_rate_max(self, arg1: typing.Any) -> None:
         ...
     @property
     def lambda11(self) -> float:
-        ...
+        """
+        added mass lambda_11, fully wetted [kg]; >= 0
+        """
     @lambda11.setter
     def lambda11(self, arg1: typing.Any) -> None:
         ...
     @property
     def lambda22(self) -> float:
-        ...
+        """
+        added mass lambda_22, fully wetted [kg]; >= 0
+        """
     @lambda22.setter
     def lambda22(self, arg1: typing.Any) -> None:
         ...
     @property
     def lambda26(self) -> float:
-        ...
+        """
+        added mass lambda_26, fully wetted [kg m]; finite
+        """
     @lambda26.setter
     def lambda26(self, arg1: typing.Any) -> None:
         ...
     @property
     def lambda66(self) -> float:
-        ...
+        """
+        added inertia lambda_66, fully wetted [kg m^2]; >= 0
+        """
     @lambda66.setter
     def lambda66(self, arg1: typing.Any) -> None:
         ...
     @property
     def m(self) -> float:
-        ...
+        """
+        mass [kg]; > 0
+        """
     @m.setter
     def m(self, arg1: typing.Any) -> None:
         ...
     @property
     def mz_alpha(self) -> float:
-        ...
+        """
+        pitch-moment derivative m_z^alpha [1/rad]; finite
+        """
     @mz_alpha.setter
     def mz_alpha(self, arg1: typing.Any) -> None:
         ...
     @property
     def mz_delta(self) -> float:
-        ...
+        """
+        elevator moment derivative m_z^delta [1/rad]; finite
+        """
     @mz_delta.setter
     def mz_delta(self, arg1: typing.Any) -> None:
         ...
     @property
     def mz_omega(self) -> float:
-        ...
+        """
+        pitch damping m_z^omega_bar [1/rad]; finite
+        """
     @mz_omega.setter
     def mz_omega(self, arg1: typing.Any) -> None:
         ...
     @property
     def thrust(self) -> Thrust:
-        ...
+        """
+        thrust profile T(t) [N]
+        """
     @thrust.setter
     def thrust(self, arg1: typing.Any) -> None:
         ...
     @property
     def xc(self) -> float:
-        ...
+        """
+        CG position in body axes from O, x [m]; finite
+        """
     @xc.setter
     def xc(self, arg1: typing.Any) -> None:
         ...
     @property
     def yc(self) -> float:
-        ...
+        """
+        CG position in body axes from O, y [m]; finite
+        """
     @yc.setter
     def yc(self, arg1: typing.Any) -> None:
         ...
@@ -282,6 +348,11 @@ class Environment(metaclass=pybind11_type):
     __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
     def __eq__(a, b):
         ...
+    @staticmethod
+    def fields() -> list[tuple[str, typing.Any, str, str]]:
+        """
+        The fields as (name, default, bound, doc) tuples, in declaration order.
+        """
     @staticmethod
     def from_dict(d: dict, base: Environment | None = None) -> Environment:
         ...
@@ -297,25 +368,33 @@ class Environment(metaclass=pybind11_type):
         ...
     @property
     def g(self) -> float:
-        ...
+        """
+        gravity [m/s^2]; > 0
+        """
     @g.setter
     def g(self, arg1: typing.Any) -> None:
         ...
     @property
     def rho_air(self) -> float:
-        ...
+        """
+        air density [kg/m^3]; >= 0
+        """
     @rho_air.setter
     def rho_air(self, arg1: typing.Any) -> None:
         ...
     @property
     def rho_water(self) -> float:
-        ...
+        """
+        water density [kg/m^3]; > 0
+        """
     @rho_water.setter
     def rho_water(self, arg1: typing.Any) -> None:
         ...
     @property
     def x_s(self) -> float:
-        ...
+        """
+        height of the free surface [m]; finite
+        """
     @x_s.setter
     def x_s(self, arg1: typing.Any) -> None:
         ...
@@ -461,6 +540,11 @@ class ModelOptions(metaclass=pybind11_type):
     __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
     def __eq__(a, b):
         ...
+    @staticmethod
+    def fields() -> list[tuple[str, typing.Any, str, str]]:
+        """
+        The fields as (name, default, bound, doc) tuples, in declaration order.
+        """
     def __init__(self, *args, **kwargs):
         """
         ModelOptions(**fields): the C++ defaults, then the given fields (exit_model, density, kappa, yc_inertia); an unknown keyword is a TypeError.
@@ -471,25 +555,33 @@ class ModelOptions(metaclass=pybind11_type):
         ...
     @property
     def density(self) -> DensityMode:
-        ...
+        """
+        physical or paper
+        """
     @density.setter
     def density(self, arg1: typing.Any) -> None:
         ...
     @property
     def exit_model(self) -> ExitModel:
-        ...
+        """
+        wetted_length or switch
+        """
     @exit_model.setter
     def exit_model(self, arg1: typing.Any) -> None:
         ...
     @property
     def kappa(self) -> float:
-        ...
+        """
+        share of the shed added-mass momentum given back [-]; in [0, 1]
+        """
     @kappa.setter
     def kappa(self, arg1: typing.Any) -> None:
         ...
     @property
     def yc_inertia(self) -> bool:
-        ...
+        """
+        add the rigid-body y_c inertia coupling
+        """
     @yc_inertia.setter
     def yc_inertia(self, arg1: typing.Any) -> None:
         ...
@@ -597,6 +689,11 @@ class ReferenceModel(metaclass=pybind11_type):
     def __eq__(a, b):
         ...
     @staticmethod
+    def fields() -> list[tuple[str, typing.Any, str, str]]:
+        """
+        The fields as (name, default, bound, doc) tuples, in declaration order.
+        """
+    @staticmethod
     def from_paper(a1: typing.SupportsFloat | typing.SupportsIndex, a2: typing.SupportsFloat | typing.SupportsIndex) -> ReferenceModel:
         ...
     @staticmethod
@@ -612,13 +709,17 @@ class ReferenceModel(metaclass=pybind11_type):
         ...
     @property
     def k1(self) -> float:
-        ...
+        """
+        wn^2 [1/s^2]; > 0
+        """
     @k1.setter
     def k1(self, arg1: typing.Any) -> None:
         ...
     @property
     def k2(self) -> float:
-        ...
+        """
+        2 zeta wn [1/s]; > 0
+        """
     @k2.setter
     def k2(self, arg1: typing.Any) -> None:
         ...
@@ -681,6 +782,11 @@ class Command(metaclass=pybind11_type):
     def __eq__(a, b):
         ...
     @staticmethod
+    def fields() -> list[tuple[str, typing.Any, str, str]]:
+        """
+        The fields as (name, default, bound, doc) tuples, in declaration order.
+        """
+    @staticmethod
     def from_function(function: collections.abc.Callable) -> Command:
         ...
     @staticmethod
@@ -707,19 +813,25 @@ class Command(metaclass=pybind11_type):
         ...
     @property
     def amplitude(self) -> float:
-        ...
+        """
+        sine amplitude, step height [rad]; finite
+        """
     @amplitude.setter
     def amplitude(self, arg1: typing.Any) -> None:
         ...
     @property
     def duration(self) -> float:
-        ...
+        """
+        smoothed step rise time [s]
+        """
     @duration.setter
     def duration(self, arg1: typing.Any) -> None:
         ...
     @property
     def frequency(self) -> float:
-        ...
+        """
+        sine frequency [Hz]; >= 0
+        """
     @frequency.setter
     def frequency(self, arg1: typing.Any) -> None:
         ...
@@ -728,31 +840,41 @@ class Command(metaclass=pybind11_type):
         ...
     @property
     def kind(self) -> CommandKind:
-        ...
+        """
+        sine, step, smooth_step, table or function
+        """
     @kind.setter
     def kind(self, arg1: typing.Any) -> None:
         ...
     @property
     def offset(self) -> float:
-        ...
+        """
+        added to every kind [rad]; finite
+        """
     @offset.setter
     def offset(self, arg1: typing.Any) -> None:
         ...
     @property
     def t0(self) -> float:
-        ...
+        """
+        step time [s]; finite
+        """
     @t0.setter
     def t0(self, arg1: typing.Any) -> None:
         ...
     @property
     def times(self) -> list[float]:
-        ...
+        """
+        table times [s]
+        """
     @times.setter
     def times(self, arg1: typing.Any) -> None:
         ...
     @property
     def values(self) -> list[float]:
-        ...
+        """
+        table values [rad]
+        """
     @values.setter
     def values(self, arg1: typing.Any) -> None:
         ...
@@ -760,6 +882,11 @@ class Perturbation(metaclass=pybind11_type):
     __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
     def __eq__(a, b):
         ...
+    @staticmethod
+    def fields() -> list[tuple[str, typing.Any, str, str]]:
+        """
+        The fields as (name, default, bound, doc) tuples, in declaration order.
+        """
     def __init__(self, *args, **kwargs):
         """
         Perturbation(**fields): the C++ defaults, then the given fields (delta_f3, delta_g3, delta_k3, phi_amplitude, phi_omega, phi_scale, phi_weights, density_scaled, moment_bias, moment_amplitude, moment_frequency); an unknown keyword is a TypeError.
@@ -778,25 +905,33 @@ class Perturbation(metaclass=pybind11_type):
         ...
     @property
     def delta_f3(self) -> float:
-        ...
+        """
+        error of f3 [rad/s^2]; finite
+        """
     @delta_f3.setter
     def delta_f3(self, arg1: typing.Any) -> None:
         ...
     @property
     def delta_g3(self) -> float:
-        ...
+        """
+        error of g3 [rad/s^2 per rad]; finite
+        """
     @delta_g3.setter
     def delta_g3(self, arg1: typing.Any) -> None:
         ...
     @property
     def delta_k3(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]:
-        ...
+        """
+        errors of k31..k35 (units of k3j); finite
+        """
     @delta_k3.setter
     def delta_k3(self, arg1: typing.Any) -> None:
         ...
     @property
     def density_scaled(self) -> bool:
-        ...
+        """
+        scale the errors by rho(sigma)/rho_water
+        """
     @density_scaled.setter
     def density_scaled(self, arg1: typing.Any) -> None:
         ...
@@ -805,43 +940,57 @@ class Perturbation(metaclass=pybind11_type):
         ...
     @property
     def moment_amplitude(self) -> float:
-        ...
+        """
+        sinusoidal part of M_d [N m]; finite
+        """
     @moment_amplitude.setter
     def moment_amplitude(self, arg1: typing.Any) -> None:
         ...
     @property
     def moment_bias(self) -> float:
-        ...
+        """
+        constant part of M_d [N m]; finite
+        """
     @moment_bias.setter
     def moment_bias(self, arg1: typing.Any) -> None:
         ...
     @property
     def moment_frequency(self) -> float:
-        ...
+        """
+        frequency of M_d [Hz]; >= 0
+        """
     @moment_frequency.setter
     def moment_frequency(self, arg1: typing.Any) -> None:
         ...
     @property
     def phi_amplitude(self) -> float:
-        ...
+        """
+        amplitude of phi(t) [rad/s^2]; finite
+        """
     @phi_amplitude.setter
     def phi_amplitude(self, arg1: typing.Any) -> None:
         ...
     @property
     def phi_omega(self) -> float:
-        ...
+        """
+        angular frequency of phi(t) [rad/s]; finite
+        """
     @phi_omega.setter
     def phi_omega(self, arg1: typing.Any) -> None:
         ...
     @property
     def phi_scale(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]:
-        ...
+        """
+        scales of the regressor direction of phi; > 0
+        """
     @phi_scale.setter
     def phi_scale(self, arg1: typing.Any) -> None:
         ...
     @property
     def phi_weights(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]:
-        ...
+        """
+        weights of the regressor direction of phi; finite
+        """
     @phi_weights.setter
     def phi_weights(self, arg1: typing.Any) -> None:
         ...
@@ -1029,6 +1178,11 @@ class SlidingModeGains(metaclass=pybind11_type):
     __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
     def __eq__(a, b):
         ...
+    @staticmethod
+    def fields() -> list[tuple[str, typing.Any, str, str]]:
+        """
+        The fields as (name, default, bound, doc) tuples, in declaration order.
+        """
     def __init__(self, *args, **kwargs):
         """
         SlidingModeGains(**fields): the C++ defaults, then the given fields (c, k, q_s, delta, switching); an unknown keyword is a TypeError.
@@ -1039,31 +1193,41 @@ class SlidingModeGains(metaclass=pybind11_type):
         ...
     @property
     def c(self) -> float:
-        ...
+        """
+        sliding-surface slope [1/s]; > 0
+        """
     @c.setter
     def c(self, arg1: typing.Any) -> None:
         ...
     @property
     def delta(self) -> float:
-        ...
+        """
+        boundary-layer width [rad/s]; > 0
+        """
     @delta.setter
     def delta(self, arg1: typing.Any) -> None:
         ...
     @property
     def k(self) -> float:
-        ...
+        """
+        proportional reaching gain [1/s]; >= 0
+        """
     @k.setter
     def k(self, arg1: typing.Any) -> None:
         ...
     @property
     def q_s(self) -> float:
-        ...
+        """
+        switching gain [rad/s^2]; >= 0
+        """
     @q_s.setter
     def q_s(self, arg1: typing.Any) -> None:
         ...
     @property
     def switching(self) -> Switching:
-        ...
+        """
+        sign, boundary_layer or saturation
+        """
     @switching.setter
     def switching(self, arg1: typing.Any) -> None:
         ...
@@ -1071,6 +1235,11 @@ class FeedbackLinearizationGains(metaclass=pybind11_type):
     __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
     def __eq__(a, b):
         ...
+    @staticmethod
+    def fields() -> list[tuple[str, typing.Any, str, str]]:
+        """
+        The fields as (name, default, bound, doc) tuples, in declaration order.
+        """
     def __init__(self, *args, **kwargs):
         """
         FeedbackLinearizationGains(**fields): the C++ defaults, then the given fields (kp, kd); an unknown keyword is a TypeError.
@@ -1081,13 +1250,17 @@ class FeedbackLinearizationGains(metaclass=pybind11_type):
         ...
     @property
     def kd(self) -> float:
-        ...
+        """
+        derivative gain [1/s]; >= 0
+        """
     @kd.setter
     def kd(self, arg1: typing.Any) -> None:
         ...
     @property
     def kp(self) -> float:
-        ...
+        """
+        proportional gain [1/s^2]; >= 0
+        """
     @kp.setter
     def kp(self, arg1: typing.Any) -> None:
         ...
@@ -1140,9 +1313,14 @@ class AdaptiveSettings(metaclass=pybind11_type):
     __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
     def __eq__(a, b):
         ...
+    @staticmethod
+    def fields() -> list[tuple[str, typing.Any, str, str]]:
+        """
+        The fields as (name, default, bound, doc) tuples, in declaration order.
+        """
     def __init__(self, *args, **kwargs):
         """
-        AdaptiveSettings(**fields): the C++ defaults, then the given fields (gains, gamma, regressor, scale, weights, phi_reference, phi_max, backstep, density_scaled, saturation_fade); an unknown keyword is a TypeError.
+        AdaptiveSettings(**fields): the C++ defaults, then the given fields (gains, gamma, regressor, scale, weights, phi_max, backstep, density_scaled, saturation_fade, phi_reference); an unknown keyword is a TypeError.
         """
     def __repr__(self) -> str:
         ...
@@ -1150,61 +1328,81 @@ class AdaptiveSettings(metaclass=pybind11_type):
         ...
     @property
     def backstep(self) -> bool:
-        ...
+        """
+        keep the -e1 backstepping term
+        """
     @backstep.setter
     def backstep(self, arg1: typing.Any) -> None:
         ...
     @property
     def density_scaled(self) -> bool:
-        ...
+        """
+        multiply the regressor by r(sigma_hat)
+        """
     @density_scaled.setter
     def density_scaled(self, arg1: typing.Any) -> None:
         ...
     @property
     def gains(self) -> SlidingModeGains:
-        ...
+        """
+        the sliding-mode gains
+        """
     @gains.setter
     def gains(self, arg1: typing.Any) -> None:
         ...
     @property
     def gamma(self) -> float:
-        ...
+        """
+        adaptation gain; >= 0
+        """
     @gamma.setter
     def gamma(self, arg1: typing.Any) -> None:
         ...
     @property
     def phi_max(self) -> float:
-        ...
+        """
+        projection bound on |phihat_j|; > 0
+        """
     @phi_max.setter
     def phi_max(self, arg1: typing.Any) -> None:
         ...
     @property
     def phi_reference(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]:
-        ...
+        """
+        true phi if known: only for the logged V; finite
+        """
     @phi_reference.setter
     def phi_reference(self, arg1: typing.Any) -> None:
         ...
     @property
     def regressor(self) -> AdaptiveRegressor:
-        ...
+        """
+        vector (5 parameters) or scalar (1)
+        """
     @regressor.setter
     def regressor(self, arg1: typing.Any) -> None:
         ...
     @property
     def saturation_fade(self) -> bool:
-        ...
+        """
+        fade adaptation under saturation
+        """
     @saturation_fade.setter
     def saturation_fade(self, arg1: typing.Any) -> None:
         ...
     @property
     def scale(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]:
-        ...
+        """
+        regressor scales (make dbar O(1)); > 0
+        """
     @scale.setter
     def scale(self, arg1: typing.Any) -> None:
         ...
     @property
     def weights(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]:
-        ...
+        """
+        scalar regressor weights; finite
+        """
     @weights.setter
     def weights(self, arg1: typing.Any) -> None:
         ...
@@ -1212,6 +1410,11 @@ class PidGains(metaclass=pybind11_type):
     __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
     def __eq__(a, b):
         ...
+    @staticmethod
+    def fields() -> list[tuple[str, typing.Any, str, str]]:
+        """
+        The fields as (name, default, bound, doc) tuples, in declaration order.
+        """
     def __init__(self, *args, **kwargs):
         """
         PidGains(**fields): the C++ defaults, then the given fields (kp, ki, kd, k_aw, delta_max); an unknown keyword is a TypeError.
@@ -1222,31 +1425,41 @@ class PidGains(metaclass=pybind11_type):
         ...
     @property
     def delta_max(self) -> float:
-        ...
+        """
+        limit the anti-windup assumes [rad]; > 0
+        """
     @delta_max.setter
     def delta_max(self, arg1: typing.Any) -> None:
         ...
     @property
     def k_aw(self) -> float:
-        ...
+        """
+        anti-windup back-calculation rate [1/s]; >= 0
+        """
     @k_aw.setter
     def k_aw(self, arg1: typing.Any) -> None:
         ...
     @property
     def kd(self) -> float:
-        ...
+        """
+        derivative gain [s]; >= 0
+        """
     @kd.setter
     def kd(self, arg1: typing.Any) -> None:
         ...
     @property
     def ki(self) -> float:
-        ...
+        """
+        integral gain [1/s]; >= 0
+        """
     @ki.setter
     def ki(self, arg1: typing.Any) -> None:
         ...
     @property
     def kp(self) -> float:
-        ...
+        """
+        proportional gain [rad/rad]; >= 0
+        """
     @kp.setter
     def kp(self, arg1: typing.Any) -> None:
         ...
@@ -1446,6 +1659,11 @@ class SimulationOptions(metaclass=pybind11_type):
     __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
     def __eq__(a, b):
         ...
+    @staticmethod
+    def fields() -> list[tuple[str, typing.Any, str, str]]:
+        """
+        The fields as (name, default, bound, doc) tuples, in declaration order.
+        """
     def __init__(self, *args, **kwargs):
         """
         SimulationOptions(**fields): the C++ defaults, then the given fields (integrator, t_end, dt, rtol, atol, max_step, control_period, control_hold, initial_elevator, t_eval, v_min, omega_max, max_steps, max_log_rows, event_tol); an unknown keyword is a TypeError.
@@ -1456,7 +1674,9 @@ class SimulationOptions(metaclass=pybind11_type):
         ...
     @property
     def atol(self) -> float:
-        ...
+        """
+        DOPRI5 absolute tolerance; > 0
+        """
     @atol.setter
     def atol(self, arg1: typing.Any) -> None:
         ...
@@ -1465,85 +1685,113 @@ class SimulationOptions(metaclass=pybind11_type):
         ...
     @property
     def control_hold(self) -> ControlHold:
-        ...
+        """
+        auto, step or continuous
+        """
     @control_hold.setter
     def control_hold(self, arg1: typing.Any) -> None:
         ...
     @property
     def control_period(self) -> float:
-        ...
+        """
+        control sample period [s]; 0 = per control_hold; >= 0
+        """
     @control_period.setter
     def control_period(self, arg1: typing.Any) -> None:
         ...
     @property
     def dt(self) -> float:
-        ...
+        """
+        RK4 step [s]; > 0
+        """
     @dt.setter
     def dt(self, arg1: typing.Any) -> None:
         ...
     @property
     def event_tol(self) -> float:
-        ...
+        """
+        event location tolerance [s]; > 0
+        """
     @event_tol.setter
     def event_tol(self, arg1: typing.Any) -> None:
         ...
     @property
     def initial_elevator(self) -> float:
-        ...
+        """
+        where the actuator starts [rad]; NaN = at the first command; finite or NaN (NaN = the first command)
+        """
     @initial_elevator.setter
     def initial_elevator(self, arg1: typing.Any) -> None:
         ...
     @property
     def integrator(self) -> IntegratorKind:
-        ...
+        """
+        rk4 or dopri5
+        """
     @integrator.setter
     def integrator(self, arg1: typing.Any) -> None:
         ...
     @property
     def max_log_rows(self) -> int:
-        ...
+        """
+        log row budget; > 0
+        """
     @max_log_rows.setter
     def max_log_rows(self, arg1: typing.Any) -> None:
         ...
     @property
     def max_step(self) -> float:
-        ...
+        """
+        DOPRI5 maximum step [s]; > 0
+        """
     @max_step.setter
     def max_step(self, arg1: typing.Any) -> None:
         ...
     @property
     def max_steps(self) -> int:
-        ...
+        """
+        step budget; > 0
+        """
     @max_steps.setter
     def max_steps(self, arg1: typing.Any) -> None:
         ...
     @property
     def omega_max(self) -> float:
-        ...
+        """
+        stop above this |omega| [rad/s]; > 0
+        """
     @omega_max.setter
     def omega_max(self, arg1: typing.Any) -> None:
         ...
     @property
     def rtol(self) -> float:
-        ...
+        """
+        DOPRI5 relative tolerance; > 0
+        """
     @rtol.setter
     def rtol(self, arg1: typing.Any) -> None:
         ...
     @property
     def t_end(self) -> float:
-        ...
+        """
+        end time [s]; > 0
+        """
     @t_end.setter
     def t_end(self, arg1: typing.Any) -> None:
         ...
     @property
     def t_eval(self) -> list[float]:
-        ...
+        """
+        output times [s]; empty = a row per step
+        """
     @t_eval.setter
     def t_eval(self, arg1: typing.Any) -> None:
         ...
     @property
     def v_min(self) -> float:
-        ...
+        """
+        stop below this speed [m/s]; >= 0
+        """
     @v_min.setter
     def v_min(self, arg1: typing.Any) -> None:
         ...
@@ -1668,49 +1916,68 @@ class ControllerConfig(metaclass=pybind11_type):
         ...
     def __repr__(c) -> str:
         ...
+    @staticmethod
+    def fields() -> list[tuple[str, typing.Any, str, str]]:
+        """
+        The fields as (name, default, bound, doc) tuples, in declaration order.
+        """
     def __init__(self, *args, **kwargs):
         """
         ControllerConfig(**fields): the C++ defaults, then the given fields (kind, model, feedback_linearization, sliding_mode, adaptive, pid, open_loop_elevator); an unknown keyword is a TypeError.
         """
     @property
     def adaptive(self) -> AdaptiveSettings:
-        ...
+        """
+        settings of adaptive_backstepping
+        """
     @adaptive.setter
     def adaptive(self, arg1: typing.Any) -> None:
         ...
     @property
     def feedback_linearization(self) -> FeedbackLinearizationGains:
-        ...
+        """
+        gains of feedback_linearization
+        """
     @feedback_linearization.setter
     def feedback_linearization(self, arg1: typing.Any) -> None:
         ...
     @property
     def kind(self) -> ControllerKind:
-        ...
+        """
+        the law
+        """
     @kind.setter
     def kind(self, arg1: typing.Any) -> None:
         ...
     @property
     def model(self) -> ControllerModel:
-        ...
+        """
+        the model the law inverts
+        """
     @model.setter
     def model(self, arg1: typing.Any) -> None:
         ...
     @property
     def open_loop_elevator(self) -> float:
-        ...
+        """
+        elevator of open_loop [rad]
+        """
     @open_loop_elevator.setter
     def open_loop_elevator(self, arg1: typing.Any) -> None:
         ...
     @property
     def pid(self) -> PidGains:
-        ...
+        """
+        gains of pid
+        """
     @pid.setter
     def pid(self, arg1: typing.Any) -> None:
         ...
     @property
     def sliding_mode(self) -> SlidingModeGains:
-        ...
+        """
+        gains of smc
+        """
     @sliding_mode.setter
     def sliding_mode(self, arg1: typing.Any) -> None:
         ...
@@ -1718,6 +1985,11 @@ class VerdictBounds(metaclass=pybind11_type):
     __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
     def __eq__(a, b):
         ...
+    @staticmethod
+    def fields() -> list[tuple[str, typing.Any, str, str]]:
+        """
+        The fields as (name, default, bound, doc) tuples, in declaration order.
+        """
     def __init__(self, *args, **kwargs):
         """
         VerdictBounds(**fields): the C++ defaults, then the given fields (settle_after, max_e1_settled, max_time_saturated, max_theta_error, max_omega); an unknown keyword is a TypeError.
@@ -1728,31 +2000,41 @@ class VerdictBounds(metaclass=pybind11_type):
         ...
     @property
     def max_e1_settled(self) -> float:
-        ...
+        """
+        bound of |e1| in the settling window [rad]; > 0
+        """
     @max_e1_settled.setter
     def max_e1_settled(self, arg1: typing.Any) -> None:
         ...
     @property
     def max_omega(self) -> float:
-        ...
+        """
+        bound of |omega| [rad/s]; > 0
+        """
     @max_omega.setter
     def max_omega(self, arg1: typing.Any) -> None:
         ...
     @property
     def max_theta_error(self) -> float:
-        ...
+        """
+        bound of |theta - theta_c| [rad]; > 0
+        """
     @max_theta_error.setter
     def max_theta_error(self, arg1: typing.Any) -> None:
         ...
     @property
     def max_time_saturated(self) -> float:
-        ...
+        """
+        bound of the time at the limit [s]; >= 0
+        """
     @max_time_saturated.setter
     def max_time_saturated(self, arg1: typing.Any) -> None:
         ...
     @property
     def settle_after(self) -> float:
-        ...
+        """
+        start of the settling window [s]; >= 0
+        """
     @settle_after.setter
     def settle_after(self, arg1: typing.Any) -> None:
         ...

@@ -95,7 +95,7 @@ VERDICT_FIELDS = {"settle_after": ("settle_after", 1.0), "max_e1_settled_deg": (
 SCHEMA = {
     "vehicle": ("preset",) + VEHICLE_FIELDS + ("thrust", "delta_max_deg", "delta_rate_max_deg_s"),
     "environment": ("preset",) + ENVIRONMENT_FIELDS,
-    "model": ("exit_model", "density", "kappa", "yc_inertia"),
+    "model": field_names(_core.ModelOptions),
     "plant_errors": VEHICLE_FIELDS,
     "controller": ("type", "model") + tuple(dict.fromkeys(k for keys in CONTROLLER_KEYS.values() for k in keys)),
     "reference": ("k1", "k2", "wn", "zeta"),
@@ -674,8 +674,7 @@ def _resolved(data: dict, cfg) -> dict:
     out["environment"] = {"preset": data.get("environment", {}).get("preset", vd["preset"]),
                           **{f: getattr(cfg.environment, f) for f in ENVIRONMENT_FIELDS}}
     mo = cfg.model
-    out["model"] = {"exit_model": mo.exit_model.name, "density": mo.density.name, "kappa": mo.kappa,
-                    "yc_inertia": mo.yc_inertia}
+    out["model"] = {f: getattr(getattr(mo, f), "name", getattr(mo, f)) for f in field_names(_core.ModelOptions)}
     out["plant_errors"] = {k: float(x) for k, x in data.get("plant_errors", {}).items()}
     k = cfg.controller
     kind = k.kind.name

@@ -244,3 +244,49 @@ def _same(a, b) -> bool:
     if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
         return True
     return a == b
+
+
+# [section] (and controller type) -> the struct its keys set; the fields that are not keys of
+# their own (a choice given by name, a field set from another, a per-run input), with the reason.
+SECTIONS = [
+    ("perturbation", None, _core.Perturbation, lambda c: c.perturbation, {}),
+    ("model", None, _core.ModelOptions, lambda c: c.model, {}),
+    ("controller", "smc", _core.SlidingModeGains, lambda c: c.controller.sliding_mode, {}),
+    ("controller", "adaptive_backstepping", _core.SlidingModeGains, lambda c: c.controller.adaptive.gains, {}),
+    ("controller", "adaptive_backstepping", _core.AdaptiveSettings, lambda c: c.controller.adaptive,
+     {"gains": "its fields are the [controller] keys c, k, q_s, delta, switching",
+      "phi_reference": "only for the logged Lyapunov function (hsuv.controllers.adaptive_backstepping)"}),
+    ("controller", "feedback_linearization", _core.FeedbackLinearizationGains,
+     lambda c: c.controller.feedback_linearization, {}),
+    ("controller", "pid", _core.PidGains, lambda c: c.controller.pid,
+     {"delta_max": "the plant's delta_max, set by the scenario"}),
+    ("simulation", None, _core.SimulationOptions, lambda c: c.options,
+     {"initial_elevator": "the start of the actuator: NaN (the first command) in every closed-loop scenario",
+      "t_eval": "output times are an argument of Scenario.run()"}),
+]
+
+
+def _toml_value(value):
+    return value.tolist() if isinstance(value, np.ndarray) else value
+
+
+@pytest.mark.parametrize("section, kind, cls, slot, not_keys", SECTIONS,
+                         ids=[f"{s}-{k or ''}-{c.__name__}" for s, k, c, _, _ in SECTIONS])
+def test_every_field_is_set_by_its_scenario_key(section, kind, cls, slot, not_keys):
+    set_count = 0
+    for name, default, _, _ in cls.fields():
+        if name in not_keys:
+            continue
+        value = _new_value(default)
+        table = {"type": kind} if kind else {}
+        if value is None:  # a choice: its other value, by name
+            choices = type(default).__members__
+            value = next(c for c in choices if c != default.name)
+        if section == "simulation" and name in ("rtol", "atol", "max_step"):
+            table["integrator"] = "dopri5"  # keys only DOPRI5 reads
+        table[name] = _toml_value(value)
+        cfg = hsuv.Scenario({section: table}).config
+        got = getattr(slot(cfg), name)
+        assert _same(getattr(got, "name", got), value), (section, name)
+        set_count += 1
+    assert set_count == len(cls.fields()) - len(not_keys)

@@ -61,16 +61,31 @@ COMMAND_TYPES = ("sine", "step", "smooth_step", "table")
 # refused (naming the types it applies to); an override that switches the type
 # (controller.type=smc) drops the keys of the file's old type that the new type does not read,
 # so one file can switch type with a single override. The same holds for [command].
-_SMC_KEYS = ("c", "k", "q_s", "delta", "switching")
-_ADAPTIVE_KEYS = _SMC_KEYS + ("gamma", "regressor", "scale", "weights", "phi_max", "backstep", "density_scaled",
-                              "saturation_fade")
-CONTROLLER_KEYS = {
-    "adaptive_backstepping": _ADAPTIVE_KEYS,
-    "smc": _SMC_KEYS,
-    "feedback_linearization": ("kp", "kd"),
-    "pid": ("kp", "kd", "ki", "k_aw"),
-    "open_loop": ("elevator_deg",),
+# The keys of each type are the fields of its settings (the C++ field lists, _core.<Struct>.fields()):
+# type -> (the settings structs a key sets, the fields that are not keys). The SMC keys set the
+# gains of the SMC and of the adaptive law alike; the first path is the one the type's law reads.
+_CONTROLLER_SETTINGS = {
+    "adaptive_backstepping": ((("adaptive.gains", "sliding_mode"), _core.SlidingModeGains, ()),
+                              (("adaptive",), _core.AdaptiveSettings, ("gains", "phi_reference"))),
+    "smc": ((("sliding_mode", "adaptive.gains"), _core.SlidingModeGains, ()),),
+    "feedback_linearization": ((("feedback_linearization",), _core.FeedbackLinearizationGains, ()),),
+    "pid": ((("pid",), _core.PidGains, ("delta_max",)),),  # delta_max: the plant's (set below)
 }
+_CHOICES = {_core.Switching: SWITCHING, _core.AdaptiveRegressor: REGRESSORS}
+
+
+def _controller_slots(kind: str) -> dict:
+    """{key: (attribute paths in ControllerConfig, the C++ default)} of a controller type."""
+    out = {}
+    for paths, cls, not_keys in _CONTROLLER_SETTINGS.get(kind, ()):
+        for name, default, _, _ in cls.fields():
+            if name not in not_keys:
+                out[name] = (tuple(f"{p}.{name}" for p in paths), default)
+    return out
+
+
+CONTROLLER_KEYS = {kind: tuple(_controller_slots(kind)) for kind in _CONTROLLER_SETTINGS}
+CONTROLLER_KEYS["open_loop"] = ("elevator_deg",)
 # The model-based laws also read [controller] model.
 MODEL_BASED = ("adaptive_backstepping", "smc", "feedback_linearization")
 COMMAND_KEYS = {
@@ -546,30 +561,25 @@ def _build_controller(cfg, sec: dict):
                              f"{', '.join(map(repr, readers))}; remove it or change the type")
     if "model" in sec:
         k.model = _choice("controller", "model", sec["model"], CONTROLLER_MODELS)
+    slots = _controller_slots(kind)
     for key in used:
-        if key not in sec:
+        if key not in sec or key == "model":
             continue
         value = sec[key]
-        if key in _SMC_KEYS:
-            for g in (k.sliding_mode, k.adaptive.gains):
-                if key == "switching":
-                    g.switching = _choice("controller", key, value, SWITCHING)
-                else:
-                    setattr(g, key, _num("controller", key, value))
-        elif key == "regressor":
-            k.adaptive.regressor = _choice("controller", key, value, REGRESSORS)
-        elif key in ("scale", "weights"):
-            setattr(k.adaptive, key, np.asarray(_vec("controller", key, value, 5)))
-        elif key in ("backstep", "density_scaled", "saturation_fade"):
-            setattr(k.adaptive, key, _bool("controller", key, value))
-        elif key in ("gamma", "phi_max"):
-            setattr(k.adaptive, key, _num("controller", key, value))
-        elif key in ("kp", "kd") and kind == "feedback_linearization":
-            setattr(k.feedback_linearization, key, _num("controller", key, value))
-        elif key in ("kp", "kd", "ki", "k_aw"):
-            setattr(k.pid, key, _num("controller", key, value))
-        elif key == "elevator_deg":
+        if key == "elevator_deg":
             k.open_loop_elevator = math.radians(_num("controller", key, value))
+            continue
+        paths, default = slots[key]
+        if type(default) in _CHOICES:
+            value = _choice("controller", key, value, _CHOICES[type(default)])
+        elif isinstance(default, bool):
+            value = _bool("controller", key, value)
+        elif isinstance(default, np.ndarray):
+            value = np.asarray(_vec("controller", key, value, len(default)))
+        else:
+            value = _num("controller", key, value)
+        for path in paths:
+            _set_path(k, path, value)
     # The PID's anti-windup assumes the plant's actuator limit.
     k.pid.delta_max = cfg.plant_vehicle.delta_max
     for part in (k.sliding_mode, k.adaptive, k.feedback_linearization, k.pid):
@@ -577,6 +587,17 @@ def _build_controller(cfg, sec: dict):
             part.validate()
         except ValueError as exc:
             raise ValueError(f"[controller] {exc}") from None
+
+
+def _get_path(obj, path: str):
+    for part in path.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def _set_path(obj, path: str, value):
+    head, _, last = path.rpartition(".")
+    setattr(_get_path(obj, head) if head else obj, last, value)
 
 
 def _build_command(sec: dict):
@@ -681,22 +702,14 @@ def _resolved(data: dict, cfg) -> dict:
     cd = {"type": kind}
     if kind in MODEL_BASED:
         cd["model"] = k.model.name  # "auto" stays "auto": it tracks a density changed later
-    g = k.adaptive.gains if kind == "adaptive_backstepping" else k.sliding_mode
+    slots = _controller_slots(kind)
     for key in CONTROLLER_KEYS[kind]:
-        if key in _SMC_KEYS:
-            cd[key] = getattr(g, key).name if key == "switching" else getattr(g, key)
-        elif key == "regressor":
-            cd[key] = k.adaptive.regressor.name
-        elif key in ("scale", "weights"):
-            cd[key] = np.asarray(getattr(k.adaptive, key)).tolist()
-        elif key in ("gamma", "phi_max", "backstep", "density_scaled", "saturation_fade"):
-            cd[key] = getattr(k.adaptive, key)
-        elif key in ("kp", "kd") and kind == "feedback_linearization":
-            cd[key] = getattr(k.feedback_linearization, key)
-        elif key in ("kp", "kd", "ki", "k_aw"):
-            cd[key] = getattr(k.pid, key)
-        elif key == "elevator_deg":
+        if key == "elevator_deg":
             cd[key] = _deg(k.open_loop_elevator)
+            continue
+        paths, _ = slots[key]
+        value = _get_path(k, paths[0])
+        cd[key] = value.name if type(value) in _CHOICES else (value.tolist() if isinstance(value, np.ndarray) else value)
     out["controller"] = cd
     out["reference"] = {"k1": cfg.reference.k1, "k2": cfg.reference.k2}
     c = cfg.command

@@ -33,7 +33,7 @@ from . import presets as _presets
 from .closed_loop import command as _command
 from .controllers import CONTROLLER_MODELS, REGRESSORS, SWITCHING
 from .model import DENSITY_MODES, EXIT_MODELS, choice
-from .params import ENVIRONMENT_FIELDS, VEHICLE_FIELDS, field_names, thrust_from_dict, thrust_to_dict
+from .params import ENVIRONMENT_FIELDS, VEHICLE_FIELDS, field_defaults, field_names, thrust_from_dict, thrust_to_dict
 from .simulate import CONTROL_HOLDS, INTEGRATORS
 from .trajectory import Trajectory
 
@@ -71,7 +71,35 @@ _CONTROLLER_SETTINGS = {
     "feedback_linearization": ((("feedback_linearization",), _core.FeedbackLinearizationGains, ()),),
     "pid": ((("pid",), _core.PidGains, ("delta_max",)),),  # delta_max: the plant's (set below)
 }
-_CHOICES = {_core.Switching: SWITCHING, _core.AdaptiveRegressor: REGRESSORS}
+_CHOICES = {_core.Switching: SWITCHING, _core.AdaptiveRegressor: REGRESSORS, _core.ExitModel: EXIT_MODELS,
+            _core.DensityMode: DENSITY_MODES, _core.IntegratorKind: INTEGRATORS, _core.ControlHold: CONTROL_HOLDS}
+
+
+def _field_value(section: str, key: str, value, default):
+    """A scenario value for a C++ field, checked as the field's type (that of its default)."""
+    if type(default) in _CHOICES:
+        return _choice(section, key, value, _CHOICES[type(default)])
+    if isinstance(default, bool):
+        return _bool(section, key, value)
+    if isinstance(default, np.ndarray):
+        return np.asarray(_vec(section, key, value, len(default)))
+    if isinstance(default, int):
+        return _int(section, key, value)
+    return _num(section, key, value)
+
+
+def _set_fields(obj, section: str, table: dict):
+    """Sets the fields of a C++ struct from the keys of its scenario table."""
+    defaults = field_defaults(type(obj))
+    for key, value in table.items():
+        setattr(obj, key, _field_value(section, key, value, defaults[key]))
+
+
+def _plain(value):
+    """A field's value as a scenario file writes it: a choice by name, a vector as a list."""
+    if type(value) in _CHOICES:
+        return value.name
+    return value.tolist() if isinstance(value, np.ndarray) else value
 
 
 def _controller_slots(kind: str) -> dict:
@@ -449,16 +477,7 @@ def build_config(data: dict) -> _core.ScenarioConfig:
     cfg.environment = env
 
     # model options
-    sec = data.get("model", {})
-    mo = cfg.model
-    if "exit_model" in sec:
-        mo.exit_model = _choice("model", "exit_model", sec["exit_model"], EXIT_MODELS)
-    if "density" in sec:
-        mo.density = _choice("model", "density", sec["density"], DENSITY_MODES)
-    if "kappa" in sec:
-        mo.kappa = _num("model", "kappa", sec["kappa"])
-    if "yc_inertia" in sec:
-        mo.yc_inertia = _bool("model", "yc_inertia", sec["yc_inertia"])
+    _set_fields(cfg.model, "model", data.get("model", {}))
 
     _build_controller(cfg, data.get("controller", {}))
 
@@ -479,15 +498,7 @@ def build_config(data: dict) -> _core.ScenarioConfig:
     cfg.command = _build_command(data.get("command", {}))
 
     # perturbation
-    sec = data.get("perturbation", {})
-    p = cfg.perturbation
-    for key, value in sec.items():
-        if key in ("delta_k3", "phi_scale", "phi_weights"):
-            setattr(p, key, np.asarray(_vec("perturbation", key, value, 5)))
-        elif key == "density_scaled":
-            p.density_scaled = _bool("perturbation", key, value)
-        else:
-            setattr(p, key, _num("perturbation", key, value))
+    _set_fields(cfg.perturbation, "perturbation", data.get("perturbation", {}))
 
     # initial state (degrees at this edge)
     sec = data.get("initial", {})
@@ -504,20 +515,12 @@ def build_config(data: dict) -> _core.ScenarioConfig:
     o = cfg.options
     integrator = sec.get("integrator", o.integrator.name)
     _refuse_other_integrator_keys(integrator, sec, "[simulation]")
-    for key, value in sec.items():
-        if key == "integrator":
-            o.integrator = _choice("simulation", key, value, INTEGRATORS)
-        elif key == "control_hold":
-            o.control_hold = _choice("simulation", key, value, CONTROL_HOLDS)
-        elif key == "continuous_control":
-            flag = _bool("simulation", key, value)
-            if "control_hold" in sec:
-                raise ValueError("[simulation] give control_hold or continuous_control, not both")
-            o.control_hold = CONTROL_HOLDS["continuous" if flag else "auto"]
-        elif key in ("max_steps", "max_log_rows"):
-            setattr(o, key, _int("simulation", key, value))
-        else:
-            setattr(o, key, _num("simulation", key, value))
+    if "continuous_control" in sec:
+        flag = _bool("simulation", "continuous_control", sec["continuous_control"])
+        if "control_hold" in sec:
+            raise ValueError("[simulation] give control_hold or continuous_control, not both")
+        o.control_hold = CONTROL_HOLDS["continuous" if flag else "auto"]
+    _set_fields(o, "simulation", {k: v for k, v in sec.items() if k != "continuous_control"})
 
     # verdict bounds (degrees at this edge)
     vb = cfg.verdict
@@ -570,14 +573,7 @@ def _build_controller(cfg, sec: dict):
             k.open_loop_elevator = math.radians(_num("controller", key, value))
             continue
         paths, default = slots[key]
-        if type(default) in _CHOICES:
-            value = _choice("controller", key, value, _CHOICES[type(default)])
-        elif isinstance(default, bool):
-            value = _bool("controller", key, value)
-        elif isinstance(default, np.ndarray):
-            value = np.asarray(_vec("controller", key, value, len(default)))
-        else:
-            value = _num("controller", key, value)
+        value = _field_value("controller", key, value, default)
         for path in paths:
             _set_path(k, path, value)
     # The PID's anti-windup assumes the plant's actuator limit.
@@ -695,7 +691,7 @@ def _resolved(data: dict, cfg) -> dict:
     out["environment"] = {"preset": data.get("environment", {}).get("preset", vd["preset"]),
                           **{f: getattr(cfg.environment, f) for f in ENVIRONMENT_FIELDS}}
     mo = cfg.model
-    out["model"] = {f: getattr(getattr(mo, f), "name", getattr(mo, f)) for f in field_names(_core.ModelOptions)}
+    out["model"] = {f: _plain(getattr(mo, f)) for f in field_names(_core.ModelOptions)}
     out["plant_errors"] = {k: float(x) for k, x in data.get("plant_errors", {}).items()}
     k = cfg.controller
     kind = k.kind.name
@@ -709,7 +705,7 @@ def _resolved(data: dict, cfg) -> dict:
             continue
         paths, _ = slots[key]
         value = _get_path(k, paths[0])
-        cd[key] = value.name if type(value) in _CHOICES else (value.tolist() if isinstance(value, np.ndarray) else value)
+        cd[key] = _plain(value)
     out["controller"] = cd
     out["reference"] = {"k1": cfg.reference.k1, "k2": cfg.reference.k2}
     c = cfg.command
@@ -725,8 +721,7 @@ def _resolved(data: dict, cfg) -> dict:
                   "duration": c.duration, "offset_deg": _deg(c.offset)}
         out["command"] = {"type": ckind, **{key: fields[key] for key in COMMAND_KEYS[ckind]}}
     p = cfg.perturbation
-    out["perturbation"] = {f: (np.asarray(getattr(p, f)).tolist() if f in ("delta_k3", "phi_scale", "phi_weights")
-                               else getattr(p, f)) for f in PERTURBATION_FIELDS}
+    out["perturbation"] = {f: _plain(getattr(p, f)) for f in PERTURBATION_FIELDS}
     x0 = np.asarray(cfg.x0)
     out["initial"] = {"v": float(x0[0]), "alpha_deg": _deg(x0[1]), "omega_deg_s": _deg(x0[2]),
                       "theta_deg": _deg(x0[3]), "x0": float(x0[4]), "y0": float(x0[5])}

@@ -4,6 +4,10 @@
 This module adds what Python users expect of them and of every other bound parameter struct
 (STRUCTS): keyword construction (``VehicleParams(m=1600.0)``), pickling (for multiprocessing
 and Dask), equality, a readable repr, and `to_dict()` / `from_dict()` (for config files).
+
+Each struct's fields are declared once, in C++ (``hsuv/fields.hpp``); ``<Struct>.fields()``
+returns them as (name, default, bound, doc) tuples, and the key lists here and the keyword
+defaults of the facade are built from them (docs/cpp.md, "Parameters: each field declared once").
 """
 from __future__ import annotations
 
@@ -15,7 +19,6 @@ from . import _core
 VehicleParams = _core.VehicleParams
 Environment = _core.Environment
 Thrust = _core.Thrust
-
 
 
 def field_names(cls, numbers_only: bool = False) -> tuple:
@@ -108,7 +111,8 @@ def _copy_vehicle(v: VehicleParams) -> VehicleParams:
 
 # ------------------------------------------------------------------------------------------------
 # Every bound parameter struct: keyword construction, a repr of its fields, equality and pickling,
-# from one list of its fields (its read-write properties, in the order the binding declares them).
+# from one list of its fields (its read-write properties: the binding generates them from the C++
+# field list, in its order; the scenario's are bound one by one).
 STRUCTS = (
     _core.Thrust, _core.VehicleParams, _core.Environment, _core.ModelOptions, _core.ReferenceModel, _core.Command,
     _core.Perturbation, _core.SlidingModeGains, _core.FeedbackLinearizationGains, _core.AdaptiveSettings,

@@ -144,19 +144,20 @@ int expect_settable(const std::string& group, Slot&& slot) {
   return count;
 }
 
+// At least the fields of today (a new field adds to the counts, not a change to this test).
 TEST(Fields, EveryNumberFieldIsAParameterThatSetsIt) {
-  EXPECT_EQ(expect_settable<VehicleParams>("vehicle", [](ScenarioConfig& c) -> VehicleParams& { return c.vehicle; }), 22);
-  EXPECT_EQ(expect_settable<VehicleParams>("vehicle", [](ScenarioConfig& c) -> VehicleParams& { return c.plant_vehicle; }), 22);
-  EXPECT_EQ(expect_settable<VehicleParams>("plant", [](ScenarioConfig& c) -> VehicleParams& { return c.plant_vehicle; }), 22);
-  EXPECT_EQ(expect_settable<Environment>("environment", [](ScenarioConfig& c) -> Environment& { return c.environment; }), 4);
-  EXPECT_EQ(expect_settable<Perturbation>("perturbation", [](ScenarioConfig& c) -> Perturbation& { return c.perturbation; }), 7);
+  EXPECT_GE(expect_settable<VehicleParams>("vehicle", [](ScenarioConfig& c) -> VehicleParams& { return c.vehicle; }), 22);
+  EXPECT_GE(expect_settable<VehicleParams>("vehicle", [](ScenarioConfig& c) -> VehicleParams& { return c.plant_vehicle; }), 22);
+  EXPECT_GE(expect_settable<VehicleParams>("plant", [](ScenarioConfig& c) -> VehicleParams& { return c.plant_vehicle; }), 22);
+  EXPECT_GE(expect_settable<Environment>("environment", [](ScenarioConfig& c) -> Environment& { return c.environment; }), 4);
+  EXPECT_GE(expect_settable<Perturbation>("perturbation", [](ScenarioConfig& c) -> Perturbation& { return c.perturbation; }), 7);
   auto smc = [](ScenarioConfig& c) -> SlidingModeGains& { return c.controller.sliding_mode; };
   auto adaptive_smc = [](ScenarioConfig& c) -> SlidingModeGains& { return c.controller.adaptive.gains; };
-  EXPECT_EQ(expect_settable<SlidingModeGains>("controller", smc), 4);
-  EXPECT_EQ(expect_settable<SlidingModeGains>("controller", adaptive_smc), 4);
-  EXPECT_EQ(expect_settable<AdaptiveSettings>("controller", [](ScenarioConfig& c) -> AdaptiveSettings& { return c.controller.adaptive; }), 2);
-  EXPECT_EQ(expect_settable<FeedbackLinearizationGains>("controller", [](ScenarioConfig& c) -> FeedbackLinearizationGains& { return c.controller.feedback_linearization; }), 2);
-  EXPECT_EQ(expect_settable<PidGains>("controller", [](ScenarioConfig& c) -> PidGains& { return c.controller.pid; }), 4);
+  EXPECT_GE(expect_settable<SlidingModeGains>("controller", smc), 4);
+  EXPECT_GE(expect_settable<SlidingModeGains>("controller", adaptive_smc), 4);
+  EXPECT_GE(expect_settable<AdaptiveSettings>("controller", [](ScenarioConfig& c) -> AdaptiveSettings& { return c.controller.adaptive; }), 2);
+  EXPECT_GE(expect_settable<FeedbackLinearizationGains>("controller", [](ScenarioConfig& c) -> FeedbackLinearizationGains& { return c.controller.feedback_linearization; }), 2);
+  EXPECT_GE(expect_settable<PidGains>("controller", [](ScenarioConfig& c) -> PidGains& { return c.controller.pid; }), 4);
   ScenarioConfig c;
   EXPECT_THROW(set_parameter(c, "vehicle.thrust", 1.0), std::invalid_argument);
   EXPECT_THROW(set_parameter(c, "controller.delta_max", 0.3), std::invalid_argument);  // vehicle.delta_max

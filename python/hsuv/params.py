@@ -4,6 +4,10 @@
 This module adds what Python users expect of them and of every other bound parameter struct
 (STRUCTS): keyword construction (``VehicleParams(m=1600.0)``), pickling (for multiprocessing
 and Dask), equality, a readable repr, and `to_dict()` / `from_dict()` (for config files).
+
+Each struct's fields are declared once, in C++ (``hsuv/fields.hpp``); ``<Struct>.fields()``
+returns them as (name, default, bound, doc) tuples, and the key lists here and the keyword
+defaults of the facade are built from them (docs/cpp.md, "Parameters: each field declared once").
 """
 from __future__ import annotations
 
@@ -16,13 +20,20 @@ VehicleParams = _core.VehicleParams
 Environment = _core.Environment
 Thrust = _core.Thrust
 
-VEHICLE_FIELDS = (
-    "m", "L", "d", "S", "V", "Jz", "xc", "yc",
-    "lambda11", "lambda22", "lambda26", "lambda66",
-    "Cx", "Cy_alpha", "Cy_delta", "Cy_omega", "mz_alpha", "mz_delta", "mz_omega",
-    "delta_max", "delta_rate_max", "actuator_tau",
-)
-ENVIRONMENT_FIELDS = ("rho_water", "rho_air", "g", "x_s")
+
+def field_names(cls, numbers_only: bool = False) -> tuple:
+    """The fields of a bound struct as the C++ field list declares them (``cls.fields()``), in
+    declaration order; ``numbers_only``: the float fields (a vehicle's thrust is a struct)."""
+    return tuple(name for name, default, _, _ in cls.fields() if not numbers_only or isinstance(default, float))
+
+
+def field_defaults(cls) -> dict:
+    """{field: default} of a bound struct: the values of a default-constructed C++ struct."""
+    return {name: default for name, default, _, _ in cls.fields()}
+
+
+VEHICLE_FIELDS = field_names(VehicleParams, numbers_only=True)
+ENVIRONMENT_FIELDS = field_names(Environment)
 
 
 def thrust_to_dict(thrust: Thrust) -> dict:
@@ -100,7 +111,8 @@ def _copy_vehicle(v: VehicleParams) -> VehicleParams:
 
 # ------------------------------------------------------------------------------------------------
 # Every bound parameter struct: keyword construction, a repr of its fields, equality and pickling,
-# from one list of its fields (its read-write properties, in the order the binding declares them).
+# from one list of its fields (its read-write properties: the binding generates them from the C++
+# field list, in its order; the scenario's are bound one by one).
 STRUCTS = (
     _core.Thrust, _core.VehicleParams, _core.Environment, _core.ModelOptions, _core.ReferenceModel, _core.Command,
     _core.Perturbation, _core.SlidingModeGains, _core.FeedbackLinearizationGains, _core.AdaptiveSettings,

@@ -33,7 +33,7 @@ from . import presets as _presets
 from .closed_loop import command as _command
 from .controllers import CONTROLLER_MODELS, REGRESSORS, SWITCHING
 from .model import DENSITY_MODES, EXIT_MODELS, choice
-from .params import ENVIRONMENT_FIELDS, VEHICLE_FIELDS, thrust_from_dict, thrust_to_dict
+from .params import ENVIRONMENT_FIELDS, VEHICLE_FIELDS, field_defaults, field_names, thrust_from_dict, thrust_to_dict
 from .simulate import CONTROL_HOLDS, INTEGRATORS
 from .trajectory import Trajectory
 
@@ -61,16 +61,59 @@ COMMAND_TYPES = ("sine", "step", "smooth_step", "table")
 # refused (naming the types it applies to); an override that switches the type
 # (controller.type=smc) drops the keys of the file's old type that the new type does not read,
 # so one file can switch type with a single override. The same holds for [command].
-_SMC_KEYS = ("c", "k", "q_s", "delta", "switching")
-_ADAPTIVE_KEYS = _SMC_KEYS + ("gamma", "regressor", "scale", "weights", "phi_max", "backstep", "density_scaled",
-                              "saturation_fade")
-CONTROLLER_KEYS = {
-    "adaptive_backstepping": _ADAPTIVE_KEYS,
-    "smc": _SMC_KEYS,
-    "feedback_linearization": ("kp", "kd"),
-    "pid": ("kp", "kd", "ki", "k_aw"),
-    "open_loop": ("elevator_deg",),
+# The keys of each type are the fields of its settings (the C++ field lists, _core.<Struct>.fields()):
+# type -> (the settings structs a key sets, the fields that are not keys). The SMC keys set the
+# gains of the SMC and of the adaptive law alike; the first path is the one the type's law reads.
+_CONTROLLER_SETTINGS = {
+    "adaptive_backstepping": ((("adaptive.gains", "sliding_mode"), _core.SlidingModeGains, ()),
+                              (("adaptive",), _core.AdaptiveSettings, ("gains", "phi_reference"))),
+    "smc": ((("sliding_mode", "adaptive.gains"), _core.SlidingModeGains, ()),),
+    "feedback_linearization": ((("feedback_linearization",), _core.FeedbackLinearizationGains, ()),),
+    "pid": ((("pid",), _core.PidGains, ("delta_max",)),),  # delta_max: the plant's (set below)
 }
+_CHOICES = {_core.Switching: SWITCHING, _core.AdaptiveRegressor: REGRESSORS, _core.ExitModel: EXIT_MODELS,
+            _core.DensityMode: DENSITY_MODES, _core.IntegratorKind: INTEGRATORS, _core.ControlHold: CONTROL_HOLDS}
+
+
+def _field_value(section: str, key: str, value, default):
+    """A scenario value for a C++ field, checked as the field's type (that of its default)."""
+    if type(default) in _CHOICES:
+        return _choice(section, key, value, _CHOICES[type(default)])
+    if isinstance(default, bool):
+        return _bool(section, key, value)
+    if isinstance(default, np.ndarray):
+        return np.asarray(_vec(section, key, value, len(default)))
+    if isinstance(default, int):
+        return _int(section, key, value)
+    return _num(section, key, value)
+
+
+def _set_fields(obj, section: str, table: dict):
+    """Sets the fields of a C++ struct from the keys of its scenario table."""
+    defaults = field_defaults(type(obj))
+    for key, value in table.items():
+        setattr(obj, key, _field_value(section, key, value, defaults[key]))
+
+
+def _plain(value):
+    """A field's value as a scenario file writes it: a choice by name, a vector as a list."""
+    if type(value) in _CHOICES:
+        return value.name
+    return value.tolist() if isinstance(value, np.ndarray) else value
+
+
+def _controller_slots(kind: str) -> dict:
+    """{key: (attribute paths in ControllerConfig, the C++ default)} of a controller type."""
+    out = {}
+    for paths, cls, not_keys in _CONTROLLER_SETTINGS.get(kind, ()):
+        for name, default, _, _ in cls.fields():
+            if name not in not_keys:
+                out[name] = (tuple(f"{p}.{name}" for p in paths), default)
+    return out
+
+
+CONTROLLER_KEYS = {kind: tuple(_controller_slots(kind)) for kind in _CONTROLLER_SETTINGS}
+CONTROLLER_KEYS["open_loop"] = ("elevator_deg",)
 # The model-based laws also read [controller] model.
 MODEL_BASED = ("adaptive_backstepping", "smc", "feedback_linearization")
 COMMAND_KEYS = {
@@ -79,8 +122,7 @@ COMMAND_KEYS = {
     "smooth_step": ("amplitude_deg", "t0", "duration", "offset_deg"),
     "table": ("times", "values_deg", "offset_deg"),
 }
-PERTURBATION_FIELDS = ("delta_f3", "delta_g3", "delta_k3", "phi_amplitude", "phi_omega", "phi_scale", "phi_weights",
-                       "density_scaled", "moment_bias", "moment_amplitude", "moment_frequency")
+PERTURBATION_FIELDS = field_names(_core.Perturbation)
 # continuous_control = true is a shorthand for control_hold = "continuous" (false: "auto").
 SIMULATION_FIELDS = ("t_end", "integrator", "dt", "rtol", "atol", "max_step", "control_period", "control_hold",
                      "continuous_control", "v_min", "omega_max", "max_steps", "max_log_rows", "event_tol")
@@ -96,7 +138,7 @@ VERDICT_FIELDS = {"settle_after": ("settle_after", 1.0), "max_e1_settled_deg": (
 SCHEMA = {
     "vehicle": ("preset",) + VEHICLE_FIELDS + ("thrust", "delta_max_deg", "delta_rate_max_deg_s"),
     "environment": ("preset",) + ENVIRONMENT_FIELDS,
-    "model": ("exit_model", "density", "kappa", "yc_inertia"),
+    "model": field_names(_core.ModelOptions),
     "plant_errors": VEHICLE_FIELDS,
     "controller": ("type", "model") + tuple(dict.fromkeys(k for keys in CONTROLLER_KEYS.values() for k in keys)),
     "reference": ("k1", "k2", "wn", "zeta"),
@@ -435,16 +477,7 @@ def build_config(data: dict) -> _core.ScenarioConfig:
     cfg.environment = env
 
     # model options
-    sec = data.get("model", {})
-    mo = cfg.model
-    if "exit_model" in sec:
-        mo.exit_model = _choice("model", "exit_model", sec["exit_model"], EXIT_MODELS)
-    if "density" in sec:
-        mo.density = _choice("model", "density", sec["density"], DENSITY_MODES)
-    if "kappa" in sec:
-        mo.kappa = _num("model", "kappa", sec["kappa"])
-    if "yc_inertia" in sec:
-        mo.yc_inertia = _bool("model", "yc_inertia", sec["yc_inertia"])
+    _set_fields(cfg.model, "model", data.get("model", {}))
 
     _build_controller(cfg, data.get("controller", {}))
 
@@ -465,15 +498,7 @@ def build_config(data: dict) -> _core.ScenarioConfig:
     cfg.command = _build_command(data.get("command", {}))
 
     # perturbation
-    sec = data.get("perturbation", {})
-    p = cfg.perturbation
-    for key, value in sec.items():
-        if key in ("delta_k3", "phi_scale", "phi_weights"):
-            setattr(p, key, np.asarray(_vec("perturbation", key, value, 5)))
-        elif key == "density_scaled":
-            p.density_scaled = _bool("perturbation", key, value)
-        else:
-            setattr(p, key, _num("perturbation", key, value))
+    _set_fields(cfg.perturbation, "perturbation", data.get("perturbation", {}))
 
     # initial state (degrees at this edge)
     sec = data.get("initial", {})
@@ -490,20 +515,12 @@ def build_config(data: dict) -> _core.ScenarioConfig:
     o = cfg.options
     integrator = sec.get("integrator", o.integrator.name)
     _refuse_other_integrator_keys(integrator, sec, "[simulation]")
-    for key, value in sec.items():
-        if key == "integrator":
-            o.integrator = _choice("simulation", key, value, INTEGRATORS)
-        elif key == "control_hold":
-            o.control_hold = _choice("simulation", key, value, CONTROL_HOLDS)
-        elif key == "continuous_control":
-            flag = _bool("simulation", key, value)
-            if "control_hold" in sec:
-                raise ValueError("[simulation] give control_hold or continuous_control, not both")
-            o.control_hold = CONTROL_HOLDS["continuous" if flag else "auto"]
-        elif key in ("max_steps", "max_log_rows"):
-            setattr(o, key, _int("simulation", key, value))
-        else:
-            setattr(o, key, _num("simulation", key, value))
+    if "continuous_control" in sec:
+        flag = _bool("simulation", "continuous_control", sec["continuous_control"])
+        if "control_hold" in sec:
+            raise ValueError("[simulation] give control_hold or continuous_control, not both")
+        o.control_hold = CONTROL_HOLDS["continuous" if flag else "auto"]
+    _set_fields(o, "simulation", {k: v for k, v in sec.items() if k != "continuous_control"})
 
     # verdict bounds (degrees at this edge)
     vb = cfg.verdict
@@ -547,30 +564,18 @@ def _build_controller(cfg, sec: dict):
                              f"{', '.join(map(repr, readers))}; remove it or change the type")
     if "model" in sec:
         k.model = _choice("controller", "model", sec["model"], CONTROLLER_MODELS)
+    slots = _controller_slots(kind)
     for key in used:
-        if key not in sec:
+        if key not in sec or key == "model":
             continue
         value = sec[key]
-        if key in _SMC_KEYS:
-            for g in (k.sliding_mode, k.adaptive.gains):
-                if key == "switching":
-                    g.switching = _choice("controller", key, value, SWITCHING)
-                else:
-                    setattr(g, key, _num("controller", key, value))
-        elif key == "regressor":
-            k.adaptive.regressor = _choice("controller", key, value, REGRESSORS)
-        elif key in ("scale", "weights"):
-            setattr(k.adaptive, key, np.asarray(_vec("controller", key, value, 5)))
-        elif key in ("backstep", "density_scaled", "saturation_fade"):
-            setattr(k.adaptive, key, _bool("controller", key, value))
-        elif key in ("gamma", "phi_max"):
-            setattr(k.adaptive, key, _num("controller", key, value))
-        elif key in ("kp", "kd") and kind == "feedback_linearization":
-            setattr(k.feedback_linearization, key, _num("controller", key, value))
-        elif key in ("kp", "kd", "ki", "k_aw"):
-            setattr(k.pid, key, _num("controller", key, value))
-        elif key == "elevator_deg":
+        if key == "elevator_deg":
             k.open_loop_elevator = math.radians(_num("controller", key, value))
+            continue
+        paths, default = slots[key]
+        value = _field_value("controller", key, value, default)
+        for path in paths:
+            _set_path(k, path, value)
     # The PID's anti-windup assumes the plant's actuator limit.
     k.pid.delta_max = cfg.plant_vehicle.delta_max
     for part in (k.sliding_mode, k.adaptive, k.feedback_linearization, k.pid):
@@ -578,6 +583,17 @@ def _build_controller(cfg, sec: dict):
             part.validate()
         except ValueError as exc:
             raise ValueError(f"[controller] {exc}") from None
+
+
+def _get_path(obj, path: str):
+    for part in path.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def _set_path(obj, path: str, value):
+    head, _, last = path.rpartition(".")
+    setattr(_get_path(obj, head) if head else obj, last, value)
 
 
 def _build_command(sec: dict):
@@ -615,28 +631,26 @@ def config_to_dict(cfg: _core.ScenarioConfig) -> dict:
         return out
 
     k = cfg.controller
-    sm = ("c", "k", "q_s", "delta", "switching")
+    sm = field_names(_core.SlidingModeGains)
     return {
         "vehicle": {**_vehicle_fields(cfg.vehicle), "thrust": thrust_to_dict(cfg.vehicle.thrust)},
         "plant_vehicle": {**_vehicle_fields(cfg.plant_vehicle), "thrust": thrust_to_dict(cfg.plant_vehicle.thrust)},
         "environment": fields(cfg.environment, ENVIRONMENT_FIELDS),
-        "model": fields(cfg.model, ("exit_model", "density", "kappa", "yc_inertia")),
+        "model": fields(cfg.model, field_names(_core.ModelOptions)),
         "controller": {
             "kind": k.kind.name, "model": k.model.name, "open_loop_elevator": k.open_loop_elevator,
-            "feedback_linearization": fields(k.feedback_linearization, ("kp", "kd")),
+            "feedback_linearization": fields(k.feedback_linearization, field_names(_core.FeedbackLinearizationGains)),
             "sliding_mode": fields(k.sliding_mode, sm),
-            "adaptive": {**fields(k.adaptive, ("gamma", "regressor", "scale", "weights", "phi_reference", "phi_max",
-                                                "backstep", "density_scaled", "saturation_fade")),
+            "adaptive": {**fields(k.adaptive, tuple(f for f in field_names(_core.AdaptiveSettings) if f != "gains")),
                          "gains": fields(k.adaptive.gains, sm)},
-            "pid": fields(k.pid, ("kp", "ki", "kd", "k_aw", "delta_max")),
+            "pid": fields(k.pid, field_names(_core.PidGains)),
         },
-        "reference": fields(cfg.reference, ("k1", "k2")),
-        "command": {"kind": cfg.command.kind.name,
-                    **fields(cfg.command, ("amplitude", "frequency", "offset", "t0", "duration", "times", "values"))},
+        "reference": fields(cfg.reference, field_names(_core.ReferenceModel)),
+        "command": fields(cfg.command, field_names(_core.Command)),
         "perturbation": fields(cfg.perturbation, PERTURBATION_FIELDS),
         "options": fields(cfg.options, SIMULATION_FIELDS + ("t_eval",)),
         "x0": np.asarray(cfg.x0).tolist(),
-        "verdict": fields(cfg.verdict, tuple(f for f, _ in VERDICT_FIELDS.values())),
+        "verdict": fields(cfg.verdict, field_names(_core.VerdictBounds)),
     }
 
 
@@ -677,30 +691,21 @@ def _resolved(data: dict, cfg) -> dict:
     out["environment"] = {"preset": data.get("environment", {}).get("preset", vd["preset"]),
                           **{f: getattr(cfg.environment, f) for f in ENVIRONMENT_FIELDS}}
     mo = cfg.model
-    out["model"] = {"exit_model": mo.exit_model.name, "density": mo.density.name, "kappa": mo.kappa,
-                    "yc_inertia": mo.yc_inertia}
+    out["model"] = {f: _plain(getattr(mo, f)) for f in field_names(_core.ModelOptions)}
     out["plant_errors"] = {k: float(x) for k, x in data.get("plant_errors", {}).items()}
     k = cfg.controller
     kind = k.kind.name
     cd = {"type": kind}
     if kind in MODEL_BASED:
         cd["model"] = k.model.name  # "auto" stays "auto": it tracks a density changed later
-    g = k.adaptive.gains if kind == "adaptive_backstepping" else k.sliding_mode
+    slots = _controller_slots(kind)
     for key in CONTROLLER_KEYS[kind]:
-        if key in _SMC_KEYS:
-            cd[key] = getattr(g, key).name if key == "switching" else getattr(g, key)
-        elif key == "regressor":
-            cd[key] = k.adaptive.regressor.name
-        elif key in ("scale", "weights"):
-            cd[key] = np.asarray(getattr(k.adaptive, key)).tolist()
-        elif key in ("gamma", "phi_max", "backstep", "density_scaled", "saturation_fade"):
-            cd[key] = getattr(k.adaptive, key)
-        elif key in ("kp", "kd") and kind == "feedback_linearization":
-            cd[key] = getattr(k.feedback_linearization, key)
-        elif key in ("kp", "kd", "ki", "k_aw"):
-            cd[key] = getattr(k.pid, key)
-        elif key == "elevator_deg":
+        if key == "elevator_deg":
             cd[key] = _deg(k.open_loop_elevator)
+            continue
+        paths, _ = slots[key]
+        value = _get_path(k, paths[0])
+        cd[key] = _plain(value)
     out["controller"] = cd
     out["reference"] = {"k1": cfg.reference.k1, "k2": cfg.reference.k2}
     c = cfg.command
@@ -716,8 +721,7 @@ def _resolved(data: dict, cfg) -> dict:
                   "duration": c.duration, "offset_deg": _deg(c.offset)}
         out["command"] = {"type": ckind, **{key: fields[key] for key in COMMAND_KEYS[ckind]}}
     p = cfg.perturbation
-    out["perturbation"] = {f: (np.asarray(getattr(p, f)).tolist() if f in ("delta_k3", "phi_scale", "phi_weights")
-                               else getattr(p, f)) for f in PERTURBATION_FIELDS}
+    out["perturbation"] = {f: _plain(getattr(p, f)) for f in PERTURBATION_FIELDS}
     x0 = np.asarray(cfg.x0)
     out["initial"] = {"v": float(x0[0]), "alpha_deg": _deg(x0[1]), "omega_deg_s": _deg(x0[2]),
                       "theta_deg": _deg(x0[3]), "x0": float(x0[4]), "y0": float(x0[5])}

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+
+#include "hsuv/fields.hpp"
 #include <stdexcept>
 
 namespace hsuv {
@@ -51,12 +53,7 @@ ControlOutput ElevatorSchedule::evaluate(const ControlInput& in, const double*, 
 // ------------------------------------------------------------------------------------------------
 // Shared pieces
 
-void SlidingModeGains::validate() const {
-  detail::require_positive("SlidingModeGains.c", c);
-  detail::require_non_negative("SlidingModeGains.k", k);
-  detail::require_non_negative("SlidingModeGains.q_s", q_s);
-  detail::require_positive("SlidingModeGains.delta", delta);
-}
+void SlidingModeGains::validate() const { check_fields(*this); }
 
 ControllerModel resolve_controller_model(ControllerModel which, DensityMode density) {
   if (which != ControllerModel::Auto) return which;
@@ -92,10 +89,7 @@ void ModelBasedController::set_sliding_mode_gains(const SlidingModeGains& g) {
 }
 
 // ------------------------------------------------------------------------------------------------
-void FeedbackLinearizationGains::validate() const {
-  detail::require_non_negative("FeedbackLinearization.kp", kp);
-  detail::require_non_negative("FeedbackLinearization.kd", kd);
-}
+void FeedbackLinearizationGains::validate() const { check_fields(*this); }
 
 FeedbackLinearization::FeedbackLinearization(Model model, Gains gains, ControllerModel which)
     : ModelBasedController(std::move(model), which), gains_(gains) {
@@ -112,16 +106,7 @@ SlidingModeController::SlidingModeController(Model model, SlidingModeGains gains
 }
 
 // ------------------------------------------------------------------------------------------------
-void AdaptiveSettings::validate() const {
-  gains.validate();
-  detail::require_non_negative("AdaptiveBacksteppingSMC.gamma", gamma);
-  detail::require_positive("AdaptiveBacksteppingSMC.phi_max", phi_max);
-  for (int j = 0; j < 5; ++j) {
-    detail::require_positive("AdaptiveBacksteppingSMC.scale[" + std::to_string(j) + "]", scale[j]);
-    detail::require_finite("AdaptiveBacksteppingSMC.weights[" + std::to_string(j) + "]", weights[j]);
-    detail::require_finite("AdaptiveBacksteppingSMC.phi_reference[" + std::to_string(j) + "]", phi_reference[j]);
-  }
-}
+void AdaptiveSettings::validate() const { check_fields(*this); }  // the gains by theirs
 
 AdaptiveBacksteppingSMC::AdaptiveBacksteppingSMC(Model model, Settings settings, ControllerModel which)
     : ModelBasedController(std::move(model), which), settings_(settings) {
@@ -144,13 +129,7 @@ std::vector<std::string> AdaptiveBacksteppingSMC::state_names() const {
 }
 
 // ------------------------------------------------------------------------------------------------
-void PidGains::validate() const {
-  detail::require_non_negative("PidController.kp", kp);
-  detail::require_non_negative("PidController.ki", ki);
-  detail::require_non_negative("PidController.kd", kd);
-  detail::require_non_negative("PidController.k_aw", k_aw);
-  detail::require_positive("PidController.delta_max", delta_max);
-}
+void PidGains::validate() const { check_fields(*this); }
 
 PidController::PidController(Gains gains) : gains_(gains) { gains_.validate(); }
 

@@ -1,15 +1,14 @@
 #include "hsuv/model.hpp"
 
+#include "hsuv/fields.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
 namespace hsuv {
 
-void ModelOptions::validate() const {
-  detail::require_finite("ModelOptions.kappa", kappa);
-  if (kappa < 0.0 || kappa > 1.0) detail::throw_invalid("ModelOptions.kappa", "in [0, 1]", kappa);
-}
+void ModelOptions::validate() const { check_fields(*this); }
 
 PlantCoefficients plant_coefficients(const VehicleParams& v, const Environment& e, const ModelOptions& o) {
   PlantCoefficients c{};

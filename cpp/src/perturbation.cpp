@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "hsuv/fields.hpp"
+
 #include "hsuv/laws.hpp"
 
 namespace hsuv {
@@ -11,20 +13,7 @@ bool Perturbation::active() const {
          phi_amplitude != 0.0 || moment_bias != 0.0 || moment_amplitude != 0.0 || moment_fn;
 }
 
-void Perturbation::validate() const {
-  detail::require_finite("Perturbation.delta_f3", delta_f3);
-  detail::require_finite("Perturbation.delta_g3", delta_g3);
-  detail::require_finite("Perturbation.phi_amplitude", phi_amplitude);
-  detail::require_finite("Perturbation.phi_omega", phi_omega);
-  detail::require_finite("Perturbation.moment_bias", moment_bias);
-  detail::require_finite("Perturbation.moment_amplitude", moment_amplitude);
-  detail::require_non_negative("Perturbation.moment_frequency", moment_frequency);
-  for (int j = 0; j < 5; ++j) {
-    detail::require_finite("Perturbation.delta_k3[" + std::to_string(j) + "]", delta_k3[j]);
-    detail::require_positive("Perturbation.phi_scale[" + std::to_string(j) + "]", phi_scale[j]);
-    detail::require_finite("Perturbation.phi_weights[" + std::to_string(j) + "]", phi_weights[j]);
-  }
-}
+void Perturbation::validate() const { check_fields(*this); }
 
 PerturbationCoefficientsT<double> perturbation_coefficients(const Perturbation& p) {
   PerturbationCoefficientsT<double> c{};

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "hsuv/fields.hpp"
 #include "hsuv/params.hpp"
 
 namespace hsuv {
@@ -20,10 +21,7 @@ ReferenceModel ReferenceModel::from_paper(double a1, double a2) {
   return r;
 }
 
-void ReferenceModel::validate() const {
-  detail::require_positive("ReferenceModel.k1", k1);
-  detail::require_positive("ReferenceModel.k2", k2);
-}
+void ReferenceModel::validate() const { check_fields(*this); }
 
 Command Command::sine(double amplitude, double frequency, double offset) {
   Command c;
@@ -86,10 +84,7 @@ double Command::value(double t) const {
 }
 
 void Command::validate() const {
-  detail::require_finite("Command.amplitude", amplitude);
-  detail::require_finite("Command.offset", offset);
-  detail::require_non_negative("Command.frequency", frequency);
-  detail::require_finite("Command.t0", t0);
+  check_fields(*this);
   if (kind == Kind::SmoothStep) detail::require_positive("Command.duration", duration);
   if (kind == Kind::Table) detail::validate_table("Command", times, values);
   if (kind == Kind::Function && !function) throw std::invalid_argument("Command.function must be callable");

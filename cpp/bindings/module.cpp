@@ -20,6 +20,7 @@
 #include "hsuv/controllers.hpp"
 #include "hsuv/fields.hpp"
 #include "hsuv/integrators.hpp"
+#include "hsuv/linearize.hpp"
 #include "hsuv/model.hpp"
 #include "hsuv/presets.hpp"
 #include "hsuv/batch.hpp"
@@ -679,10 +680,27 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("n_rhs", &SimulationResult::n_rhs)
       .def("ok", &SimulationResult::ok);
 
+  py::class_<ClosedLoopLinearization>(m, "ClosedLoopLinearization",
+                                      "state_dot = A dstate + B dtheta_c about a point of the closed loop (exact).")
+      .def_readonly("A", &ClosedLoopLinearization::A, "d state_dot / d state (n x n)")
+      .def_readonly("B", &ClosedLoopLinearization::B, "d state_dot / d theta_c (n,): the command is the input")
+      .def_readonly("state_dot", &ClosedLoopLinearization::state_dot)
+      .def_readonly("states", &ClosedLoopLinearization::states,
+                    "v, alpha, omega, theta, x0, y0, z1r, z2r, then the controller's states")
+      .def_readonly("delta_e", &ClosedLoopLinearization::delta_e, "the elevator at the point [rad]")
+      .def_readonly("saturated", &ClosedLoopLinearization::saturated,
+                    "the command is at the limit: the elevator does not respond there");
+
   py::class_<Simulator>(m, "Simulator")
       .def(py::init<Model, std::shared_ptr<const Controller>, ReferenceModel, Command, Perturbation, SimulationOptions>(),
            py::arg("plant"), py::arg("controller"), py::arg("reference"), py::arg("command"), py::arg("perturbation"),
            py::arg("options"))
+      .def("linearize",
+           [](const Simulator& sim, double t, const Eigen::VectorXd& state) { return linearize_closed_loop(sim, t, state); },
+           py::arg("t"), py::arg("state"),
+           "The exact Jacobians of the closed loop at time t and state [v, alpha, omega, theta, x0, y0, z1r, z2r, "
+           "controller states...] (radians), with the command theta_c(t) as input and the law's command applied "
+           "continuously (saturated); see docs/model.md, Linearisation.")
       .def("run",
            [](const Simulator& sim, const Eigen::VectorXd& x0, std::optional<Eigen::VectorXd> xc0) {
              const Vector6 x = as_state(x0, "x0");
@@ -701,6 +719,9 @@ PYBIND11_MODULE(_core, m) {
            py::arg("x0"), py::arg("controller_initial") = py::none())
       .def_property_readonly("columns", &Simulator::columns)
       .def_property_readonly("plant", [](const Simulator& self) { return self.plant(); })
+      .def_property_readonly("reference", [](const Simulator& self) { return self.reference(); })
+      .def_property_readonly("controller_state_names",
+                             [](const Simulator& self) { return self.controller().state_names(); })
       .def_property_readonly("options", [](const Simulator& self) { return self.options(); });
 
   // --- scenarios and metrics ------------------------------------------------------------------------

@@ -8,7 +8,7 @@ import numpy
 import numpy.typing
 import typing
 from . import presets
-__all__: list[str] = ['AdaptiveBacksteppingSMC', 'AdaptiveRegressor', 'AdaptiveSettings', 'Command', 'CommandKind', 'ControlHold', 'ControlInput', 'ControlOutput', 'Controller', 'ControllerConfig', 'ControllerKind', 'ControllerModel', 'DensityMode', 'ElevatorSchedule', 'Environment', 'ExitModel', 'FeedbackLinearization', 'FeedbackLinearizationGains', 'Immersion', 'IntegrationStatus', 'IntegratorKind', 'Kinematics', 'Medium', 'Metrics', 'Model', 'ModelBasedController', 'ModelOptions', 'Perturbation', 'Phase', 'PidController', 'PidGains', 'PythonController', 'ReferenceModel', 'ScenarioConfig', 'SimulationOptions', 'SimulationResult', 'Simulator', 'SlidingModeController', 'SlidingModeGains', 'SurfaceEvent', 'Switching', 'Thrust', 'ThrustKind', 'VehicleParams', 'Verdict', 'VerdictBounds', 'VerdictKind', 'batch_thread_count', 'compute_metrics', 'copy_config', 'judge', 'kBatchRunFailed', 'kMaxStateDim', 'make_control_input', 'make_controller', 'make_simulator', 'paper_fig2_config', 'paper_fig3_config', 'parameter_names', 'presets', 'run_batch', 'solve_ode', 'switching_value']
+__all__: list[str] = ['AdaptiveBacksteppingSMC', 'AdaptiveRegressor', 'AdaptiveSettings', 'ClosedLoopLinearization', 'Command', 'CommandKind', 'ControlHold', 'ControlInput', 'ControlOutput', 'Controller', 'ControllerConfig', 'ControllerKind', 'ControllerModel', 'DensityMode', 'ElevatorSchedule', 'Environment', 'ExitModel', 'FeedbackLinearization', 'FeedbackLinearizationGains', 'Immersion', 'IntegrationStatus', 'IntegratorKind', 'Kinematics', 'Medium', 'Metrics', 'Model', 'ModelBasedController', 'ModelOptions', 'Perturbation', 'Phase', 'PidController', 'PidGains', 'PythonController', 'ReferenceModel', 'ScenarioConfig', 'SimulationOptions', 'SimulationResult', 'Simulator', 'SlidingModeController', 'SlidingModeGains', 'SurfaceEvent', 'Switching', 'Thrust', 'ThrustKind', 'VehicleParams', 'Verdict', 'VerdictBounds', 'VerdictKind', 'batch_thread_count', 'compute_metrics', 'copy_config', 'judge', 'kBatchRunFailed', 'kMaxStateDim', 'make_control_input', 'make_controller', 'make_simulator', 'paper_fig2_config', 'paper_fig3_config', 'parameter_names', 'presets', 'run_batch', 'solve_ode', 'switching_value']
 @typing.type_check_only
 class pybind11_type(type):
     """The metaclass of the bound classes (pybind11_builtins.pybind11_type)."""
@@ -665,6 +665,10 @@ class Model(metaclass=pybind11_type):
     @typing.overload
     def k3(self, t: typing.SupportsFloat | typing.SupportsIndex, x: typing.Any) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]:
         ...
+    def linearize(self, t: typing.SupportsFloat | typing.SupportsIndex, x: typing.Any, delta_e: typing.SupportsFloat | typing.SupportsIndex) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]]:
+        """
+        (A, B): the exact Jacobians d x_dot / d x (6 x 6) and d x_dot / d delta_e (6,) of derivatives() at (t, x, delta_e), public state [v, alpha, omega, theta, x0, y0], SI units and radians.
+        """
     def medium(self, immersion: Immersion) -> Medium:
         ...
     def regressor(self, x: typing.Any) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]:
@@ -1842,19 +1846,61 @@ class SimulationResult(metaclass=pybind11_type):
     @property
     def undefined_columns(self) -> list[str]:
         ...
+class ClosedLoopLinearization(metaclass=pybind11_type):
+    """
+    state_dot = A dstate + B dtheta_c about a point of the closed loop (exact).
+    """
+    @property
+    def A(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        d state_dot / d state (n x n)
+        """
+    @property
+    def B(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        d state_dot / d theta_c (n,): the command is the input
+        """
+    @property
+    def delta_e(self) -> float:
+        """
+        the elevator at the point [rad]
+        """
+    @property
+    def saturated(self) -> bool:
+        """
+        the command is at the limit: the elevator does not respond there
+        """
+    @property
+    def state_dot(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        ...
+    @property
+    def states(self) -> list[str]:
+        """
+        v, alpha, omega, theta, x0, y0, z1r, z2r, then the controller's states
+        """
 class Simulator(metaclass=pybind11_type):
     def __init__(self, plant: Model, controller: Controller, reference: ReferenceModel, command: Command, perturbation: Perturbation, options: SimulationOptions) -> None:
         ...
+    def linearize(self, t: typing.SupportsFloat | typing.SupportsIndex, state: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"]) -> ClosedLoopLinearization:
+        """
+        The exact Jacobians of the closed loop at time t and state [v, alpha, omega, theta, x0, y0, z1r, z2r, controller states...] (radians), with the command theta_c(t) as input and the law's command applied continuously (saturated); see docs/model.md, Linearisation.
+        """
     def run(self, x0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"], controller_initial: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"] | None = None) -> SimulationResult:
         ...
     @property
     def columns(self) -> list[str]:
         ...
     @property
+    def controller_state_names(self) -> list[str]:
+        ...
+    @property
     def options(self) -> SimulationOptions:
         ...
     @property
     def plant(self) -> Model:
+        ...
+    @property
+    def reference(self) -> ReferenceModel:
         ...
 class ControllerKind(metaclass=pybind11_type):
     """

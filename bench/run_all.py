@@ -99,32 +99,32 @@ def main(argv=None):
     t3 = py["target3"]
     t5 = py["target5"]
     rows = [
-        ("1. closed-loop RK4 step vs hand-written baseline (BM_ClosedLoopPaired: alternating runs)",
+        ("closed-loop RK4 step vs hand-written baseline (BM_ClosedLoopPaired: alternating runs)",
          f"{ph:.0f} ns / {pb:.0f} ns = {r1:.2f}x", "<= 1.3x", r1 <= 1.3),
-        ("2. DOPRI5 rtol 1e-8 vs solve_ivp RK45 (Python RHS), wall", f"{t2['speedup']:.0f}x", ">= 100x",
+        ("DOPRI5 rtol 1e-8 vs solve_ivp RK45 (Python RHS), wall", f"{t2['speedup']:.0f}x", ">= 100x",
          t2["speedup"] >= 100),
-        ("2. accuracy (max theta error vs DOP853 1e-12)", f"hsuv {t2['hsuv_err']:.1e}, scipy {t2['scipy_err']:.1e}",
+        ("DOPRI5 accuracy (max theta error vs DOP853 1e-12)", f"hsuv {t2['hsuv_err']:.1e}, scipy {t2['scipy_err']:.1e}",
          "hsuv <= scipy", t2["hsuv_err"] <= t2["scipy_err"]),
-        ("2. RHS evaluations at equal accuracy (rtol 1e-8 for scipy)",
+        ("DOPRI5 RHS evaluations at equal accuracy (rtol 1e-8 for scipy)",
          f"hsuv {t2['eq_rhs']} (rtol {t2['eq_rtol']:.2g}, err {t2['eq_err']:.1e}), scipy {t2['scipy_rhs']}",
          "hsuv <= scipy", t2["eq_rhs"] <= t2["scipy_rhs"]),
-        ("2. RHS evaluations at equal rtol 1e-8", f"hsuv {t2['hsuv_rhs']}, scipy {t2['scipy_rhs']}",
+        ("DOPRI5 RHS evaluations at equal rtol 1e-8", f"hsuv {t2['hsuv_rhs']}, scipy {t2['scipy_rhs']}",
          "(information)", t2["hsuv_rhs"] <= t2["scipy_rhs"]),
-        ("3. Python controller in the C++ loop", f"{t3['ns_per_sample']:.0f} ns / sample", "<= 500 ns",
+        ("Python controller in the C++ loop", f"{t3['ns_per_sample']:.0f} ns / sample", "<= 500 ns",
          t3["ns_per_sample"] <= 500),
-        ("4. batch of 1,000 fig3 runs: lanes kernel per core vs the scalar loop; 2-thread scaling",
-         f"{per_core:.1f}x ({l1_ns:.0f} vs {s1_ns:.0f} ns/eval, 1 thread); {scaling:.2f}x "
-         f"({l1_rps:.0f} -> {l2_rps:.0f} runs/s)", ">= 3x per core, >= 1.8x on 2 cores",
-         per_core >= 3.0 and scaling >= 1.8),
-        ("5. import hsuv", f"{t5['import_ms']:.0f} ms (self-reported {t5['import_self_reported_ms']:.0f} ms)",
+        ("batch of 1,000 fig3 runs: lanes kernel per evaluation per core (1 thread)",
+         f"{l1_ns:.1f} ns ({per_core:.1f}x the scalar loop's {s1_ns:.0f} ns)", "<= 14 ns", l1_ns <= 14.0),
+        ("batch of 1,000 fig3 runs: lanes kernel 2-thread scaling",
+         f"{scaling:.2f}x ({l1_rps:.0f} -> {l2_rps:.0f} runs/s)", ">= 1.9x", scaling >= 1.9),
+        ("import hsuv", f"{t5['import_ms']:.0f} ms (self-reported {t5['import_self_reported_ms']:.0f} ms)",
          "< 150 ms", t5["import_ms"] < 150),
-        ("5. hsuv run paper-fig2 (no plot, whole process)", f"{t5['run_fig2_ms']:.0f} ms", "< 1000 ms",
+        ("hsuv run paper-fig2 (no plot, whole process)", f"{t5['run_fig2_ms']:.0f} ms", "< 1000 ms",
          t5["run_fig2_ms"] < 1000),
     ]
     lines = ["# Performance results", "", f"Machine: {mach}.", "",
              f"Medians of {args.repeat} repetitions (C++ in random interleaved order; the lanes batch: "
              f"{max(3, args.repeat // 3)}). Reproduce: `python bench/run_all.py`.", "",
-             "| target | measured | required | met |", "|---|---|---|---|"]
+             "| what | measured | required | met |", "|---|---|---|---|"]
     lines += [f"| {a} | {b} | {c} | {'yes' if d else 'NO'} |" for a, b, c, d in rows]
     lines += ["", "## Details", "",
               f"- the closed-loop step vs the hand-written loop, separate benchmarks (each run hot after its own kind): BM_ClosedLoopHsuv {hs:.0f} ns, "

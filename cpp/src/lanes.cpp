@@ -509,25 +509,29 @@ HSUV_CLONES void step_group(Group<Law>& g) {
   const Uniform& u = g.u;
   for (int l = 0; l < W; l += VW) {
     const LaneCoefficientsT<B>& c = g.coefficients[l / VW];
-    B x0[D], k[4][D], x[D];
+    // k1 + 2 k2 + 2 k3 + k4 summed as the stages come, in Rk4::advance's order (((k1 + 2 k2) +
+    // 2 k3) + k4): the same bits, with two arrays of stages live instead of four.
+    B x0[D], k[D], sum[D], x[D];
     for (int i = 0; i < D; ++i) x0[i] = B::load(&g.X[i][l]);
     const B t = B::load(&g.t[l]), h = B::load(&g.h[l]);
     // stage 1 at the accepted point, with the sample (held = clamp(delta_cmd)) and the log row
     B held = B::load(&g.held[l]);
     B theta_c, theta_c_mid;
-    evaluate<Law>(u, c, t, x0, true, held, k[0], theta_c, false);
+    evaluate<Law>(u, c, t, x0, true, held, k, theta_c, false);
     held.store(&g.held[l]);
     acc_row(g.Ac, l, t, x0[3] - x0[6], held, x0[2], x0[3], theta_c, u, c.saturated);
+    for (int i = 0; i < D; ++i) sum[i] = k[i];
     for (int s = 1; s < 4; ++s) {
       const B step = s == 3 ? h : 0.5 * h;  // t0 + 0.5 h, t0 + h: the stage times of Rk4
       const B ts = t + step;
-      for (int i = 0; i < D; ++i) x[i] = x0[i] + step * k[s - 1][i];
+      for (int i = 0; i < D; ++i) x[i] = x0[i] + step * k[i];
       B hs = held;
       // stages 2 and 3 are both at t0 + h/2: one command for the two
-      evaluate<Law>(u, c, ts, x, false, hs, k[s], s == 3 ? theta_c : theta_c_mid, s == 2);
+      evaluate<Law>(u, c, ts, x, false, hs, k, s == 3 ? theta_c : theta_c_mid, s == 2);
+      for (int i = 0; i < D; ++i) sum[i] = s == 3 ? sum[i] + k[i] : sum[i] + 2.0 * k[i];
     }
     const B h6 = h / 6.0;
-    for (int i = 0; i < D; ++i) (x0[i] + h6 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i])).store(&g.X[i][l]);
+    for (int i = 0; i < D; ++i) (x0[i] + h6 * sum[i]).store(&g.X[i][l]);
   }
 }
 

@@ -19,7 +19,7 @@ ClosedLoopLinearization linearize_with(const Simulator& sim, const Law& law, dou
   const Model& plant = sim.plant();
   const int nc = law.num_states();
   const int n = 8 + nc;
-  const int nv = n + 1;  // the states and theta_c
+
   auto variable = [&](double value, int index) { return AutoDiff(value, kAutoDiffVariables, index); };
   auto constant = [&](double value) { return AutoDiff(value); };
 

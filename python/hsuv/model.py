@@ -11,8 +11,9 @@ from . import _core
 from ._validate import InputTypeError, boolean, choice, number
 from .params import Environment, VehicleParams
 
-EXIT_MODELS = {"wetted_length": _core.ExitModel.wetted_length, "switch": _core.ExitModel.switch}
-DENSITY_MODES = {"physical": _core.DensityMode.physical, "paper": _core.DensityMode.paper}
+# The choices are the C++ enums' own names (a new exit model is one enum value in C++).
+EXIT_MODELS = dict(_core.ExitModel.__members__)
+DENSITY_MODES = dict(_core.DensityMode.__members__)
 _OPTIONS = _core.ModelOptions()  # the defaults of the C++ struct
 
 

@@ -293,9 +293,12 @@ BatchResult run_batch(const ScenarioConfig& base, const std::vector<std::string>
       ScenarioConfig c = base;
       for (std::size_t j = 0; j < names.size(); ++j) set_parameter(c, names[j], values(i, static_cast<Eigen::Index>(j)));
       c.validate();
-      const Simulator sim = make_simulator(c);
+      // Without trajectories a run keeps no log: the memory of a run in flight does not grow with t_end.
+      Simulator sim = make_simulator(c);
+      sim.set_metrics_settings(options.settle_band, c.verdict.settle_after);
+      if (cols.empty()) sim.options().log = LogMode::MetricsOnly;
       const SimulationResult r = sim.run(c.x0, nullptr, options.interrupt);
-      const Metrics m = compute_metrics(r, c.plant_vehicle.delta_max, options.settle_band, c.verdict.settle_after);
+      const Metrics& m = r.metrics;
       const std::vector<double> mv = m.values();
       for (Eigen::Index k = 0; k < n_metrics; ++k) res.metrics(i, k) = mv[static_cast<std::size_t>(k)];
       res.final_state.row(i) = m.final_state.transpose();

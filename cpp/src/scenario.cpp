@@ -179,8 +179,17 @@ std::shared_ptr<const Controller> make_controller(const ScenarioConfig& c) {
 }
 
 Simulator make_simulator(const ScenarioConfig& c) {
-  return Simulator(Model(c.plant_vehicle, c.environment, c.model), make_controller(c), c.reference, c.command,
-                   c.perturbation, c.options);
+  Simulator sim(Model(c.plant_vehicle, c.environment, c.model), make_controller(c), c.reference, c.command,
+                c.perturbation, c.options);
+  sim.set_metrics_settings(MetricsSettings{}.settle_band, c.verdict.settle_after);
+  return sim;
+}
+
+SimulationResult run_for_metrics(const ScenarioConfig& c, double settle_band, Interrupt* interrupt) {
+  Simulator sim = make_simulator(c);
+  sim.options().log = LogMode::MetricsOnly;
+  sim.set_metrics_settings(settle_band, c.verdict.settle_after);
+  return sim.run(c.x0, nullptr, interrupt);
 }
 
 void set_parameter(ScenarioConfig& config, const std::string& name, double value) {
@@ -251,82 +260,45 @@ std::vector<double> Metrics::values() const {
 }
 
 Metrics compute_metrics(const SimulationResult& r, double delta_max, double settle_band, double settle_after) {
-  Metrics m;
-  m.status = static_cast<int>(r.status);
-  const auto& L = r.log;
+  MetricsSettings settings;
+  settings.delta_max = delta_max;
+  settings.settle_band = settle_band;
+  settings.settle_after = settle_after;
+  MetricsAccumulator acc(settings);
+  const RowMatrix& L = r.log;
   const Eigen::Index n = L.rows();
-  if (n == 0) return m;
-  double t_nose = std::numeric_limits<double>::infinity(), t_tail = std::numeric_limits<double>::infinity();
+  if (n > 0 && L.cols() < column::count)
+    throw std::invalid_argument("SimulationResult.log has " + std::to_string(L.cols()) + " columns, fewer than the " +
+                                std::to_string(static_cast<int>(column::count)) + " of a simulator's log");
   for (const auto& e : r.events) {
-    if (e.name == "nose_reaches_surface") t_nose = std::min(t_nose, e.t);
-    if (e.name == "tail_leaves_surface") t_tail = std::min(t_tail, e.t);
-    if (e.name == "cb_crosses_surface" && std::isnan(m.exit_time)) {
-      m.exit_time = e.t;
-      m.exit_speed = e.state[0];
-    }
+    if (e.name == "nose_reaches_surface") acc.event(kCrossNose, +1, e.t, e.state[0]);
+    if (e.name == "cb_crosses_surface") acc.event(kCrossCentre, +1, e.t, e.state[0]);
+    if (e.name == "tail_leaves_surface") acc.event(kCrossTail, +1, e.t, e.state[0]);
   }
-  if (!std::isfinite(t_nose) && std::isfinite(m.exit_time)) t_nose = m.exit_time;  // switch model
-  if (!std::isfinite(t_tail) && std::isfinite(m.exit_time)) t_tail = m.exit_time;
-
-  // Time-weighted sums by the trapezoid rule on each interval, assigned to the segment of its
-  // midpoint; maxima over the rows of each segment.
-  double sq[3] = {0, 0, 0}, span[3] = {0, 0, 0}, sq_all = 0, span_all = 0;
-  double mx[3] = {0, 0, 0};
-  auto segment = [&](double t) { return t < t_nose ? 0 : (t <= t_tail ? 1 : 2); };
-  const double sat = (1.0 - 1e-9) * delta_max;
-  // A run that ends before the settling window is judged on its last row.
-  const double window = std::min(settle_after, L(n - 1, column::t));
   std::vector<bool> defined(static_cast<std::size_t>(L.cols()), true);
   for (const auto& name : r.undefined_columns)
     for (std::size_t j = 0; j < r.columns.size() && j < defined.size(); ++j)
       if (r.columns[j] == name) defined[j] = false;
-  double last_outside = 0.0;
-  bool ever_outside = false;
   for (Eigen::Index i = 0; i < n; ++i) {
-    const double t = L(i, column::t), e = std::abs(L(i, column::e1)), d = L(i, column::delta_e);
-    mx[segment(t)] = std::max(mx[segment(t)], e);
-    m.max_e1 = std::max(m.max_e1, e);
-    m.max_delta = std::max(m.max_delta, std::abs(d));
-    // std::max keeps its first argument for a NaN second one: NaN rows are counted in non_finite.
-    if (t >= window) m.max_e1_settled = std::max(m.max_e1_settled, e);
-    m.max_omega = std::max(m.max_omega, std::abs(L(i, column::omega)));
-    m.max_theta_error = std::max(m.max_theta_error, std::abs(L(i, column::theta) - L(i, column::theta_c)));
+    const double t = L(i, column::t);
+    if (i > 0 && t < L(i - 1, column::t))
+      throw std::invalid_argument("SimulationResult.log: the time decreases at row " + std::to_string(i) + " (t = " +
+                                  std::to_string(t) + " s after " + std::to_string(L(i - 1, column::t)) + " s)");
+    double non_finite = 0.0;
     for (Eigen::Index j = 0; j < L.cols(); ++j)
-      if (defined[static_cast<std::size_t>(j)] && !std::isfinite(L(i, j))) m.non_finite += 1.0;
-    if (e > settle_band) {
-      last_outside = t;
-      ever_outside = true;
-    }
-    if (i == 0) continue;
-    const double t0 = L(i - 1, column::t), h = t - t0;
-    if (h <= 0.0) continue;  // a jump row at an event: same time, no interval
-    const double e0 = L(i - 1, column::e1), e1v = L(i, column::e1);
-    const double d0 = L(i - 1, column::delta_e);
-    const double w = 0.5 * h * (e0 * e0 + e1v * e1v);
-    const int seg = segment(0.5 * (t0 + t));
-    sq[seg] += w;
-    span[seg] += h;
-    sq_all += w;
-    span_all += h;
-    m.control_effort += 0.5 * h * (d0 * d0 + d * d);
-    // The elevator is held over each step: the row's value acted on the interval before it.
-    if (std::abs(d0) >= sat) m.time_saturated += h;
+      if (defined[static_cast<std::size_t>(j)] && !std::isfinite(L(i, j))) non_finite += 1.0;
+    acc.row(t, L(i, column::e1), L(i, column::delta_e), L(i, column::omega), L(i, column::theta),
+            L(i, column::theta_c), non_finite);
   }
-  for (Eigen::Index i = 1; i < n; ++i) m.chattering += std::abs(L(i, column::delta_e) - L(i - 1, column::delta_e));
-  auto rms = [](double s, double T) { return T > 0.0 ? std::sqrt(s / T) : 0.0; };
-  m.rms_e1 = rms(sq_all, span_all);
-  m.rms_e1_before = rms(sq[0], span[0]);
-  m.rms_e1_during = rms(sq[1], span[1]);
-  m.rms_e1_after = rms(sq[2], span[2]);
-  m.max_e1_before = mx[0];
-  m.max_e1_during = mx[1];
-  m.max_e1_after = mx[2];
-  m.settling_time = ever_outside ? last_outside : 0.0;
-  m.t_final = L(n - 1, column::t);
-  const auto row = L.row(n - 1);
-  m.final_state << row[column::v], row[column::alpha], row[column::omega], row[column::theta], row[column::x0],
-      row[column::y0];
-  return m;
+  Vector6 final_state = Vector6::Zero();
+  double t_final = 0.0;
+  if (n > 0) {
+    const auto row = L.row(n - 1);
+    t_final = row[column::t];
+    final_state << row[column::v], row[column::alpha], row[column::omega], row[column::theta], row[column::x0],
+        row[column::y0];
+  }
+  return acc.finish(static_cast<int>(r.status), t_final, final_state);
 }
 
 // ------------------------------------------------------------------------------------------------

@@ -58,7 +58,7 @@ void SimulationOptions::validate() const {
                             "such that t_end / max_step <= max_steps = " + std::to_string(max_steps) +
                                 " (t_end / max_step = " + std::to_string(min_steps) + ")",
                             max_step);
-    if (t_eval.empty() && min_steps > static_cast<double>(max_log_rows))
+    if (log == LogMode::Full && t_eval.empty() && min_steps > static_cast<double>(max_log_rows))
       detail::throw_invalid("SimulationOptions.max_step",
                             "such that t_end / max_step <= max_log_rows = " + std::to_string(max_log_rows) +
                                 " (one log row per step without t_eval; t_end / max_step = " +
@@ -95,8 +95,17 @@ Simulator::Simulator(Model plant, std::shared_ptr<const Controller> controller, 
   command_.validate();
   perturbation_.validate();
   options_.validate();
+  metrics_.delta_max = plant_.vehicle().delta_max;
   if (8 + controller_->num_states() + 1 > kMaxStateDim)
     throw std::invalid_argument("Simulator.controller has too many states (max " + std::to_string(kMaxStateDim - 9) + ")");
+}
+
+void Simulator::set_metrics_settings(double settle_band, double settle_after) {
+  MetricsSettings s = metrics_;
+  s.settle_band = settle_band;
+  s.settle_after = settle_after;
+  s.validate();
+  metrics_ = s;
 }
 
 std::vector<std::string> Simulator::columns() const {
@@ -139,7 +148,12 @@ class ClosedLoopSystem : public SystemBase {
         rate_max_(plant_.vehicle().delta_rate_max),
         continuous_(opt_.continuous_control()),
         evaluate_in_rhs_(continuous_ || n_ctrl_ > 0),
-        perturbed_(sim.perturbation().active()) {
+        perturbed_(sim.perturbation().active()),
+        metrics_only_(opt_.log == LogMode::MetricsOnly),
+        metrics_(sim.metrics_settings()) {
+    const Diagnostics diagnostics = ctrl_.diagnostics();
+    s_defined_ = diagnostics.s;
+    lyapunov_defined_ = diagnostics.lyapunov;
     if (continuous_ && std::isfinite(rate_max_) && !lag_)
       throw std::invalid_argument(
           "VehicleParams.delta_rate_max needs a sampled control (control_hold step or a control_period) or actuator_tau > 0");
@@ -251,6 +265,7 @@ class ClosedLoopSystem : public SystemBase {
     ev.direction = direction;
     ev.state = Model::to_public(X.head<6>());
     result_.events.push_back(ev);
+    metrics_.event(i, direction, t, ev.state[0]);
     // The new regime takes effect after on_step has logged the rows of the cut step, which
     // belong to the old regime (the re-step to the event used the old regime too).
     const Phase next = regime_after(i, direction);
@@ -315,7 +330,7 @@ class ClosedLoopSystem : public SystemBase {
       stop_message_ = os.str();
       return false;
     }
-    if (n_rows_ >= static_cast<std::size_t>(opt_.max_log_rows)) {
+    if (!metrics_only_ && n_rows_ >= static_cast<std::size_t>(opt_.max_log_rows)) {
       std::ostringstream os;
       os << "the log reached max_log_rows = " << opt_.max_log_rows << " rows at t = " << t
          << " s: give t_eval (output times) for long runs, or raise max_log_rows";
@@ -326,16 +341,20 @@ class ClosedLoopSystem : public SystemBase {
   }
 
   // --- logging ----------------------------------------------------------------------------------
+  /// Writes one row (into the log, or with MetricsOnly into the one-row buffer) and streams it
+  /// into the metrics.
   void append_row(double t, const StateVector& X, double applied) {
     const Evaluation& ev = evaluate_at(t, X);
     const ControlInput& in = ev.in;
     const ControlOutput& out = ev.out;
     if (continuous_ && !lag_) applied = std::clamp(out.delta_cmd, -delta_max_, delta_max_);
     const double sigma = std::clamp(plant_.immersion(in.kin, regime_).sigma, 0.0, 1.0);
-    if (n_rows_ == static_cast<std::size_t>(log_.rows()))
+    const std::size_t index = metrics_only_ ? 0 : n_rows_;
+    if (index == static_cast<std::size_t>(log_.rows()))
       log_.conservativeResize(std::max<Eigen::Index>(16, 2 * log_.rows()), n_cols_);
-    double* r = log_.data() + n_rows_ * static_cast<std::size_t>(n_cols_);
+    double* r = log_.data() + index * static_cast<std::size_t>(n_cols_);
     ++n_rows_;
+    last_row_ = r;
     r[column::t] = t;
     r[column::v] = in.kin.v;
     r[column::alpha] = in.kin.alpha;
@@ -355,18 +374,23 @@ class ClosedLoopSystem : public SystemBase {
     r[column::phase] = static_cast<double>(static_cast<int>(regime_));
     r[column::lyapunov] = out.lyapunov;
     for (int j = 0; j < n_ctrl_; ++j) r[column::count + j] = X[kCtrl + j];
+    // Values NaN by design (s, V of a law that does not define them) are no failure.
+    double non_finite = 0.0;
+    for (int j = 0; j < n_cols_; ++j) non_finite += std::isfinite(r[j]) ? 0.0 : 1.0;
+    if (!s_defined_ && !std::isfinite(r[column::s])) non_finite -= 1.0;
+    if (!lyapunov_defined_ && !std::isfinite(r[column::lyapunov])) non_finite -= 1.0;
+    metrics_.row(t, r[column::e1], applied, r[column::omega], r[column::theta], r[column::theta_c], non_finite);
   }
 
   /// The log is written in place into a row-major matrix (no copy at the end: a shrinking
   /// realloc); capacity doubles if the estimate was short.
   void reserve_rows(std::size_t n) {
-    log_.resize(static_cast<Eigen::Index>(std::max<std::size_t>(n, 16)), n_cols_);
+    log_.resize(metrics_only_ ? 1 : static_cast<Eigen::Index>(std::max<std::size_t>(n, 16)), n_cols_);
     n_rows_ = 0;
   }
   std::size_t n_rows() const { return n_rows_; }
   double last_row_time() const {
-    return n_rows_ == 0 ? -std::numeric_limits<double>::infinity()
-                        : log_(static_cast<Eigen::Index>(n_rows_ - 1), column::t);
+    return last_row_ == nullptr ? -std::numeric_limits<double>::infinity() : last_row_[column::t];
   }
   void append_final(double t, const StateVector& X) {
     if (opt_.t_eval.empty()) {
@@ -382,9 +406,21 @@ class ClosedLoopSystem : public SystemBase {
       ++next_eval_;
     }
   }
+  /// The metrics of the rows so far; `status` an IntegrationStatus.
+  Metrics metrics(IntegrationStatus status) const {
+    Vector6 final_state = Vector6::Zero();
+    double t_final = 0.0;
+    if (last_row_ != nullptr) {
+      const double* r = last_row_;
+      t_final = r[column::t];
+      final_state << r[column::v], r[column::alpha], r[column::omega], r[column::theta], r[column::x0], r[column::y0];
+    }
+    return metrics_.finish(static_cast<int>(status), t_final, final_state);
+  }
   RowMatrix take_log() {
-    log_.conservativeResize(static_cast<Eigen::Index>(n_rows_), n_cols_);
+    log_.conservativeResize(metrics_only_ ? 0 : static_cast<Eigen::Index>(n_rows_), n_cols_);
     n_rows_ = 0;
+    last_row_ = nullptr;
     return std::move(log_);
   }
   const std::string& stop_message() const { return stop_message_; }
@@ -494,6 +530,10 @@ class ClosedLoopSystem : public SystemBase {
   const bool continuous_;
   const bool evaluate_in_rhs_;
   const bool perturbed_;
+  const bool metrics_only_;
+  bool s_defined_ = true, lyapunov_defined_ = true;
+  MetricsAccumulator metrics_;
+  const double* last_row_ = nullptr;  // the last row written (in log_)
   Phase regime_ = Phase::Submerged;
   Phase pending_regime_ = Phase::Submerged;
   bool has_pending_regime_ = false;
@@ -557,7 +597,10 @@ SimulationResult run_closed_loop(const Simulator& sim, const Vector6& x0, const 
   so.event_tol = options_.event_tol;
   so.event_scan_shortcut = options_.event_scan_shortcut;
   so.interrupt = interrupt;
-  if (options_.t_eval.empty()) {
+  if (options_.log == LogMode::MetricsOnly) {
+    sys.reserve_rows(1);
+    sys.append_initial_eval(0.0, X);
+  } else if (options_.t_eval.empty()) {
     const double per_step = options_.integrator == IntegratorKind::Rk4 ? options_.dt : 1e-3;
     sys.reserve_rows(static_cast<std::size_t>(std::min(options_.t_end / per_step, 2e6)) + 16);
   } else {
@@ -573,6 +616,7 @@ SimulationResult run_closed_loop(const Simulator& sim, const Vector6& x0, const 
   result.n_rejected = ir.n_rejected;
   result.n_rhs = ir.n_rhs;
   result.message = ir.status == IntegrationStatus::StoppedBySystem ? sys.stop_message() : ir.message;
+  result.metrics = sys.metrics(ir.status);
   result.log = sys.take_log();
   const Diagnostics defined = sim.controller().diagnostics();
   if (!defined.s) result.undefined_columns.push_back("s");

@@ -27,8 +27,8 @@ struct BatchOptions {
   /// vectorisable and no trajectories are requested, else the scalar path; "scalar": always
   /// Simulator::run per run; "lanes": the kernel, std::invalid_argument (with the reason) if the
   /// scenario is not vectorisable or a grid is given. Reproducibility: a row is bit-identical to
-  /// the same run alone through the same engine (scalar: make_simulator(c).run(c.x0) +
-  /// compute_metrics; lanes: LanesKernel(base, names, settle_band).run_one(c), or a batch of one
+  /// the same run alone through the same engine (scalar: make_simulator(c).run(c.x0).metrics, or
+  /// run_for_metrics(c, settle_band); lanes: LanesKernel(base, names, settle_band).run_one(c), or a batch of one
   /// row); across engines the numbers agree to ~1e-12 relative (different sin/cos/atan2), not bit
   /// for bit. batch_engine() says which engine a batch uses.
   std::string engine = "auto";
@@ -79,10 +79,11 @@ struct BatchResult {
 /// Unknown names, a column count that is not names.size() and bad options throw
 /// std::invalid_argument before any run starts.
 ///
-/// Memory: the outputs are O(N x metrics) (+ O(N x grid x columns) with trajectories). Metrics
-/// need the per-step log, so each run that is in flight holds its log (t_end/dt rows x ~25
-/// columns, ~2 MB for 10 s at 1 ms, reserved once per run, no per-step allocation): the extra
-/// memory is O(threads x steps), not O(N x steps).
+/// Memory: the outputs are O(N x metrics) (+ O(N x grid x columns) with trajectories). The
+/// metrics are streamed as a run goes (MetricsAccumulator), so without a grid a run in flight
+/// keeps no log (LogMode::MetricsOnly) and its memory does not depend on t_end; with a grid each
+/// run in flight holds its per-step log (t_end/dt rows x ~25 columns, ~2 MB for 10 s at 1 ms)
+/// until it is interpolated onto the grid.
 ///
 /// The config's std::function members (Command::Kind::Function, Perturbation::*_fn) are called
 /// from several threads at once: they must be thread-safe. (The Python binding rejects Python

@@ -69,7 +69,14 @@ ScenarioConfig paper_fig3();  ///< paper_fig2 with Delta f3 = Delta g3 = 3.5, de
 
 /// Builds the controller a config describes (its nominal model uses `vehicle`).
 std::shared_ptr<const Controller> make_controller(const ScenarioConfig& config);
+/// The simulator of a config; its streamed metrics use the config's verdict.settle_after.
 Simulator make_simulator(const ScenarioConfig& config);
+/// One run of a config for its metrics alone (LogMode::MetricsOnly: no log, memory independent
+/// of t_end): result.metrics with `settle_band` [rad] and the config's verdict.settle_after, the
+/// events, status and message. The metrics equal compute_metrics of the same run's full log bit
+/// for bit. (The batch engines' scalar path.)
+SimulationResult run_for_metrics(const ScenarioConfig& config, double settle_band = 0.2 * kDegree,
+                                 Interrupt* interrupt = nullptr);
 
 /// Sets one parameter by name; names are
 ///   plant.<vehicle field>       the true plant only (the controller keeps its nominal model)
@@ -86,39 +93,10 @@ double get_parameter(const ScenarioConfig& config, const std::string& name);
 /// All names set_parameter accepts (for error messages and the Python uncertainty spec).
 std::vector<std::string> parameter_names();
 
-/// Metrics of a run (docs/scenarios.md). Before / during / after split the run at
-/// the first nose_reaches_surface and tail_leaves_surface events (no crossing: all "before").
-/// RMS values are time-weighted (trapezoid), so they do not depend on the output grid density.
-struct Metrics {
-  double rms_e1 = 0.0, max_e1 = 0.0;                ///< whole run [rad]
-  double rms_e1_before = 0.0, max_e1_before = 0.0;  ///< submerged, before the nose reaches the surface
-  double rms_e1_during = 0.0, max_e1_during = 0.0;  ///< crossing
-  double rms_e1_after = 0.0, max_e1_after = 0.0;    ///< after the tail leaves the water
-  double settling_time = std::numeric_limits<double>::quiet_NaN();  ///< last time |e1| > band, or 0 [s]
-  double control_effort = 0.0;  ///< integral of delta_e^2 dt [rad^2 s]
-  double chattering = 0.0;      ///< total variation of delta_e [rad]
-  double time_saturated = 0.0;  ///< time with |delta_e| >= (1 - 1e-9) delta_max [s]
-  double max_delta = 0.0;       ///< max |delta_e| [rad]
-  double exit_time = std::numeric_limits<double>::quiet_NaN();   ///< CB crossing [s]
-  double exit_speed = std::numeric_limits<double>::quiet_NaN();  ///< v at the CB crossing [m/s]
-  double t_final = 0.0;         ///< time reached [s]
-  /// max |e1| from VerdictBounds::settle_after on (from the last row if the run ends before) [rad]
-  double max_e1_settled = 0.0;
-  double max_omega = 0.0;        ///< max |omega| [rad/s]
-  double max_theta_error = 0.0;  ///< max |theta - theta_c| [rad]
-  /// Number of non-finite values in the log (the columns the law defines; see
-  /// SimulationResult::undefined_columns) and in the final state.
-  double non_finite = 0.0;
-  int status = 0;               ///< IntegrationStatus as an int (0 = success)
-  Vector6 final_state = Vector6::Zero();
-
-  /// Names of the scalar fields, in the order of `values()`.
-  static std::vector<std::string> names();
-  std::vector<double> values() const;
-};
-
-/// Metrics of a result; `settle_band` [rad] is the band of the settling time, `settle_after` [s]
-/// the start of the window of max_e1_settled.
+/// Metrics of a result, from its log (a replay of the rows through MetricsAccumulator, the
+/// accumulator a run streams into SimulationResult::metrics); `settle_band` [rad] is the band of
+/// the settling time, `settle_after` [s] the start of the window of max_e1_settled. The log's
+/// times must not decrease (std::invalid_argument otherwise).
 Metrics compute_metrics(const SimulationResult& result, double delta_max, double settle_band = 0.2 * kDegree,
                         double settle_after = VerdictBounds{}.settle_after);
 

@@ -13,6 +13,7 @@
 
 #include "hsuv/controller.hpp"
 #include "hsuv/integrators.hpp"
+#include "hsuv/metrics.hpp"
 #include "hsuv/model.hpp"
 #include "hsuv/perturbation.hpp"
 #include "hsuv/reference.hpp"
@@ -20,6 +21,13 @@
 namespace hsuv {
 
 enum class IntegratorKind { Rk4, Dopri5 };
+
+/// What a run keeps besides its metrics, events and final state.
+enum class LogMode {
+  Full,         ///< the per-step log (or the rows at t_eval): SimulationResult::log
+  MetricsOnly,  ///< no log (log has 0 rows): the rows only feed the metrics, so the memory of a
+                ///< run does not grow with t_end; max_log_rows does not apply
+};
 
 /// How the control law's output reaches the plant between samples.
 enum class ControlHold {
@@ -57,8 +65,11 @@ struct SimulationOptions {
   double omega_max = 50.0;  ///< stop when |omega| exceeds this [rad/s]: the loop has diverged
   long max_steps = 50'000'000;
   /// Stop (with a message) when the per-step log reaches this many rows (10 M rows of ~23
-  /// columns = 1.8 GB); long runs give t_eval instead.
+  /// columns = 1.8 GB); long runs give t_eval or log = MetricsOnly instead.
   long max_log_rows = 10'000'000;
+  /// Full: keep the log; MetricsOnly: keep only the metrics (streamed from the same rows, bit for
+  /// bit the metrics of the full log), the events and the final state.
+  LogMode log = LogMode::Full;
   double event_tol = 1e-12;  ///< event location tolerance [s]
   /// Skip a step's interior surface-event checks when the step provably cannot reach the
   /// surface (StepperOptions::event_scan_shortcut; results identical, false only for tests).
@@ -79,7 +90,10 @@ using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::R
 
 struct SimulationResult {
   std::vector<std::string> columns;  ///< names of the columns of `log`
-  RowMatrix log;                     ///< one row per output time
+  RowMatrix log;                     ///< one row per output time (none with LogMode::MetricsOnly)
+  /// The metrics of the run under the simulator's MetricsSettings, streamed from the rows as they
+  /// were logged: equal bit for bit to compute_metrics(*this, ...) of the full log.
+  Metrics metrics;
   std::vector<SurfaceEvent> events;
   IntegrationStatus status = IntegrationStatus::Success;
   std::string message;               ///< why it stopped, if it did not reach t_end
@@ -113,6 +127,11 @@ class Simulator {
   const Perturbation& perturbation() const { return perturbation_; }
   const SimulationOptions& options() const { return options_; }
   SimulationOptions& options() { return options_; }
+  /// What SimulationResult::metrics is measured against: the plant's delta_max, the settling
+  /// band (default 0.2 deg) and window start (default 6 s; make_simulator: the config's
+  /// VerdictBounds::settle_after).
+  const MetricsSettings& metrics_settings() const { return metrics_; }
+  void set_metrics_settings(double settle_band, double settle_after);
 
  private:
   Model plant_;
@@ -121,6 +140,7 @@ class Simulator {
   Command command_;
   Perturbation perturbation_;
   SimulationOptions options_;
+  MetricsSettings metrics_;
 };
 
 /// Column indices of the fixed part of the log.

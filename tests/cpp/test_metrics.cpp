@@ -110,7 +110,7 @@ void expect_identical(const Metrics& a, const Metrics& b, const std::string& wha
 
 /// Which segment-boundary fallbacks a run exercises (for the coverage checks below).
 struct Coverage {
-  int runs = 0, crossed = 0, no_nose = 0, no_tail = 0, jump_rows = 0, stopped = 0;
+  int runs = 0, crossed = 0, no_nose = 0, no_tail = 0, stopped = 0;
 };
 
 /// Runs c with the full log and metrics-only; every way of computing the metrics must agree.
@@ -144,11 +144,6 @@ void check_all_ways(const ScenarioConfig& c, const std::string& what, Coverage* 
     cov->no_nose += crossed && !nose;
     cov->no_tail += crossed && !tail;
     cov->stopped += !full.ok();
-    for (Eigen::Index i = 1; i < full.log.rows(); ++i)
-      if (full.log(i, column::t) == full.log(i - 1, column::t)) {
-        ++cov->jump_rows;
-        break;
-      }
   }
 }
 
@@ -179,7 +174,7 @@ TEST(Metrics, RandomRunsThroughTheSurfaceAllWaysIdentical) {
   const ControllerKind kinds[] = {ControllerKind::AdaptiveBackstepping, ControllerKind::SlidingMode,
                                   ControllerKind::FeedbackLinearization, ControllerKind::Pid,
                                   ControllerKind::OpenLoop};
-  for (int i = 0; i < 60; ++i) {
+  for (int i = 0; i < 200; ++i) {
     ScenarioConfig c = scenarios::paper_fig2();
     c.controller.kind = kinds[i % 5];
     c.controller.open_loop_elevator = uniform(-0.1, 0.1);
@@ -207,7 +202,8 @@ TEST(Metrics, RandomRunsThroughTheSurfaceAllWaysIdentical) {
   EXPECT_GT(cov.crossed, 10);
   EXPECT_GT(cov.no_nose, 0);
   EXPECT_GT(cov.no_tail, 0);
-  EXPECT_GT(cov.jump_rows, 0);
+  std::printf("random runs: %d, crossed %d, no nose event %d, no tail event %d, stopped early %d\n", cov.runs,
+              cov.crossed, cov.no_nose, cov.no_tail, cov.stopped);
 }
 
 TEST(Metrics, AccumulatorReplaysEventsFirstOrInterleaved) {

@@ -692,6 +692,9 @@ PYBIND11_MODULE(_core, m) {
       .value("auto", ControlHold::Auto)
       .value("step", ControlHold::Step)
       .value("continuous", ControlHold::Continuous);
+  py::enum_<LogMode>(m, "LogMode")
+      .value("full", LogMode::Full)
+      .value("metrics_only", LogMode::MetricsOnly);
   py::class_<SimulationOptions>(m, "SimulationOptions")
       .def(py::init<>())
       .def_property("integrator", field_get(&SimulationOptions::integrator), field_set(&SimulationOptions::integrator, "SimulationOptions.integrator"))
@@ -710,6 +713,7 @@ PYBIND11_MODULE(_core, m) {
       .def_property("max_steps", field_get(&SimulationOptions::max_steps), field_set(&SimulationOptions::max_steps, "SimulationOptions.max_steps"))
       .def_property("max_log_rows", field_get(&SimulationOptions::max_log_rows), field_set(&SimulationOptions::max_log_rows, "SimulationOptions.max_log_rows"))
       .def_property("event_tol", field_get(&SimulationOptions::event_tol), field_set(&SimulationOptions::event_tol, "SimulationOptions.event_tol"))
+      .def_property("log", field_get(&SimulationOptions::log), field_set(&SimulationOptions::log, "SimulationOptions.log"))
       .def("validate", &SimulationOptions::validate);
 
   py::class_<SurfaceEvent>(m, "SurfaceEvent")
@@ -737,6 +741,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("n_steps", &SimulationResult::n_steps)
       .def_readonly("n_rejected", &SimulationResult::n_rejected)
       .def_readonly("n_rhs", &SimulationResult::n_rhs)
+      .def_readonly("metrics", &SimulationResult::metrics)
       .def("ok", &SimulationResult::ok);
 
   py::class_<Simulator>(m, "Simulator")

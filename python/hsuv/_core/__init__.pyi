@@ -8,7 +8,7 @@ import numpy
 import numpy.typing
 import typing
 from . import presets
-__all__: list[str] = ['AdaptiveBacksteppingSMC', 'AdaptiveRegressor', 'AdaptiveSettings', 'Command', 'CommandKind', 'ControlHold', 'ControlInput', 'ControlOutput', 'Controller', 'ControllerConfig', 'ControllerKind', 'ControllerModel', 'DensityMode', 'ElevatorSchedule', 'Environment', 'ExitModel', 'FeedbackLinearization', 'FeedbackLinearizationGains', 'Immersion', 'IntegrationStatus', 'IntegratorKind', 'Kinematics', 'Medium', 'Metrics', 'Model', 'ModelBasedController', 'ModelOptions', 'Perturbation', 'Phase', 'PidController', 'PidGains', 'PythonController', 'ReferenceModel', 'ScenarioConfig', 'SimulationOptions', 'SimulationResult', 'Simulator', 'SlidingModeController', 'SlidingModeGains', 'SurfaceEvent', 'Switching', 'Thrust', 'ThrustKind', 'VehicleParams', 'Verdict', 'VerdictBounds', 'VerdictKind', 'batch_thread_count', 'compute_metrics', 'copy_config', 'judge', 'kBatchRunFailed', 'kMaxStateDim', 'make_control_input', 'make_controller', 'make_simulator', 'paper_fig2_config', 'paper_fig3_config', 'parameter_names', 'presets', 'run_batch', 'solve_ode', 'switching_value']
+__all__: list[str] = ['AdaptiveBacksteppingSMC', 'AdaptiveRegressor', 'AdaptiveSettings', 'Command', 'CommandKind', 'ControlHold', 'ControlInput', 'ControlOutput', 'Controller', 'ControllerConfig', 'ControllerKind', 'ControllerModel', 'DensityMode', 'ElevatorSchedule', 'Environment', 'ExitModel', 'FeedbackLinearization', 'FeedbackLinearizationGains', 'Immersion', 'IntegrationStatus', 'IntegratorKind', 'Kinematics', 'LogMode', 'Medium', 'Metrics', 'Model', 'ModelBasedController', 'ModelOptions', 'Perturbation', 'Phase', 'PidController', 'PidGains', 'PythonController', 'ReferenceModel', 'ScenarioConfig', 'SimulationOptions', 'SimulationResult', 'Simulator', 'SlidingModeController', 'SlidingModeGains', 'SurfaceEvent', 'Switching', 'Thrust', 'ThrustKind', 'VehicleParams', 'Verdict', 'VerdictBounds', 'VerdictKind', 'batch_thread_count', 'compute_metrics', 'copy_config', 'judge', 'kBatchRunFailed', 'kMaxStateDim', 'make_control_input', 'make_controller', 'make_simulator', 'paper_fig2_config', 'paper_fig3_config', 'parameter_names', 'presets', 'run_batch', 'solve_ode', 'switching_value']
 @typing.type_check_only
 class pybind11_type(type):
     """The metaclass of the bound classes (pybind11_builtins.pybind11_type)."""
@@ -499,6 +499,51 @@ class Immersion(metaclass=pybind11_type):
         ...
     @property
     def sigma(self) -> float:
+        ...
+class LogMode(metaclass=pybind11_type):
+    """
+    Members:
+    
+      full
+    
+      metrics_only
+    """
+    __members__: typing.ClassVar[dict[str, LogMode]]
+    full: typing.ClassVar[LogMode]
+    metrics_only: typing.ClassVar[LogMode]
+    @typing.overload
+    def __eq__(self, other: LogMode) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: LogMode) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
         ...
 class Medium(metaclass=pybind11_type):
     @property
@@ -1494,6 +1539,12 @@ class SimulationOptions(metaclass=pybind11_type):
     def initial_elevator(self, arg1: typing.Any) -> None:
         ...
     @property
+    def log(self) -> LogMode:
+        ...
+    @log.setter
+    def log(self, arg1: typing.Any) -> None:
+        ...
+    @property
     def integrator(self) -> IntegratorKind:
         ...
     @integrator.setter
@@ -1581,6 +1632,9 @@ class SimulationResult(metaclass=pybind11_type):
         ...
     @property
     def n_rejected(self) -> int:
+        ...
+    @property
+    def metrics(self) -> Metrics:
         ...
     @property
     def n_rhs(self) -> int:

@@ -332,3 +332,63 @@ TEST(Metrics, MetricsOnlyMemoryDoesNotGrowWithTEnd) {
   std::printf("peak heap of a run in flight [bytes]: full 10 s %.0f, 100 s %.0f; metrics only 10 s %.0f, 100 s %.0f\n",
               full_short, full_long, lean_short, lean_long);
 }
+
+#if __has_include("hsuv/scalar.hpp")
+// The batch instance: W runs side by side, one lane each (as the lanes kernel uses it). Each lane
+// must compute exactly the double instance's bits, its own settings and events included.
+TEST(Metrics, BatchLanesEqualTheDoubleInstance) {
+  constexpr int W = 4;
+  using B = Batch<W>;
+  std::vector<SimulationResult> runs;
+  std::vector<MetricsSettings> settings;
+  for (int l = 0; l < W; ++l) {
+    ScenarioConfig c = l % 2 == 0 ? scenarios::paper_fig2() : scenarios::paper_fig3();
+    c.x0[0] = 18.0 + 3.0 * l;
+    c.plant_vehicle.delta_max = (20.0 + 5.0 * l) * kDegree;
+    runs.push_back(make_simulator(c).run(c.x0));
+    MetricsSettings s;
+    s.delta_max = c.plant_vehicle.delta_max;
+    s.settle_after = 2.0 + l;
+    settings.push_back(s);
+  }
+  Eigen::Index n = runs[0].log.rows();
+  for (const auto& r : runs) n = std::min(n, r.log.rows());
+  // Pack W double accumulators (own settings, all events given first) into one batch accumulator.
+  MetricsAccumulatorT<B> batch;
+  std::vector<MetricsAccumulator> one(W);
+  for (int l = 0; l < W; ++l) {
+    one[l].reset(settings[l]);
+    for (const auto& e : runs[l].events) {
+      const int k = e.name == "nose_reaches_surface" ? kCrossNose
+                    : e.name == "tail_leaves_surface" ? kCrossTail : e.name == "cb_crosses_surface" ? kCrossCentre : -1;
+      if (k >= 0) one[l].event(k, +1, e.t, e.state[0]);
+    }
+    MetricsAccumulatorT<B>::for_each_field_of([&](B& b, double& d) { b.set(l, d); }, batch, one[l]);
+  }
+  auto column_batch = [&](Eigen::Index i, int col) {
+    B x;
+    for (int l = 0; l < W; ++l) x.set(l, runs[l].log(i, col));
+    return x;
+  };
+  for (Eigen::Index i = 0; i < n; ++i) {
+    B nf(0.0);
+    for (int l = 0; l < W; ++l) nf.set(l, static_cast<double>(l % 2) * static_cast<double>(i % 3 == 0));
+    batch.row(column_batch(i, column::t), column_batch(i, column::e1), column_batch(i, column::delta_e),
+              column_batch(i, column::omega), column_batch(i, column::theta), column_batch(i, column::theta_c), nf);
+    for (int l = 0; l < W; ++l) {
+      const auto& L = runs[l].log;
+      one[l].row(L(i, column::t), L(i, column::e1), L(i, column::delta_e), L(i, column::omega), L(i, column::theta),
+                 L(i, column::theta_c), nf[l]);
+    }
+  }
+  for (int l = 0; l < W; ++l) {
+    MetricsAccumulator lane;
+    MetricsAccumulatorT<B>::for_each_field_of([&](B& b, double& d) { d = b[l]; }, batch, lane);
+    EXPECT_EQ(std::memcmp(&lane, &one[l], sizeof lane), 0) << "lane " << l;
+    const auto& L = runs[l].log;
+    Vector6 x = Vector6::Zero();
+    expect_identical(lane.finish(0, L(n - 1, column::t), x), one[l].finish(0, L(n - 1, column::t), x),
+                     "lane " + std::to_string(l));
+  }
+}
+#endif

@@ -105,3 +105,72 @@ def test_summary_table(fig3, saturating):
     assert text.splitlines()[0].startswith("| label") and "max_e1_deg" in text
     with pytest.raises(ValueError, match="label"):
         metrics.summary_rows([fig3], labels=["a", "b"])
+
+
+# --- one accumulator: streamed, replayed, metrics-only ------------------------------------------
+
+def _numpy_metrics(raw, delta_max, settle_band, settle_after):
+    """The metrics straight from a log with NumPy (trapezoid sums per segment, segments from the
+    events; the CB crossing stands in for a missing nose or tail event)."""
+    cols = {c: i for i, c in enumerate(raw.columns)}
+    L = np.asarray(raw.log)
+    t, e1, d = L[:, cols["t"]], L[:, cols["e1"]], L[:, cols["delta_e"]]
+    first = lambda name: min((ev.t for ev in raw.events if ev.name == name), default=math.inf)  # noqa: E731
+    t_cb = first("cb_crosses_surface")
+    t_nose, t_tail = first("nose_reaches_surface"), first("tail_leaves_surface")
+    if math.isfinite(t_cb):
+        t_nose = t_cb if not math.isfinite(t_nose) else t_nose
+        t_tail = t_cb if not math.isfinite(t_tail) else t_tail
+    h = np.diff(t)
+    mid = 0.5 * (t[1:] + t[:-1])
+    sq = 0.5 * h * (e1[1:] ** 2 + e1[:-1] ** 2)
+    seg_mid = np.where(mid < t_nose, 0, np.where(mid <= t_tail, 1, 2))
+    seg_row = np.where(t < t_nose, 0, np.where(t <= t_tail, 1, 2))
+    out = {"rms_e1": math.sqrt(sq.sum() / h.sum()), "max_e1": np.abs(e1).max()}
+    for k, name in enumerate(("before", "during", "after")):
+        span = h[seg_mid == k].sum()
+        out[f"rms_e1_{name}"] = math.sqrt(sq[seg_mid == k].sum() / span) if span > 0 else 0.0
+        out[f"max_e1_{name}"] = np.abs(e1[seg_row == k]).max() if np.any(seg_row == k) else 0.0
+    out["control_effort"] = np.sum(0.5 * h * (d[1:] ** 2 + d[:-1] ** 2))
+    out["chattering"] = np.abs(np.diff(d)).sum()
+    out["time_saturated"] = h[np.abs(d[:-1]) >= (1 - 1e-9) * delta_max].sum()
+    out["max_delta"] = np.abs(d).max()
+    outside = np.abs(e1) > settle_band
+    out["settling_time"] = t[outside][-1] if outside.any() else 0.0
+    out["max_e1_settled"] = np.abs(e1[t >= min(settle_after, t[-1])]).max()
+    out["max_omega"] = np.abs(L[:, cols["omega"]]).max()
+    out["max_theta_error"] = np.abs(L[:, cols["theta"]] - L[:, cols["theta_c"]]).max()
+    out["t_final"] = t[-1]
+    return out
+
+
+def _bitwise_equal(a: dict, b: dict):
+    for k in a:
+        assert (a[k] == b[k]) or (math.isnan(a[k]) and math.isnan(b[k])), (k, a[k], b[k])
+
+
+@pytest.mark.parametrize("name", hsuv.list_scenarios())
+def test_streamed_replayed_and_metrics_only_agree(name):
+    """A run's streamed metrics (SimulationResult.metrics), the replay of its log
+    (compute_metrics) and a metrics-only run (no log) are the same bits, and match NumPy."""
+    cfg = load_scenario(name).config
+    full = hsuv._core.make_simulator(cfg).run(cfg.x0)
+    band, after, dmax = 0.2 * DEG, cfg.verdict.settle_after, cfg.plant_vehicle.delta_max
+    streamed = full.metrics.to_dict()
+    _bitwise_equal(streamed, hsuv._core.compute_metrics(full, dmax, band, after).to_dict())
+    cfg.options.log = hsuv._core.LogMode.metrics_only
+    lean = hsuv._core.make_simulator(cfg).run(cfg.x0)
+    assert lean.log.shape[0] == 0 and full.log.shape[0] > 1000
+    assert [e.name for e in lean.events] == [e.name for e in full.events]
+    _bitwise_equal(streamed, lean.metrics.to_dict())
+    assert np.array_equal(lean.metrics.final_state, full.metrics.final_state)
+    expected = _numpy_metrics(full, dmax, band, after)
+    for k, v in expected.items():
+        assert streamed[k] == pytest.approx(v, rel=1e-10, abs=1e-15), k
+
+
+def test_metrics_only_is_a_simulation_option():
+    opts = hsuv._core.SimulationOptions()
+    assert opts.log == hsuv._core.LogMode.full
+    with pytest.raises((TypeError, ValueError)):
+        opts.log = "everything"

@@ -9,10 +9,12 @@
 // (T = double, or one lane moved out with for_each_field).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "hsuv/model.hpp"
@@ -24,6 +26,13 @@
 namespace hsuv {
 
 #ifndef HSUV_SCALAR_HPP
+#if !defined(HSUV_INLINE) && defined(__GNUC__)
+#define HSUV_INLINE inline __attribute__((always_inline))
+#define HSUV_LAMBDA __attribute__((always_inline))
+#elif !defined(HSUV_INLINE)
+#define HSUV_INLINE inline
+#define HSUV_LAMBDA
+#endif
 // The double instance of the scalar operations (hsuv/scalar.hpp provides them, and the batch type's).
 namespace math {
 template <class T>
@@ -143,11 +152,13 @@ struct MetricsAccumulatorT {
 
   /// One log row: time, e1 = theta - z1r, the applied elevator, omega, theta, theta_c, and how
   /// many of the row's (defined) values are not finite.
-  void row(T t, T e1, T delta_e, T omega, T theta, T theta_c, T non_finite_values) {
+  /// (Forced inline: with a batch type in its signature it must be compiled inside the caller's
+  /// target clone.)
+  HSUV_INLINE void row(T t, T e1, T delta_e, T omega, T theta, T theta_c, T non_finite_values) {
     using math::select;
     const T zero = math::splat<T>(0.0);
     const T e = math::abs(e1);
-    const auto max_into = [](T& m, const T& x) { m = math::max(m, x); };
+    const auto max_into = [](T& m, const T& x) HSUV_LAMBDA { m = math::max(m, x); };
     // (std::max keeps its first argument for a NaN second one: NaN rows count in non_finite.)
     max_into(max_e1, e);
     max_into(max_delta, math::abs(delta_e));

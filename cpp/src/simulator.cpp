@@ -374,12 +374,26 @@ class ClosedLoopSystem : public SystemBase {
     r[column::phase] = static_cast<double>(static_cast<int>(regime_));
     r[column::lyapunov] = out.lyapunov;
     for (int j = 0; j < n_ctrl_; ++j) r[column::count + j] = X[kCtrl + j];
-    // Values NaN by design (s, V of a law that does not define them) are no failure.
-    double non_finite = 0.0;
-    for (int j = 0; j < n_cols_; ++j) non_finite += std::isfinite(r[j]) ? 0.0 : 1.0;
-    if (!s_defined_ && !std::isfinite(r[column::s])) non_finite -= 1.0;
-    if (!lyapunov_defined_ && !std::isfinite(r[column::lyapunov])) non_finite -= 1.0;
-    metrics_.row(t, r[column::e1], applied, r[column::omega], r[column::theta], r[column::theta_c], non_finite);
+    metrics_.row(t, r[column::e1], applied, r[column::omega], r[column::theta], r[column::theta_c],
+                 count_non_finite(r));
+  }
+
+  /// The non-finite values of a row, leaving out the columns NaN by design (s, V of a law that
+  /// does not define them). x * 0 is 0 for a finite x and NaN else: one probe per row, and the
+  /// count only when it fails.
+  double count_non_finite(const double* r) const {
+    auto probed = [&](int j) { return (j != column::s || s_defined_) && (j != column::lyapunov || lyapunov_defined_); };
+    double p0 = 0.0, p1 = 0.0;
+    for (int j = 0; j < column::s; ++j) p0 += r[j] * 0.0;
+    for (int j = column::s + 1; j < column::lyapunov; ++j) p1 += r[j] * 0.0;
+    for (int j = column::lyapunov + 1; j < n_cols_; ++j) p0 += r[j] * 0.0;
+    if (s_defined_) p1 += r[column::s] * 0.0;
+    if (lyapunov_defined_) p1 += r[column::lyapunov] * 0.0;
+    if (p0 + p1 == 0.0) return 0.0;
+    double n = 0.0;
+    for (int j = 0; j < n_cols_; ++j)
+      if (probed(j) && !std::isfinite(r[j])) n += 1.0;
+    return n;
   }
 
   /// The log is written in place into a row-major matrix (no copy at the end: a shrinking

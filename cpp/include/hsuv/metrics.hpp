@@ -43,6 +43,7 @@ inline T splat(double x) {
 }
 inline double select(bool m, double a, double b) { return m ? a : b; }
 inline bool mask_not(bool m) { return !m; }
+inline bool any(bool m) { return m; }
 inline double abs(double x) { return std::abs(x); }
 template <class T>
 inline T max(const T& a, const T& b) {
@@ -109,7 +110,11 @@ enum MetricsCrossing : int { kCrossNose = 0, kCrossCentre = 1, kCrossTail = 2 };
 /// The before / during / after split is at the first nose and tail events, or at the CB crossing
 /// for a run that has one but no nose (it started with the nose out) or no tail event (it ended
 /// inside the crossing). Which applies is only known at the end, so the segment sums are kept for
-/// the four choices of the two boundaries (segment_sums below) and finish() takes the right one.
+/// the four choices of the two boundaries and finish() takes the right one. Choice 0 (the nose and
+/// tail events) is always kept. The others equal it bit for bit until the CB crossing (their
+/// boundaries are all still infinite, or they are dead: a nose or tail event was seen), so the
+/// CB crossing event copies choice 0 into them and only from then on, while a nose or tail event
+/// is still missing, are they updated (`split_open`, tested once per row for the whole batch).
 template <class T>
 struct MetricsAccumulatorT {
   using Mask = math::Mask<T>;
@@ -132,6 +137,7 @@ struct MetricsAccumulatorT {
   T max_e1_settled;              ///< over the rows at t >= settle_after
   T t_latest, max_e1_latest;     ///< over the rows at the latest time (a run that ends before settle_after)
   T max_omega, max_theta_error, non_finite;
+  T split_open;  ///< 1 while the CB crossing is seen and a nose or tail event is not: choices 1-3 are live
   /// Per split choice, per segment (before, during, after): the integral of e1^2, the duration,
   /// the max |e1|.
   T segment_square[kSplits][3], segment_duration[kSplits][3], segment_max[kSplits][3];
@@ -187,33 +193,40 @@ struct MetricsAccumulatorT {
     time_saturated = time_saturated + select(interval & (math::abs(delta_previous) >= saturated_from), h, zero);
     chattering = chattering + select(has, math::abs(delta_e - delta_previous), zero);
 
-    // Segments: a row by its time, an interval by its midpoint.
-    const T nose[2] = {t_nose, t_centre}, tail[2] = {t_tail, t_centre};
-    for (int k = 0; k < kSplits; ++k) {
-      const T& tn = nose[k & 1];
-      const T& tt = tail[k >> 1];
-      const Mask before = t < tn, not_after = t <= tt;
-      const Mask during = math::mask_not(before) & not_after, after = math::mask_not(before) & math::mask_not(not_after);
-      T* mx = segment_max[k];
-      mx[0] = select(before, math::max(mx[0], e), mx[0]);
-      mx[1] = select(during, math::max(mx[1], e), mx[1]);
-      mx[2] = select(after, math::max(mx[2], e), mx[2]);
-      const Mask mid_before = t_mid < tn, mid_not_after = t_mid <= tt;
-      const Mask mid_during = math::mask_not(mid_before) & mid_not_after;
-      const Mask mid_after = math::mask_not(mid_before) & math::mask_not(mid_not_after);
-      T* sq = segment_square[k];
-      T* sp = segment_duration[k];
-      sq[0] = sq[0] + select(mid_before, square, zero);
-      sq[1] = sq[1] + select(mid_during, square, zero);
-      sq[2] = sq[2] + select(mid_after, square, zero);
-      sp[0] = sp[0] + select(mid_before, span, zero);
-      sp[1] = sp[1] + select(mid_during, span, zero);
-      sp[2] = sp[2] + select(mid_after, span, zero);
+    segments(0, t_nose, t_tail, t, t_mid, e, square, span);
+    if (math::any(split_open != zero)) {
+      segments(1, t_centre, t_tail, t, t_mid, e, square, span);
+      segments(2, t_nose, t_centre, t, t_mid, e, square, span);
+      segments(3, t_centre, t_centre, t, t_mid, e, square, span);
     }
     t_previous = t;
     e1_previous = e1;
     delta_previous = delta_e;
     has_previous = math::splat<T>(1.0);
+  }
+
+  /// Split choice k (boundaries tn, tt): a row by its time, an interval by its midpoint.
+  HSUV_INLINE void segments(int k, const T& tn, const T& tt, const T& t, const T& t_mid, const T& e, const T& square,
+                            const T& span) {
+    using math::select;
+    const T zero = math::splat<T>(0.0);
+    const Mask before = t < tn, not_after = t <= tt;
+    const Mask during = math::mask_not(before) & not_after, after = math::mask_not(before) & math::mask_not(not_after);
+    T* mx = segment_max[k];
+    mx[0] = select(before, math::max(mx[0], e), mx[0]);
+    mx[1] = select(during, math::max(mx[1], e), mx[1]);
+    mx[2] = select(after, math::max(mx[2], e), mx[2]);
+    const Mask mid_before = t_mid < tn, mid_not_after = t_mid <= tt;
+    const Mask mid_during = math::mask_not(mid_before) & mid_not_after;
+    const Mask mid_after = math::mask_not(mid_before) & math::mask_not(mid_not_after);
+    T* sq = segment_square[k];
+    T* sp = segment_duration[k];
+    sq[0] = sq[0] + select(mid_before, square, zero);
+    sq[1] = sq[1] + select(mid_during, square, zero);
+    sq[2] = sq[2] + select(mid_after, square, zero);
+    sp[0] = sp[0] + select(mid_before, span, zero);
+    sp[1] = sp[1] + select(mid_during, span, zero);
+    sp[2] = sp[2] + select(mid_after, span, zero);
   }
 
   /// A surface event (T = double): `crossing` a MetricsCrossing, `direction` +1 rising, `v` the
@@ -227,7 +240,14 @@ struct MetricsAccumulatorT {
       exit_time = t;
       exit_speed = v;
       t_centre = t;
+      for (int k = 1; k < kSplits; ++k)
+        for (int s = 0; s < 3; ++s) {
+          segment_square[k][s] = segment_square[0][s];
+          segment_duration[k][s] = segment_duration[0][s];
+          segment_max[k][s] = segment_max[0][s];
+        }
     }
+    split_open = std::isfinite(t_centre) && !(std::isfinite(t_nose) && std::isfinite(t_tail)) ? 1.0 : 0.0;
   }
 
   /// The metrics (T = double): `t_final` and `final_state` (public order) are the last row's;
@@ -297,6 +317,7 @@ struct MetricsAccumulatorT {
     f(a.max_omega...);
     f(a.max_theta_error...);
     f(a.non_finite...);
+    f(a.split_open...);
     for (int k = 0; k < kSplits; ++k)
       for (int s = 0; s < 3; ++s) {
         f(a.segment_square[k][s]...);
@@ -304,7 +325,7 @@ struct MetricsAccumulatorT {
         f(a.segment_max[k][s]...);
       }
   }
-  static constexpr int kFieldCount = 27 + kSplits * 3 * 3;
+  static constexpr int kFieldCount = 28 + kSplits * 3 * 3;
 
   /// Calls f(T&) for every member, in the order of for_each_field_of.
   template <class F>

@@ -345,6 +345,21 @@ TEST(Metrics, BatchLanesEqualTheDoubleInstance) {
     ScenarioConfig c = l % 2 == 0 ? scenarios::paper_fig2() : scenarios::paper_fig3();
     c.x0[0] = 18.0 + 3.0 * l;
     c.plant_vehicle.delta_max = (20.0 + 5.0 * l) * kDegree;
+    if (l == 2) {  // ends inside the crossing: no tail event, split at the CB crossing
+      const SimulationResult whole = make_simulator(c).run(c.x0);
+      double t_cb = 0.0, t_tail = 0.0;
+      for (const auto& e : whole.events) {
+        if (e.name == "cb_crosses_surface") t_cb = e.t;
+        if (e.name == "tail_leaves_surface") t_tail = e.t;
+      }
+      ASSERT_LT(t_cb, t_tail);
+      c.options.t_end = 0.5 * (t_cb + t_tail);
+    }
+    if (l == 3) {  // starts with the nose out of the water: no nose event
+      c.x0[3] = 0.5;
+      c.x0[4] = -0.2 * c.plant_vehicle.L * std::cos(0.5);
+      c.command = Command::sine(2.0 * kDegree, 0.2, 0.5);
+    }
     runs.push_back(make_simulator(c).run(c.x0));
     MetricsSettings s;
     s.delta_max = c.plant_vehicle.delta_max;
@@ -353,24 +368,36 @@ TEST(Metrics, BatchLanesEqualTheDoubleInstance) {
   }
   Eigen::Index n = runs[0].log.rows();
   for (const auto& r : runs) n = std::min(n, r.log.rows());
-  // Pack W double accumulators (own settings, all events given first) into one batch accumulator.
+  // Pack W double accumulators (own settings) into one batch accumulator; the events are given
+  // as they happen, to a lane moved out and back in (as the kernel does at the surface).
   MetricsAccumulatorT<B> batch;
   std::vector<MetricsAccumulator> one(W);
   for (int l = 0; l < W; ++l) {
     one[l].reset(settings[l]);
-    for (const auto& e : runs[l].events) {
-      const int k = e.name == "nose_reaches_surface" ? kCrossNose
-                    : e.name == "tail_leaves_surface" ? kCrossTail : e.name == "cb_crosses_surface" ? kCrossCentre : -1;
-      if (k >= 0) one[l].event(k, +1, e.t, e.state[0]);
-    }
     MetricsAccumulatorT<B>::for_each_field_of([&](B& b, double& d) { b.set(l, d); }, batch, one[l]);
   }
+  std::vector<std::size_t> next_event(W, 0);
+  auto events_until = [&](int l, double t) {
+    const auto& ev = runs[l].events;
+    if (next_event[l] >= ev.size() || ev[next_event[l]].t > t) return;
+    MetricsAccumulator lane;
+    MetricsAccumulatorT<B>::for_each_field_of([&](B& b, double& d) { d = b[l]; }, batch, lane);
+    for (; next_event[l] < ev.size() && ev[next_event[l]].t <= t; ++next_event[l]) {
+      const SurfaceEvent& e = ev[next_event[l]];
+      const int k = e.name.find("nose") != std::string::npos ? kCrossNose
+                    : e.name.find("tail") != std::string::npos ? kCrossTail : kCrossCentre;
+      lane.event(k, e.direction, e.t, e.state[0]);
+      one[l].event(k, e.direction, e.t, e.state[0]);
+    }
+    MetricsAccumulatorT<B>::for_each_field_of([&](B& b, double& d) { b.set(l, d); }, batch, lane);
+  };
   auto column_batch = [&](Eigen::Index i, int col) {
     B x;
     for (int l = 0; l < W; ++l) x.set(l, runs[l].log(i, col));
     return x;
   };
   for (Eigen::Index i = 0; i < n; ++i) {
+    for (int l = 0; l < W; ++l) events_until(l, runs[l].log(i, column::t));
     B nf(0.0);
     for (int l = 0; l < W; ++l) nf.set(l, static_cast<double>(l % 2) * static_cast<double>(i % 3 == 0));
     batch.row(column_batch(i, column::t), column_batch(i, column::e1), column_batch(i, column::delta_e),
@@ -381,6 +408,8 @@ TEST(Metrics, BatchLanesEqualTheDoubleInstance) {
                  L(i, column::theta_c), nf[l]);
     }
   }
+  EXPECT_NE(batch.split_open[2], 0.0);  // the lanes split at the CB crossing were met
+  EXPECT_NE(batch.split_open[3], 0.0);
   for (int l = 0; l < W; ++l) {
     MetricsAccumulator lane;
     MetricsAccumulatorT<B>::for_each_field_of([&](B& b, double& d) { d = b[l]; }, batch, lane);

@@ -114,7 +114,9 @@ enum MetricsCrossing : int { kCrossNose = 0, kCrossCentre = 1, kCrossTail = 2 };
 /// tail events) is always kept. The others equal it bit for bit until the CB crossing (their
 /// boundaries are all still infinite, or they are dead: a nose or tail event was seen), so the
 /// CB crossing event copies choice 0 into them and only from then on, while a nose or tail event
-/// is still missing, are they updated (`split_open`, tested once per row for the whole batch).
+/// is still missing, are they updated (`split_open`: a row of a batch skips them unless some
+/// lane's split is open, and then updates only those lanes, so a lane's state is always the
+/// double instance's).
 template <class T>
 struct MetricsAccumulatorT {
   using Mask = math::Mask<T>;
@@ -193,11 +195,12 @@ struct MetricsAccumulatorT {
     time_saturated = time_saturated + select(interval & (math::abs(delta_previous) >= saturated_from), h, zero);
     chattering = chattering + select(has, math::abs(delta_e - delta_previous), zero);
 
-    segments(0, t_nose, t_tail, t, t_mid, e, square, span);
-    if (math::any(split_open != zero)) {
-      segments(1, t_centre, t_tail, t, t_mid, e, square, span);
-      segments(2, t_nose, t_centre, t, t_mid, e, square, span);
-      segments(3, t_centre, t_centre, t, t_mid, e, square, span);
+    const Mask open = split_open != zero;
+    segments<false>(0, t_nose, t_tail, t, t_mid, e, square, span, open);
+    if (math::any(open)) {  // and only in the runs (lanes) whose split is open
+      segments<true>(1, t_centre, t_tail, t, t_mid, e, square, span, open);
+      segments<true>(2, t_nose, t_centre, t, t_mid, e, square, span, open);
+      segments<true>(3, t_centre, t_centre, t, t_mid, e, square, span, open);
     }
     t_previous = t;
     e1_previous = e1;
@@ -205,20 +208,32 @@ struct MetricsAccumulatorT {
     has_previous = math::splat<T>(1.0);
   }
 
-  /// Split choice k (boundaries tn, tt): a row by its time, an interval by its midpoint.
+  /// Split choice k (boundaries tn, tt): a row by its time, an interval by its midpoint; Masked:
+  /// only where `live`.
+  template <bool Masked>
   HSUV_INLINE void segments(int k, const T& tn, const T& tt, const T& t, const T& t_mid, const T& e, const T& square,
-                            const T& span) {
+                            const T& span, const Mask& live) {
     using math::select;
     const T zero = math::splat<T>(0.0);
-    const Mask before = t < tn, not_after = t <= tt;
-    const Mask during = math::mask_not(before) & not_after, after = math::mask_not(before) & math::mask_not(not_after);
+    Mask before = t < tn, not_after = t <= tt;
+    Mask during = math::mask_not(before) & not_after, after = math::mask_not(before) & math::mask_not(not_after);
+    Mask mid_before = t_mid < tn, mid_not_after = t_mid <= tt;
+    Mask mid_during = math::mask_not(mid_before) & mid_not_after;
+    Mask mid_after = math::mask_not(mid_before) & math::mask_not(mid_not_after);
+    if constexpr (Masked) {
+      before = before & live;
+      during = during & live;
+      after = after & live;
+      mid_before = mid_before & live;
+      mid_during = mid_during & live;
+      mid_after = mid_after & live;
+    } else {
+      (void)live;
+    }
     T* mx = segment_max[k];
     mx[0] = select(before, math::max(mx[0], e), mx[0]);
     mx[1] = select(during, math::max(mx[1], e), mx[1]);
     mx[2] = select(after, math::max(mx[2], e), mx[2]);
-    const Mask mid_before = t_mid < tn, mid_not_after = t_mid <= tt;
-    const Mask mid_during = math::mask_not(mid_before) & mid_not_after;
-    const Mask mid_after = math::mask_not(mid_before) & math::mask_not(mid_not_after);
     T* sq = segment_square[k];
     T* sp = segment_duration[k];
     sq[0] = sq[0] + select(mid_before, square, zero);

@@ -3,7 +3,9 @@
 // straightforward two-pass computation from the finished log, on the paper's scenarios and on
 // random runs through the surface; a metrics-only run's memory does not grow with t_end.
 #include <gtest/gtest.h>
+#if defined(__GLIBC__)
 #include <malloc.h>
+#endif
 
 #include <algorithm>
 #include <cmath>
@@ -276,6 +278,27 @@ TEST(Metrics, ABatchWithoutGridEqualsRunsAlone) {
   }
 }
 
+TEST(Metrics, MaxLogRowsBoundsOnlyALog) {
+  ScenarioConfig c = scenarios::paper_fig2();
+  c.options.max_log_rows = 100;  // 10 s at 1 ms is 10,000 rows
+  Simulator full = make_simulator(c);
+  const SimulationResult stopped = full.run(c.x0);
+  EXPECT_EQ(stopped.status, IntegrationStatus::StoppedBySystem);
+  EXPECT_NE(stopped.message.find("max_log_rows"), std::string::npos) << stopped.message;
+  Simulator lean = make_simulator(c);
+  lean.options().log = LogMode::MetricsOnly;
+  const SimulationResult done = lean.run(c.x0);
+  EXPECT_TRUE(done.ok()) << done.message;
+  EXPECT_DOUBLE_EQ(done.metrics.t_final, c.options.t_end);
+  // DOPRI5 without t_eval: the bound on its rows is checked before the run for a log only.
+  c.options.integrator = IntegratorKind::Dopri5;
+  c.options.max_step = 0.01;
+  EXPECT_THROW(c.options.validate(), std::invalid_argument);
+  c.options.log = LogMode::MetricsOnly;
+  EXPECT_NO_THROW(c.options.validate());
+}
+
+#if defined(__GLIBC__)
 namespace {
 
 /// The heap in use (glibc: the arenas and the mmap'ed blocks, so Eigen's allocations count).
@@ -332,6 +355,7 @@ TEST(Metrics, MetricsOnlyMemoryDoesNotGrowWithTEnd) {
   std::printf("peak heap of a run in flight [bytes]: full 10 s %.0f, 100 s %.0f; metrics only 10 s %.0f, 100 s %.0f\n",
               full_short, full_long, lean_short, lean_long);
 }
+#endif  // __GLIBC__ (mallinfo2)
 
 #if __has_include("hsuv/scalar.hpp")
 // The batch instance: W runs side by side, one lane each (as the lanes kernel uses it). Each lane

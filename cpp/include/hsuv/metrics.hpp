@@ -135,7 +135,7 @@ struct MetricsAccumulatorT {
   // Whole run.
   T e1_square_integral, duration;
   T max_e1, max_delta, control_effort, time_saturated, chattering;
-  T last_outside, ever_outside;  ///< last time |e1| > settle_band; 1 once it has been
+  T last_outside;                ///< last time |e1| > settle_band (0 if never: the settling time)
   T max_e1_settled;              ///< over the rows at t >= settle_after
   T t_latest, max_e1_latest;     ///< over the rows at the latest time (a run that ends before settle_after)
   T max_omega, max_theta_error, non_finite;
@@ -179,7 +179,6 @@ struct MetricsAccumulatorT {
     non_finite = non_finite + non_finite_values;
     const Mask outside = e > settle_band;
     last_outside = select(outside, t, last_outside);
-    ever_outside = select(outside, math::splat<T>(1.0), ever_outside);
 
     // The interval from the previous row (none at a jump row: same time); the elevator is held
     // over each step, so the previous row's value acted on the interval.
@@ -283,7 +282,7 @@ struct MetricsAccumulatorT {
     m.max_e1_before = segment_max[k][0];
     m.max_e1_during = segment_max[k][1];
     m.max_e1_after = segment_max[k][2];
-    m.settling_time = ever_outside != 0.0 ? last_outside : 0.0;
+    m.settling_time = last_outside;
     m.control_effort = control_effort;
     m.chattering = chattering;
     m.time_saturated = time_saturated;
@@ -325,7 +324,6 @@ struct MetricsAccumulatorT {
     f(a.time_saturated...);
     f(a.chattering...);
     f(a.last_outside...);
-    f(a.ever_outside...);
     f(a.max_e1_settled...);
     f(a.t_latest...);
     f(a.max_e1_latest...);
@@ -340,7 +338,7 @@ struct MetricsAccumulatorT {
         f(a.segment_max[k][s]...);
       }
   }
-  static constexpr int kFieldCount = 28 + kSplits * 3 * 3;
+  static constexpr int kFieldCount = 27 + kSplits * 3 * 3;
 
   /// Calls f(T&) for every member, in the order of for_each_field_of.
   template <class F>

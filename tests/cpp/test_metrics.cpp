@@ -357,7 +357,6 @@ TEST(Metrics, MetricsOnlyMemoryDoesNotGrowWithTEnd) {
 }
 #endif  // __GLIBC__ (mallinfo2)
 
-#if __has_include("hsuv/scalar.hpp")
 // The batch instance: W runs side by side, one lane each (as the lanes kernel uses it). Each lane
 // must compute exactly the double instance's bits, its own settings and events included.
 TEST(Metrics, BatchLanesEqualTheDoubleInstance) {
@@ -444,4 +443,3 @@ TEST(Metrics, BatchLanesEqualTheDoubleInstance) {
                      "lane " + std::to_string(l));
   }
 }
-#endif

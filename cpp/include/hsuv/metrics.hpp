@@ -18,39 +18,9 @@
 #include <vector>
 
 #include "hsuv/model.hpp"
-
-#if __has_include("hsuv/scalar.hpp")
 #include "hsuv/scalar.hpp"
-#endif
 
 namespace hsuv {
-
-#ifndef HSUV_SCALAR_HPP
-#if !defined(HSUV_INLINE) && defined(__GNUC__)
-#define HSUV_INLINE inline __attribute__((always_inline))
-#define HSUV_LAMBDA __attribute__((always_inline))
-#elif !defined(HSUV_INLINE)
-#define HSUV_INLINE inline
-#define HSUV_LAMBDA
-#endif
-// The double instance of the scalar operations (hsuv/scalar.hpp provides them, and the batch type's).
-namespace math {
-template <class T>
-using Mask = decltype(std::declval<T>() < std::declval<T>());
-template <class T>
-inline T splat(double x) {
-  return T(x);
-}
-inline double select(bool m, double a, double b) { return m ? a : b; }
-inline bool mask_not(bool m) { return !m; }
-inline bool any(bool m) { return m; }
-inline double abs(double x) { return std::abs(x); }
-template <class T>
-inline T max(const T& a, const T& b) {
-  return select(a < b, b, a);
-}
-}  // namespace math
-#endif
 
 /// Metrics of a run (docs/scenarios.md). Before / during / after split the run at
 /// the first nose_reaches_surface and tail_leaves_surface events (no crossing: all "before").

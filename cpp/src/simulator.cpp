@@ -374,17 +374,17 @@ class ClosedLoopSystem : public SystemBase {
   }
 
   /// The non-finite values of a row, leaving out the columns NaN by design (s, V of a law that
-  /// does not define them). x * 0 is 0 for a finite x and NaN else: one probe per row, and the
-  /// count only when it fails.
+  /// does not define them). A sum of finite values is finite unless it overflows, and a NaN or
+  /// inf makes it non-finite: one sum per row, the count only when it is not finite.
   double count_non_finite(const double* r) const {
     auto probed = [&](int j) { return (j != column::s || s_defined_) && (j != column::lyapunov || lyapunov_defined_); };
     double p0 = 0.0, p1 = 0.0;
-    for (int j = 0; j < column::s; ++j) p0 += r[j] * 0.0;
-    for (int j = column::s + 1; j < column::lyapunov; ++j) p1 += r[j] * 0.0;
-    for (int j = column::lyapunov + 1; j < n_cols_; ++j) p0 += r[j] * 0.0;
-    if (s_defined_) p1 += r[column::s] * 0.0;
-    if (lyapunov_defined_) p1 += r[column::lyapunov] * 0.0;
-    if (p0 + p1 == 0.0) return 0.0;
+    for (int j = 0; j < column::s; ++j) p0 += r[j];
+    for (int j = column::s + 1; j < column::lyapunov; ++j) p1 += r[j];
+    for (int j = column::lyapunov + 1; j < n_cols_; ++j) p0 += r[j];
+    if (s_defined_) p1 += r[column::s];
+    if (lyapunov_defined_) p1 += r[column::lyapunov];
+    if (std::isfinite(p0) && std::isfinite(p1)) return 0.0;
     double n = 0.0;
     for (int j = 0; j < n_cols_; ++j)
       if (probed(j) && !std::isfinite(r[j])) n += 1.0;

@@ -208,6 +208,21 @@ TEST(Metrics, RandomRunsThroughTheSurfaceAllWaysIdentical) {
               cov.crossed, cov.no_nose, cov.no_tail, cov.stopped);
 }
 
+TEST(Metrics, NonFiniteValuesAreCountedAlike) {
+  // A command that turns NaN, and one so large that a row's values overflow their sum while
+  // each is finite: the streamed count (a sum per row, then the count) is the log's count.
+  for (double bad : {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(), 1e308}) {
+    ScenarioConfig c = scenarios::paper_fig2();
+    c.options.t_end = 1.0;
+    c.command = Command::from_function([bad](double t) { return t < 0.5 ? 0.1 : bad; });
+    const SimulationResult r = make_simulator(c).run(c.x0);
+    const Metrics ref = two_pass_metrics(r, c.plant_vehicle.delta_max, 0.2 * kDegree, c.verdict.settle_after);
+    expect_identical(r.metrics, ref, "command " + std::to_string(bad));
+    if (!std::isfinite(bad)) EXPECT_GT(ref.non_finite, 0.0);
+    check_all_ways(c, "command " + std::to_string(bad));
+  }
+}
+
 TEST(Metrics, AccumulatorReplaysEventsFirstOrInterleaved) {
   // Giving the events before the rows (a replay) or when they happen (a run) is the same.
   const ScenarioConfig c = scenarios::paper_fig2();

@@ -648,6 +648,9 @@ PYBIND11_MODULE(_core, m) {
       .value("auto", ControlHold::Auto)
       .value("step", ControlHold::Step)
       .value("continuous", ControlHold::Continuous);
+  py::enum_<LogMode>(m, "LogMode")
+      .value("full", LogMode::Full)
+      .value("metrics_only", LogMode::MetricsOnly);
   bind_fields(py::class_<SimulationOptions>(m, "SimulationOptions"))
       .def(py::init<>())
       .def_property_readonly("continuous_control", &SimulationOptions::continuous_control)
@@ -662,6 +665,17 @@ PYBIND11_MODULE(_core, m) {
         return "SurfaceEvent(name='" + e.name + "', t=" + std::to_string(e.t) + ")";
       });
 
+  py::class_<Metrics>(m, "Metrics")
+      .def_static("names", &Metrics::names)
+      .def("values", &Metrics::values)
+      .def("to_dict", [](const Metrics& mt) {
+        py::dict d;
+        const auto names = Metrics::names();
+        const auto values = mt.values();
+        for (std::size_t i = 0; i < names.size(); ++i) d[py::str(names[i])] = values[i];
+        return d;
+      })
+      .def_readonly("final_state", &Metrics::final_state);
   py::class_<SimulationResult>(m, "SimulationResult")
       .def_readonly("columns", &SimulationResult::columns)
       .def_property_readonly("log", [](py::object self) {
@@ -678,6 +692,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("n_steps", &SimulationResult::n_steps)
       .def_readonly("n_rejected", &SimulationResult::n_rejected)
       .def_readonly("n_rhs", &SimulationResult::n_rhs)
+      .def_readonly("metrics", &SimulationResult::metrics)
       .def("ok", &SimulationResult::ok);
 
   py::class_<ClosedLoopLinearization>(m, "ClosedLoopLinearization",
@@ -736,6 +751,26 @@ PYBIND11_MODULE(_core, m) {
   bind_fields(py::class_<VerdictBounds>(m, "VerdictBounds"))
       .def(py::init<>())
       .def("validate", &VerdictBounds::validate);
+  m.def("compute_metrics", &compute_metrics, py::arg("result"), py::arg("delta_max"),
+        py::arg("settle_band") = 0.2 * kDegree, py::arg("settle_after") = VerdictBounds{}.settle_after);
+  py::enum_<VerdictKind>(m, "VerdictKind")
+      .value("tracked", VerdictKind::Tracked)
+      .value("completed", VerdictKind::Completed)
+      .value("lost_tracking", VerdictKind::LostTracking)
+      .value("saturated", VerdictKind::Saturated)
+      .value("tumbled", VerdictKind::Tumbled)
+      .value("diverged", VerdictKind::Diverged)
+      .value("stalled", VerdictKind::Stalled)
+      .value("failed", VerdictKind::Failed);
+  py::class_<Verdict>(m, "Verdict")
+      .def_readonly("kind", &Verdict::kind)
+      .def_property_readonly("name", [](const Verdict& v) { return std::string(to_string(v.kind)); })
+      .def_readonly("reason", &Verdict::reason)
+      .def_property_readonly("ok", &Verdict::ok);
+  m.def("judge", py::overload_cast<const Metrics&, const std::string&, const VerdictBounds&, bool, double>(&judge),
+        py::arg("metrics"), py::arg("message"), py::arg("bounds"), py::arg("closed_loop"), py::arg("v_min"),
+        "The verdict of a run from its metrics (the one judge of single runs and batches).");
+
   py::class_<ScenarioConfig>(m, "ScenarioConfig")
       .def(py::init<>())
       .def_property("vehicle", [](ScenarioConfig& c) -> VehicleParams& { return c.vehicle; },
@@ -762,37 +797,6 @@ PYBIND11_MODULE(_core, m) {
   m.def("make_simulator", &make_simulator, py::arg("config"));
   m.def("make_controller", [](const ScenarioConfig& c) { return std::const_pointer_cast<Controller>(make_controller(c)); },
         py::arg("config"));
-
-  py::class_<Metrics>(m, "Metrics")
-      .def_static("names", &Metrics::names)
-      .def("values", &Metrics::values)
-      .def("to_dict", [](const Metrics& mt) {
-        py::dict d;
-        const auto names = Metrics::names();
-        const auto values = mt.values();
-        for (std::size_t i = 0; i < names.size(); ++i) d[py::str(names[i])] = values[i];
-        return d;
-      })
-      .def_readonly("final_state", &Metrics::final_state);
-  m.def("compute_metrics", &compute_metrics, py::arg("result"), py::arg("delta_max"),
-        py::arg("settle_band") = 0.2 * kDegree, py::arg("settle_after") = VerdictBounds{}.settle_after);
-  py::enum_<VerdictKind>(m, "VerdictKind")
-      .value("tracked", VerdictKind::Tracked)
-      .value("completed", VerdictKind::Completed)
-      .value("lost_tracking", VerdictKind::LostTracking)
-      .value("saturated", VerdictKind::Saturated)
-      .value("tumbled", VerdictKind::Tumbled)
-      .value("diverged", VerdictKind::Diverged)
-      .value("stalled", VerdictKind::Stalled)
-      .value("failed", VerdictKind::Failed);
-  py::class_<Verdict>(m, "Verdict")
-      .def_readonly("kind", &Verdict::kind)
-      .def_property_readonly("name", [](const Verdict& v) { return std::string(to_string(v.kind)); })
-      .def_readonly("reason", &Verdict::reason)
-      .def_property_readonly("ok", &Verdict::ok);
-  m.def("judge", py::overload_cast<const Metrics&, const std::string&, const VerdictBounds&, bool, double>(&judge),
-        py::arg("metrics"), py::arg("message"), py::arg("bounds"), py::arg("closed_loop"), py::arg("v_min"),
-        "The verdict of a run from its metrics (the one judge of single runs and batches).");
 
   // --- generic ODE solver (tests and the slow path) ------------------------------------------------
   // SciPy's solve_ivp contract where it offers the same feature: backward integration (by time

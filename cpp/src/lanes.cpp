@@ -22,6 +22,7 @@
 #include "hsuv/controllers.hpp"
 #include "hsuv/integrators.hpp"
 #include "hsuv/laws.hpp"
+#include "hsuv/metrics.hpp"
 #include "hsuv/plant.hpp"
 
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(HSUV_NO_CLONES)
@@ -81,8 +82,8 @@ struct Uniform {
   bool perturbation_structured = false, perturbation_moment = false, perturbation_density_scaled = true;
   Command command;
   ReferenceModel reference;
-  double dt = 1e-3, t_end = 10, v_min = 0.5, omega_max = 50, band = 0;
-  double window = 0;  // start of the settling window of max_e1_settled: min(settle_after, t_end)
+  double dt = 1e-3, t_end = 10, v_min = 0.5, omega_max = 50;
+  double settle_band = 0.0;
   StepperOptions so;
 };
 
@@ -111,6 +112,15 @@ void pack(LaneCoefficientsT<B>& dst, int i, const LaneCoefficientsT<double>& src
   LaneCoefficientsT<double>::for_each_field(src, [&](const double& x) { values[n++] = &x; });
   n = 0;
   LaneCoefficientsT<B>::for_each_field(dst, [&](B& x) { x.set(i, *values[n++]); });
+}
+
+/// x * 0 is 0 exactly for a finite x: one sum tells whether a row's values are all finite (v^2
+/// stands for v and alpha; a row that is not goes to the scalar path, which counts them).
+template <class T>
+HSUV_INLINE T row_probe(const T& t, const T* x, const T& held, const T& theta_c) {
+  T sum = t + held + theta_c;
+  for (int i = 0; i < 8; ++i) sum += x[i];
+  return sum * 0.0;
 }
 
 /// One evaluation of the closed loop in a fixed medium: ClosedLoopSystem::rhs of the scalar path
@@ -156,134 +166,6 @@ HSUV_INLINE void evaluate(const Uniform& u, const LaneCoefficientsT<T>& c, const
 }
 
 // ------------------------------------------------------------------------------------------------
-// Streamed metrics (compute_metrics of scenario.cpp, one log row at a time).
-
-enum AccField : int {
-  A_has, A_t0, A_e0, A_d0, A_sq0, A_sq1, A_sq2, A_sp0, A_sp1, A_sp2, A_sqa, A_spa, A_mx0, A_mx1, A_mx2, A_maxe,
-  A_maxd, A_eff, A_sat, A_chat, A_lout, A_ever, A_tn, A_tt, A_tne, A_tte, A_exit_t, A_exit_v, A_maxes, A_maxw,
-  A_maxth, A_nonfin, NA
-};
-
-template <int N>
-struct alignas(64) Acc {
-  double v[NA][N];
-};
-
-template <int N>
-void acc_reset(Acc<N>& a, int l) {
-  for (int f = 0; f < NA; ++f) a.v[f][l] = 0.0;
-  a.v[A_tn][l] = a.v[A_tt][l] = a.v[A_tne][l] = a.v[A_tte][l] = kInf;
-  a.v[A_exit_t][l] = a.v[A_exit_v][l] = kNaN;
-}
-
-/// One log row (t, e1, delta_e, omega, theta, theta_c).
-template <int N, class V>
-HSUV_INLINE void acc_row(Acc<N>& a, int l, V t, V e1v, V d, V w, V th, V tc, const Uniform& u, V sat) {
-  const double band = u.band;
-  auto ld = [&](int f) HSUV_LAMBDA { return load<V>(&a.v[f][l]); };
-  auto put = [&](int f, V x) HSUV_LAMBDA { store(&a.v[f][l], x); };
-  const V zero = V(0.0);
-  const V e = math::abs(e1v);
-  // The verdict's metrics. The state is checked finite after every step (else the run is redone
-  // by the scalar path), so a kernel run counts only the non-finite values of these columns.
-  put(A_maxes, math::select(t >= u.window, math::max(ld(A_maxes), e), ld(A_maxes)));
-  put(A_maxw, math::max(ld(A_maxw), math::abs(w)));
-  const V the = th - tc;
-  put(A_maxth, math::max(ld(A_maxth), math::abs(the)));
-  const V probe = (t + e1v + d + w + the) * 0.0;  // NaN exactly when one of them is not finite
-  put(A_nonfin, ld(A_nonfin) + math::select(probe == 0.0, zero, V(1.0)));
-  const V tn = ld(A_tne), tt = ld(A_tte);
-  const auto seg0 = t < tn, le = t <= tt;
-  const auto seg1 = math::mask_not(seg0) & le, seg2 = math::mask_not(seg0) & math::mask_not(le);
-  put(A_mx0, math::select(seg0, math::max(ld(A_mx0), e), ld(A_mx0)));
-  put(A_mx1, math::select(seg1, math::max(ld(A_mx1), e), ld(A_mx1)));
-  put(A_mx2, math::select(seg2, math::max(ld(A_mx2), e), ld(A_mx2)));
-  put(A_maxe, math::max(ld(A_maxe), e));
-  put(A_maxd, math::max(ld(A_maxd), math::abs(d)));
-  const auto out = e > band;
-  put(A_lout, math::select(out, t, ld(A_lout)));
-  put(A_ever, math::select(out, V(1.0), ld(A_ever)));
-  const auto has = ld(A_has) != 0.0;
-  const V t0 = ld(A_t0), h = t - t0, e0 = ld(A_e0), d0 = ld(A_d0);
-  const auto interval = has & (h > 0.0);
-  const V wgt = 0.5 * h * (e0 * e0 + e1v * e1v);
-  const V tm = 0.5 * (t0 + t);
-  const auto sm0 = tm < tn, sle = tm <= tt;
-  const auto sm1 = math::mask_not(sm0) & sle, sm2 = math::mask_not(sm0) & math::mask_not(sle);
-  put(A_sq0, ld(A_sq0) + math::select(interval & sm0, wgt, zero));
-  put(A_sq1, ld(A_sq1) + math::select(interval & sm1, wgt, zero));
-  put(A_sq2, ld(A_sq2) + math::select(interval & sm2, wgt, zero));
-  put(A_sp0, ld(A_sp0) + math::select(interval & sm0, h, zero));
-  put(A_sp1, ld(A_sp1) + math::select(interval & sm1, h, zero));
-  put(A_sp2, ld(A_sp2) + math::select(interval & sm2, h, zero));
-  put(A_sqa, ld(A_sqa) + math::select(interval, wgt, zero));
-  put(A_spa, ld(A_spa) + math::select(interval, h, zero));
-  const V weff = 0.5 * h * (d0 * d0 + d * d);
-  put(A_eff, ld(A_eff) + math::select(interval, weff, zero));
-  put(A_sat, ld(A_sat) + math::select(interval & (math::abs(d0) >= sat), h, zero));
-  const V dchat = math::abs(d - d0);
-  put(A_chat, ld(A_chat) + math::select(has, dchat, zero));
-  put(A_t0, t);
-  put(A_e0, e1v);
-  put(A_d0, d);
-  put(A_has, V(1.0));
-}
-
-template <int N>
-void acc_event(Acc<N>& a, int l, int index, int direction, double t, double speed) {
-  if (direction > 0) {
-    if (index == 0) a.v[A_tn][l] = std::min(a.v[A_tn][l], t);
-    if (index == 2) a.v[A_tt][l] = std::min(a.v[A_tt][l], t);
-    if (index == 1 && std::isnan(a.v[A_exit_t][l])) {
-      a.v[A_exit_t][l] = t;
-      a.v[A_exit_v][l] = speed;
-    }
-  }
-  a.v[A_tne][l] = a.v[A_tn][l];
-  a.v[A_tte][l] = a.v[A_tt][l];
-}
-
-/// compute_metrics puts the nose / tail split at the CB crossing when a run has a CB crossing but
-/// no nose (tail) event: only known at the end of the run, so such a run is redone by the
-/// scalar path (a run that ends inside the crossing).
-template <int N>
-bool acc_needs_rerun(const Acc<N>& a, int l) {
-  const bool exit = std::isfinite(a.v[A_exit_t][l]);
-  return exit && (!std::isfinite(a.v[A_tn][l]) || !std::isfinite(a.v[A_tt][l]));
-}
-
-template <int N>
-Metrics acc_metrics(const Acc<N>& a, int l, double t_final, const double* final_public) {
-  auto A = [&](int f) { return a.v[f][l]; };
-  auto rms = [](double s, double T) { return T > 0.0 ? std::sqrt(s / T) : 0.0; };
-  Metrics m;
-  m.status = 0;
-  m.rms_e1 = rms(A(A_sqa), A(A_spa));
-  m.rms_e1_before = rms(A(A_sq0), A(A_sp0));
-  m.rms_e1_during = rms(A(A_sq1), A(A_sp1));
-  m.rms_e1_after = rms(A(A_sq2), A(A_sp2));
-  m.max_e1 = A(A_maxe);
-  m.max_e1_before = A(A_mx0);
-  m.max_e1_during = A(A_mx1);
-  m.max_e1_after = A(A_mx2);
-  m.settling_time = A(A_ever) != 0.0 ? A(A_lout) : 0.0;
-  m.control_effort = A(A_eff);
-  m.chattering = A(A_chat);
-  m.time_saturated = A(A_sat);
-  m.max_delta = A(A_maxd);
-  m.exit_time = A(A_exit_t);
-  m.exit_speed = A(A_exit_v);
-  m.t_final = t_final;
-  m.max_e1_settled = A(A_maxes);
-  m.max_omega = A(A_maxw);
-  m.max_theta_error = A(A_maxth);
-  m.non_finite = A(A_nonfin);
-  for (int i = 0; i < 6; ++i) m.final_state[i] = final_public[i];
-  return m;
-}
-
-
-// ------------------------------------------------------------------------------------------------
 
 template <LawKind L>
 struct LawClass;
@@ -320,8 +202,7 @@ Uniform make_uniform(const ScenarioConfig& c, const std::vector<std::string>& na
   u.t_end = o.t_end;
   u.v_min = o.v_min;
   u.omega_max = o.omega_max;
-  u.band = band;
-  u.window = std::min(c.verdict.settle_after, o.t_end);
+  u.settle_band = band;
   u.so.rtol = o.rtol;
   u.so.atol = o.atol;
   u.so.h_max = o.max_step;
@@ -337,6 +218,7 @@ struct Run {
   std::unique_ptr<Model> plant;
   std::shared_ptr<const Controller> controller;
   PerturbationCoefficientsT<double> perturbation{};
+  MetricsSettings metrics{};
   bool perturbed = false, structured = false;
 
   /// The lane's coefficients in a regime (water or air): the plant's and the controller's
@@ -365,9 +247,9 @@ struct Group {
   static constexpr int D = kDim<Law>;
   const Uniform& u;
   LaneCoefficientsT<B> coefficients[W / VW];
-  Acc<W> Ac;
+  MetricsAccumulatorT<B> metrics[W / VW];
   alignas(64) double X[D][W];
-  alignas(64) double t[W], h[W], held[W];
+  alignas(64) double t[W], h[W], held[W], probe[W];
   alignas(64) double length[W], surface[W];  // the plant's L and x_s (the surface test of every step)
   Phase regime[W];
   bool active[W];
@@ -382,15 +264,23 @@ struct Group {
       pack(coefficients[l / VW], l % VW, idle);
       for (int i = 0; i < D; ++i) X[i][l] = 0.0;
       X[0][l] = 1.0;
-      t[l] = h[l] = held[l] = 0.0;
+      t[l] = h[l] = held[l] = probe[l] = 0.0;
       length[l] = 1.0;
       surface[l] = 0.0;
       regime[l] = Phase::Submerged;
       active[l] = false;
       run_id[l] = -1;
       steps[l] = 0;
-      acc_reset(Ac, l);
     }
+  }
+  /// Lane l's metrics as a run of its own, and back.
+  MetricsAccumulator lane_metrics(int l) const {
+    MetricsAccumulator m;
+    MetricsAccumulatorT<B>::for_each_field_of([&](const B& b, double& d) { d = b[l % VW]; }, metrics[l / VW], m);
+    return m;
+  }
+  void set_lane_metrics(int l, const MetricsAccumulator& m) {
+    MetricsAccumulatorT<B>::for_each_field_of([&](B& b, const double& d) { b.set(l % VW, d); }, metrics[l / VW], m);
   }
   void set_regime(int l, Phase r) {
     regime[l] = r;
@@ -408,14 +298,18 @@ struct LaneSystem : SystemBase {
   const Run& run;
   const Model& plant;
   const Ctrl& ctrl;
-  Acc<1> Ac;
+  MetricsAccumulator metrics;
   double held = 0.0;
+  bool row_not_finite = false;
   Phase regime = Phase::Submerged, pending = Phase::Submerged;
   bool has_pending = false, handback = false;
 
   LaneSystem(const Uniform& uu, const Group<Law>& g, int l)
-      : u(uu), run(g.run[l]), plant(*g.run[l].plant), ctrl(static_cast<const Ctrl&>(*g.run[l].controller)) {
-    for (int f = 0; f < NA; ++f) Ac.v[f][0] = g.Ac.v[f][l];
+      : u(uu),
+        run(g.run[l]),
+        plant(*g.run[l].plant),
+        ctrl(static_cast<const Ctrl&>(*g.run[l].controller)),
+        metrics(g.lane_metrics(l)) {
     held = g.held[l];
     regime = g.regime[l];
   }
@@ -461,7 +355,7 @@ struct LaneSystem : SystemBase {
   }
   int event_direction(int) const { return 0; }
   EventAction on_event(int i, double t, StateVector& X, int direction) {
-    acc_event(Ac, 0, i, direction, t, std::sqrt(X[0] * X[0] + X[1] * X[1]));
+    metrics.event(i, direction, t, std::sqrt(X[0] * X[0] + X[1] * X[1]));
     const Phase next = plant.regime_after(regime, i, direction);
     if (next == regime) return EventAction::Continue;
     if (plant.options().exit_model == ExitModel::Switch) plant.apply_switch_jump(X.data(), next == Phase::Air);
@@ -476,7 +370,9 @@ struct LaneSystem : SystemBase {
     const ControlOutput out = ctrl.Ctrl::evaluate(in, X.data() + 8, kAdaptive<Law> ? xc_dot : nullptr);
     const double dmax = plant.vehicle().delta_max;
     held = std::clamp(out.delta_cmd, -dmax, dmax);
-    acc_row(Ac, 0, t, X[3] - in.z1r, held, X[2], X[3], in.theta_c, u, (1.0 - 1e-9) * dmax);
+    const double x[8] = {X[0] * X[0] + X[1] * X[1], X[1], X[2], X[3], X[4], X[5], X[6], X[7]};
+    row_not_finite |= row_probe(t, x, held, in.theta_c) != 0.0;
+    metrics.row(t, X[3] - in.z1r, held, X[2], X[3], in.theta_c, 0.0);
   }
   template <class Stepper>
   bool on_step(const Stepper& s) {
@@ -486,7 +382,7 @@ struct LaneSystem : SystemBase {
     }
     const StateVector& X = s.x();
     const double v = std::sqrt(X[0] * X[0] + X[1] * X[1]);
-    if (v < u.v_min || std::abs(X[2]) > u.omega_max) return false;  // the scalar path tells why
+    if (v < u.v_min || std::abs(X[2]) > u.omega_max || row_not_finite) return false;  // the scalar path tells why
     if (regime != Phase::Crossing && far(X[0], X[1], X[4], plant.vehicle().L, plant.environment().x_s, u.dt) &&
         s.t() < u.t_end) {
       handback = true;
@@ -519,7 +415,9 @@ HSUV_CLONES void step_group(Group<Law>& g) {
     B theta_c, theta_c_mid;
     evaluate<Law>(u, c, t, x0, true, held, k, theta_c, false);
     held.store(&g.held[l]);
-    acc_row(g.Ac, l, t, x0[3] - x0[6], held, x0[2], x0[3], theta_c, u, c.saturated);
+    const B row_values[8] = {x0[0] * x0[0] + x0[1] * x0[1], x0[1], x0[2], x0[3], x0[4], x0[5], x0[6], x0[7]};
+    row_probe(t, row_values, held, theta_c).store(&g.probe[l]);
+    g.metrics[l / VW].row(t, x0[3] - x0[6], held, x0[2], x0[3], theta_c, B(0.0));
     for (int i = 0; i < D; ++i) sum[i] = k[i];
     for (int s = 1; s < 4; ++s) {
       const B step = s == 3 ? h : 0.5 * h;  // t0 + 0.5 h, t0 + h: the stage times of Rk4
@@ -568,10 +466,9 @@ std::string lanes_unsupported_reason(const ScenarioConfig& base, const std::vect
 }
 
 LaneRunResult run_scalar(const ScenarioConfig& c, double band, Interrupt* interrupt) {
-  const Simulator sim = make_simulator(c);
-  const SimulationResult r = sim.run(c.x0, nullptr, interrupt);
+  const SimulationResult r = run_for_metrics(c, band, interrupt);
   LaneRunResult out;
-  out.metrics = compute_metrics(r, c.plant_vehicle.delta_max, band, c.verdict.settle_after);
+  out.metrics = r.metrics;
   out.message = r.message;
   out.scalar = true;
   return out;
@@ -611,13 +508,13 @@ struct LanesKernel::Impl {
       StateVector X(D);
       for (int i = 0; i < D; ++i) X[i] = g.X[i][l];
       sys.sample_and_row(g.t[l], X);
-      if (acc_needs_rerun(sys.Ac, 0)) {
+      if (sys.row_not_finite) {
         scalar_lane(l);
         return;
       }
       const Vector6 pub = Model::to_public(X.head<6>());
       LaneRunResult r;
-      r.metrics = acc_metrics(sys.Ac, 0, g.t[l], pub.data());
+      r.metrics = sys.metrics.finish(0, g.t[l], pub);
       r.n_steps = g.steps[l];
       done(release(l), r);
     };
@@ -644,6 +541,9 @@ struct LanesKernel::Impl {
           run.perturbation = perturbation_coefficients(c.perturbation);
           run.perturbed = c.perturbation.active();
           run.structured = c.perturbation.structured();
+          run.metrics.delta_max = c.plant_vehicle.delta_max;
+          run.metrics.settle_band = K.settle_band_;
+          run.metrics.settle_after = c.verdict.settle_after;
           const Vector6 xb = Model::to_body(c.x0);
           for (int i = 0; i < 6; ++i) g.X[i][l] = xb[i];
           g.X[6][l] = c.x0[3];
@@ -656,7 +556,7 @@ struct LanesKernel::Impl {
           g.held[l] = 0.0;
           g.set_regime(l, run.plant->regime_of(c.x0[4], c.x0[3]));
           g.steps[l] = 0;
-          acc_reset(g.Ac, l);
+          g.set_lane_metrics(l, MetricsAccumulator(run.metrics));
           g.run_id[l] = id;
           g.active[l] = true;
           return;
@@ -672,7 +572,7 @@ struct LanesKernel::Impl {
       Rk4 stepper;
       const IntegrationResult r = integrate(stepper, sys, g.t[l], X0, g.u.t_end, g.u.so);
       g.steps[l] += r.n_steps;
-      for (int f = 0; f < NA; ++f) g.Ac.v[f][l] = sys.Ac.v[f][0];
+      g.set_lane_metrics(l, sys.metrics);
       g.held[l] = sys.held;
       for (int i = 0; i < D; ++i) g.X[i][l] = stepper.x()[i];
       g.t[l] = stepper.t();
@@ -751,7 +651,7 @@ struct LanesKernel::Impl {
         for (int i = 0; i < D; ++i) zero += g.X[i][l] * 0.0;
         const bool finite = zero == 0.0;
         const double v2 = g.X[0][l] * g.X[0][l] + g.X[1][l] * g.X[1][l];
-        if (!finite || v2 < g.u.v_min * g.u.v_min || std::abs(g.X[2][l]) > g.u.omega_max) {
+        if (!finite || !(g.probe[l] == 0.0) || v2 < g.u.v_min * g.u.v_min || std::abs(g.X[2][l]) > g.u.omega_max) {
           scalar_lane(l);
           continue;
         }

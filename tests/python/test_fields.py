@@ -262,7 +262,8 @@ SECTIONS = [
      {"delta_max": "the plant's delta_max, set by the scenario"}),
     ("simulation", None, _core.SimulationOptions, lambda c: c.options,
      {"initial_elevator": "the start of the actuator: NaN (the first command) in every closed-loop scenario",
-      "t_eval": "output times are an argument of Scenario.run()"}),
+      "t_eval": "output times are an argument of Scenario.run()",
+      "log": "a scenario's run keeps its log; batches choose metrics_only themselves"}),
 ]
 
 

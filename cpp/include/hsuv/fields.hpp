@@ -343,6 +343,10 @@ inline auto field_list(FieldsOf<SimulationOptions>) {
       field("max_steps", &S::max_steps, Bound::Positive, "step budget"),
       field("max_log_rows", &S::max_log_rows, Bound::Positive, "log row budget"),
       field("event_tol", &S::event_tol, Bound::Positive, "event location tolerance [s]"),
+      // A property of the Python class, not a scenario key (a scenario's run needs its log):
+      // batches choose it themselves.
+      field("log", &S::log, Bound::Any, "full (a row per output time) or metrics_only (no log, metrics streamed)",
+            kNotParameter),
       field("event_scan_shortcut", &S::event_scan_shortcut, Bound::Any, "skip event scans that cannot hit (tests)",
             kInternal));
 }

@@ -8,7 +8,7 @@ import numpy
 import numpy.typing
 import typing
 from . import presets
-__all__: list[str] = ['AdaptiveBacksteppingSMC', 'AdaptiveRegressor', 'AdaptiveSettings', 'ClosedLoopLinearization', 'Command', 'CommandKind', 'ControlHold', 'ControlInput', 'ControlOutput', 'Controller', 'ControllerConfig', 'ControllerKind', 'ControllerModel', 'DensityMode', 'ElevatorSchedule', 'Environment', 'ExitModel', 'FeedbackLinearization', 'FeedbackLinearizationGains', 'Immersion', 'IntegrationStatus', 'IntegratorKind', 'Kinematics', 'Medium', 'Metrics', 'Model', 'ModelBasedController', 'ModelOptions', 'Perturbation', 'Phase', 'PidController', 'PidGains', 'PythonController', 'ReferenceModel', 'ScenarioConfig', 'SimulationOptions', 'SimulationResult', 'Simulator', 'SlidingModeController', 'SlidingModeGains', 'SurfaceEvent', 'Switching', 'Thrust', 'ThrustKind', 'VehicleParams', 'Verdict', 'VerdictBounds', 'VerdictKind', 'batch_thread_count', 'compute_metrics', 'copy_config', 'judge', 'kBatchRunFailed', 'kMaxStateDim', 'make_control_input', 'make_controller', 'make_simulator', 'paper_fig2_config', 'paper_fig3_config', 'parameter_names', 'presets', 'run_batch', 'solve_ode', 'switching_value']
+__all__: list[str] = ['AdaptiveBacksteppingSMC', 'AdaptiveRegressor', 'AdaptiveSettings', 'ClosedLoopLinearization', 'Command', 'CommandKind', 'ControlHold', 'ControlInput', 'ControlOutput', 'Controller', 'ControllerConfig', 'ControllerKind', 'ControllerModel', 'DensityMode', 'ElevatorSchedule', 'Environment', 'ExitModel', 'FeedbackLinearization', 'FeedbackLinearizationGains', 'Immersion', 'IntegrationStatus', 'IntegratorKind', 'Kinematics', 'LogMode', 'Medium', 'Metrics', 'Model', 'ModelBasedController', 'ModelOptions', 'Perturbation', 'Phase', 'PidController', 'PidGains', 'PythonController', 'ReferenceModel', 'ScenarioConfig', 'SimulationOptions', 'SimulationResult', 'Simulator', 'SlidingModeController', 'SlidingModeGains', 'SurfaceEvent', 'Switching', 'Thrust', 'ThrustKind', 'VehicleParams', 'Verdict', 'VerdictBounds', 'VerdictKind', 'batch_thread_count', 'compute_metrics', 'copy_config', 'judge', 'kBatchRunFailed', 'kMaxStateDim', 'make_control_input', 'make_controller', 'make_simulator', 'paper_fig2_config', 'paper_fig3_config', 'parameter_names', 'presets', 'run_batch', 'solve_ode', 'switching_value']
 @typing.type_check_only
 class pybind11_type(type):
     """The metaclass of the bound classes (pybind11_builtins.pybind11_type)."""
@@ -1659,6 +1659,51 @@ class ControlHold(metaclass=pybind11_type):
     @property
     def value(self) -> int:
         ...
+class LogMode(metaclass=pybind11_type):
+    """
+    Members:
+    
+      full
+    
+      metrics_only
+    """
+    __members__: typing.ClassVar[dict[str, LogMode]]
+    full: typing.ClassVar[LogMode]
+    metrics_only: typing.ClassVar[LogMode]
+    @typing.overload
+    def __eq__(self, other: LogMode) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: LogMode) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
 class SimulationOptions(metaclass=pybind11_type):
     __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
     def __eq__(a, b):
@@ -1670,7 +1715,7 @@ class SimulationOptions(metaclass=pybind11_type):
         """
     def __init__(self, *args, **kwargs):
         """
-        SimulationOptions(**fields): the C++ defaults, then the given fields (integrator, t_end, dt, rtol, atol, max_step, control_period, control_hold, initial_elevator, t_eval, v_min, omega_max, max_steps, max_log_rows, event_tol); an unknown keyword is a TypeError.
+        SimulationOptions(**fields): the C++ defaults, then the given fields (integrator, t_end, dt, rtol, atol, max_step, control_period, control_hold, initial_elevator, t_eval, v_min, omega_max, max_steps, max_log_rows, event_tol, log); an unknown keyword is a TypeError.
         """
     def __repr__(self) -> str:
         ...
@@ -1734,6 +1779,14 @@ class SimulationOptions(metaclass=pybind11_type):
         """
     @integrator.setter
     def integrator(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def log(self) -> LogMode:
+        """
+        full (a row per output time) or metrics_only (no log, metrics streamed)
+        """
+    @log.setter
+    def log(self, arg1: typing.Any) -> None:
         ...
     @property
     def max_log_rows(self) -> int:
@@ -1814,6 +1867,19 @@ class SurfaceEvent(metaclass=pybind11_type):
     @property
     def t(self) -> float:
         ...
+class Metrics(metaclass=pybind11_type):
+    def __repr__(m):
+        ...
+    @staticmethod
+    def names() -> list[str]:
+        ...
+    def to_dict(self) -> dict:
+        ...
+    def values(self) -> list[float]:
+        ...
+    @property
+    def final_state(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 1]"]:
+        ...
 class SimulationResult(metaclass=pybind11_type):
     def __repr__(r):
         ...
@@ -1830,6 +1896,9 @@ class SimulationResult(metaclass=pybind11_type):
         ...
     @property
     def message(self) -> str:
+        ...
+    @property
+    def metrics(self) -> Metrics:
         ...
     @property
     def n_rejected(self) -> int:
@@ -2084,6 +2153,84 @@ class VerdictBounds(metaclass=pybind11_type):
     @settle_after.setter
     def settle_after(self, arg1: typing.Any) -> None:
         ...
+class VerdictKind(metaclass=pybind11_type):
+    """
+    Members:
+    
+      tracked
+    
+      completed
+    
+      lost_tracking
+    
+      saturated
+    
+      tumbled
+    
+      diverged
+    
+      stalled
+    
+      failed
+    """
+    __members__: typing.ClassVar[dict[str, VerdictKind]]
+    completed: typing.ClassVar[VerdictKind]
+    diverged: typing.ClassVar[VerdictKind]
+    failed: typing.ClassVar[VerdictKind]
+    lost_tracking: typing.ClassVar[VerdictKind]
+    saturated: typing.ClassVar[VerdictKind]
+    stalled: typing.ClassVar[VerdictKind]
+    tracked: typing.ClassVar[VerdictKind]
+    tumbled: typing.ClassVar[VerdictKind]
+    @typing.overload
+    def __eq__(self, other: VerdictKind) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: VerdictKind) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class Verdict(metaclass=pybind11_type):
+    def __repr__(self):
+        ...
+    @property
+    def kind(self) -> VerdictKind:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def ok(self) -> bool:
+        ...
+    @property
+    def reason(self) -> str:
+        ...
 class ScenarioConfig(metaclass=pybind11_type):
     __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
     def __eq__(a, b):
@@ -2171,97 +2318,6 @@ class ScenarioConfig(metaclass=pybind11_type):
         ...
     @x0.setter
     def x0(self, arg1: typing.Any) -> None:
-        ...
-class Metrics(metaclass=pybind11_type):
-    def __repr__(m):
-        ...
-    @staticmethod
-    def names() -> list[str]:
-        ...
-    def to_dict(self) -> dict:
-        ...
-    def values(self) -> list[float]:
-        ...
-    @property
-    def final_state(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 1]"]:
-        ...
-class VerdictKind(metaclass=pybind11_type):
-    """
-    Members:
-    
-      tracked
-    
-      completed
-    
-      lost_tracking
-    
-      saturated
-    
-      tumbled
-    
-      diverged
-    
-      stalled
-    
-      failed
-    """
-    __members__: typing.ClassVar[dict[str, VerdictKind]]
-    completed: typing.ClassVar[VerdictKind]
-    diverged: typing.ClassVar[VerdictKind]
-    failed: typing.ClassVar[VerdictKind]
-    lost_tracking: typing.ClassVar[VerdictKind]
-    saturated: typing.ClassVar[VerdictKind]
-    stalled: typing.ClassVar[VerdictKind]
-    tracked: typing.ClassVar[VerdictKind]
-    tumbled: typing.ClassVar[VerdictKind]
-    @typing.overload
-    def __eq__(self, other: VerdictKind) -> bool:
-        ...
-    @typing.overload
-    def __eq__(self, other: typing.Any) -> bool:
-        ...
-    def __getstate__(self) -> int:
-        ...
-    def __hash__(self) -> int:
-        ...
-    def __index__(self) -> int:
-        ...
-    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
-    def __int__(self) -> int:
-        ...
-    @typing.overload
-    def __ne__(self, other: VerdictKind) -> bool:
-        ...
-    @typing.overload
-    def __ne__(self, other: typing.Any) -> bool:
-        ...
-    def __repr__(self) -> str:
-        ...
-    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
-    def __str__(self) -> str:
-        ...
-    @property
-    def name(self) -> str:
-        ...
-    @property
-    def value(self) -> int:
-        ...
-class Verdict(metaclass=pybind11_type):
-    def __repr__(self):
-        ...
-    @property
-    def kind(self) -> VerdictKind:
-        ...
-    @property
-    def name(self) -> str:
-        ...
-    @property
-    def ok(self) -> bool:
-        ...
-    @property
-    def reason(self) -> str:
         ...
 def batch_thread_count(num_threads: typing.SupportsInt | typing.SupportsIndex, n_runs: typing.SupportsInt | typing.SupportsIndex) -> int:
     ...

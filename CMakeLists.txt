@@ -54,6 +54,9 @@ target_compile_options(hsuv_core PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -W
 # bindings, the tests, a consumer's code): every scalar type and vector width then performs the
 # same IEEE operations, so the batch lanes equal the double instance bit for bit.
 target_compile_options(hsuv_core PUBLIC $<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off>)
+# GCC's note that a 32-byte vector argument has another ABI with and without AVX is moot: every
+# function with a Batch (hsuv/scalar.hpp) in its signature is forced inline.
+target_compile_options(hsuv_core PUBLIC $<$<CXX_COMPILER_ID:GNU>:-Wno-psabi>)
 
 if(HSUV_BUILD_TESTS)
   enable_testing()

@@ -349,6 +349,9 @@ double peak_heap_of_run(const ScenarioConfig& c, bool metrics_only) {
 }  // namespace
 
 TEST(Metrics, MetricsOnlyMemoryDoesNotGrowWithTEnd) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "AddressSanitizer's allocator does not report to mallinfo2 (the Release build runs this test)";
+#endif
   // Deep under the surface (no events) at 1 ms: 10 s = 10,000 steps, 100 s = 100,000 steps.
   ScenarioConfig c = scenarios::paper_fig2();
   c.x0[4] = -1.0e4;

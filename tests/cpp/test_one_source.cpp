@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 #include <random>
+#include <string>
 
 #include "hsuv/controllers.hpp"
 #include "hsuv/laws.hpp"
@@ -203,7 +204,12 @@ TEST_P(OneSource, LawsPerturbationAndCommandLanesEqualTheDoubleInstance) {
 INSTANTIATE_TEST_SUITE_P(DensitiesAndKappas, OneSource,
                          ::testing::Values(Case{DensityMode::Paper, 0.0, false}, Case{DensityMode::Physical, 0.0, false},
                                            Case{DensityMode::Physical, 0.5, false}, Case{DensityMode::Paper, 1.0, false},
-                                           Case{DensityMode::Physical, 1.0, true}));
+                                           Case{DensityMode::Physical, 1.0, true}),
+                         [](const ::testing::TestParamInfo<Case>& info) {
+                           const Case& c = info.param;
+                           return std::string(c.density == DensityMode::Paper ? "paper" : "physical") + "_kappa" +
+                                  std::to_string(static_cast<int>(10.0 * c.kappa)) + (c.yc_inertia ? "_yc_inertia" : "");
+                         });
 
 // The double API is the double instance: Model and the controllers call the same templates.
 TEST(OneSourceApi, ModelAndControllersAreTheDoubleInstance) {

@@ -447,7 +447,7 @@ std::string lanes_config_reason(const ScenarioConfig& c) {
   const ControllerKind k = c.controller.kind;
   if (k != ControllerKind::AdaptiveBackstepping && k != ControllerKind::SlidingMode &&
       k != ControllerKind::FeedbackLinearization)
-    return "the controller is open loop or PID (the lanes kernel runs feedback_linearization, smc, adaptive_backstepping_smc)";
+    return "the controller is open loop or PID (the lanes kernel runs feedback_linearization, smc, adaptive_backstepping)";
   if (!c.command.closed_form()) return "the command is a table or a function (the lanes kernel runs sine, step, smooth_step)";
   const Perturbation& p = c.perturbation;
   if (p.delta_f3_fn || p.delta_g3_fn || p.moment_fn) return "the perturbation has a function of time";

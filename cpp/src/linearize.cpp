@@ -108,7 +108,7 @@ ClosedLoopLinearization linearize_closed_loop(const Simulator& sim, double t, co
   if (const auto* s = dynamic_cast<const SlidingModeController*>(&c)) return linearize_with(sim, *s, t, state);
   if (const auto* f = dynamic_cast<const FeedbackLinearization*>(&c)) return linearize_with(sim, *f, t, state);
   throw std::invalid_argument("linearize_closed_loop: the controller '" + c.name() +
-                              "' has no differentiable law (feedback_linearization, smc, adaptive_backstepping_smc do)");
+                              "' has no differentiable law (feedback_linearization, smc, adaptive_backstepping do)");
 }
 
 }  // namespace hsuv

@@ -152,7 +152,7 @@ class AdaptiveBacksteppingSMC final : public ModelBasedController {
   using Regressor = AdaptiveRegressor;
   using Settings = AdaptiveSettings;
   AdaptiveBacksteppingSMC(Model model, Settings settings = {}, ControllerModel which = ControllerModel::Auto);
-  std::string name() const override { return "adaptive_backstepping_smc"; }
+  std::string name() const override { return "adaptive_backstepping"; }
   Diagnostics diagnostics() const override { return {true, true}; }
   int num_states() const override { return settings_.regressor == Regressor::Vector ? 5 : 1; }
   std::vector<std::string> state_names() const override;

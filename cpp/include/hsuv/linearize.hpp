@@ -26,7 +26,7 @@ struct ClosedLoopLinearization {
 /// controller states...] (public plant state, radians), with the command theta_c(t) as input and
 /// the elevator following the law continuously, saturated at delta_max (the actuator's lag and
 /// rate limit, which the linearisation leaves out, must be off: refused otherwise). The regime
-/// is the state's own. Laws: feedback_linearization, smc, adaptive_backstepping_smc.
+/// is the state's own. Laws: feedback_linearization, smc, adaptive_backstepping.
 ClosedLoopLinearization linearize_closed_loop(const Simulator& sim, double t, const Eigen::VectorXd& state);
 
 }  // namespace hsuv

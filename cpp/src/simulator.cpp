@@ -338,7 +338,7 @@ class ClosedLoopSystem : public SystemBase {
   // --- logging ----------------------------------------------------------------------------------
   /// Writes one row (into the log, or with MetricsOnly into the one-row buffer) and streams it
   /// into the metrics.
-  void append_row(double t, const StateVector& X, double applied) {
+  HSUV_FLATTEN void append_row(double t, const StateVector& X, double applied) {
     const Evaluation& ev = evaluate_at(t, X);
     const ControlInput& in = ev.in;
     const ControlOutput& out = ev.out;
@@ -504,7 +504,7 @@ class ClosedLoopSystem : public SystemBase {
 
   /// The law at an accepted point (sample, log row, first stage of the next step): evaluated
   /// once per (t, X, regime).
-  const Evaluation& evaluate_at(double t, const StateVector& X) {
+  HSUV_FLATTEN const Evaluation& evaluate_at(double t, const StateVector& X) {
     if (cache_hit(t, X)) return cache_;
     fill_control_input(t, X, cache_.in);
     cache_.out = law(cache_.in, X.data() + kCtrl, evaluate_in_rhs_ ? cache_.xc_dot : nullptr);

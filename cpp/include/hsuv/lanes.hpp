@@ -1,19 +1,15 @@
-// The lanes kernel: closed-loop RK4 runs vectorised across runs (vectorised across runs).
+// The lanes kernel: closed-loop RK4 runs vectorised across runs.
 //
 // 16 runs ("lanes") of one scenario are advanced together in structure-of-arrays form; each lane
 // has its own time and step (after a surface event its grid restarts at the event time, as in
 // the scalar path) and refills itself with the next run when its run ends. Far from the surface
 // no event is possible (a rigorous bound on the step's motion) and a step is pure SIMD
-// arithmetic; a lane whose next step could reach the surface is advanced by the integrator's own
-// driver (integrators.hpp: integrate<Rk4>, EventMonitor, bracket_root, exact re-steps) on a
-// one-lane instance of the same right-hand side, so event handling is the scalar path's and a
-// run's numbers never depend on its lane, group, chunk or thread.
-//
-// Math: own branch-free sin/cos (Cody-Waite reduction, musl/fdlibm kernels) and atan2 (fdlibm's
-// polynomial), IEEE sqrt and division; compiled with -ffp-contract=off, so every lane, clone
-// (AVX-512 / AVX2 / SSE2 via target_clones) and CPU gives the same bits. Against the scalar path
-// (glibc sin/cos/atan2/hypot) the runs differ by round-off only (~1e-13 relative; see
-// docs/performance.md).
+// arithmetic: the Batch instance of the templated plant, laws and metrics (plant.hpp, laws.hpp,
+// metrics.hpp). A lane whose next step could reach the surface is advanced by the integrator's
+// own driver (integrators.hpp: events, exact re-steps) on the double Model and controller, so
+// event handling is the scalar path's. The math functions are the same in every instance
+// (scalar.hpp) and the core is compiled with -ffp-contract=off: a run's numbers are the scalar
+// engine's bit for bit, and never depend on its lane, group, chunk or thread.
 #pragma once
 
 #include <functional>

@@ -437,34 +437,6 @@ HSUV_CLONES void step_group(Group<Law>& g) {
 
 // ------------------------------------------------------------------------------------------------
 
-std::string lanes_config_reason(const ScenarioConfig& c) {
-  const SimulationOptions& o = c.options;
-  if (o.integrator != IntegratorKind::Rk4) return "the integrator is DOPRI5 (the lanes kernel is RK4 only)";
-  if (o.control_period > 0.0) return "a control_period is set (the lanes kernel holds the control over each step)";
-  if (o.continuous_control()) return "control_hold is continuous (the lanes kernel holds the control over each step)";
-  if (!o.t_eval.empty()) return "t_eval is set (the lanes kernel streams metrics, no output grid)";
-  if (c.model.yc_inertia) return "model.yc_inertia is on";
-  const ControllerKind k = c.controller.kind;
-  if (k != ControllerKind::AdaptiveBackstepping && k != ControllerKind::SlidingMode &&
-      k != ControllerKind::FeedbackLinearization)
-    return "the controller is open loop or PID (the lanes kernel runs feedback_linearization, smc, adaptive_backstepping)";
-  if (!c.command.closed_form()) return "the command is a table or a function (the lanes kernel runs sine, step, smooth_step)";
-  const Perturbation& p = c.perturbation;
-  if (p.delta_f3_fn || p.delta_g3_fn || p.moment_fn) return "the perturbation has a function of time";
-  if (c.plant_vehicle.thrust.kind == Thrust::Kind::Table || c.vehicle.thrust.kind == Thrust::Kind::Table)
-    return "the thrust is a table";
-  if (c.plant_vehicle.thrust.kind != c.vehicle.thrust.kind) return "plant and controller thrust kinds differ";
-  if (c.plant_vehicle.actuator_tau > 0.0) return "the actuator has a lag (actuator_tau > 0)";
-  if (std::isfinite(c.plant_vehicle.delta_rate_max)) return "the actuator has a rate limit (delta_rate_max)";
-  if (o.t_end / o.dt + 64.0 > static_cast<double>(o.max_steps)) return "max_steps may be reached";
-  return "";
-}
-
-std::string lanes_unsupported_reason(const ScenarioConfig& base, const std::vector<std::string>& names) {
-  (void)names;  // per-run values are checked per run (non-vectorisable runs go to the scalar path)
-  return lanes_config_reason(base);
-}
-
 LaneRunResult run_scalar(const ScenarioConfig& c, double band, Interrupt* interrupt) {
   const SimulationResult r = run_for_metrics(c, band, interrupt);
   LaneRunResult out;

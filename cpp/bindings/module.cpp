@@ -150,6 +150,13 @@ Class bind_fields(Class cls) {
     });
     return out;
   }, "The fields as (name, default, bound, doc) tuples, in declaration order.");
+  cls.def_static("key_fields", [] {
+    std::vector<std::string> out;
+    for_each_field<Owner>([&](const auto& f) {
+      if (f.is_bound() && (f.flags & kParameter) != 0u) out.emplace_back(f.name);
+    });
+    return out;
+  }, "The fields one sets by name in a scenario file or a sweep (not those set from other fields).");
   return cls;
 }
 
@@ -588,22 +595,9 @@ PYBIND11_MODULE(_core, m) {
       .value("saturation", Switching::Saturation);
   m.def("switching_value", &switching_value, py::arg("kind"), py::arg("s"), py::arg("delta"));
 
-  bind_fields(py::class_<SlidingModeGains>(m, "SlidingModeGains"))
-      .def(py::init<>())
-      .def("validate", &SlidingModeGains::validate);
-  bind_fields(py::class_<FeedbackLinearizationGains>(m, "FeedbackLinearizationGains"))
-      .def(py::init<>())
-      .def("validate", &FeedbackLinearizationGains::validate);
   py::enum_<AdaptiveRegressor>(m, "AdaptiveRegressor")
       .value("scalar", AdaptiveRegressor::Scalar)
       .value("vector", AdaptiveRegressor::Vector);
-  bind_fields(py::class_<AdaptiveSettings>(m, "AdaptiveSettings"))
-      .def(py::init<>())
-      .def("validate", &AdaptiveSettings::validate);
-  bind_fields(py::class_<PidGains>(m, "PidGains"))
-      .def(py::init<>())
-      .def("validate", &PidGains::validate);
-
   py::class_<ModelBasedController, Controller, std::shared_ptr<ModelBasedController>>(m, "ModelBasedController")
       .def_property_readonly("model", [](const ModelBasedController& self) { return self.model(); })
       .def_property_readonly("controller_model", &ModelBasedController::controller_model)
@@ -611,22 +605,42 @@ PYBIND11_MODULE(_core, m) {
         const PitchChannel pc = c.pitch_channel(in);
         return py::make_tuple(pc.f3, pc.g3);
       });
-  py::class_<FeedbackLinearization, ModelBasedController, std::shared_ptr<FeedbackLinearization>>(m, "FeedbackLinearization")
-      .def(py::init<Model, FeedbackLinearizationGains, ControllerModel>(), py::arg("model"), py::arg("gains"),
-           py::arg("controller_model"))
-      .def_property_readonly("gains", &FeedbackLinearization::gains);
-  py::class_<SlidingModeController, ModelBasedController, std::shared_ptr<SlidingModeController>>(m, "SlidingModeController")
-      .def(py::init<Model, SlidingModeGains, ControllerModel>(), py::arg("model"), py::arg("gains"),
-           py::arg("controller_model"))
-      .def_property_readonly("gains", &SlidingModeController::gains);
-  py::class_<AdaptiveBacksteppingSMC, ModelBasedController, std::shared_ptr<AdaptiveBacksteppingSMC>>(
-      m, "AdaptiveBacksteppingSMC")
-      .def(py::init<Model, AdaptiveSettings, ControllerModel>(), py::arg("model"), py::arg("settings"),
-           py::arg("controller_model"))
-      .def_property_readonly("settings", &AdaptiveBacksteppingSMC::settings);
-  py::class_<PidController, Controller, std::shared_ptr<PidController>>(m, "PidController")
-      .def(py::init<PidGains>(), py::arg("gains"))
-      .def_property_readonly("gains", &PidController::gains);
+
+  // The laws of the registry (controllers.hpp): each one's settings and class, and the kind
+  // naming it; control_laws() tells the Python facade what they are.
+  py::enum_<ControllerKind> kinds(m, "ControllerKind");
+  kinds.value("open_loop", ControllerKind::OpenLoop);
+  py::list laws;
+  for_each_law([&](const auto& law) {
+    using Law = typename std::decay_t<decltype(law)>::law_type;
+    using Settings = typename std::decay_t<decltype(law)>::settings_type;
+    constexpr bool model_based = std::is_base_of_v<ModelBasedController, Law>;
+    using Base = std::conditional_t<model_based, ModelBasedController, Controller>;
+    auto settings = bind_fields(py::class_<Settings>(m, law.settings_class))
+                        .def(py::init<>())
+                        .def("validate", &Settings::validate);
+    py::class_<Law, Base, std::shared_ptr<Law>> cls(m, law.class_name);
+    if constexpr (model_based) {
+      cls.def(py::init<Model, Settings, ControllerModel>(), py::arg("model"), py::arg("settings"),
+              py::arg("controller_model") = ControllerModel::Auto);
+    } else {
+      cls.def(py::init<Settings>(), py::arg("settings"));
+    }
+    cls.def_property_readonly("settings", &Law::settings);
+    kinds.value(Law::kName, law.kind);
+    py::dict entry;
+    entry["kind"] = Law::kName;
+    entry["settings_member"] = law.settings_member;
+    entry["settings_class"] = settings;
+    entry["law_class"] = cls;
+    entry["model_based"] = model_based;
+    entry["templated"] = kTemplatedLaw<Law>;
+    laws.append(entry);
+  });
+  // The laws a ControllerConfig can name, in the registry's order: dicts of kind, settings_member
+  // (ControllerConfig.<name>), settings_class, law_class, model_based (inverts a nominal Model)
+  // and templated (written on any scalar: the lanes engine and Simulator.linearize run it).
+  m.attr("control_laws") = py::tuple(laws);
   py::class_<PythonController, Controller, std::shared_ptr<PythonController>>(m, "PythonController")
       .def(py::init<py::object>(), py::arg("obj"));
 
@@ -740,12 +754,6 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("options", [](const Simulator& self) { return self.options(); });
 
   // --- scenarios and metrics ------------------------------------------------------------------------
-  py::enum_<ControllerKind>(m, "ControllerKind")
-      .value("open_loop", ControllerKind::OpenLoop)
-      .value("feedback_linearization", ControllerKind::FeedbackLinearization)
-      .value("smc", ControllerKind::SlidingMode)
-      .value("adaptive_backstepping", ControllerKind::AdaptiveBackstepping)
-      .value("pid", ControllerKind::Pid);
   bind_fields(py::class_<ControllerConfig>(m, "ControllerConfig"))
       .def(py::init<>());
   bind_fields(py::class_<VerdictBounds>(m, "VerdictBounds"))

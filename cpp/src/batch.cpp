@@ -23,10 +23,17 @@ std::string lanes_config_reason(const ScenarioConfig& c) {
   if (o.continuous_control()) return "control_hold is continuous (the lanes kernel holds the control over each step)";
   if (!o.t_eval.empty()) return "t_eval is set (the lanes kernel streams metrics, no output grid)";
   if (c.model.yc_inertia) return "model.yc_inertia is on";
-  const ControllerKind k = c.controller.kind;
-  if (k != ControllerKind::AdaptiveBackstepping && k != ControllerKind::SlidingMode &&
-      k != ControllerKind::FeedbackLinearization)
-    return "the controller is open loop or PID (the lanes kernel runs feedback_linearization, smc, adaptive_backstepping)";
+  bool templated = false;
+  std::string kind = "open_loop", templated_names;
+  for_each_law([&](const auto& law) {
+    using Law = typename std::decay_t<decltype(law)>::law_type;
+    if (law.kind == c.controller.kind) kind = Law::kName;
+    if constexpr (kTemplatedLaw<Law>) {
+      templated = templated || law.kind == c.controller.kind;
+      templated_names += std::string(templated_names.empty() ? "" : ", ") + Law::kName;
+    }
+  });
+  if (!templated) return "the controller is " + kind + " (the lanes kernel runs " + templated_names + ")";
   if (!c.command.closed_form()) return "the command is a table or a function (the lanes kernel runs sine, step, smooth_step)";
   const Perturbation& p = c.perturbation;
   if (p.delta_f3_fn || p.delta_g3_fn || p.moment_fn) return "the perturbation has a function of time";

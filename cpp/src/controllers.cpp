@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "hsuv/fields.hpp"
+#include "hsuv/field.hpp"
 #include <stdexcept>
 
 namespace hsuv {
@@ -91,25 +91,25 @@ void ModelBasedController::set_sliding_mode_gains(const SlidingModeGains& g) {
 // ------------------------------------------------------------------------------------------------
 void FeedbackLinearizationGains::validate() const { check_fields(*this); }
 
-FeedbackLinearization::FeedbackLinearization(Model model, Gains gains, ControllerModel which)
-    : ModelBasedController(std::move(model), which), gains_(gains) {
-  gains_.validate();
-  coefficients_.kp = gains_.kp;
-  coefficients_.kd = gains_.kd;
+FeedbackLinearization::FeedbackLinearization(Model model, Settings settings, ControllerModel which)
+    : ModelBasedLaw(std::move(model), which), settings_(settings) {
+  settings_.validate();
+  coefficients_.kp = settings_.kp;
+  coefficients_.kd = settings_.kd;
 }
 
 // ------------------------------------------------------------------------------------------------
-SlidingModeController::SlidingModeController(Model model, SlidingModeGains gains, ControllerModel which)
-    : ModelBasedController(std::move(model), which), gains_(gains) {
-  gains_.validate();
-  set_sliding_mode_gains(gains_);
+SlidingModeController::SlidingModeController(Model model, Settings settings, ControllerModel which)
+    : ModelBasedLaw(std::move(model), which), settings_(settings) {
+  settings_.validate();
+  set_sliding_mode_gains(settings_);
 }
 
 // ------------------------------------------------------------------------------------------------
 void AdaptiveSettings::validate() const { check_fields(*this); }  // the gains by theirs
 
 AdaptiveBacksteppingSMC::AdaptiveBacksteppingSMC(Model model, Settings settings, ControllerModel which)
-    : ModelBasedController(std::move(model), which), settings_(settings) {
+    : ModelBasedLaw(std::move(model), which), settings_(settings) {
   settings_.validate();
   set_sliding_mode_gains(settings_.gains);
   coefficients_.gamma = settings_.gamma;
@@ -120,6 +120,7 @@ AdaptiveBacksteppingSMC::AdaptiveBacksteppingSMC(Model model, Settings settings,
   for (int j = 0; j < 5; ++j) {
     law_options_.inverse_scale[j] = 1.0 / settings_.scale[j];  // the law multiplies
     law_options_.weights[j] = settings_.weights[j];
+    law_options_.phi_reference[j] = settings_.phi_reference[j];
   }
 }
 
@@ -131,11 +132,11 @@ std::vector<std::string> AdaptiveBacksteppingSMC::state_names() const {
 // ------------------------------------------------------------------------------------------------
 void PidGains::validate() const { check_fields(*this); }
 
-PidController::PidController(Gains gains) : gains_(gains) { gains_.validate(); }
+PidController::PidController(Settings settings) : settings_(settings) { settings_.validate(); }
 
 ControlOutput PidController::evaluate(const ControlInput& in, const double* xc, double* xc_dot) const {
   const auto [e1, e2] = detail::errors_of(in);
-  const Gains& g = gains_;
+  const Settings& g = settings_;
   ControlOutput out;
   out.delta_cmd = g.kp * e1 + g.ki * xc[0] + g.kd * e2;
   if (xc_dot != nullptr) {

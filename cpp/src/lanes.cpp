@@ -65,19 +65,9 @@ HSUV_INLINE V load(const double* p) {
 HSUV_INLINE void store(double* p, double v) { *p = v; }
 HSUV_INLINE void store(double* p, B v) { v.store(p); }
 
-/// The laws the kernel runs, with their number of controller states.
-enum class LawKind { FeedbackLinearization, SlidingMode, AdaptiveScalar, AdaptiveVector };
-template <LawKind L>
-constexpr int kControllerStates = L == LawKind::AdaptiveVector ? 5 : (L == LawKind::AdaptiveScalar ? 1 : 0);
-template <LawKind L>
-constexpr int kDim = 8 + kControllerStates<L>;  // body state, z1r, z2r, controller states
-template <LawKind L>
-constexpr bool kAdaptive = kControllerStates<L> > 0;
-
 /// Settings shared by every run of a batch (no parameter name can change them).
 struct Uniform {
   LawOptions law;
-  Switching switching = Switching::BoundaryLayer;
   bool thrust_ramp = false;
   bool perturbation_structured = false, perturbation_moment = false, perturbation_density_scaled = true;
   Command command;
@@ -127,7 +117,7 @@ HSUV_INLINE T row_probe(const T& t, const T* x, const T& held, const T& theta_c)
 /// (and, with `sample`, its sample: held = clamp(delta_cmd)), on any scalar.
 /// `theta_c` is the command at t: computed here unless `have_theta_c` (stages at the same time
 /// share it, as the scalar path's command_at does).
-template <LawKind Law, class T>
+template <class Law, int N, class T>
 HSUV_INLINE void evaluate(const Uniform& u, const LaneCoefficientsT<T>& c, const T& t, const T* x, bool sample,
                           T& held, T* dx, T& theta_c, bool have_theta_c) {
   const KinematicsT<T> k = KinematicsT<T>::of_body(x);
@@ -137,19 +127,15 @@ HSUV_INLINE void evaluate(const Uniform& u, const LaneCoefficientsT<T>& c, const
   const T z2r_dot = physics::reference_accel(u.reference, z1r, z2r, tc);
   T d[5];
   laws::regressor(k, d);
-  if (kAdaptive<Law> || sample) {
-    const PitchChannelT<T> pc = physics::fixed_pitch_channel(c.controller, k);
-    const T e1 = x[3] - z1r, e2 = x[2] - z2r;
-    LawOutputT<T> out;
-    if constexpr (Law == LawKind::FeedbackLinearization) {
-      out = laws::feedback_linearization(c.law, e1, e2, z2r_dot, pc);
-    } else if constexpr (Law == LawKind::SlidingMode) {
-      out = laws::sliding_mode(c.law, u.switching, e1, e2, z2r_dot, pc);
-    } else {
-      constexpr int N = kControllerStates<Law>;
-      out = laws::adaptive_backstepping<N>(c.law, u.law, e1, e2, z2r_dot, pc, c.controller.rho_ratio, d, x + 8,
-                                           dx + 8, nullptr);
-    }
+  if (N > 0 || sample) {  // a law without states is needed only at the sample
+    LawTermsT<T> terms;
+    terms.e1 = x[3] - z1r;
+    terms.e2 = x[2] - z2r;
+    terms.z2r_dot = z2r_dot;
+    terms.pc = physics::fixed_pitch_channel(c.controller, k);
+    terms.rho_ratio = c.controller.rho_ratio;
+    terms.d = d;
+    const LawOutputT<T> out = Law::template law_of<N>(c.law, u.law, terms, x + 8, dx + 8);
     if (sample) held = math::clamp(out.delta_cmd, T(-c.delta_max), c.delta_max);
   }
   const T thrust_now = u.thrust_ramp ? T(c.thrust0 + c.thrust_rate * t) : c.thrust0;
@@ -167,23 +153,12 @@ HSUV_INLINE void evaluate(const Uniform& u, const LaneCoefficientsT<T>& c, const
 
 // ------------------------------------------------------------------------------------------------
 
-template <LawKind L>
-struct LawClass;
-template <>
-struct LawClass<LawKind::FeedbackLinearization> { using type = FeedbackLinearization; };
-template <>
-struct LawClass<LawKind::SlidingMode> { using type = SlidingModeController; };
-template <>
-struct LawClass<LawKind::AdaptiveScalar> { using type = AdaptiveBacksteppingSMC; };
-template <>
-struct LawClass<LawKind::AdaptiveVector> { using type = AdaptiveBacksteppingSMC; };
-
 Uniform make_uniform(const ScenarioConfig& c, const std::vector<std::string>& names, double band) {
   Uniform u;
   const std::shared_ptr<const Controller> ctrl = make_controller(c);
   const auto& law = static_cast<const ModelBasedController&>(*ctrl);
   u.law = law.law_options();
-  u.switching = u.law.switching;
+  u.law.lyapunov = false;  // no V in the kernel's metrics
   u.thrust_ramp = c.plant_vehicle.thrust.kind == Thrust::Kind::Ramp;
   const Perturbation& pt = c.perturbation;
   u.perturbation_density_scaled = pt.density_scaled;
@@ -242,9 +217,9 @@ struct Run {
   }
 };
 
-template <LawKind Law>
+template <class Law, int N>
 struct Group {
-  static constexpr int D = kDim<Law>;
+  static constexpr int D = 8 + N;  // body state, z1r, z2r, controller states
   const Uniform& u;
   LaneCoefficientsT<B> coefficients[W / VW];
   MetricsAccumulatorT<B> metrics[W / VW];
@@ -290,25 +265,24 @@ struct Group {
 
 /// The one-lane system at the surface: the integrator's own driver (events, exact re-steps) on
 /// the scalar path's right-hand side (ClosedLoopSystem::rhs: the double Model and controller).
-template <LawKind Law>
+template <class Law, int N>
 struct LaneSystem : SystemBase {
-  static constexpr int D = kDim<Law>;
-  using Ctrl = typename LawClass<Law>::type;
+  static constexpr int D = 8 + N;  // body state, z1r, z2r, controller states
   const Uniform& u;
   const Run& run;
   const Model& plant;
-  const Ctrl& ctrl;
+  const Law& ctrl;
   MetricsAccumulator metrics;
   double held = 0.0;
   bool row_not_finite = false;
   Phase regime = Phase::Submerged, pending = Phase::Submerged;
   bool has_pending = false, handback = false;
 
-  LaneSystem(const Uniform& uu, const Group<Law>& g, int l)
+  LaneSystem(const Uniform& uu, const Group<Law, N>& g, int l)
       : u(uu),
         run(g.run[l]),
         plant(*g.run[l].plant),
-        ctrl(static_cast<const Ctrl&>(*g.run[l].controller)),
+        ctrl(static_cast<const Law&>(*g.run[l].controller)),
         metrics(g.lane_metrics(l)) {
     held = g.held[l];
     regime = g.regime[l];
@@ -332,7 +306,7 @@ struct LaneSystem : SystemBase {
   int dim() const { return D; }
   void rhs(double t, const StateVector& X, StateVector& dX) {
     const ControlInput in = control_input(t, X);
-    if constexpr (kAdaptive<Law>) ctrl.Ctrl::evaluate(in, X.data() + 8, dX.data() + 8);
+    if constexpr (N > 0) ctrl.Law::evaluate(in, X.data() + 8, dX.data() + 8);
     PlantInput input;
     input.delta_e = held;
     if (run.perturbed) {
@@ -367,7 +341,7 @@ struct LaneSystem : SystemBase {
   void sample_and_row(double t, const StateVector& X) {  // ClosedLoopSystem::sample_if_due + append_row
     const ControlInput in = control_input(t, X);
     double xc_dot[5];
-    const ControlOutput out = ctrl.Ctrl::evaluate(in, X.data() + 8, kAdaptive<Law> ? xc_dot : nullptr);
+    const ControlOutput out = ctrl.Law::evaluate(in, X.data() + 8, N > 0 ? xc_dot : nullptr);
     const double dmax = plant.vehicle().delta_max;
     held = std::clamp(out.delta_cmd, -dmax, dmax);
     const double x[8] = {X[0] * X[0] + X[1] * X[1], X[1], X[2], X[3], X[4], X[5], X[6], X[7]};
@@ -399,9 +373,9 @@ struct LaneSystem : SystemBase {
 };
 
 /// RK4 steps of every lane of the group, VW lanes per vector (Rk4::advance, lane by lane).
-template <LawKind Law>
-HSUV_CLONES void step_group(Group<Law>& g) {
-  constexpr int D = kDim<Law>;
+template <class Law, int N>
+HSUV_CLONES void step_group(Group<Law, N>& g) {
+  constexpr int D = 8 + N;
   const Uniform& u = g.u;
   for (int l = 0; l < W; l += VW) {
     const LaneCoefficientsT<B>& c = g.coefficients[l / VW];
@@ -413,7 +387,7 @@ HSUV_CLONES void step_group(Group<Law>& g) {
     // stage 1 at the accepted point, with the sample (held = clamp(delta_cmd)) and the log row
     B held = B::load(&g.held[l]);
     B theta_c, theta_c_mid;
-    evaluate<Law>(u, c, t, x0, true, held, k, theta_c, false);
+    evaluate<Law, N>(u, c, t, x0, true, held, k, theta_c, false);
     held.store(&g.held[l]);
     const B row_values[8] = {x0[0] * x0[0] + x0[1] * x0[1], x0[1], x0[2], x0[3], x0[4], x0[5], x0[6], x0[7]};
     row_probe(t, row_values, held, theta_c).store(&g.probe[l]);
@@ -425,7 +399,7 @@ HSUV_CLONES void step_group(Group<Law>& g) {
       for (int i = 0; i < D; ++i) x[i] = x0[i] + step * k[i];
       B hs = held;
       // stages 2 and 3 are both at t0 + h/2: one command for the two
-      evaluate<Law>(u, c, ts, x, false, hs, k, s == 3 ? theta_c : theta_c_mid, s == 2);
+      evaluate<Law, N>(u, c, ts, x, false, hs, k, s == 3 ? theta_c : theta_c_mid, s == 2);
       for (int i = 0; i < D; ++i) sum[i] = s == 3 ? sum[i] + k[i] : sum[i] + 2.0 * k[i];
     }
     const B h6 = h / 6.0;
@@ -447,17 +421,17 @@ LaneRunResult run_scalar(const ScenarioConfig& c, double band, Interrupt* interr
 }
 
 struct LanesKernel::Impl {
-  template <LawKind Law>
+  template <class Law, int N>
   static void run(const LanesKernel& K, const std::function<long()>& next,
                   const std::function<void(long, ScenarioConfig&)>& build,
                   const std::function<void(long, const LaneRunResult&)>& done,
                   const std::function<void(long, const std::exception&)>& failed, Interrupt* interrupt) {
-    constexpr int D = kDim<Law>;
+    constexpr int D = 8 + N;
     Uniform u = make_uniform(K.base_, {}, K.settle_band_);
     u.perturbation_structured = K.perturb_structured_;
     u.perturbation_moment = K.perturb_moment_;
-    auto g_ptr = std::make_unique<Group<Law>>(u);
-    Group<Law>& g = *g_ptr;
+    auto g_ptr = std::make_unique<Group<Law, N>>(u);
+    Group<Law, N>& g = *g_ptr;
     bool exhausted = false;
 
     auto release = [&](int l) {
@@ -476,7 +450,7 @@ struct LanesKernel::Impl {
       }
     };
     auto final_row = [&](int l) {  // append_final: the sample and row at t_end, then the metrics
-      LaneSystem<Law> sys(g.u, g, l);
+      LaneSystem<Law, N> sys(g.u, g, l);
       StateVector X(D);
       for (int i = 0; i < D; ++i) X[i] = g.X[i][l];
       sys.sample_and_row(g.t[l], X);
@@ -538,7 +512,7 @@ struct LanesKernel::Impl {
       }
     };
     auto surface = [&](int l) {  // integrate the lane through the surface on the one-lane system
-      LaneSystem<Law> sys(g.u, g, l);
+      LaneSystem<Law, N> sys(g.u, g, l);
       StateVector X0(D);
       for (int i = 0; i < D; ++i) X0[i] = g.X[i][l];
       Rk4 stepper;
@@ -586,10 +560,10 @@ struct LanesKernel::Impl {
 
   /// The group's main loop: refill lanes, route lanes near the surface through the one-lane
   /// system, step the rest together; until no run is left (or the interrupt is requested).
-  template <LawKind Law, class Fill, class Surface, class FinalRow, class ScalarLane>
-  static void step_all(Group<Law>& g, Fill& fill, Surface& surface, FinalRow& final_row, ScalarLane& scalar_lane,
+  template <class Law, int N, class Fill, class Surface, class FinalRow, class ScalarLane>
+  static void step_all(Group<Law, N>& g, Fill& fill, Surface& surface, FinalRow& final_row, ScalarLane& scalar_lane,
                        Interrupt* interrupt) {
-    constexpr int D = kDim<Law>;
+    constexpr int D = 8 + N;
     for (unsigned iteration = 0;; ++iteration) {
       if (interrupt != nullptr && iteration % 16 == 0 && interrupt->check()) return;
       int n_active = 0;
@@ -597,7 +571,7 @@ struct LanesKernel::Impl {
         if (!g.active[l]) fill(l);
         // a lane that may reach the surface in its next step goes through the one-lane system
         while (g.active[l] && (g.regime[l] == Phase::Crossing ||
-                               !LaneSystem<Law>::far(g.X[0][l], g.X[1][l], g.X[4][l], g.length[l], g.surface[l],
+                               !LaneSystem<Law, N>::far(g.X[0][l], g.X[1][l], g.X[4][l], g.length[l], g.surface[l],
                                                      g.u.dt))) {
           surface(l);
           if (!g.active[l]) fill(l);
@@ -612,7 +586,7 @@ struct LanesKernel::Impl {
         }
       }
       if (n_active == 0) break;
-      step_group<Law>(g);
+      step_group<Law, N>(g);
       for (int l = 0; l < W; ++l) {
         if (!g.active[l]) continue;
         const double remaining = g.u.t_end - g.t[l];
@@ -646,17 +620,15 @@ void LanesKernel::run(const std::function<long()>& next, const std::function<voi
                       const std::function<void(long, const LaneRunResult&)>& done,
                       const std::function<void(long, const std::exception&)>& failed,
                       Interrupt* interrupt) const {
-  const ControllerConfig& k = base_.controller;
-  if (k.kind == ControllerKind::AdaptiveBackstepping) {
-    if (k.adaptive.regressor == AdaptiveRegressor::Vector)
-      Impl::run<LawKind::AdaptiveVector>(*this, next, build, done, failed, interrupt);
-    else
-      Impl::run<LawKind::AdaptiveScalar>(*this, next, build, done, failed, interrupt);
-  } else if (k.kind == ControllerKind::SlidingMode) {
-    Impl::run<LawKind::SlidingMode>(*this, next, build, done, failed, interrupt);
-  } else {
-    Impl::run<LawKind::FeedbackLinearization>(*this, next, build, done, failed, interrupt);
-  }
+  const std::shared_ptr<const Controller> ctrl = make_controller(base_);
+  visit_law(*ctrl, [&](const auto& law) {
+    using Law = std::decay_t<decltype(law)>;
+    if constexpr (kTemplatedLaw<Law>) {
+      Law::with_state_count(law.num_states(), [&](auto states) {
+        Impl::run<Law, decltype(states)::value>(*this, next, build, done, failed, interrupt);
+      });
+    }
+  });
 }
 
 LaneRunResult LanesKernel::run_one(const ScenarioConfig& config) const {

@@ -104,11 +104,19 @@ ClosedLoopLinearization linearize_closed_loop(const Simulator& sim, double t, co
     throw std::invalid_argument(
         "linearize_closed_loop: the actuator's lag (actuator_tau) and rate limit (delta_rate_max) are not part of "
         "the linearisation: set actuator_tau = 0 and delta_rate_max = inf");
-  if (const auto* a = dynamic_cast<const AdaptiveBacksteppingSMC*>(&c)) return linearize_with(sim, *a, t, state);
-  if (const auto* s = dynamic_cast<const SlidingModeController*>(&c)) return linearize_with(sim, *s, t, state);
-  if (const auto* f = dynamic_cast<const FeedbackLinearization*>(&c)) return linearize_with(sim, *f, t, state);
-  throw std::invalid_argument("linearize_closed_loop: the controller '" + c.name() +
-                              "' has no differentiable law (feedback_linearization, smc, adaptive_backstepping do)");
+  ClosedLoopLinearization out;
+  bool templated = false;
+  visit_law(c, [&](const auto& law) {
+    using Law = std::decay_t<decltype(law)>;
+    if constexpr (kTemplatedLaw<Law>) {
+      out = linearize_with(sim, law, t, state);
+      templated = true;
+    }
+  });
+  if (!templated)
+    throw std::invalid_argument("linearize_closed_loop: the controller '" + c.name() +
+                                "' has no law written on any scalar (the model-based laws are)");
+  return out;
 }
 
 }  // namespace hsuv

@@ -19,41 +19,32 @@ const auto& vehicle_fields() { return parameter_fields<VehicleParams>(); }
 const auto& environment_fields() { return parameter_fields<Environment>(); }
 const auto& perturbation_fields() { return parameter_fields<Perturbation>(); }
 
-/// Calls visit(slot) for the field `name` of every controller settings struct that has one (the
-/// SMC gains live in sliding_mode and in adaptive.gains, kp in the FL and PID gains: all kept in
+/// Calls visit(slot) for the parameter `name` of every law's settings that has one (the SMC
+/// gains live in sliding_mode and in adaptive.gains, kp in the FL and PID gains: all kept in
 /// step); the first visited is the one get_parameter reads. Returns whether any had it.
 template <class Visit>
 bool visit_controller_field(ControllerConfig& k, const std::string& name, Visit&& visit) {
   bool found = false;
-  auto in = [&](auto& gains) {
-    using Gains = std::decay_t<decltype(gains)>;
-    for (const auto& [n, member] : parameter_fields<Gains>())
+  for_each_law([&](const auto& law) {
+    for_each_parameter(k.*(law.settings), [&](const char* n, double& slot) {
       if (name == n) {
-        visit(gains.*member);
+        visit(slot);
         found = true;
       }
-  };
-  in(k.sliding_mode);
-  in(k.adaptive.gains);
-  in(k.adaptive);
-  in(k.feedback_linearization);
-  in(k.pid);
+    });
+  });
   return found;
 }
 
-/// controller.<name> for each number field of the controllers' settings, once each.
+/// controller.<name> for each parameter of the laws' settings, once each.
 std::vector<std::string> controller_field_names() {
   std::vector<std::string> names;
-  auto add = [&](auto tag) {
-    for (const auto& [n, member] : parameter_fields<typename decltype(tag)::type>()) {
-      (void)member;
+  const ControllerConfig defaults{};
+  for_each_law([&](const auto& law) {
+    for_each_parameter(defaults.*(law.settings), [&](const char* n, const double&) {
       if (std::find(names.begin(), names.end(), n) == names.end()) names.emplace_back(n);
-    }
-  };
-  add(std::common_type<SlidingModeGains>{});
-  add(std::common_type<AdaptiveSettings>{});
-  add(std::common_type<FeedbackLinearizationGains>{});
-  add(std::common_type<PidGains>{});
+    });
+  });
   return names;
 }
 
@@ -141,21 +132,21 @@ ScenarioConfig paper_fig3() {
 }  // namespace scenarios
 
 std::shared_ptr<const Controller> make_controller(const ScenarioConfig& c) {
-  const Model nominal(c.vehicle, c.environment, c.model);
   const ControllerConfig& k = c.controller;
-  switch (k.kind) {
-    case ControllerKind::OpenLoop:
-      return std::make_shared<ElevatorSchedule>(ElevatorSchedule::constant(k.open_loop_elevator));
-    case ControllerKind::FeedbackLinearization:
-      return std::make_shared<FeedbackLinearization>(nominal, k.feedback_linearization, k.model);
-    case ControllerKind::SlidingMode:
-      return std::make_shared<SlidingModeController>(nominal, k.sliding_mode, k.model);
-    case ControllerKind::AdaptiveBackstepping:
-      return std::make_shared<AdaptiveBacksteppingSMC>(nominal, k.adaptive, k.model);
-    case ControllerKind::Pid:
-      return std::make_shared<PidController>(k.pid);
-  }
-  throw std::invalid_argument("ControllerConfig.kind is not a known controller");
+  if (k.kind == ControllerKind::OpenLoop)
+    return std::make_shared<ElevatorSchedule>(ElevatorSchedule::constant(k.open_loop_elevator));
+  std::shared_ptr<const Controller> out;
+  for_each_law([&](const auto& law) {
+    using Law = typename std::decay_t<decltype(law)>::law_type;
+    if (law.kind != k.kind) return;
+    if constexpr (std::is_base_of_v<ModelBasedController, Law>) {
+      out = std::make_shared<Law>(Model(c.vehicle, c.environment, c.model), k.*(law.settings), k.model);
+    } else {
+      out = std::make_shared<Law>(k.*(law.settings));
+    }
+  });
+  if (!out) throw std::invalid_argument("ControllerConfig.kind is not a known controller");
+  return out;
 }
 
 Simulator make_simulator(const ScenarioConfig& c) {

@@ -652,14 +652,14 @@ SimulationResult run_closed_loop(const Simulator& sim, const Vector6& x0, const 
 }  // namespace
 
 SimulationResult Simulator::run(const Vector6& x0, const double* controller_initial, Interrupt* interrupt) const {
-  const Controller* c = controller_.get();
-  if (dynamic_cast<const AdaptiveBacksteppingSMC*>(c))
-    return run_closed_loop<AdaptiveBacksteppingSMC>(*this, x0, controller_initial, interrupt);
-  if (dynamic_cast<const SlidingModeController*>(c))
-    return run_closed_loop<SlidingModeController>(*this, x0, controller_initial, interrupt);
-  if (dynamic_cast<const FeedbackLinearization*>(c))
-    return run_closed_loop<FeedbackLinearization>(*this, x0, controller_initial, interrupt);
-  return run_closed_loop<Controller>(*this, x0, controller_initial, interrupt);
+  // A law of the registry runs with its evaluate() called by name (inlined); others virtually.
+  SimulationResult result;
+  const bool known = visit_law(*controller_, [&](const auto& law) {
+    using Law = std::decay_t<decltype(law)>;
+    result = run_closed_loop<Law>(*this, x0, controller_initial, interrupt);
+  });
+  if (!known) result = run_closed_loop<Controller>(*this, x0, controller_initial, interrupt);
+  return result;
 }
 
 }  // namespace hsuv

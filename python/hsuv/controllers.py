@@ -40,6 +40,11 @@ Controller = _core.Controller
 ControlInput = _core.ControlInput
 ControlOutput = _core.ControlOutput
 
+# The laws of the C++ registry, by kind: each one's settings class, law class and whether it
+# inverts a nominal model. make() builds any of them from keywords named as its settings'
+# fields; the functions below are the same with their keywords spelled out.
+LAWS = {law["kind"]: law for law in _core.control_laws}
+
 # The defaults of the keyword arguments below are those of the C++ structs (never restated here).
 _SMC = _core.SlidingModeGains()
 _FL = _core.FeedbackLinearizationGains()
@@ -48,12 +53,56 @@ _PID = _core.PidGains()
 _MODEL = _core.ControllerConfig().model.name
 
 
-def _gains(c=_SMC.c, k=_SMC.k, q_s=_SMC.q_s, delta=_SMC.delta, switching=_SMC.switching.name) -> _core.SlidingModeGains:
-    g = _core.SlidingModeGains()
-    g.c, g.k, g.q_s, g.delta = number(c, "c"), number(k, "k"), number(q_s, "q_s"), number(delta, "delta")
-    g.switching = choice(switching, SWITCHING, "switching")
-    g.validate()
-    return g
+def _is_struct(value) -> bool:
+    return hasattr(type(value), "fields")
+
+
+def _setting(name: str, value, default):
+    """A keyword's value checked as the field's type (that of its C++ default)."""
+    if isinstance(default, bool):
+        return boolean(value, name)
+    if hasattr(type(default), "__members__"):  # a choice: by its name
+        return choice(value, dict(type(default).__members__), name)
+    if isinstance(default, np.ndarray):
+        return vector(value, name, len(default))
+    return number(value, name)
+
+
+def _fill(settings, given: dict, used: set):
+    """Sets the fields of a settings struct (and of the structs nested in it) named in `given`."""
+    for name, default, _, _ in type(settings).fields():
+        if _is_struct(default):
+            nested = getattr(settings, name)
+            _fill(nested, given, used)
+            setattr(settings, name, nested)
+        elif name in given:
+            setattr(settings, name, _setting(name, given[name], default))
+            used.add(name)
+
+
+def settings_of(kind: str, **given):
+    """The settings struct of the law `kind`: the C++ defaults, then the given fields (nested
+    structs, such as the adaptive law's SMC gains, take their fields by their own names)."""
+    if not isinstance(kind, str) or kind not in LAWS:
+        raise ValueError(f"controller.type must be one of {', '.join(map(repr, LAWS))}, got {kind!r}")
+    settings = LAWS[kind]["settings_class"]()
+    used: set = set()
+    _fill(settings, given, used)
+    unknown = [k for k in given if k not in used]
+    if unknown:
+        names = []
+        _names(type(settings), names)
+        raise InputTypeError(f"{kind} has no setting {unknown[0]!r}; its settings are {', '.join(names)}")
+    settings.validate()
+    return settings
+
+
+def _names(cls, out: list):
+    for name, default, _, _ in cls.fields():
+        if _is_struct(default):
+            _names(type(default), out)
+        else:
+            out.append(name)
 
 
 def _require_model(model):
@@ -62,20 +111,30 @@ def _require_model(model):
     return model
 
 
+def make(kind: str, model: Model | None = None, controller_model: str | None = None, **settings) -> _core.Controller:
+    """A controller by its kind (``LAWS``: "feedback_linearization", "smc", "adaptive_backstepping",
+    "pid"), its settings as keywords. A model-based law needs the nominal ``model`` and takes
+    ``controller_model``; the others take neither."""
+    s = settings_of(kind, **settings)
+    law = LAWS[kind]
+    if law["model_based"]:
+        which = choice(_MODEL if controller_model is None else controller_model, CONTROLLER_MODELS, "controller_model")
+        return law["law_class"](_require_model(model), s, which)
+    if controller_model is not None:
+        raise InputTypeError(f"{kind} inverts no model: controller_model does not apply")
+    return law["law_class"](s)
+
+
 def feedback_linearization(model: Model, kp: float = _FL.kp, kd: float = _FL.kd,
                            controller_model: str = _MODEL) -> _core.FeedbackLinearization:
     """Plain feedback linearisation (baseline). kp = c k, kd = c + k match the SMC's linear part."""
-    g = _core.FeedbackLinearizationGains()
-    g.kp, g.kd = number(kp, "kp"), number(kd, "kd")
-    g.validate()
-    return _core.FeedbackLinearization(_require_model(model), g, choice(controller_model, CONTROLLER_MODELS, "controller_model"))
+    return make("feedback_linearization", model, controller_model, kp=kp, kd=kd)
 
 
 def sliding_mode(model: Model, c: float = _SMC.c, k: float = _SMC.k, q_s: float = _SMC.q_s, delta: float = _SMC.delta,
                  switching: str = _SMC.switching.name, controller_model: str = _MODEL) -> _core.SlidingModeController:
     """Model-following nonlinear SMC, eq. (9) corrected."""
-    return _core.SlidingModeController(_require_model(model), _gains(c, k, q_s, delta, switching),
-                                       choice(controller_model, CONTROLLER_MODELS, "controller_model"))
+    return make("smc", model, controller_model, c=c, k=k, q_s=q_s, delta=delta, switching=switching)
 
 
 def adaptive_backstepping(model: Model, c: float = _SMC.c, k: float = _SMC.k, q_s: float = _SMC.q_s,
@@ -89,51 +148,21 @@ def adaptive_backstepping(model: Model, c: float = _SMC.c, k: float = _SMC.k, q_
     """Adaptive backstepping SMC, eqs. (12)-(13) corrected. phi_reference (the true parameter,
     if known: 5 entries for regressor "vector", 1 for "scalar") only enters the logged Lyapunov
     function V."""
-    s = _core.AdaptiveSettings()
-    s.gains = _gains(c, k, q_s, delta, switching)
-    s.gamma = number(gamma, "gamma")
-    s.regressor = choice(regressor, REGRESSORS, "regressor")
-    s.scale = vector(scale, "scale", 5)
-    s.weights = vector(weights, "weights", 5)
-    s.phi_max = number(phi_max, "phi_max")
-    s.backstep = boolean(backstep, "backstep")
-    s.density_scaled = boolean(density_scaled, "density_scaled")
-    s.saturation_fade = boolean(saturation_fade, "saturation_fade")
+    given = dict(c=c, k=k, q_s=q_s, delta=delta, switching=switching, gamma=gamma, regressor=regressor, scale=scale,
+                 weights=weights, phi_max=phi_max, backstep=backstep, density_scaled=density_scaled,
+                 saturation_fade=saturation_fade)
     if phi_reference is not None:  # one entry per adapted parameter: 5 (vector) or 1 (scalar)
+        n = 5 if choice(regressor, REGRESSORS, "regressor") == _core.AdaptiveRegressor.vector else 1
         ref = np.zeros(5)
-        n = 5 if s.regressor == _core.AdaptiveRegressor.vector else 1
         ref[:n] = vector(phi_reference, f"phi_reference (regressor {regressor!r})", n)
-        s.phi_reference = ref
-    s.validate()
-    return _core.AdaptiveBacksteppingSMC(_require_model(model), s, choice(controller_model, CONTROLLER_MODELS, "controller_model"))
+        given["phi_reference"] = ref
+    return make("adaptive_backstepping", model, controller_model, **given)
 
 
 def pid(kp: float = _PID.kp, ki: float = _PID.ki, kd: float = _PID.kd, k_aw: float = _PID.k_aw,
         delta_max: float = _PID.delta_max) -> _core.PidController:
     """PID on e1 = theta - z1r with back-calculation anti-windup (baseline). Gains in rad/rad."""
-    g = _core.PidGains()
-    g.kp, g.ki, g.kd = number(kp, "kp"), number(ki, "ki"), number(kd, "kd")
-    g.k_aw, g.delta_max = number(k_aw, "k_aw"), number(delta_max, "delta_max")
-    g.validate()
-    return _core.PidController(g)
-
-
-KINDS = {
-    "feedback_linearization": feedback_linearization,
-    "smc": sliding_mode,
-    "adaptive_backstepping": adaptive_backstepping,
-    "pid": pid,
-}
-
-
-def make(kind: str, model: Model, **settings) -> _core.Controller:
-    """A controller by name ("feedback_linearization", "smc", "adaptive_backstepping", "pid")."""
-    if not isinstance(kind, str) or kind not in KINDS:
-        raise ValueError(f"controller.type must be one of {', '.join(map(repr, KINDS))}, got {kind!r}")
-    if kind == "pid":
-        settings.pop("controller_model", None)
-        return pid(**settings)
-    return KINDS[kind](model, **settings)
+    return make("pid", kp=kp, ki=ki, kd=kd, k_aw=k_aw, delta_max=delta_max)
 
 
 def as_controller(obj) -> _core.Controller:

@@ -115,8 +115,8 @@ def _copy_vehicle(v: VehicleParams) -> VehicleParams:
 # field list, in its order; the scenario's are bound one by one).
 STRUCTS = (
     _core.Thrust, _core.VehicleParams, _core.Environment, _core.ModelOptions, _core.ReferenceModel, _core.Command,
-    _core.Perturbation, _core.SlidingModeGains, _core.FeedbackLinearizationGains, _core.AdaptiveSettings,
-    _core.PidGains, _core.SimulationOptions, _core.ControllerConfig, _core.VerdictBounds, _core.ScenarioConfig,
+    _core.Perturbation, *(law["settings_class"] for law in _core.control_laws), _core.SimulationOptions,
+    _core.ControllerConfig, _core.VerdictBounds, _core.ScenarioConfig,
 )
 
 
@@ -203,10 +203,10 @@ def _same(x, y) -> bool:
 
 def _controller_config_repr(c) -> str:
     # Only the settings the chosen kind reads.
-    active = {"feedback_linearization": ("feedback_linearization",), "smc": ("sliding_mode",),
-              "adaptive_backstepping": ("adaptive",), "pid": ("pid",), "open_loop": ("open_loop_elevator",)}
-    parts = [f"kind={c.kind.name}"] + ([f"model={c.model.name}"] if c.kind.name not in ("pid", "open_loop") else [])
-    parts += [f"{f}={_fmt_value(getattr(c, f))}" for f in active[c.kind.name]]
+    law = next((law for law in _core.control_laws if law["kind"] == c.kind.name), None)
+    parts = [f"kind={c.kind.name}"] + ([f"model={c.model.name}"] if law is not None and law["model_based"] else [])
+    member = law["settings_member"] if law is not None else "open_loop_elevator"
+    parts.append(f"{member}={_fmt_value(getattr(c, member))}")
     return f"ControllerConfig({', '.join(parts)})"
 
 

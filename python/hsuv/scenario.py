@@ -48,29 +48,44 @@ except ModuleNotFoundError:  # pragma: no cover - older Pythons
 __all__ = ["Scenario", "RunResult", "load_scenario", "list_scenarios", "scenario_path", "run_config",
            "compare_controllers", "config_to_dict", "dumps_toml", "parse_overrides", "SCHEMA"]
 
-CONTROLLER_TYPES = {
-    "adaptive_backstepping": _core.ControllerKind.adaptive_backstepping,
-    "smc": _core.ControllerKind.smc,
-    "feedback_linearization": _core.ControllerKind.feedback_linearization,
-    "pid": _core.ControllerKind.pid,
-    "open_loop": _core.ControllerKind.open_loop,
-}
+CONTROLLER_TYPES = dict(_core.ControllerKind.__members__)  # open_loop, then the laws of the registry
 COMMAND_TYPES = ("sine", "step", "smooth_step", "table")
 
 # Which controller keys each controller type reads. A key no law of the chosen type reads is
 # refused (naming the types it applies to); an override that switches the type
 # (controller.type=smc) drops the keys of the file's old type that the new type does not read,
 # so one file can switch type with a single override. The same holds for [command].
-# The keys of each type are the fields of its settings (the C++ field lists, _core.<Struct>.fields()):
-# type -> (the settings structs a key sets, the fields that are not keys). The SMC keys set the
-# gains of the SMC and of the adaptive law alike; the first path is the one the type's law reads.
-_CONTROLLER_SETTINGS = {
-    "adaptive_backstepping": ((("adaptive.gains", "sliding_mode"), _core.SlidingModeGains, ()),
-                              (("adaptive",), _core.AdaptiveSettings, ("gains", "phi_reference"))),
-    "smc": ((("sliding_mode", "adaptive.gains"), _core.SlidingModeGains, ()),),
-    "feedback_linearization": ((("feedback_linearization",), _core.FeedbackLinearizationGains, ()),),
-    "pid": ((("pid",), _core.PidGains, ("delta_max",)),),  # delta_max: the plant's (set below)
-}
+# The keys of each law are the fields of its settings and of the structs nested in them (the
+# C++ registry and field lists: _core.control_laws, _core.<Struct>.fields()), but not those set
+# from other fields (key_fields()). A struct that several laws hold (the SMC gains: sliding_mode
+# and adaptive.gains) is set in all of them, the law's own path first (the one its law reads).
+def _law_settings() -> dict:
+    """type -> ((paths, settings struct, keys), ...) of each law of the registry."""
+    own: dict = {}
+    for law in _core.control_laws:
+        entries: list = []
+
+        def walk(path, cls):
+            keys = set(cls.key_fields())
+            plain = []
+            for name, default, _, _ in cls.fields():
+                if hasattr(type(default), "fields"):  # a nested struct
+                    walk(f"{path}.{name}", type(default))
+                elif name in keys:
+                    plain.append(name)
+            entries.append((path, cls, tuple(plain)))
+
+        walk(law["settings_member"], law["settings_class"])
+        own[law["kind"]] = entries
+    holders: dict = {}
+    for entries in own.values():
+        for path, cls, _ in entries:
+            holders.setdefault(cls, []).append(path)
+    return {kind: tuple(((path,) + tuple(p for p in holders[cls] if p != path), cls, keys)
+                        for path, cls, keys in entries) for kind, entries in own.items()}
+
+
+_CONTROLLER_SETTINGS = _law_settings()
 _CHOICES = {_core.Switching: SWITCHING, _core.AdaptiveRegressor: REGRESSORS, _core.ExitModel: EXIT_MODELS,
             _core.DensityMode: DENSITY_MODES, _core.IntegratorKind: INTEGRATORS, _core.ControlHold: CONTROL_HOLDS}
 
@@ -79,6 +94,8 @@ def _field_value(section: str, key: str, value, default):
     """A scenario value for a C++ field, checked as the field's type (that of its default)."""
     if type(default) in _CHOICES:
         return _choice(section, key, value, _CHOICES[type(default)])
+    if hasattr(type(default), "__members__"):  # a choice of a law's own: by its C++ names
+        return _choice(section, key, value, dict(type(default).__members__))
     if isinstance(default, bool):
         return _bool(section, key, value)
     if isinstance(default, np.ndarray):
@@ -105,17 +122,17 @@ def _plain(value):
 def _controller_slots(kind: str) -> dict:
     """{key: (attribute paths in ControllerConfig, the C++ default)} of a controller type."""
     out = {}
-    for paths, cls, not_keys in _CONTROLLER_SETTINGS.get(kind, ()):
-        for name, default, _, _ in cls.fields():
-            if name not in not_keys:
-                out[name] = (tuple(f"{p}.{name}" for p in paths), default)
+    for paths, cls, keys in _CONTROLLER_SETTINGS.get(kind, ()):
+        defaults = field_defaults(cls)
+        for name in keys:
+            out[name] = (tuple(f"{p}.{name}" for p in paths), defaults[name])
     return out
 
 
 CONTROLLER_KEYS = {kind: tuple(_controller_slots(kind)) for kind in _CONTROLLER_SETTINGS}
 CONTROLLER_KEYS["open_loop"] = ("elevator_deg",)
 # The model-based laws also read [controller] model.
-MODEL_BASED = ("adaptive_backstepping", "smc", "feedback_linearization")
+MODEL_BASED = tuple(law["kind"] for law in _core.control_laws if law["model_based"])
 COMMAND_KEYS = {
     "sine": ("amplitude_deg", "frequency", "offset_deg"),
     "step": ("amplitude_deg", "t0", "offset_deg"),

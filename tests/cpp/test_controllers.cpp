@@ -141,7 +141,7 @@ TEST(Controllers, FlLawMatchesSpec) {
   for (bool paper : {false, true}) {
     const Model model = paper ? paper_model() : physical_model();
     for (ControllerModel which : kModels) {
-      FeedbackLinearization::Gains g;
+      FeedbackLinearization::Settings g;
       g.kp = 37.0;
       g.kd = 11.5;
       const FeedbackLinearization ctl(model, g, which);

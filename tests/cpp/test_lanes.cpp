@@ -202,7 +202,7 @@ TEST(Lanes, NonVectorisableConfigsFallBackOrRaise) {
   {
     ScenarioConfig d = c;
     d.controller.kind = ControllerKind::Pid;
-    check(d, "PID");
+    check(d, "pid");
   }
   {
     ScenarioConfig d = c;

@@ -175,8 +175,8 @@ TEST_P(OneSource, LawsPerturbationAndCommandLanesEqualTheDoubleInstance) {
     const LawOutputT<B> fl_b = laws::feedback_linearization(gb, e1b, e2b, zdb, pcb);
     const LawOutputT<B> smc_b = laws::sliding_mode(gb, o.switching, e1b, e2b, zdb, pcb);
     B rate5_b[5], rate1_b[1];
-    const LawOutputT<B> a5_b = laws::adaptive_backstepping<5>(gb, o, e1b, e2b, zdb, pcb, rb, db, xcb, rate5_b, nullptr);
-    const LawOutputT<B> a1_b = laws::adaptive_backstepping<1>(gb, o, e1b, e2b, zdb, pcb, rb, db, xcb, rate1_b, nullptr);
+    const LawOutputT<B> a5_b = laws::adaptive_backstepping<5>(gb, o, e1b, e2b, zdb, pcb, rb, db, xcb, rate5_b);
+    const LawOutputT<B> a1_b = laws::adaptive_backstepping<1>(gb, o, e1b, e2b, zdb, pcb, rb, db, xcb, rate1_b);
     const B accel_b = physics::perturbation_accel(qb, true, true, qb.delta_f3, qb.delta_g3, tb, db, rb, heldb);
     const B moment_b = physics::perturbation_moment(qb, tb);
     const Command& cmd = commands[trial % 3];
@@ -186,8 +186,8 @@ TEST_P(OneSource, LawsPerturbationAndCommandLanesEqualTheDoubleInstance) {
       const LawOutputT<double> fl = laws::feedback_linearization(g[i], e1[i], e2[i], zd[i], pc);
       const LawOutputT<double> smc = laws::sliding_mode(g[i], o.switching, e1[i], e2[i], zd[i], pc);
       double rate5[5], rate1[1];
-      const LawOutputT<double> a5 = laws::adaptive_backstepping<5>(g[i], o, e1[i], e2[i], zd[i], pc, r[i], d[i], xc[i], rate5, nullptr);
-      const LawOutputT<double> a1 = laws::adaptive_backstepping<1>(g[i], o, e1[i], e2[i], zd[i], pc, r[i], d[i], xc[i], rate1, nullptr);
+      const LawOutputT<double> a5 = laws::adaptive_backstepping<5>(g[i], o, e1[i], e2[i], zd[i], pc, r[i], d[i], xc[i], rate5);
+      const LawOutputT<double> a1 = laws::adaptive_backstepping<1>(g[i], o, e1[i], e2[i], zd[i], pc, r[i], d[i], xc[i], rate1);
       const double accel = physics::perturbation_accel(q[i], true, true, q[i].delta_f3, q[i].delta_g3, t[i], d[i], r[i], held[i]);
       const double expected[] = {fl.delta_cmd, smc.delta_cmd, smc.s, a5.delta_cmd, a1.delta_cmd, rate5[0], rate5[1],
                                  rate5[2], rate5[3], rate5[4], rate1[0], accel, physics::perturbation_moment(q[i], t[i]),

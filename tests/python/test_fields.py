@@ -174,10 +174,10 @@ def test_controller_defaults_are_the_cpp_defaults():
         assert _defaults(fn)["controller_model"] == model_default
     # Built with no settings, each law holds the default C++ struct.
     m = hsuv.Model()
-    assert c.sliding_mode(m).gains == _core.SlidingModeGains()
+    assert c.sliding_mode(m).settings == _core.SlidingModeGains()
     assert c.adaptive_backstepping(m).settings == _core.AdaptiveSettings()
-    assert c.feedback_linearization(m).gains == _core.FeedbackLinearizationGains()
-    assert c.pid().gains == _core.PidGains()
+    assert c.feedback_linearization(m).settings == _core.FeedbackLinearizationGains()
+    assert c.pid().settings == _core.PidGains()
 
 
 def test_closed_loop_and_model_defaults_are_the_cpp_defaults():

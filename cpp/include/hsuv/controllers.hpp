@@ -8,8 +8,12 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <tuple>
+#include <type_traits>
+#include <utility>
 
 #include "hsuv/controller.hpp"
+#include "hsuv/field.hpp"
 #include "hsuv/laws.hpp"
 
 namespace hsuv {
@@ -48,6 +52,15 @@ struct SlidingModeGains {
   Switching switching = Switching::BoundaryLayer;
   void validate() const;
 };
+inline const char* field_owner(FieldsOf<SlidingModeGains>) { return "SlidingModeGains"; }
+inline auto field_list(FieldsOf<SlidingModeGains>) {
+  using S = SlidingModeGains;
+  return std::make_tuple(field("c", &S::c, Bound::Positive, "sliding-surface slope [1/s]"),
+                         field("k", &S::k, Bound::NonNegative, "proportional reaching gain [1/s]"),
+                         field("q_s", &S::q_s, Bound::NonNegative, "switching gain [rad/s^2]"),
+                         field("delta", &S::delta, Bound::Positive, "boundary-layer width [rad/s]"),
+                         field("switching", &S::switching, Bound::Any, "sign, boundary_layer or saturation"));
+}
 
 /// Base of the laws that invert the nominal model: holds the model and the immersion choice.
 class ModelBasedController : public Controller {
@@ -85,44 +98,75 @@ class ModelBasedController : public Controller {
   void set_sliding_mode_gains(const SlidingModeGains& g);
 };
 
+/// The laws that invert the nominal model, written once: Derived provides `Settings`, `kName`,
+/// the numbers of controller states it may have (`StateCounts`) and the law on any scalar,
+///   template <int N, class T, class P>
+///   static LawOutputT<T> law_of(const LawCoefficientsT<P>&, const LawOptions&, const LawTermsT<T>&,
+///                               const T* xc, T* xc_dot);
+/// with N its number of states. This base forms the law's terms from a measured state (the
+/// controller model's pitch channel and density ratio, the regressor) for every instance: the
+/// double one (evaluate), AutoDiff (linearize_closed_loop) and the lanes kernel's Batch.
+template <class Derived>
+class ModelBasedLaw : public ModelBasedController {
+ public:
+  using StateCounts = std::integer_sequence<int, 0>;
+  using ModelBasedController::ModelBasedController;
+  std::string name() const override { return Derived::kName; }
+  ControlOutput evaluate(const ControlInput& in, const double* xc, double* xc_dot) const final;
+  /// The law on any scalar (evaluate() is its double instance).
+  template <class T>
+  LawOutputT<T> law(const LawInputT<T>& in, const T* xc, T* xc_dot) const;
+  /// f(std::integral_constant<int, N>) for the N of `num_states` among Derived::StateCounts.
+  template <class F>
+  static decltype(auto) with_state_count(int num_states, F&& f);
+};
+
 struct FeedbackLinearizationGains {
   double kp = 40.0;  ///< [1/s^2]
   double kd = 13.0;  ///< [1/s]
   void validate() const;
 };
+inline const char* field_owner(FieldsOf<FeedbackLinearizationGains>) { return "FeedbackLinearization"; }
+inline auto field_list(FieldsOf<FeedbackLinearizationGains>) {
+  using S = FeedbackLinearizationGains;
+  return std::make_tuple(field("kp", &S::kp, Bound::NonNegative, "proportional gain [1/s^2]"),
+                         field("kd", &S::kd, Bound::NonNegative, "derivative gain [1/s]"));
+}
 
 /// Baseline: plain feedback linearisation, g3h u = z2r_dot - f3h - kd e2 - kp e1.
 /// Defaults kp = c k = 40, kd = c + k = 13 make its linear error dynamics those of the SMC.
-class FeedbackLinearization final : public ModelBasedController {
+class FeedbackLinearization final : public ModelBasedLaw<FeedbackLinearization> {
  public:
-  using Gains = FeedbackLinearizationGains;
-  FeedbackLinearization(Model model, Gains gains = {}, ControllerModel which = ControllerModel::Auto);
-  std::string name() const override { return "feedback_linearization"; }
+  using Settings = FeedbackLinearizationGains;
+  static constexpr const char* kName = "feedback_linearization";
+  FeedbackLinearization(Model model, Settings settings = {}, ControllerModel which = ControllerModel::Auto);
   Diagnostics diagnostics() const override { return {false, true}; }
-  ControlOutput evaluate(const ControlInput& in, const double* xc, double* xc_dot) const override;
-  /// The law on any scalar (evaluate() is its double instance).
-  template <class T>
-  LawOutputT<T> law(const LawInputT<T>& in, const T* xc, T* xc_dot) const;
-  const Gains& gains() const { return gains_; }
+  template <int N, class T, class P>
+  static LawOutputT<T> law_of(const LawCoefficientsT<P>& c, const LawOptions&, const LawTermsT<T>& in, const T*, T*) {
+    return laws::feedback_linearization(c, in.e1, in.e2, in.z2r_dot, in.pc);
+  }
+  const Settings& settings() const { return settings_; }
 
  private:
-  Gains gains_;
+  Settings settings_;
 };
 
 /// Model-following nonlinear SMC, eq. (9) corrected: s_dot = -q_s l(s) - k s, i.e.
 ///   g3h u = z2r_dot - f3h - c e2 - k s - q_s l(s).
-class SlidingModeController final : public ModelBasedController {
+class SlidingModeController final : public ModelBasedLaw<SlidingModeController> {
  public:
-  SlidingModeController(Model model, SlidingModeGains gains = {}, ControllerModel which = ControllerModel::Auto);
-  std::string name() const override { return "smc"; }
+  using Settings = SlidingModeGains;
+  static constexpr const char* kName = "smc";
+  SlidingModeController(Model model, Settings settings = {}, ControllerModel which = ControllerModel::Auto);
   Diagnostics diagnostics() const override { return {true, true}; }
-  ControlOutput evaluate(const ControlInput& in, const double* xc, double* xc_dot) const override;
-  template <class T>
-  LawOutputT<T> law(const LawInputT<T>& in, const T* xc, T* xc_dot) const;
-  const SlidingModeGains& gains() const { return gains_; }
+  template <int N, class T, class P>
+  static LawOutputT<T> law_of(const LawCoefficientsT<P>& c, const LawOptions& o, const LawTermsT<T>& in, const T*, T*) {
+    return laws::sliding_mode(c, o.switching, in.e1, in.e2, in.z2r_dot, in.pc);
+  }
+  const Settings& settings() const { return settings_; }
 
  private:
-  SlidingModeGains gains_;
+  Settings settings_;
 };
 
 /// Settings of AdaptiveBacksteppingSMC; the defaults are the paper's gains.
@@ -139,6 +183,23 @@ struct AdaptiveSettings {
   Vector5 phi_reference = Vector5::Zero();  ///< true phi if known: only for the logged V
   void validate() const;
 };
+inline const char* field_owner(FieldsOf<AdaptiveSettings>) { return "AdaptiveBacksteppingSMC"; }
+inline auto field_list(FieldsOf<AdaptiveSettings>) {
+  using S = AdaptiveSettings;
+  return std::make_tuple(
+      field("gains", &S::gains, Bound::Any, "the sliding-mode gains"),
+      field("gamma", &S::gamma, Bound::NonNegative, "adaptation gain"),
+      field("regressor", &S::regressor, Bound::Any, "vector (5 parameters) or scalar (1)"),
+      field("scale", &S::scale, Bound::Positive, "regressor scales (make dbar O(1))"),
+      field("weights", &S::weights, Bound::Finite, "scalar regressor weights"),
+      field("phi_max", &S::phi_max, Bound::Positive, "projection bound on |phihat_j|"),
+      field("backstep", &S::backstep, Bound::Any, "keep the -e1 backstepping term"),
+      field("density_scaled", &S::density_scaled, Bound::Any, "multiply the regressor by r(sigma_hat)"),
+      field("saturation_fade", &S::saturation_fade, Bound::Any, "fade adaptation under saturation"),
+      // Only the logged V reads it (1 or 5 entries by the regressor): not a scenario key.
+      field("phi_reference", &S::phi_reference, Bound::Finite, "true phi if known: only for the logged V",
+            kNotParameter));
+}
 
 /// Adaptive backstepping SMC, eqs. (12)-(13) corrected (docs/controllers.md, docs/errata.md):
 ///   g3h u = z2r_dot - f3h - c e2 - e1 - phihat^T dbar(x) - k s - q_s l(s),
@@ -147,20 +208,21 @@ struct AdaptiveSettings {
 /// Regressor dbar = r(sigma_hat) d(x)/scale (5 parameters) or r(sigma_hat) sum_j w_j d_j/scale_j
 /// (one parameter, as in the paper); r = rho(sigma_hat)/rho_water so a hydrodynamic uncertainty
 /// learnt in water is not applied in air.
-class AdaptiveBacksteppingSMC final : public ModelBasedController {
+class AdaptiveBacksteppingSMC final : public ModelBasedLaw<AdaptiveBacksteppingSMC> {
  public:
   using Regressor = AdaptiveRegressor;
   using Settings = AdaptiveSettings;
+  using StateCounts = std::integer_sequence<int, 5, 1>;
+  static constexpr const char* kName = "adaptive_backstepping";
   AdaptiveBacksteppingSMC(Model model, Settings settings = {}, ControllerModel which = ControllerModel::Auto);
-  std::string name() const override { return "adaptive_backstepping"; }
   Diagnostics diagnostics() const override { return {true, true}; }
   int num_states() const override { return settings_.regressor == Regressor::Vector ? 5 : 1; }
   std::vector<std::string> state_names() const override;
-  ControlOutput evaluate(const ControlInput& in, const double* xc, double* xc_dot) const override;
-  template <class T>
-  LawOutputT<T> law(const LawInputT<T>& in, const T* xc, T* xc_dot) const;
-  /// dbar(x) at the controller's immersion; writes num_states() entries.
-  void regressor(const ControlInput& in, const Immersion& im, double* dbar) const;
+  template <int N, class T, class P>
+  static LawOutputT<T> law_of(const LawCoefficientsT<P>& c, const LawOptions& o, const LawTermsT<T>& in, const T* xc,
+                              T* xc_dot) {
+    return laws::adaptive_backstepping<N>(c, o, in.e1, in.e2, in.z2r_dot, in.pc, in.rho_ratio, in.d, xc, xc_dot);
+  }
   const Settings& settings() const { return settings_; }
 
  private:
@@ -175,23 +237,108 @@ struct PidGains {
   double delta_max = 30.0 * kDegree;  ///< limit the anti-windup assumes [rad]
   void validate() const;
 };
+inline const char* field_owner(FieldsOf<PidGains>) { return "PidController"; }
+inline auto field_list(FieldsOf<PidGains>) {
+  using S = PidGains;
+  return std::make_tuple(
+      field("kp", &S::kp, Bound::NonNegative, "proportional gain [rad/rad]"),
+      field("ki", &S::ki, Bound::NonNegative, "integral gain [1/s]"),
+      field("kd", &S::kd, Bound::NonNegative, "derivative gain [s]"),
+      field("k_aw", &S::k_aw, Bound::NonNegative, "anti-windup back-calculation rate [1/s]"),
+      // Scenarios set it from the plant's delta_max: sweep vehicle.delta_max instead.
+      field("delta_max", &S::delta_max, Bound::Positive, "limit the anti-windup assumes [rad]", kNotParameter));
+}
 
 /// Baseline PID on the pitch error e1 = theta - z1r with back-calculation anti-windup:
 ///   u = kp e1 + ki I + kd e2,   I_dot = e1 + k_aw (sat(u) - u) / ki.
 /// Positive error (nose too high) commands positive elevator (nose down, g3 < 0).
 class PidController final : public Controller {
  public:
-  using Gains = PidGains;
-  explicit PidController(Gains gains = {});
-  std::string name() const override { return "pid"; }
+  using Settings = PidGains;
+  static constexpr const char* kName = "pid";
+  explicit PidController(Settings settings = {});
+  std::string name() const override { return kName; }
   int num_states() const override { return 1; }
   std::vector<std::string> state_names() const override { return {"pid_integral"}; }
   ControlOutput evaluate(const ControlInput& in, const double* xc, double* xc_dot) const override;
-  const Gains& gains() const { return gains_; }
+  const Settings& settings() const { return settings_; }
 
  private:
-  Gains gains_;
+  Settings settings_;
 };
+
+// ------------------------------------------------------------------------------------------------
+// The registry of laws: what a ControllerConfig names. The scenario loader, make_controller, the
+// parameter names of sweeps, the bindings, the Python facade and the batch engines iterate it;
+// adding a law is its template (laws.hpp), its class above and its line in control_laws().
+
+/// Which controller a ControllerConfig builds.
+enum class ControllerKind { OpenLoop, FeedbackLinearization, SlidingMode, AdaptiveBackstepping, Pid };
+
+/// The settings of every law; ControllerConfig::kind names the one that is built (the others
+/// keep their values, so a config can switch law by its kind alone).
+struct ControllerConfig {
+  ControllerKind kind = ControllerKind::AdaptiveBackstepping;
+  ControllerModel model = ControllerModel::Auto;  ///< Auto: the model that fits the plant's density
+  FeedbackLinearizationGains feedback_linearization{};
+  SlidingModeGains sliding_mode{};  ///< used by SlidingMode
+  AdaptiveSettings adaptive{};      ///< used by AdaptiveBackstepping (its .gains are the SMC gains)
+  PidGains pid{};
+  double open_loop_elevator = 0.0;  ///< [rad], OpenLoop
+};
+
+/// One law of the registry: its class, the kind that names it and the ControllerConfig member
+/// holding its settings, with the names Python gives them.
+template <class Law>
+struct LawEntry {
+  using law_type = Law;
+  using settings_type = typename Law::Settings;
+  ControllerKind kind;
+  settings_type ControllerConfig::*settings;
+  const char* settings_member;  ///< the member's name (ControllerConfig.<name>)
+  const char* class_name;       ///< the law's class in hsuv._core
+  const char* settings_class;   ///< its settings' class in hsuv._core
+};
+
+/// Laws whose settings nest another law's settings come after it (Python binds them in order).
+inline auto control_laws() {
+  using C = ControllerConfig;
+  using K = ControllerKind;
+  return std::make_tuple(
+      LawEntry<FeedbackLinearization>{K::FeedbackLinearization, &C::feedback_linearization, "feedback_linearization",
+                                      "FeedbackLinearization", "FeedbackLinearizationGains"},
+      LawEntry<SlidingModeController>{K::SlidingMode, &C::sliding_mode, "sliding_mode", "SlidingModeController",
+                                      "SlidingModeGains"},
+      LawEntry<AdaptiveBacksteppingSMC>{K::AdaptiveBackstepping, &C::adaptive, "adaptive", "AdaptiveBacksteppingSMC",
+                                        "AdaptiveSettings"},
+      LawEntry<PidController>{K::Pid, &C::pid, "pid", "PidController", "PidGains"});
+}
+
+/// f(entry) for each law of the registry, in order.
+template <class F>
+void for_each_law(F&& f) {
+  std::apply([&](const auto&... entries) { (f(entries), ...); }, control_laws());
+}
+
+/// Whether a law is written once on any scalar (ModelBasedLaw): the ones the lanes kernel and
+/// the closed-loop linearisation run.
+template <class Law>
+constexpr bool kTemplatedLaw = std::is_base_of_v<ModelBasedLaw<Law>, Law>;
+
+/// The registry's law that `c` is, as f(static_cast<const Law&>(c)); false if none is.
+template <class F>
+bool visit_law(const Controller& c, F&& f) {
+  bool found = false;
+  for_each_law([&](const auto& entry) {
+    using Law = typename std::decay_t<decltype(entry)>::law_type;
+    if (found) return;
+    if (const auto* law = dynamic_cast<const Law*>(&c)) {
+      found = true;
+      f(*law);
+    }
+  });
+  return found;
+}
 
 // ------------------------------------------------------------------------------------------------
 // The laws' hot path, inline: the simulator calls the final classes' evaluate() by its qualified
@@ -251,52 +398,48 @@ inline ControlOutput output_of(const LawOutputT<double>& o) {
   out.lyapunov = o.lyapunov;
   return out;
 }
+/// f(std::integral_constant<int, N>) for the first N of Counts equal to n (else the last).
+template <class F, int First, int... Rest>
+decltype(auto) with_count(int n, F&& f, std::integer_sequence<int, First, Rest...>) {
+  if constexpr (sizeof...(Rest) == 0) {
+    (void)n;
+    return f(std::integral_constant<int, First>{});
+  } else {
+    if (n == First) return f(std::integral_constant<int, First>{});
+    return with_count(n, std::forward<F>(f), std::integer_sequence<int, Rest...>{});
+  }
+}
 struct TrackingErrors {
   double e1, e2;
 };
 inline TrackingErrors errors_of(const ControlInput& in) { return {in.x[3] - in.z1r, in.x[2] - in.z2r}; }
 }  // namespace detail
 
+template <class Derived>
 template <class T>
-inline LawOutputT<T> FeedbackLinearization::law(const LawInputT<T>& in, const T*, T*) const {
-  return laws::feedback_linearization(coefficients_, in.e1, in.e2, in.z2r_dot, pitch_channel<T>(in, nullptr));
-}
-inline ControlOutput FeedbackLinearization::evaluate(const ControlInput& in, const double* xc, double* xc_dot) const {
-  return detail::output_of(law(detail::law_input_of(in), xc, xc_dot));
-}
-
-template <class T>
-inline LawOutputT<T> SlidingModeController::law(const LawInputT<T>& in, const T*, T*) const {
-  return laws::sliding_mode(coefficients_, law_options_.switching, in.e1, in.e2, in.z2r_dot, pitch_channel<T>(in, nullptr));
-}
-inline ControlOutput SlidingModeController::evaluate(const ControlInput& in, const double* xc, double* xc_dot) const {
-  return detail::output_of(law(detail::law_input_of(in), xc, xc_dot));
-}
-
-inline void AdaptiveBacksteppingSMC::regressor(const ControlInput& in, const Immersion& im, double* dbar) const {
-  double d[5];
-  laws::regressor(in.kin, d);
-  const double r = settings_.density_scaled ? model_.medium(im).rho / model_.environment().rho_water : 1.0;
-  if (settings_.regressor == Regressor::Vector) {
-    laws::scaled_regressor<5>(law_options_, r, d, dbar);
-  } else {
-    laws::scaled_regressor<1>(law_options_, r, d, dbar);
-  }
-}
-
-template <class T>
-inline LawOutputT<T> AdaptiveBacksteppingSMC::law(const LawInputT<T>& in, const T* xc, T* xc_dot) const {
-  T r;
-  const PitchChannelT<T> pc = pitch_channel<T>(in, &r);
+inline LawOutputT<T> ModelBasedLaw<Derived>::law(const LawInputT<T>& in, const T* xc, T* xc_dot) const {
+  LawTermsT<T> terms;
+  terms.e1 = in.e1;
+  terms.e2 = in.e2;
+  terms.z2r_dot = in.z2r_dot;
+  terms.pc = pitch_channel<T>(in, &terms.rho_ratio);
   T d[5];
   laws::regressor(in.kin, d);
-  const double* phi_ref = settings_.phi_reference.data();
-  return settings_.regressor == Regressor::Vector
-             ? laws::adaptive_backstepping<5>(coefficients_, law_options_, in.e1, in.e2, in.z2r_dot, pc, r, d, xc, xc_dot, phi_ref)
-             : laws::adaptive_backstepping<1>(coefficients_, law_options_, in.e1, in.e2, in.z2r_dot, pc, r, d, xc, xc_dot, phi_ref);
+  terms.d = d;
+  return with_state_count(num_states(), [&](auto n) {
+    return Derived::template law_of<decltype(n)::value>(coefficients_, law_options_, terms, xc, xc_dot);
+  });
 }
-inline ControlOutput AdaptiveBacksteppingSMC::evaluate(const ControlInput& in, const double* xc, double* xc_dot) const {
+
+template <class Derived>
+inline ControlOutput ModelBasedLaw<Derived>::evaluate(const ControlInput& in, const double* xc, double* xc_dot) const {
   return detail::output_of(law(detail::law_input_of(in), xc, xc_dot));
+}
+
+template <class Derived>
+template <class F>
+inline decltype(auto) ModelBasedLaw<Derived>::with_state_count(int num_states, F&& f) {
+  return detail::with_count(num_states, std::forward<F>(f), typename Derived::StateCounts{});
 }
 
 }  // namespace hsuv

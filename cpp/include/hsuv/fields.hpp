@@ -25,155 +25,9 @@
 #include "hsuv/reference.hpp"
 #include "hsuv/scenario.hpp"
 #include "hsuv/simulator.hpp"
+#include "hsuv/field.hpp"
 
 namespace hsuv {
-
-/// What a field's value must satisfy (each entry of a vector field). Any: no check of its own
-/// (a choice, a flag, a table checked by validate(), a nested struct checked by its validate()).
-enum class Bound {
-  Any,
-  Finite,         ///< finite
-  Positive,       ///< finite, > 0
-  NonNegative,    ///< finite, >= 0
-  PositiveOrInf,  ///< > 0, +inf allowed (no limit)
-  UnitInterval,   ///< finite, in [0, 1]
-  FiniteOrNaN,    ///< not infinite (NaN means "not given")
-};
-
-/// What else a field is.
-enum FieldFlags : unsigned {
-  kParameter = 1u,  ///< a scalar one may sweep by name (<group>.<field>), if it is a number
-  kBound = 2u,      ///< bound to Python
-  kDefaultFlags = kParameter | kBound,
-  kNotParameter = kBound,  ///< bound, but not a sweep parameter (e.g. set from another field)
-  kInternal = 0u,          ///< neither (a test switch)
-};
-
-template <class Owner, class T>
-struct Field {
-  using owner_type = Owner;
-  using value_type = T;
-  const char* name;
-  T Owner::*member;
-  Bound bound;
-  const char* doc;                  ///< what it is, its unit in brackets
-  unsigned flags = kDefaultFlags;
-  const char* bound_text = nullptr;  ///< the bound in words when the default wording is not enough
-
-  bool is_parameter() const { return (flags & kParameter) != 0u && std::is_same_v<T, double>; }
-  bool is_bound() const { return (flags & kBound) != 0u; }
-};
-
-template <class Owner, class T>
-constexpr Field<Owner, T> field(const char* name, T Owner::*member, Bound bound, const char* doc,
-                                unsigned flags = kDefaultFlags, const char* bound_text = nullptr) {
-  return Field<Owner, T>{name, member, bound, doc, flags, bound_text};
-}
-
-/// The bound in the words of the error messages ("> 0", "finite", ...); "" for Bound::Any.
-inline const char* bound_text(Bound b) {
-  switch (b) {
-    case Bound::Any: return "";
-    case Bound::Finite: return "finite";
-    case Bound::Positive: return "> 0";
-    case Bound::NonNegative: return ">= 0";
-    case Bound::PositiveOrInf: return "> 0";
-    case Bound::UnitInterval: return "in [0, 1]";
-    case Bound::FiniteOrNaN: return "finite or NaN";
-  }
-  return "";
-}
-template <class F>
-const char* bound_text(const F& f) {
-  return f.bound_text != nullptr ? f.bound_text : bound_text(f.bound);
-}
-
-/// The list of each struct: `field_list(FieldsOf<Struct>{})` returns a tuple of Field, in the
-/// order of the struct's declaration; `field_owner(FieldsOf<Struct>{})` the owner named in errors.
-template <class Owner>
-struct FieldsOf {};
-
-namespace detail {
-/// Throws "<owner>.<field> must be <bound> (got <value>)" if the value is outside its bound.
-inline void check_bound(const std::string& name, double v, Bound b, const char* text) {
-  switch (b) {
-    case Bound::Any: return;
-    case Bound::Finite: return require_finite(name, v);
-    case Bound::Positive: return require_positive(name, v);
-    case Bound::NonNegative: return require_non_negative(name, v);
-    case Bound::PositiveOrInf:
-      if (std::isnan(v) || !(v > 0.0)) throw_invalid(name, text, v);
-      return;
-    case Bound::UnitInterval:
-      require_finite(name, v);
-      if (v < 0.0 || v > 1.0) throw_invalid(name, text, v);
-      return;
-    case Bound::FiniteOrNaN:
-      if (std::isinf(v)) throw_invalid(name, text, v);
-      return;
-  }
-}
-
-template <class T, class = void>
-struct has_validate : std::false_type {};
-template <class T>
-struct has_validate<T, std::void_t<decltype(std::declval<const T&>().validate())>> : std::true_type {};
-
-template <class T>
-struct is_eigen_vector : std::false_type {};
-template <int N>
-struct is_eigen_vector<Eigen::Matrix<double, N, 1>> : std::true_type {};
-}  // namespace detail
-
-/// Calls f(field) for each field of Owner's list, in order.
-template <class Owner, class F>
-void for_each_field(F&& f) {
-  std::apply([&](const auto&... fields) { (f(fields), ...); }, field_list(FieldsOf<Owner>{}));
-}
-
-/// The owner named in Owner's error messages ("VehicleParams", "PidController", ...).
-template <class Owner>
-std::string field_owner() {
-  return field_owner(FieldsOf<Owner>{});
-}
-
-/// The bound checks of every field of a struct, in the order of its list: the one
-/// implementation of the per-field part of validate(). Nested structs are validated by theirs.
-template <class Owner>
-void check_fields(const Owner& obj) {
-  const std::string owner = field_owner<Owner>() + ".";
-  for_each_field<Owner>([&](const auto& f) {
-    using T = typename std::decay_t<decltype(f)>::value_type;
-    const T& v = obj.*(f.member);
-    if constexpr (std::is_floating_point_v<T>) {
-      detail::check_bound(owner + f.name, v, f.bound, bound_text(f));
-    } else if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
-      if (f.bound != Bound::Any && f.bound != Bound::FiniteOrNaN)
-        detail::check_bound(owner + f.name, static_cast<double>(v), f.bound, bound_text(f));
-    } else if constexpr (detail::is_eigen_vector<T>::value) {
-      for (Eigen::Index j = 0; j < v.size(); ++j)
-        detail::check_bound(owner + f.name + "[" + std::to_string(j) + "]", v[j], f.bound, bound_text(f));
-    } else if constexpr (detail::has_validate<T>::value) {
-      v.validate();
-    }
-  });
-}
-
-/// The number fields one may set by name (sweeps, Monte Carlo, uncertainty): name and member,
-/// built once.
-template <class Owner>
-const std::vector<std::pair<const char*, double Owner::*>>& parameter_fields() {
-  static const auto fields = [] {
-    std::vector<std::pair<const char*, double Owner::*>> out;
-    for_each_field<Owner>([&](const auto& f) {
-      using T = typename std::decay_t<decltype(f)>::value_type;
-      if constexpr (std::is_same_v<T, double>)
-        if (f.is_parameter()) out.emplace_back(f.name, f.member);
-    });
-    return out;
-  }();
-  return fields;
-}
 
 // ------------------------------------------------------------------------------------------------
 // The lists. Docs give the unit in brackets; the defaults are those of the structs.
@@ -277,50 +131,7 @@ inline auto field_list(FieldsOf<Perturbation>) {
       field("moment_frequency", &S::moment_frequency, Bound::NonNegative, "frequency of M_d [Hz]"));
 }
 
-inline const char* field_owner(FieldsOf<SlidingModeGains>) { return "SlidingModeGains"; }
-inline auto field_list(FieldsOf<SlidingModeGains>) {
-  using S = SlidingModeGains;
-  return std::make_tuple(field("c", &S::c, Bound::Positive, "sliding-surface slope [1/s]"),
-                         field("k", &S::k, Bound::NonNegative, "proportional reaching gain [1/s]"),
-                         field("q_s", &S::q_s, Bound::NonNegative, "switching gain [rad/s^2]"),
-                         field("delta", &S::delta, Bound::Positive, "boundary-layer width [rad/s]"),
-                         field("switching", &S::switching, Bound::Any, "sign, boundary_layer or saturation"));
-}
-
-inline const char* field_owner(FieldsOf<FeedbackLinearizationGains>) { return "FeedbackLinearization"; }
-inline auto field_list(FieldsOf<FeedbackLinearizationGains>) {
-  using S = FeedbackLinearizationGains;
-  return std::make_tuple(field("kp", &S::kp, Bound::NonNegative, "proportional gain [1/s^2]"),
-                         field("kd", &S::kd, Bound::NonNegative, "derivative gain [1/s]"));
-}
-
-inline const char* field_owner(FieldsOf<AdaptiveSettings>) { return "AdaptiveBacksteppingSMC"; }
-inline auto field_list(FieldsOf<AdaptiveSettings>) {
-  using S = AdaptiveSettings;
-  return std::make_tuple(
-      field("gains", &S::gains, Bound::Any, "the sliding-mode gains"),
-      field("gamma", &S::gamma, Bound::NonNegative, "adaptation gain"),
-      field("regressor", &S::regressor, Bound::Any, "vector (5 parameters) or scalar (1)"),
-      field("scale", &S::scale, Bound::Positive, "regressor scales (make dbar O(1))"),
-      field("weights", &S::weights, Bound::Finite, "scalar regressor weights"),
-      field("phi_max", &S::phi_max, Bound::Positive, "projection bound on |phihat_j|"),
-      field("backstep", &S::backstep, Bound::Any, "keep the -e1 backstepping term"),
-      field("density_scaled", &S::density_scaled, Bound::Any, "multiply the regressor by r(sigma_hat)"),
-      field("saturation_fade", &S::saturation_fade, Bound::Any, "fade adaptation under saturation"),
-      field("phi_reference", &S::phi_reference, Bound::Finite, "true phi if known: only for the logged V"));
-}
-
-inline const char* field_owner(FieldsOf<PidGains>) { return "PidController"; }
-inline auto field_list(FieldsOf<PidGains>) {
-  using S = PidGains;
-  return std::make_tuple(
-      field("kp", &S::kp, Bound::NonNegative, "proportional gain [rad/rad]"),
-      field("ki", &S::ki, Bound::NonNegative, "integral gain [1/s]"),
-      field("kd", &S::kd, Bound::NonNegative, "derivative gain [s]"),
-      field("k_aw", &S::k_aw, Bound::NonNegative, "anti-windup back-calculation rate [1/s]"),
-      // Scenarios set it from the plant's delta_max: sweep vehicle.delta_max instead.
-      field("delta_max", &S::delta_max, Bound::Positive, "limit the anti-windup assumes [rad]", kNotParameter));
-}
+// The controllers' settings have their lists beside them (controllers.hpp).
 
 inline const char* field_owner(FieldsOf<SimulationOptions>) { return "SimulationOptions"; }
 inline auto field_list(FieldsOf<SimulationOptions>) {
@@ -354,14 +165,18 @@ inline auto field_list(FieldsOf<SimulationOptions>) {
 inline const char* field_owner(FieldsOf<ControllerConfig>) { return "ControllerConfig"; }
 inline auto field_list(FieldsOf<ControllerConfig>) {
   using S = ControllerConfig;
-  return std::make_tuple(
-      field("kind", &S::kind, Bound::Any, "the law"),
-      field("model", &S::model, Bound::Any, "the model the law inverts"),
-      field("feedback_linearization", &S::feedback_linearization, Bound::Any, "gains of feedback_linearization"),
-      field("sliding_mode", &S::sliding_mode, Bound::Any, "gains of smc"),
-      field("adaptive", &S::adaptive, Bound::Any, "settings of adaptive_backstepping"),
-      field("pid", &S::pid, Bound::Any, "gains of pid"),
-      field("open_loop_elevator", &S::open_loop_elevator, Bound::Any, "elevator of open_loop [rad]"));
+  // The laws' settings come from the registry (controllers.hpp), in its order.
+  auto laws = std::apply(
+      [](const auto&... law) {
+        return std::make_tuple(field(law.settings_member, law.settings, Bound::Any,
+                                     "settings of a law (read when kind names it)")...);
+      },
+      control_laws());
+  return std::tuple_cat(std::make_tuple(field("kind", &S::kind, Bound::Any, "the law"),
+                                        field("model", &S::model, Bound::Any, "the model the law inverts")),
+                        laws,
+                        std::make_tuple(field("open_loop_elevator", &S::open_loop_elevator, Bound::Any,
+                                              "elevator of open_loop [rad]")));
 }
 
 inline const char* field_owner(FieldsOf<VerdictBounds>) { return "VerdictBounds"; }

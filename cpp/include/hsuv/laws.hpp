@@ -47,6 +47,18 @@ struct LawOptions {
   bool saturation_fade = true;
   double inverse_scale[5] = {1, 1, 1, 1, 1};  ///< 1 / scale_j of the adaptive regressor
   double weights[5] = {1, 1, 1, 1, 1};        ///< w_j of the scalar regressor
+  bool lyapunov = true;                       ///< form the logged V (the lanes kernel logs none)
+  double phi_reference[5] = {0, 0, 0, 0, 0};  ///< true phi if known: only for the logged V
+};
+
+/// What every law is written in: the tracking errors, the reference's acceleration, the pitch
+/// channel (f3h, g3h) and density ratio r(sigma_hat) of the controller's model, the regressor d(x).
+template <class T>
+struct LawTermsT {
+  T e1, e2, z2r_dot;
+  PitchChannelT<T> pc;
+  T rho_ratio;
+  const T* d;  ///< 5 entries
 };
 
 template <class T>
@@ -125,13 +137,12 @@ HSUV_INLINE void scaled_regressor(const LawOptions& o, const T& r, const T* d, T
 /// Adaptive backstepping SMC with N = 1 or 5 estimates xc (docs/controllers.md):
 ///   g3h u = z2r_dot - f3h - c e2 - e1 - phihat^T dbar - k s - q_s l(s),
 ///   phihat_dot = mu gamma dbar s, projected onto |phihat_j| <= phi_max.
-/// `r` is rho(sigma_hat) / rho_water of the controller's medium; `phi_reference` (N entries or
-/// null) only enters the logged Lyapunov function. xc_dot may be null (the command alone).
+/// `r` is rho(sigma_hat) / rho_water of the controller's medium; o.phi_reference (N entries)
+/// only enters the logged Lyapunov function. xc_dot may be null (the command alone).
 template <int N, class T, class P>
 HSUV_INLINE LawOutputT<T> adaptive_backstepping(const LawCoefficientsT<P>& g, const LawOptions& o, const T& e1,
                                                 const T& e2, const T& z2r_dot, const PitchChannelT<T>& pc,
-                                                const T& r, const T* d, const T* xc, T* xc_dot,
-                                                const double* phi_reference) {
+                                                const T& r, const T* d, const T* xc, T* xc_dot) {
   const T s = g.c * e1 + e2;
   T dbar[N];
   scaled_regressor<N>(o, o.density_scaled ? r : T(1.0), d, dbar);
@@ -142,9 +153,9 @@ HSUV_INLINE LawOutputT<T> adaptive_backstepping(const LawCoefficientsT<P>& g, co
   LawOutputT<T> out;
   out.s = s;
   out.delta_cmd = invert(numerator, pc.g3, g.limit);
-  if (phi_reference != nullptr) {
+  if (o.lyapunov) {
     T tilde = T(0.0);
-    for (int j = 0; j < N; ++j) tilde += (phi_reference[j] - xc[j]) * (phi_reference[j] - xc[j]);
+    for (int j = 0; j < N; ++j) tilde += (o.phi_reference[j] - xc[j]) * (o.phi_reference[j] - xc[j]);
     const T adaptation = math::select(g.gamma > 0.0, T(0.5 * tilde / g.gamma), T(0.0));
     out.lyapunov = 0.5 * ((o.backstep ? T(e1 * e1) : T(0.0)) + s * s) + adaptation;
   }

@@ -14,18 +14,6 @@
 
 namespace hsuv {
 
-enum class ControllerKind { OpenLoop, FeedbackLinearization, SlidingMode, AdaptiveBackstepping, Pid };
-
-struct ControllerConfig {
-  ControllerKind kind = ControllerKind::AdaptiveBackstepping;
-  ControllerModel model = ControllerModel::Auto;  ///< Auto: the model that fits the plant's density
-  FeedbackLinearizationGains feedback_linearization{};
-  SlidingModeGains sliding_mode{};  ///< used by SlidingMode
-  AdaptiveSettings adaptive{};      ///< used by AdaptiveBackstepping (its .gains are the SMC gains)
-  PidGains pid{};
-  double open_loop_elevator = 0.0;  ///< [rad], OpenLoop
-};
-
 /// The bounds a run is judged by (judge() below; the [verdict] table of a scenario file). The
 /// defaults fit the shipped scenarios: a loop that tracks keeps |e1| well inside them, one that
 /// loses the vehicle leaves them by far (docs/scenarios.md, "Verdicts").

@@ -8,7 +8,7 @@ import numpy
 import numpy.typing
 import typing
 from . import presets
-__all__: list[str] = ['AdaptiveBacksteppingSMC', 'AdaptiveRegressor', 'AdaptiveSettings', 'ClosedLoopLinearization', 'Command', 'CommandKind', 'ControlHold', 'ControlInput', 'ControlOutput', 'Controller', 'ControllerConfig', 'ControllerKind', 'ControllerModel', 'DensityMode', 'ElevatorSchedule', 'Environment', 'ExitModel', 'FeedbackLinearization', 'FeedbackLinearizationGains', 'Immersion', 'IntegrationStatus', 'IntegratorKind', 'Kinematics', 'LogMode', 'Medium', 'Metrics', 'Model', 'ModelBasedController', 'ModelOptions', 'Perturbation', 'Phase', 'PidController', 'PidGains', 'PythonController', 'ReferenceModel', 'ScenarioConfig', 'SimulationOptions', 'SimulationResult', 'Simulator', 'SlidingModeController', 'SlidingModeGains', 'SurfaceEvent', 'Switching', 'Thrust', 'ThrustKind', 'VehicleParams', 'Verdict', 'VerdictBounds', 'VerdictKind', 'batch_thread_count', 'compute_metrics', 'copy_config', 'judge', 'kBatchRunFailed', 'kMaxStateDim', 'make_control_input', 'make_controller', 'make_simulator', 'paper_fig2_config', 'paper_fig3_config', 'parameter_names', 'presets', 'run_batch', 'solve_ode', 'switching_value']
+__all__: list[str] = ['AdaptiveBacksteppingSMC', 'AdaptiveRegressor', 'AdaptiveSettings', 'ClosedLoopLinearization', 'Command', 'CommandKind', 'ControlHold', 'ControlInput', 'ControlOutput', 'Controller', 'ControllerConfig', 'ControllerKind', 'ControllerModel', 'DensityMode', 'ElevatorSchedule', 'Environment', 'ExitModel', 'FeedbackLinearization', 'FeedbackLinearizationGains', 'Immersion', 'IntegrationStatus', 'IntegratorKind', 'Kinematics', 'LogMode', 'Medium', 'Metrics', 'Model', 'ModelBasedController', 'ModelOptions', 'Perturbation', 'Phase', 'PidController', 'PidGains', 'PythonController', 'ReferenceModel', 'ScenarioConfig', 'SimulationOptions', 'SimulationResult', 'Simulator', 'SlidingModeController', 'SlidingModeGains', 'SurfaceEvent', 'Switching', 'Thrust', 'ThrustKind', 'VehicleParams', 'Verdict', 'VerdictBounds', 'VerdictKind', 'batch_thread_count', 'compute_metrics', 'control_laws', 'copy_config', 'judge', 'kBatchRunFailed', 'kMaxStateDim', 'make_control_input', 'make_controller', 'make_simulator', 'paper_fig2_config', 'paper_fig3_config', 'parameter_names', 'presets', 'run_batch', 'solve_ode', 'switching_value']
 @typing.type_check_only
 class pybind11_type(type):
     """The metaclass of the bound classes (pybind11_builtins.pybind11_type)."""
@@ -71,6 +71,11 @@ class Thrust(metaclass=pybind11_type):
     def fields() -> list[tuple[str, typing.Any, str, str]]:
         """
         The fields as (name, default, bound, doc) tuples, in declaration order.
+        """
+    @staticmethod
+    def key_fields() -> list[str]:
+        """
+        The fields one sets by name in a scenario file or a sweep (not those set from other fields).
         """
     @staticmethod
     def ramp(T0: typing.SupportsFloat | typing.SupportsIndex, rate: typing.SupportsFloat | typing.SupportsIndex) -> Thrust:
@@ -145,6 +150,11 @@ class VehicleParams(metaclass=pybind11_type):
     def from_dict(d: dict, base: VehicleParams | None = None) -> VehicleParams:
         """
         A VehicleParams from a dict of fields (missing fields keep `base`, default torpedo_533).
+        """
+    @staticmethod
+    def key_fields() -> list[str]:
+        """
+        The fields one sets by name in a scenario file or a sweep (not those set from other fields).
         """
     def to_dict(v: VehicleParams) -> dict:
         ...
@@ -356,6 +366,11 @@ class Environment(metaclass=pybind11_type):
     @staticmethod
     def from_dict(d: dict, base: Environment | None = None) -> Environment:
         ...
+    @staticmethod
+    def key_fields() -> list[str]:
+        """
+        The fields one sets by name in a scenario file or a sweep (not those set from other fields).
+        """
     def to_dict(e: Environment) -> dict:
         ...
     def __init__(self, *args, **kwargs):
@@ -545,6 +560,11 @@ class ModelOptions(metaclass=pybind11_type):
         """
         The fields as (name, default, bound, doc) tuples, in declaration order.
         """
+    @staticmethod
+    def key_fields() -> list[str]:
+        """
+        The fields one sets by name in a scenario file or a sweep (not those set from other fields).
+        """
     def __init__(self, *args, **kwargs):
         """
         ModelOptions(**fields): the C++ defaults, then the given fields (exit_model, density, kappa, yc_inertia); an unknown keyword is a TypeError.
@@ -703,6 +723,11 @@ class ReferenceModel(metaclass=pybind11_type):
     @staticmethod
     def from_wn_zeta(wn: typing.SupportsFloat | typing.SupportsIndex, zeta: typing.SupportsFloat | typing.SupportsIndex) -> ReferenceModel:
         ...
+    @staticmethod
+    def key_fields() -> list[str]:
+        """
+        The fields one sets by name in a scenario file or a sweep (not those set from other fields).
+        """
     def __init__(self, *args, **kwargs):
         """
         ReferenceModel(**fields): the C++ defaults, then the given fields (k1, k2); an unknown keyword is a TypeError.
@@ -793,6 +818,11 @@ class Command(metaclass=pybind11_type):
     @staticmethod
     def from_function(function: collections.abc.Callable) -> Command:
         ...
+    @staticmethod
+    def key_fields() -> list[str]:
+        """
+        The fields one sets by name in a scenario file or a sweep (not those set from other fields).
+        """
     @staticmethod
     def sine(amplitude: typing.SupportsFloat | typing.SupportsIndex, frequency: typing.SupportsFloat | typing.SupportsIndex, offset: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> Command:
         ...
@@ -890,6 +920,11 @@ class Perturbation(metaclass=pybind11_type):
     def fields() -> list[tuple[str, typing.Any, str, str]]:
         """
         The fields as (name, default, bound, doc) tuples, in declaration order.
+        """
+    @staticmethod
+    def key_fields() -> list[str]:
+        """
+        The fields one sets by name in a scenario file or a sweep (not those set from other fields).
         """
     def __init__(self, *args, **kwargs):
         """
@@ -1178,6 +1213,158 @@ class Switching(metaclass=pybind11_type):
     @property
     def value(self) -> int:
         ...
+class AdaptiveRegressor(metaclass=pybind11_type):
+    """
+    Members:
+    
+      scalar
+    
+      vector
+    """
+    __members__: typing.ClassVar[dict[str, AdaptiveRegressor]]
+    scalar: typing.ClassVar[AdaptiveRegressor]
+    vector: typing.ClassVar[AdaptiveRegressor]
+    @typing.overload
+    def __eq__(self, other: AdaptiveRegressor) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: AdaptiveRegressor) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class ModelBasedController(Controller, metaclass=pybind11_type):
+    def pitch_channel(self, arg0: ControlInput) -> tuple[float, float]:
+        ...
+    @property
+    def controller_model(self) -> ControllerModel:
+        ...
+    @property
+    def model(self) -> Model:
+        ...
+class ControllerKind(metaclass=pybind11_type):
+    """
+    Members:
+    
+      open_loop
+    
+      feedback_linearization
+    
+      smc
+    
+      adaptive_backstepping
+    
+      pid
+    """
+    __members__: typing.ClassVar[dict[str, ControllerKind]]
+    adaptive_backstepping: typing.ClassVar[ControllerKind]
+    feedback_linearization: typing.ClassVar[ControllerKind]
+    open_loop: typing.ClassVar[ControllerKind]
+    pid: typing.ClassVar[ControllerKind]
+    smc: typing.ClassVar[ControllerKind]
+    @typing.overload
+    def __eq__(self, other: ControllerKind) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: ControllerKind) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class FeedbackLinearizationGains(metaclass=pybind11_type):
+    __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
+    def __eq__(a, b):
+        ...
+    @staticmethod
+    def fields() -> list[tuple[str, typing.Any, str, str]]:
+        """
+        The fields as (name, default, bound, doc) tuples, in declaration order.
+        """
+    @staticmethod
+    def key_fields() -> list[str]:
+        """
+        The fields one sets by name in a scenario file or a sweep (not those set from other fields).
+        """
+    def __init__(self, *args, **kwargs):
+        """
+        FeedbackLinearizationGains(**fields): the C++ defaults, then the given fields (kp, kd); an unknown keyword is a TypeError.
+        """
+    def __repr__(self) -> str:
+        ...
+    def validate(self) -> None:
+        ...
+    @property
+    def kd(self) -> float:
+        """
+        derivative gain [1/s]; >= 0
+        """
+    @kd.setter
+    def kd(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def kp(self) -> float:
+        """
+        proportional gain [1/s^2]; >= 0
+        """
+    @kp.setter
+    def kp(self, arg1: typing.Any) -> None:
+        ...
+class FeedbackLinearization(ModelBasedController, metaclass=pybind11_type):
+    def __init__(self, model: Model, settings: FeedbackLinearizationGains, controller_model: ControllerModel = ControllerModel.auto) -> None:
+        ...
+    @property
+    def settings(self) -> FeedbackLinearizationGains:
+        ...
 class SlidingModeGains(metaclass=pybind11_type):
     __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
     def __eq__(a, b):
@@ -1186,6 +1373,11 @@ class SlidingModeGains(metaclass=pybind11_type):
     def fields() -> list[tuple[str, typing.Any, str, str]]:
         """
         The fields as (name, default, bound, doc) tuples, in declaration order.
+        """
+    @staticmethod
+    def key_fields() -> list[str]:
+        """
+        The fields one sets by name in a scenario file or a sweep (not those set from other fields).
         """
     def __init__(self, *args, **kwargs):
         """
@@ -1235,83 +1427,11 @@ class SlidingModeGains(metaclass=pybind11_type):
     @switching.setter
     def switching(self, arg1: typing.Any) -> None:
         ...
-class FeedbackLinearizationGains(metaclass=pybind11_type):
-    __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
-    def __eq__(a, b):
-        ...
-    @staticmethod
-    def fields() -> list[tuple[str, typing.Any, str, str]]:
-        """
-        The fields as (name, default, bound, doc) tuples, in declaration order.
-        """
-    def __init__(self, *args, **kwargs):
-        """
-        FeedbackLinearizationGains(**fields): the C++ defaults, then the given fields (kp, kd); an unknown keyword is a TypeError.
-        """
-    def __repr__(self) -> str:
-        ...
-    def validate(self) -> None:
+class SlidingModeController(ModelBasedController, metaclass=pybind11_type):
+    def __init__(self, model: Model, settings: SlidingModeGains, controller_model: ControllerModel = ControllerModel.auto) -> None:
         ...
     @property
-    def kd(self) -> float:
-        """
-        derivative gain [1/s]; >= 0
-        """
-    @kd.setter
-    def kd(self, arg1: typing.Any) -> None:
-        ...
-    @property
-    def kp(self) -> float:
-        """
-        proportional gain [1/s^2]; >= 0
-        """
-    @kp.setter
-    def kp(self, arg1: typing.Any) -> None:
-        ...
-class AdaptiveRegressor(metaclass=pybind11_type):
-    """
-    Members:
-    
-      scalar
-    
-      vector
-    """
-    __members__: typing.ClassVar[dict[str, AdaptiveRegressor]]
-    scalar: typing.ClassVar[AdaptiveRegressor]
-    vector: typing.ClassVar[AdaptiveRegressor]
-    @typing.overload
-    def __eq__(self, other: AdaptiveRegressor) -> bool:
-        ...
-    @typing.overload
-    def __eq__(self, other: typing.Any) -> bool:
-        ...
-    def __getstate__(self) -> int:
-        ...
-    def __hash__(self) -> int:
-        ...
-    def __index__(self) -> int:
-        ...
-    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
-    def __int__(self) -> int:
-        ...
-    @typing.overload
-    def __ne__(self, other: AdaptiveRegressor) -> bool:
-        ...
-    @typing.overload
-    def __ne__(self, other: typing.Any) -> bool:
-        ...
-    def __repr__(self) -> str:
-        ...
-    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
-    def __str__(self) -> str:
-        ...
-    @property
-    def name(self) -> str:
-        ...
-    @property
-    def value(self) -> int:
+    def settings(self) -> SlidingModeGains:
         ...
 class AdaptiveSettings(metaclass=pybind11_type):
     __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
@@ -1321,6 +1441,11 @@ class AdaptiveSettings(metaclass=pybind11_type):
     def fields() -> list[tuple[str, typing.Any, str, str]]:
         """
         The fields as (name, default, bound, doc) tuples, in declaration order.
+        """
+    @staticmethod
+    def key_fields() -> list[str]:
+        """
+        The fields one sets by name in a scenario file or a sweep (not those set from other fields).
         """
     def __init__(self, *args, **kwargs):
         """
@@ -1410,6 +1535,12 @@ class AdaptiveSettings(metaclass=pybind11_type):
     @weights.setter
     def weights(self, arg1: typing.Any) -> None:
         ...
+class AdaptiveBacksteppingSMC(ModelBasedController, metaclass=pybind11_type):
+    def __init__(self, model: Model, settings: AdaptiveSettings, controller_model: ControllerModel = ControllerModel.auto) -> None:
+        ...
+    @property
+    def settings(self) -> AdaptiveSettings:
+        ...
 class PidGains(metaclass=pybind11_type):
     __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
     def __eq__(a, b):
@@ -1418,6 +1549,11 @@ class PidGains(metaclass=pybind11_type):
     def fields() -> list[tuple[str, typing.Any, str, str]]:
         """
         The fields as (name, default, bound, doc) tuples, in declaration order.
+        """
+    @staticmethod
+    def key_fields() -> list[str]:
+        """
+        The fields one sets by name in a scenario file or a sweep (not those set from other fields).
         """
     def __init__(self, *args, **kwargs):
         """
@@ -1467,38 +1603,11 @@ class PidGains(metaclass=pybind11_type):
     @kp.setter
     def kp(self, arg1: typing.Any) -> None:
         ...
-class ModelBasedController(Controller, metaclass=pybind11_type):
-    def pitch_channel(self, arg0: ControlInput) -> tuple[float, float]:
-        ...
-    @property
-    def controller_model(self) -> ControllerModel:
-        ...
-    @property
-    def model(self) -> Model:
-        ...
-class FeedbackLinearization(ModelBasedController, metaclass=pybind11_type):
-    def __init__(self, model: Model, gains: FeedbackLinearizationGains, controller_model: ControllerModel) -> None:
-        ...
-    @property
-    def gains(self) -> FeedbackLinearizationGains:
-        ...
-class SlidingModeController(ModelBasedController, metaclass=pybind11_type):
-    def __init__(self, model: Model, gains: SlidingModeGains, controller_model: ControllerModel) -> None:
-        ...
-    @property
-    def gains(self) -> SlidingModeGains:
-        ...
-class AdaptiveBacksteppingSMC(ModelBasedController, metaclass=pybind11_type):
-    def __init__(self, model: Model, settings: AdaptiveSettings, controller_model: ControllerModel) -> None:
-        ...
-    @property
-    def settings(self) -> AdaptiveSettings:
-        ...
 class PidController(Controller, metaclass=pybind11_type):
-    def __init__(self, gains: PidGains) -> None:
+    def __init__(self, settings: PidGains) -> None:
         ...
     @property
-    def gains(self) -> PidGains:
+    def settings(self) -> PidGains:
         ...
 class PythonController(Controller, metaclass=pybind11_type):
     def __init__(self, obj: typing.Any) -> None:
@@ -1712,6 +1821,11 @@ class SimulationOptions(metaclass=pybind11_type):
     def fields() -> list[tuple[str, typing.Any, str, str]]:
         """
         The fields as (name, default, bound, doc) tuples, in declaration order.
+        """
+    @staticmethod
+    def key_fields() -> list[str]:
+        """
+        The fields one sets by name in a scenario file or a sweep (not those set from other fields).
         """
     def __init__(self, *args, **kwargs):
         """
@@ -1971,60 +2085,6 @@ class Simulator(metaclass=pybind11_type):
     @property
     def reference(self) -> ReferenceModel:
         ...
-class ControllerKind(metaclass=pybind11_type):
-    """
-    Members:
-    
-      open_loop
-    
-      feedback_linearization
-    
-      smc
-    
-      adaptive_backstepping
-    
-      pid
-    """
-    __members__: typing.ClassVar[dict[str, ControllerKind]]
-    adaptive_backstepping: typing.ClassVar[ControllerKind]
-    feedback_linearization: typing.ClassVar[ControllerKind]
-    open_loop: typing.ClassVar[ControllerKind]
-    pid: typing.ClassVar[ControllerKind]
-    smc: typing.ClassVar[ControllerKind]
-    @typing.overload
-    def __eq__(self, other: ControllerKind) -> bool:
-        ...
-    @typing.overload
-    def __eq__(self, other: typing.Any) -> bool:
-        ...
-    def __getstate__(self) -> int:
-        ...
-    def __hash__(self) -> int:
-        ...
-    def __index__(self) -> int:
-        ...
-    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
-    def __int__(self) -> int:
-        ...
-    @typing.overload
-    def __ne__(self, other: ControllerKind) -> bool:
-        ...
-    @typing.overload
-    def __ne__(self, other: typing.Any) -> bool:
-        ...
-    def __repr__(self) -> str:
-        ...
-    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
-    def __str__(self) -> str:
-        ...
-    @property
-    def name(self) -> str:
-        ...
-    @property
-    def value(self) -> int:
-        ...
 class ControllerConfig(metaclass=pybind11_type):
     __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
     def __eq__(a, b):
@@ -2036,6 +2096,11 @@ class ControllerConfig(metaclass=pybind11_type):
         """
         The fields as (name, default, bound, doc) tuples, in declaration order.
         """
+    @staticmethod
+    def key_fields() -> list[str]:
+        """
+        The fields one sets by name in a scenario file or a sweep (not those set from other fields).
+        """
     def __init__(self, *args, **kwargs):
         """
         ControllerConfig(**fields): the C++ defaults, then the given fields (kind, model, feedback_linearization, sliding_mode, adaptive, pid, open_loop_elevator); an unknown keyword is a TypeError.
@@ -2043,7 +2108,7 @@ class ControllerConfig(metaclass=pybind11_type):
     @property
     def adaptive(self) -> AdaptiveSettings:
         """
-        settings of adaptive_backstepping
+        settings of a law (read when kind names it)
         """
     @adaptive.setter
     def adaptive(self, arg1: typing.Any) -> None:
@@ -2051,7 +2116,7 @@ class ControllerConfig(metaclass=pybind11_type):
     @property
     def feedback_linearization(self) -> FeedbackLinearizationGains:
         """
-        gains of feedback_linearization
+        settings of a law (read when kind names it)
         """
     @feedback_linearization.setter
     def feedback_linearization(self, arg1: typing.Any) -> None:
@@ -2083,7 +2148,7 @@ class ControllerConfig(metaclass=pybind11_type):
     @property
     def pid(self) -> PidGains:
         """
-        gains of pid
+        settings of a law (read when kind names it)
         """
     @pid.setter
     def pid(self, arg1: typing.Any) -> None:
@@ -2091,7 +2156,7 @@ class ControllerConfig(metaclass=pybind11_type):
     @property
     def sliding_mode(self) -> SlidingModeGains:
         """
-        gains of smc
+        settings of a law (read when kind names it)
         """
     @sliding_mode.setter
     def sliding_mode(self, arg1: typing.Any) -> None:
@@ -2104,6 +2169,11 @@ class VerdictBounds(metaclass=pybind11_type):
     def fields() -> list[tuple[str, typing.Any, str, str]]:
         """
         The fields as (name, default, bound, doc) tuples, in declaration order.
+        """
+    @staticmethod
+    def key_fields() -> list[str]:
+        """
+        The fields one sets by name in a scenario file or a sweep (not those set from other fields).
         """
     def __init__(self, *args, **kwargs):
         """
@@ -2353,5 +2423,6 @@ def solve_ode(fun: collections.abc.Callable, t0: typing.SupportsFloat | typing.S
     """
 def switching_value(kind: Switching, s: typing.SupportsFloat | typing.SupportsIndex, delta: typing.SupportsFloat | typing.SupportsIndex) -> float:
     ...
+control_laws: tuple = ({'kind': 'feedback_linearization', 'settings_member': 'feedback_linearization', 'settings_class': FeedbackLinearizationGains, 'law_class': FeedbackLinearization, 'model_based': True, 'templated': True}, {'kind': 'smc', 'settings_member': 'sliding_mode', 'settings_class': SlidingModeGains, 'law_class': SlidingModeController, 'model_based': True, 'templated': True}, {'kind': 'adaptive_backstepping', 'settings_member': 'adaptive', 'settings_class': AdaptiveSettings, 'law_class': AdaptiveBacksteppingSMC, 'model_based': True, 'templated': True}, {'kind': 'pid', 'settings_member': 'pid', 'settings_class': PidGains, 'law_class': PidController, 'model_based': False, 'templated': False})
 kBatchRunFailed: int = -1
 kMaxStateDim: int = 24

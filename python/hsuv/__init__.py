@@ -23,6 +23,7 @@ if TYPE_CHECKING:  # type checkers see the call; at run time the module itself i
 else:
     from . import montecarlo  # a module that is also callable: hsuv.montecarlo(scenario, n=...)
 from .files import load_run
+from .control_design import as_iosystem, linearize, trim  # python-control and scipy load on first use
 
 try:  # one source: the version in pyproject.toml, read back from the installed package's metadata
     __version__ = _metadata.version("hsuv")
@@ -31,6 +32,6 @@ except _metadata.PackageNotFoundError:  # pragma: no cover - imported from a sou
 
 __all__ = [
     "DEG", "PHASES", "Environment", "Model", "RunResult", "Scenario", "Thrust", "Trajectory", "VehicleParams",
-    "command", "controllers", "list_scenarios", "load_run", "load_scenario", "metrics", "montecarlo", "perturbation",
-    "presets", "reference_model", "simulate", "simulate_closed_loop",
+    "as_iosystem", "command", "controllers", "linearize", "list_scenarios", "load_run", "load_scenario", "metrics",
+    "montecarlo", "perturbation", "presets", "reference_model", "simulate", "simulate_closed_loop", "trim",
 ]

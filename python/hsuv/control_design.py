@@ -20,7 +20,7 @@ from typing import Optional, Sequence, Tuple
 import numpy as np
 
 from . import _core
-from ._validate import InputTypeError, number, shown, state as _state_arg
+from ._validate import InputTypeError, integer, number, shown, state as _state_arg, vector
 
 __all__ = ["STATES", "UNITS", "Linearization", "TrimResult", "linearize", "trim", "as_iosystem"]
 
@@ -72,12 +72,13 @@ def _names(value, field_name: str, allowed: Sequence[str]) -> Tuple[str, ...]:
 # Linearisation
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Linearization:
     """``x_dot = A dx + B du``, ``y = C dx + D du`` about an operating point (deviations from it).
 
     ``states``, ``inputs``, ``outputs`` name the rows and columns (SI units and radians:
-    ``UNITS``); ``x``, ``u``, ``t`` are the point, ``x_dot`` the rates there (zero on the
+    ``UNITS``); ``x``, ``u``, ``t`` are the point (``u`` of a closed loop given as a bare
+    Simulator is NaN: its command is not exposed), ``x_dot`` the rates there (zero on the
     dynamic rows at a trim point; the positions always move), ``regime`` and ``sigma`` where the
     hull is. ``delta_e`` is the elevator at the point; for a closed loop ``saturated`` says the
     law's command is at the limit (the elevator does not respond there, so B's path through
@@ -121,7 +122,7 @@ class Linearization:
                 f"inputs={list(self.inputs)}, outputs={list(self.outputs)})")
 
 
-def _select(A, B, x_dot, all_states, states, outputs, field_prefix=""):
+def _select(A, B, all_states, states, outputs):
     """Keep ``states`` (dropping a state that acts on a kept one is refused) and form C, D."""
     keep = [all_states.index(s) for s in states]
     drop = [i for i in range(len(all_states)) if i not in keep]
@@ -176,9 +177,7 @@ def linearize(system, x, delta_e=None, t: float = 0.0, *, states=None, outputs=N
         if delta_e is not None:
             raise ValueError("delta_e: the closed loop's elevator follows its law; leave delta_e out "
                              "(the input is the command theta_c)")
-        xv = np.asarray(x, dtype=float) if not isinstance(x, (str, bytes)) else None
-        if xv is None or xv.ndim != 1:
-            raise InputTypeError(f"x must be the closed-loop state (a 1-D sequence of numbers), got {shown(x)}")
+        xv = vector(x, "x")  # the closed-loop state; its size is checked by the simulator
         lin = sim.linearize(t, xv)
         A, B = np.asarray(lin.A, dtype=float), np.asarray(lin.B, dtype=float).reshape(-1, 1)
         x_dot = np.asarray(lin.state_dot, dtype=float)
@@ -186,12 +185,10 @@ def linearize(system, x, delta_e=None, t: float = 0.0, *, states=None, outputs=N
         # the command at t (a bare Simulator does not expose its command: NaN there)
         u = np.array([command.value(t) if command is not None else float("nan")])
         elevator = float(lin.delta_e)
-        A = np.array(A)
         system = sim.plant
     kept = all_states if states is None else _names(states, "states", all_states)
-    kept = tuple(s for s in all_states if s in kept) if states is not None else kept
     outs = kept if outputs is None else _names(outputs, "outputs", kept)
-    A2, B2, C, D = _select(np.array(A, dtype=float), B, x_dot, list(all_states), list(kept), list(outs))
+    A2, B2, C, D = _select(np.array(A, dtype=float), B, list(all_states), list(kept), list(outs))
     regime, sigma = _regime(system, xv[:6])
     return Linearization(A=A2, B=B2, C=C, D=D, states=kept, inputs=inputs, outputs=outs, x=np.array(xv, dtype=float),
                          u=u, t=t, x_dot=x_dot, regime=regime, sigma=sigma, delta_e=elevator, saturated=saturated,
@@ -214,7 +211,7 @@ def _simulator_of(system):
 # Trim
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class TrimResult:
     """An operating point of a straight run (omega = 0).
 
@@ -302,8 +299,7 @@ def trim(model, *, speed=None, pitch=None, flight_path=None, direction: int = 1,
         raise InputTypeError(f"model must be a Model, got {shown(model)}")
     t = number(t, "t")
     tol = number(tol, "tol", lo=0.0, lo_open=True)
-    if not isinstance(max_nfev, (int, np.integer)) or isinstance(max_nfev, bool) or max_nfev < 1:
-        raise ValueError(f"max_nfev must be a whole number >= 1, got {shown(max_nfev)}")
+    max_nfev = integer(max_nfev, "max_nfev", lo=1)
     if (pitch is None) == (flight_path is None):
         raise ValueError("trim: give the path by pitch or by flight_path (exactly one of them)")
     if not isinstance(thrust, str) or thrust not in _THRUST_MODES:
@@ -377,8 +373,10 @@ def trim(model, *, speed=None, pitch=None, flight_path=None, direction: int = 1,
     v_guess = speed if speed is not None else math.sqrt(max(2.0 * thrust_now / (rho * veh.S * veh.Cx), 1.0))
     z0 = ([v_guess] if solve_v else []) + [0.0 if pitch is not None else theta_guess, 0.0] + \
          ([thrust_now] if solve_thrust else [])
-    lower = ([1e-3] if solve_v else []) + [-math.pi, -math.pi] + ([-np.inf] if solve_thrust else [])
-    upper = ([np.inf] if solve_v else []) + [math.pi, math.pi] + ([np.inf] if solve_thrust else [])
+    # alpha within +-90 degrees (the vehicle moves forwards); the pitch may wind once either way
+    angle = math.pi / 2 if pitch is not None else 2 * math.pi
+    lower = ([1e-3] if solve_v else []) + [-angle, -math.pi] + ([-np.inf] if solve_thrust else [])
+    upper = ([np.inf] if solve_v else []) + [angle, math.pi] + ([np.inf] if solve_thrust else [])
 
     from scipy.optimize import least_squares
 

@@ -218,6 +218,19 @@ def test_poles_in_water_and_in_air():
     assert abs(air.B[2, 0]) < 1e-2 * abs(water.B[2, 0])
 
 
+def test_level_run_of_a_vehicle_with_low_cg_is_pendulum_stable_one_way_only():
+    """nps_auv2 has yc < 0: its CG lies below the CB at theta = -pi/2 (travelling towards -y0)
+    and above it at +pi/2; mirrored runs, whose slowest pole changes sign."""
+    model = hsuv.Model(hsuv.presets.nps_auv2())
+    assert model.vehicle.yc < 0
+    slowest = {}
+    for direction in (1, -1):
+        r = hsuv.trim(model, flight_path=0.0, direction=direction, x0=-50.0)
+        assert r.success and np.sign(r.x[3]) == direction
+        slowest[direction] = r.linearize(states=["v", "alpha", "omega", "theta"]).poles()[0]
+    assert slowest[-1].real < 0.0 < slowest[1].real
+
+
 def test_closed_loop_wraps_simulator_linearize():
     scenario = hsuv.load_scenario("paper-fig3")
     sim = hsuv._core.make_simulator(scenario.config)

@@ -79,7 +79,8 @@ class Linearization:
     ``states``, ``inputs``, ``outputs`` name the rows and columns (SI units and radians:
     ``UNITS``); ``x``, ``u``, ``t`` are the point (``u`` of a closed loop given as a bare
     Simulator is NaN: its command is not exposed), ``x_dot`` the rates there (zero on the
-    dynamic rows at a trim point; the positions always move), ``regime`` and ``sigma`` where the
+    dynamic rows at a trim point; the positions always move); ``x`` and ``x_dot`` are the full
+    state whichever states A keeps; ``regime`` and ``sigma`` where the
     hull is. ``delta_e`` is the elevator at the point; for a closed loop ``saturated`` says the
     law's command is at the limit (the elevator does not respond there, so B's path through
     the law is cut). The Jacobians are exact (automatic differentiation), not finite

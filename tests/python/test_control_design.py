@@ -12,7 +12,7 @@ import pytest
 
 import hsuv
 
-control = pytest.importorskip("control")
+control = pytest.importorskip("control", minversion="0.10.2")  # find_operating_point
 
 POINTS = {  # (density, state, elevator): away from the kinks of sigma at the ends of the crossing
     "submerged": ("physical", np.array([30.0, 0.05, 0.2, 0.4, -8.0, 1.0]), 0.07),
@@ -164,6 +164,17 @@ def test_trim_residuals_vanish(case):
     else:
         assert r.model is model and r.thrust == model.vehicle.thrust.value(0.0)
     assert r.regime == ("air" if case.startswith("air") else "submerged")
+
+
+def test_trim_reads_the_thrust_at_t():
+    vehicle = hsuv.presets.torpedo_533()
+    vehicle.thrust = hsuv.Thrust.ramp(20000.0, 2000.0)
+    model = hsuv.Model(vehicle)
+    early, late = hsuv.trim(model, pitch=0.4, t=0.0), hsuv.trim(model, pitch=0.4, t=5.0)
+    assert early.thrust == 20000.0 and late.thrust == 30000.0 and late.x[0] > early.x[0]
+    assert late.success and np.max(np.abs(model.derivatives(5.0, late.x, late.delta_e)[:3])) < 1e-9
+    lin = late.linearize()
+    assert lin.t == 5.0 and np.max(np.abs(lin.x_dot[:4])) < 1e-9
 
 
 def test_speed_held_free_is_reported():

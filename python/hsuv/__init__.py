@@ -23,7 +23,28 @@ if TYPE_CHECKING:  # type checkers see the call; at run time the module itself i
 else:
     from . import montecarlo  # a module that is also callable: hsuv.montecarlo(scenario, n=...)
 from .files import load_run
-from .control_design import as_iosystem, linearize, trim  # python-control and scipy load on first use
+
+# Loaded on first use (module __getattr__ below); type checkers see them directly.
+if TYPE_CHECKING:
+    from .control_design import as_iosystem, linearize, trim
+_LAZY = {"as_iosystem": "control_design", "linearize": "control_design", "trim": "control_design"}
+
+
+def __getattr__(name: str):
+    """The control-design functions load on first use (python-control and scipy later still),
+    so `import hsuv` stays as fast as without them."""
+    if name not in _LAZY:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    from importlib import import_module
+
+    value = getattr(import_module(f".{_LAZY[name]}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
+
 
 try:  # one source: the version in pyproject.toml, read back from the installed package's metadata
     __version__ = _metadata.version("hsuv")

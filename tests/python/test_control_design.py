@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import hsuv
+from hsuv import control_design
 
 control = pytest.importorskip("control", minversion="0.10.2")  # find_operating_point
 
@@ -85,7 +86,7 @@ def test_result_names_units_and_outputs():
     assert lin.states == ("v", "alpha", "omega", "theta", "x0", "y0") and lin.inputs == ("delta_e",)
     assert lin.outputs == lin.states and np.array_equal(lin.C, np.eye(6)) and np.array_equal(lin.D, np.zeros((6, 1)))
     assert lin.A.shape == (6, 6) and lin.B.shape == (6, 1) and lin.u.tolist() == [u] and lin.delta_e == u
-    assert hsuv.control_design.UNITS["omega"] == "rad/s"
+    assert control_design.UNITS["omega"] == "rad/s"
     pitch = hsuv.linearize(hsuv.Model(), x, u, outputs="theta")
     np.testing.assert_array_equal(pitch.C, [[0, 0, 0, 1, 0, 0]])
     ss = pitch.to_statespace(name="torpedo")
@@ -322,9 +323,13 @@ def test_refusals_name_the_argument():
 
 
 def test_import_hsuv_loads_neither_python_control_nor_scipy():
-    code = "import sys, hsuv; print('control' in sys.modules, 'scipy' in sys.modules)"
+    code = ("import sys, hsuv; print('control' in sys.modules, 'scipy' in sys.modules, "
+            "'hsuv.control_design' in sys.modules); from hsuv import trim; print(trim.__module__)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
-    assert out == ["False", "False"]
+    assert out == ["False", "False", "False", "hsuv.control_design"]
+    assert {"linearize", "trim", "as_iosystem"} <= set(hsuv.__all__)
+    with pytest.raises(AttributeError, match="no attribute 'linearise'"):
+        hsuv.linearise
 
 
 def test_missing_python_control_names_the_extra(monkeypatch):

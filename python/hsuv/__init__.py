@@ -24,6 +24,28 @@ else:
     from . import montecarlo  # a module that is also callable: hsuv.montecarlo(scenario, n=...)
 from .files import load_run
 
+# Loaded on first use (module __getattr__ below); type checkers see them directly.
+if TYPE_CHECKING:
+    from .control_design import as_iosystem, linearize, trim
+_LAZY = {"as_iosystem": "control_design", "linearize": "control_design", "trim": "control_design"}
+
+
+def __getattr__(name: str):
+    """The control-design functions load on first use (python-control and scipy later still),
+    so `import hsuv` stays as fast as without them."""
+    if name not in _LAZY:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    from importlib import import_module
+
+    value = getattr(import_module(f".{_LAZY[name]}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
+
+
 try:  # one source: the version in pyproject.toml, read back from the installed package's metadata
     __version__ = _metadata.version("hsuv")
 except _metadata.PackageNotFoundError:  # pragma: no cover - imported from a source tree, not installed
@@ -31,6 +53,6 @@ except _metadata.PackageNotFoundError:  # pragma: no cover - imported from a sou
 
 __all__ = [
     "DEG", "PHASES", "Environment", "Model", "RunResult", "Scenario", "Thrust", "Trajectory", "VehicleParams",
-    "command", "controllers", "list_scenarios", "load_run", "load_scenario", "metrics", "montecarlo", "perturbation",
-    "presets", "reference_model", "simulate", "simulate_closed_loop",
+    "as_iosystem", "command", "controllers", "linearize", "list_scenarios", "load_run", "load_scenario", "metrics",
+    "montecarlo", "perturbation", "presets", "reference_model", "simulate", "simulate_closed_loop", "trim",
 ]

@@ -311,12 +311,7 @@ struct LaneSystem : SystemBase {
     input.delta_e = held;
     if (run.perturbed) {
       const double r = plant.medium(plant.immersion(in.kin, regime)).rho / plant.environment().rho_water;
-      double d[5];
-      laws::regressor(in.kin, d);
-      const Perturbation& p = run.config.perturbation;
-      input.pitch_accel = physics::perturbation_accel(run.perturbation, run.structured, p.density_scaled, p.delta_f3,
-                                                      p.delta_g3, t, d, r, held);
-      input.moment = physics::perturbation_moment(run.perturbation, t);
+      input = run.config.perturbation.input(run.perturbation, run.structured, t, in.kin, r, held);
     }
     plant.body_derivatives(t, in.kin, input, regime, dX.data());
     dX[6] = X[7];

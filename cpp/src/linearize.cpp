@@ -48,14 +48,8 @@ ClosedLoopLinearization linearize_with(const Simulator& sim, const Law& law, dou
   input.moment = constant(0.0);
   const Perturbation& p = sim.perturbation();
   if (p.active()) {
-    const PerturbationCoefficientsT<double> c = perturbation_coefficients(p);
-    AutoDiff d[5];
-    laws::regressor(k, d);
     const AutoDiff r = plant.medium(plant.immersion(k, regime)).rho / plant.environment().rho_water;
-    input.pitch_accel = physics::perturbation_accel(c, p.structured(), p.density_scaled,
-                                                    constant(p.delta_f3_fn ? p.delta_f3_fn(t) : p.delta_f3),
-                                                    constant(p.delta_g3_fn ? p.delta_g3_fn(t) : p.delta_g3), tt, d, r, delta);
-    input.moment = constant(p.moment_fn ? p.moment_fn(t) : physics::perturbation_moment(c, t));
+    input = p.input(perturbation_coefficients(p), p.structured(), t, k, r, delta);
   }
   AutoDiff dxb[6];
   plant.body_derivatives(tt, k, input, regime, dxb);

@@ -33,17 +33,8 @@ PerturbationCoefficientsT<double> perturbation_coefficients(const Perturbation& 
 }
 
 PlantInput Perturbation::apply(double t, const Kinematics& k, double rho_ratio, double delta_e) const {
-  // The templated terms (perturbation.hpp) on coefficients formed per call: cheap next to a
-  // Python callable, and the functions of time replace their constants here.
-  const PerturbationCoefficientsT<double> c = perturbation_coefficients(*this);
-  double d[5];
-  laws::regressor(k, d);
-  PlantInput out;
-  out.delta_e = delta_e;
-  out.pitch_accel = physics::perturbation_accel(c, structured(), density_scaled, delta_f3_fn ? delta_f3_fn(t) : delta_f3,
-                                                delta_g3_fn ? delta_g3_fn(t) : delta_g3, t, d, rho_ratio, delta_e);
-  out.moment = moment_fn ? moment_fn(t) : physics::perturbation_moment(c, t);
-  return out;
+  // Coefficients formed per call: cheap next to a Python callable.
+  return input(perturbation_coefficients(*this), structured(), t, k, rho_ratio, delta_e);
 }
 
 }  // namespace hsuv

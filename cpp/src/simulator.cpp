@@ -467,16 +467,7 @@ class ClosedLoopSystem : public SystemBase {
 
   /// The perturbation's inputs (Perturbation::apply, with the coefficients formed once).
   PlantInput perturbation_input(double t, const Kinematics& k, double rho_ratio, double applied) const {
-    const Perturbation& p = sim_.perturbation();
-    double d[5];
-    laws::regressor(k, d);
-    PlantInput out;
-    out.delta_e = applied;
-    out.pitch_accel = physics::perturbation_accel(pert_, pert_structured_, p.density_scaled,
-                                                  p.delta_f3_fn ? p.delta_f3_fn(t) : p.delta_f3,
-                                                  p.delta_g3_fn ? p.delta_g3_fn(t) : p.delta_g3, t, d, rho_ratio, applied);
-    out.moment = p.moment_fn ? p.moment_fn(t) : physics::perturbation_moment(pert_, t);
-    return out;
+    return sim_.perturbation().input(pert_, pert_structured_, t, k, rho_ratio, applied);
   }
 
   /// theta_c(t), remembered for the last t (RK4's two midpoint stages share it).

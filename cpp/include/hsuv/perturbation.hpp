@@ -5,9 +5,13 @@
 
 #include <functional>
 
+#include "hsuv/laws.hpp"
 #include "hsuv/model.hpp"
 
 namespace hsuv {
+
+template <class P>
+struct PerturbationCoefficientsT;
 
 /// omega_dot += r(sigma) [Delta f3(t) + Delta g3(t) delta_e + sum_j Delta k3j d_j(x) + phi(t) dbar(x)]
 /// and M_z += M_d(t), with r = rho(sigma)/rho_water when density_scaled (every term is a
@@ -36,6 +40,13 @@ struct Perturbation {
   bool structured() const { return !delta_k3.isZero(0.0) || phi_amplitude != 0.0; }
   /// The pitch acceleration and disturbance moment this perturbation adds at one instant.
   PlantInput apply(double t, const Kinematics& k, double rho_ratio, double delta_e) const;
+  /// The plant's input at one instant on any scalar, the one composition of the simulator, the
+  /// lanes kernel's surface path and the Jacobians: the elevator, the pitch acceleration with the
+  /// functions of time in place of their constants (`c` = perturbation_coefficients(*this),
+  /// formed once by the caller; `structured_terms` as structured(), or forced on) and M_d.
+  template <class T>
+  PlantInputT<T> input(const PerturbationCoefficientsT<double>& c, bool structured_terms, double t,
+                       const KinematicsT<T>& k, const T& rho_ratio, const T& delta_e) const;
 };
 
 /// A perturbation's numbers (without the functions of time), per run in a batch.
@@ -83,5 +94,19 @@ HSUV_INLINE T perturbation_moment(const PerturbationCoefficientsT<P>& c, const T
   return c.moment_bias + c.moment_amplitude * math::sin(T(c.moment_omega * t));
 }
 }  // namespace physics
+
+template <class T>
+PlantInputT<T> Perturbation::input(const PerturbationCoefficientsT<double>& c, bool structured_terms, double t,
+                                   const KinematicsT<T>& k, const T& rho_ratio, const T& delta_e) const {
+  T d[5];
+  laws::regressor(k, d);
+  PlantInputT<T> out;
+  out.delta_e = delta_e;
+  out.pitch_accel = physics::perturbation_accel(c, structured_terms, density_scaled,
+                                                T(delta_f3_fn ? delta_f3_fn(t) : delta_f3),
+                                                T(delta_g3_fn ? delta_g3_fn(t) : delta_g3), T(t), d, rho_ratio, delta_e);
+  out.moment = T(moment_fn ? moment_fn(t) : physics::perturbation_moment(c, t));
+  return out;
+}
 
 }  // namespace hsuv

@@ -25,9 +25,7 @@ ClosedLoopLinearization linearize_with(const Simulator& sim, const Law& law, dou
 
   AutoDiff x[6], xb[6];
   for (int i = 0; i < 6; ++i) x[i] = variable(state[i], i);
-  xb[0] = x[0] * Eigen::cos(x[1]);
-  xb[1] = -x[0] * Eigen::sin(x[1]);
-  for (int i = 2; i < 6; ++i) xb[i] = x[i];
+  physics::body_of_public(x, xb);
   const AutoDiff z1r = variable(state[6], 6), z2r = variable(state[7], 7);
   AutoDiff xc[kMaxStateDim], xc_dot[kMaxStateDim];
   for (int j = 0; j < nc; ++j) xc[j] = variable(state[8 + j], 8 + j);
@@ -55,10 +53,7 @@ ClosedLoopLinearization linearize_with(const Simulator& sim, const Law& law, dou
   plant.body_derivatives(tt, k, input, regime, dxb);
 
   AutoDiff rates[kMaxStateDim];
-  const AutoDiff v2 = xb[0] * xb[0] + xb[1] * xb[1];
-  rates[0] = (xb[0] * dxb[0] + xb[1] * dxb[1]) / Eigen::sqrt(v2);  // Model::public_rate
-  rates[1] = -(xb[0] * dxb[1] - xb[1] * dxb[0]) / v2;
-  for (int i = 2; i < 6; ++i) rates[i] = dxb[i];
+  physics::public_rates(xb, dxb, rates);
   rates[6] = z2r;
   rates[7] = z2r_dot;
   for (int j = 0; j < nc; ++j) rates[8 + j] = xc_dot[j];

@@ -169,25 +169,29 @@ void Model::body_derivatives(double t, const double* xb, const PlantInput& input
   body_derivatives(t, Kinematics::of_body(xb), input, regime, xb_dot);
 }
 
+namespace {
+/// A, B and the rates from the derivatives of six rates with respect to (the six states, delta_e).
+Model::Linearization linearization_of(const AutoDiff* rates) {
+  Model::Linearization out;
+  for (int i = 0; i < 6; ++i) {
+    const auto& d = rates[i].derivatives();
+    out.x_dot[i] = rates[i].value();
+    out.A.row(i) = d.template head<6>().transpose();
+    out.B[i] = d[6];
+  }
+  return out;
+}
+}  // namespace
+
 Model::Linearization Model::linearize_body(double t, const Vector6& xb, double delta_e, Phase regime) const {
   // Seven independent variables: the six body states and the elevator.
   AutoDiff x[6];
   for (int i = 0; i < 6; ++i) x[i] = AutoDiff(xb[i], kAutoDiffVariables, i);
   PlantInputT<AutoDiff> input;
   input.delta_e = AutoDiff(delta_e, kAutoDiffVariables, 6);
-  input.pitch_accel = AutoDiff(0.0);
-  input.moment = AutoDiff(0.0);
-  const KinematicsT<AutoDiff> k = KinematicsT<AutoDiff>::of_body(x);
   AutoDiff dx[6];
-  body_derivatives(AutoDiff(t), k, input, regime, dx);
-  Linearization out;
-  for (int i = 0; i < 6; ++i) {
-    const auto& d = dx[i].derivatives();
-    out.x_dot[i] = dx[i].value();
-    out.A.row(i) = d.template head<6>().transpose();
-    out.B[i] = d[6];
-  }
-  return out;
+  body_derivatives(AutoDiff(t), KinematicsT<AutoDiff>::of_body(x), input, regime, dx);
+  return linearization_of(dx);
 }
 
 Model::Linearization Model::linearize(double t, const Vector6& x, double delta_e) const {
@@ -198,30 +202,13 @@ Model::Linearization Model::linearize(double t, const Vector6& x, double delta_e
   detail::require_finite("delta_e", delta_e);
   AutoDiff xp[6], xb[6];
   for (int i = 0; i < 6; ++i) xp[i] = AutoDiff(x[i], kAutoDiffVariables, i);
-  xb[0] = xp[0] * Eigen::cos(xp[1]);
-  xb[1] = -xp[0] * Eigen::sin(xp[1]);
-  for (int i = 2; i < 6; ++i) xb[i] = xp[i];
+  physics::body_of_public(xp, xb);
   PlantInputT<AutoDiff> input;
   input.delta_e = AutoDiff(delta_e, kAutoDiffVariables, 6);
-  input.pitch_accel = AutoDiff(0.0);
-  input.moment = AutoDiff(0.0);
-  const KinematicsT<AutoDiff> k = KinematicsT<AutoDiff>::of_body(xb);
-  AutoDiff dxb[6];
-  body_derivatives(AutoDiff(t), k, input, regime_of(x), dxb);
-  // public rate: v_dot = (vx vx_dot + vy vy_dot) / v, alpha_dot = -(vx vy_dot - vy vx_dot) / v^2
-  const AutoDiff v2 = xb[0] * xb[0] + xb[1] * xb[1];
-  AutoDiff dx[6];
-  dx[0] = (xb[0] * dxb[0] + xb[1] * dxb[1]) / Eigen::sqrt(v2);
-  dx[1] = -(xb[0] * dxb[1] - xb[1] * dxb[0]) / v2;
-  for (int i = 2; i < 6; ++i) dx[i] = dxb[i];
-  Linearization out;
-  for (int i = 0; i < 6; ++i) {
-    const auto& d = dx[i].derivatives();
-    out.x_dot[i] = dx[i].value();
-    out.A.row(i) = d.template head<6>().transpose();
-    out.B[i] = d[6];
-  }
-  return out;
+  AutoDiff dxb[6], dx[6];
+  body_derivatives(AutoDiff(t), KinematicsT<AutoDiff>::of_body(xb), input, regime_of(x), dxb);
+  physics::public_rates(xb, dxb, dx);
+  return linearization_of(dx);
 }
 
 // ------------------------------------------------------------------------------------------------
@@ -236,9 +223,8 @@ void require_public_state(const Vector6& x) {
 }  // namespace
 
 Vector6 Model::to_body(const Vector6& x) {
-  Vector6 xb = x;
-  xb[0] = x[0] * math::cos(x[1]);
-  xb[1] = -x[0] * math::sin(x[1]);
+  Vector6 xb;
+  physics::body_of_public(x.data(), xb.data());
   return xb;
 }
 
@@ -250,11 +236,8 @@ Vector6 Model::to_public(const Vector6& xb) {
 }
 
 Vector6 Model::public_rate(const Vector6& xb, const Vector6& xb_dot) {
-  const double vx = xb[0], vy = xb[1];
-  const double v2 = vx * vx + vy * vy;
-  Vector6 x_dot = xb_dot;
-  x_dot[0] = (vx * xb_dot[0] + vy * xb_dot[1]) / std::sqrt(v2);
-  x_dot[1] = -(vx * xb_dot[1] - vy * xb_dot[0]) / v2;
+  Vector6 x_dot;
+  physics::public_rates(xb.data(), xb_dot.data(), x_dot.data());
   return x_dot;
 }
 

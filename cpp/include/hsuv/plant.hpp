@@ -367,6 +367,25 @@ HSUV_INLINE void body_rates(BodyAccelerationT<T> a, const PlantInputT<T>& input,
 /// The fixed-medium coefficients at sigma = 1 or 0 (what fixed_acceleration reads).
 FixedMediumT<double> make_fixed_medium(const PlantCoefficientsT<double>& p, DensityMode density, double sigma);
 
+/// The body state [v_x, v_y, omega, theta, x0, y0] of the public state [v, alpha, ...]
+/// (v_x = v cos(alpha), v_y = -v sin(alpha)).
+template <class T>
+HSUV_INLINE void body_of_public(const T* x, T* xb) {
+  xb[0] = x[0] * math::cos(x[1]);
+  xb[1] = -x[0] * math::sin(x[1]);
+  for (int i = 2; i < 6; ++i) xb[i] = x[i];
+}
+
+/// The public state's rates from the body state's: v_dot = (v_x v_x' + v_y v_y') / v and
+/// alpha_dot = -(v_x v_y' - v_y v_x') / v^2 (the chain rule through body_of_public).
+template <class T>
+HSUV_INLINE void public_rates(const T* xb, const T* xb_dot, T* x_dot) {
+  const T v2 = xb[0] * xb[0] + xb[1] * xb[1];
+  x_dot[0] = (xb[0] * xb_dot[0] + xb[1] * xb_dot[1]) / math::sqrt(v2);
+  x_dot[1] = -(xb[0] * xb_dot[1] - xb[1] * xb_dot[0]) / v2;
+  for (int i = 2; i < 6; ++i) x_dot[i] = xb_dot[i];
+}
+
 }  // namespace physics
 
 /// A plant's coefficients from its parameters (validated by the caller).

@@ -360,15 +360,8 @@ PYBIND11_MODULE(_core, m) {
       .def("set_diameter", &VehicleParams::set_diameter, py::arg("d"))
       .def("validate", &VehicleParams::validate);
 
-  const Environment env_defaults{};
-  bind_fields(py::class_<Environment>(m, "Environment"))
-      .def(py::init([](double rho_water, double rho_air, double g, double x_s) {
-             Environment e{rho_water, rho_air, g, x_s};
-             e.validate();
-             return e;
-           }),
-           py::arg("rho_water") = env_defaults.rho_water, py::arg("rho_air") = env_defaults.rho_air,
-           py::arg("g") = env_defaults.g, py::arg("x_s") = env_defaults.x_s)
+  bind_fields(py::class_<Environment>(m, "Environment"))  // keywords: hsuv.params (the field list)
+      .def(py::init<>())
       .def("validate", &Environment::validate);
 
   py::module_ presets = m.def_submodule("presets", "Vehicle presets (docs/model.md)");

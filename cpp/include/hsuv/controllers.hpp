@@ -101,7 +101,7 @@ class ModelBasedController : public Controller {
 /// The laws that invert the nominal model, written once: Derived provides `Settings`, `kName`,
 /// the numbers of controller states it may have (`StateCounts`) and the law on any scalar,
 ///   template <int N, class T, class P>
-///   static LawOutputT<T> law_of(const LawCoefficientsT<P>&, const LawOptions&, const LawTermsT<T>&,
+///   HSUV_INLINE static LawOutputT<T> law_of(const LawCoefficientsT<P>&, const LawOptions&, const LawTermsT<T>&,
 ///                               const T* xc, T* xc_dot);
 /// with N its number of states. This base forms the law's terms from a measured state (the
 /// controller model's pitch channel and density ratio, the regressor) for every instance: the
@@ -142,7 +142,7 @@ class FeedbackLinearization final : public ModelBasedLaw<FeedbackLinearization> 
   FeedbackLinearization(Model model, Settings settings = {}, ControllerModel which = ControllerModel::Auto);
   Diagnostics diagnostics() const override { return {false, true}; }
   template <int N, class T, class P>
-  static LawOutputT<T> law_of(const LawCoefficientsT<P>& c, const LawOptions&, const LawTermsT<T>& in, const T*, T*) {
+  HSUV_INLINE static LawOutputT<T> law_of(const LawCoefficientsT<P>& c, const LawOptions&, const LawTermsT<T>& in, const T*, T*) {
     return laws::feedback_linearization(c, in.e1, in.e2, in.z2r_dot, in.pc);
   }
   const Settings& settings() const { return settings_; }
@@ -160,7 +160,7 @@ class SlidingModeController final : public ModelBasedLaw<SlidingModeController> 
   SlidingModeController(Model model, Settings settings = {}, ControllerModel which = ControllerModel::Auto);
   Diagnostics diagnostics() const override { return {true, true}; }
   template <int N, class T, class P>
-  static LawOutputT<T> law_of(const LawCoefficientsT<P>& c, const LawOptions& o, const LawTermsT<T>& in, const T*, T*) {
+  HSUV_INLINE static LawOutputT<T> law_of(const LawCoefficientsT<P>& c, const LawOptions& o, const LawTermsT<T>& in, const T*, T*) {
     return laws::sliding_mode(c, o.switching, in.e1, in.e2, in.z2r_dot, in.pc);
   }
   const Settings& settings() const { return settings_; }
@@ -219,7 +219,7 @@ class AdaptiveBacksteppingSMC final : public ModelBasedLaw<AdaptiveBacksteppingS
   int num_states() const override { return settings_.regressor == Regressor::Vector ? 5 : 1; }
   std::vector<std::string> state_names() const override;
   template <int N, class T, class P>
-  static LawOutputT<T> law_of(const LawCoefficientsT<P>& c, const LawOptions& o, const LawTermsT<T>& in, const T* xc,
+  HSUV_INLINE static LawOutputT<T> law_of(const LawCoefficientsT<P>& c, const LawOptions& o, const LawTermsT<T>& in, const T* xc,
                               T* xc_dot) {
     return laws::adaptive_backstepping<N>(c, o, in.e1, in.e2, in.z2r_dot, in.pc, in.rho_ratio, in.d, xc, xc_dot);
   }

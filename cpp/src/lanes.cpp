@@ -125,16 +125,14 @@ HSUV_INLINE void evaluate(const Uniform& u, const LaneCoefficientsT<T>& c, const
   const T tc = theta_c;
   const T z1r = x[6], z2r = x[7];
   const T z2r_dot = physics::reference_accel(u.reference, z1r, z2r, tc);
-  T d[5];
-  laws::regressor(k, d);
+  LawTermsT<T> terms;
+  laws::regressor(k, terms.d);  // the law's and the perturbation's
   if (N > 0 || sample) {  // a law without states is needed only at the sample
-    LawTermsT<T> terms;
     terms.e1 = x[3] - z1r;
     terms.e2 = x[2] - z2r;
     terms.z2r_dot = z2r_dot;
     terms.pc = physics::fixed_pitch_channel(c.controller, k);
     terms.rho_ratio = c.controller.rho_ratio;
-    terms.d = d;
     const LawOutputT<T> out = Law::template law_of<N>(c.law, u.law, terms, x + 8, dx + 8);
     if (sample) held = math::clamp(out.delta_cmd, T(-c.delta_max), c.delta_max);
   }
@@ -144,7 +142,7 @@ HSUV_INLINE void evaluate(const Uniform& u, const LaneCoefficientsT<T>& c, const
   input.delta_e = held;
   input.pitch_accel = physics::perturbation_accel(c.perturbation, u.perturbation_structured,
                                                   u.perturbation_density_scaled, c.perturbation.delta_f3,
-                                                  c.perturbation.delta_g3, t, d, c.plant.rho_ratio, held);
+                                                  c.perturbation.delta_g3, t, terms.d, c.plant.rho_ratio, held);
   if (u.perturbation_moment) input.moment = physics::perturbation_moment(c.perturbation, t);
   physics::body_rates(a, input, u.perturbation_moment, k, dx);
   dx[6] = z2r;
@@ -398,7 +396,18 @@ HSUV_CLONES void step_group(Group<Law, N>& g) {
       for (int i = 0; i < D; ++i) sum[i] = s == 3 ? sum[i] + k[i] : sum[i] + 2.0 * k[i];
     }
     const B h6 = h / 6.0;
-    for (int i = 0; i < D; ++i) (x0[i] + h6 * sum[i]).store(&g.X[i][l]);
+    // What the driver tests after the step, 4 lanes at once: x * 0 is 0 exactly for a finite x
+    // (NaN otherwise), and the scalar path's stop tests (v < v_min, |omega| > omega_max) flag
+    // the lane for it; the probe of the row adds to the same sum (0 exactly: the lane goes on).
+    B finite_even = B(0.0), finite_odd = B(0.0);
+    for (int i = 0; i < D; ++i) {
+      x[i] = x0[i] + h6 * sum[i];
+      x[i].store(&g.X[i][l]);
+      if (i % 2 == 0) finite_even += x[i] * 0.0; else finite_odd += x[i] * 0.0;
+    }
+    const B v2 = x[0] * x[0] + x[1] * x[1];
+    const B stop = math::select((v2 < u.v_min * u.v_min) | (math::abs(x[2]) > u.omega_max), B(1.0), B(0.0));
+    (B::load(&g.probe[l]) + (finite_even + finite_odd) + stop).store(&g.probe[l]);
   }
 }
 
@@ -558,7 +567,6 @@ struct LanesKernel::Impl {
   template <class Law, int N, class Fill, class Surface, class FinalRow, class ScalarLane>
   static void step_all(Group<Law, N>& g, Fill& fill, Surface& surface, FinalRow& final_row, ScalarLane& scalar_lane,
                        Interrupt* interrupt) {
-    constexpr int D = 8 + N;
     for (unsigned iteration = 0;; ++iteration) {
       if (interrupt != nullptr && iteration % 16 == 0 && interrupt->check()) return;
       int n_active = 0;
@@ -588,11 +596,7 @@ struct LanesKernel::Impl {
         const bool lands = remaining <= g.u.dt * (1.0 + 1e-9);
         g.t[l] = lands ? g.u.t_end : g.t[l] + g.h[l];
         ++g.steps[l];
-        double zero = 0.0;  // x * 0 is NaN exactly for a non-finite x: one test, no branch per entry
-        for (int i = 0; i < D; ++i) zero += g.X[i][l] * 0.0;
-        const bool finite = zero == 0.0;
-        const double v2 = g.X[0][l] * g.X[0][l] + g.X[1][l] * g.X[1][l];
-        if (!finite || !(g.probe[l] == 0.0) || v2 < g.u.v_min * g.u.v_min || std::abs(g.X[2][l]) > g.u.omega_max) {
+        if (!(g.probe[l] == 0.0)) {  // a non-finite row or state, or a stop test (step_group)
           scalar_lane(l);
           continue;
         }

@@ -423,9 +423,7 @@ inline LawOutputT<T> ModelBasedLaw<Derived>::law(const LawInputT<T>& in, const T
   terms.e2 = in.e2;
   terms.z2r_dot = in.z2r_dot;
   terms.pc = pitch_channel<T>(in, &terms.rho_ratio);
-  T d[5];
-  laws::regressor(in.kin, d);
-  terms.d = d;
+  laws::regressor(in.kin, terms.d);
   return with_state_count(num_states(), [&](auto n) {
     return Derived::template law_of<decltype(n)::value>(coefficients_, law_options_, terms, xc, xc_dot);
   });

@@ -58,7 +58,7 @@ struct LawTermsT {
   T e1, e2, z2r_dot;
   PitchChannelT<T> pc;
   T rho_ratio;
-  const T* d;  ///< 5 entries
+  T d[5];  ///< held by value: a pointer here would keep the regressor in memory
 };
 
 template <class T>

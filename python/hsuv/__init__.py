@@ -27,17 +27,21 @@ from .files import load_run
 # Loaded on first use (module __getattr__ below); type checkers see them directly.
 if TYPE_CHECKING:
     from .control_design import as_iosystem, linearize, trim
-_LAZY = {"as_iosystem": "control_design", "linearize": "control_design", "trim": "control_design"}
+    from .tune import tune
+_LAZY = {"as_iosystem": "control_design", "linearize": "control_design", "trim": "control_design", "tune": "tune"}
 
 
 def __getattr__(name: str):
-    """The control-design functions load on first use (python-control and scipy later still),
+    """The control-design and tuning functions load on first use (python-control and scipy later still),
     so `import hsuv` stays as fast as without them."""
     if name not in _LAZY:
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
     from importlib import import_module
 
-    value = getattr(import_module(f".{_LAZY[name]}", __name__), name)
+    module = import_module(f".{_LAZY[name]}", __name__)
+    # hsuv.tune is its module, callable like hsuv.montecarlo: importing hsuv.tune (which sets the
+    # package's attribute to the module) then cannot shadow the function
+    value = module if name == _LAZY[name] else getattr(module, name)
     globals()[name] = value
     return value
 
@@ -54,5 +58,5 @@ except _metadata.PackageNotFoundError:  # pragma: no cover - imported from a sou
 __all__ = [
     "DEG", "PHASES", "Environment", "Model", "RunResult", "Scenario", "Thrust", "Trajectory", "VehicleParams",
     "as_iosystem", "command", "controllers", "linearize", "list_scenarios", "load_run", "load_scenario", "metrics",
-    "montecarlo", "perturbation", "presets", "reference_model", "simulate", "simulate_closed_loop", "trim",
+    "montecarlo", "perturbation", "presets", "reference_model", "simulate", "simulate_closed_loop", "trim", "tune",
 ]

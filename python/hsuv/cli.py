@@ -3,6 +3,8 @@
     hsuv list                                  the shipped scenarios
     hsuv dump-config SCENARIO [--set k=v]...   the scenario as TOML, every setting explicit
     hsuv schema [--out FILE]                   the JSON Schema of scenario files (for editors)
+    hsuv tune SCENARIO --gain NAME=LOW:HIGH... [--objective success_rate] [--n N] [--log FILE]
+                                               robust gain tuning (docs/tuning.md)
     hsuv run SCENARIO [--plot FILE] [--out FILE.csv|.npz|.parquet] [--set k=v]... [--integrator rk4|dopri5]
                       [--dt DT] [--compare]
 
@@ -55,7 +57,7 @@ def _parser() -> argparse.ArgumentParser:
 
     p = _Parser(prog="hsuv", description="Water-exit (catastrophic course) simulator: scenarios, runs, plots.")
     p.add_argument("--version", action="version", version=f"hsuv {__version__}")
-    sub = p.add_subparsers(dest="command", metavar="{list,dump-config,run,sweep,schema}", parser_class=_Parser)
+    sub = p.add_subparsers(dest="command", metavar="{list,dump-config,run,sweep,tune,schema}", parser_class=_Parser)
     sub.required = True
     sub.add_parser("list", help="list the shipped scenarios")
     d = sub.add_parser("dump-config", help="print a scenario as TOML (every setting explicit)")
@@ -84,6 +86,9 @@ def _parser() -> argparse.ArgumentParser:
     from . import sweep  # hsuv sweep: python/hsuv/sweep.py
 
     sweep.add_cli(sub)
+    from . import tune  # hsuv tune: python/hsuv/tune.py
+
+    tune.add_cli(sub)
     return p
 
 
@@ -246,7 +251,7 @@ def main(argv=None) -> int:
     try:
         args = parser.parse_args(argv)
         return {"list": _cmd_list, "dump-config": _cmd_dump, "run": _cmd_run, "schema": _cmd_schema,
-                "sweep": lambda a: a.func(a)}[args.command](args)
+                "sweep": lambda a: a.func(a), "tune": lambda a: a.func(a)}[args.command](args)
     except UsageError as exc:
         print(f"hsuv: error: {exc}", file=sys.stderr)
         return 2

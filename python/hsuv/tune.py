@@ -254,7 +254,8 @@ class TuneResult:
                  f"sample (n = {self.n}, seed = {self.seed}); success rate {100 * self.success_before:.1f} % -> "
                  f"{100 * self.success_after:.1f} %",
                  f"  {self.evaluations} candidates simulated ({self.evaluations * self.n} runs, engine "
-                 f"{self.engine}), {self.resumed} from the log, {self.generations} generations: {self.message}"]
+                 f"{self.engine}), {self.resumed} from the log, {self.generations} generation{"s" if self.generations != 1 else ""}: "
+                 f"{self.message}"]
         for g in self.gains:
             lo, hi = self.bounds[g]
             lines.append(f"  {g:<{width}}  {self.initial_gains[g]:.6g} -> {self.gains[g]:.6g}   in [{lo:g}, {hi:g}]")

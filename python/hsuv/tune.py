@@ -32,7 +32,7 @@ from . import _core
 from ._validate import integer, number
 from .montecarlo import MonteCarloPlan, frame_of, run_batch, success_rate, thread_count, verdict_counts
 
-__all__ = ["tune", "TuneResult", "Validation", "OBJECTIVES", "evaluate_gains"]
+__all__ = ["tune", "TuneResult", "Validation", "OBJECTIVES"]
 
 LOG_VERSION = 1
 
@@ -153,19 +153,6 @@ def _tables(plan, samples, gain_names, candidates, num_threads, engine, grid=Non
     return tables, trajectories, result["engine"]
 
 
-def evaluate_gains(scenario, gains: Mapping, uncertainty=None, objective="success_rate", n: int = 64,
-                   seed: int = 0, overrides=None, num_threads=None, engine: str = "auto"):
-    """(objective value, run table) of fixed gains {name: value} on the sample (n, seed): one
-    candidate of ``tune``, or its check on another sample."""
-    plan = MonteCarloPlan(scenario, uncertainty, n, seed, overrides)
-    name, statistic, _ = _objective(objective)
-    names = list(gains)
-    _check_gains({g: (0.0, 1.0) for g in names}, plan.config, set(plan.names))
-    tables, _, _ = _tables(plan, plan.samples(), names, [[float(gains[g]) for g in names]],
-                           thread_count(num_threads), engine)
-    return float(statistic(tables[0])), tables[0]
-
-
 @dataclass
 class Validation:
     """The scenario's gains and the tuned gains on one held-out sample (n, seed)."""
@@ -254,7 +241,7 @@ class TuneResult:
                  f"sample (n = {self.n}, seed = {self.seed}); success rate {100 * self.success_before:.1f} % -> "
                  f"{100 * self.success_after:.1f} %",
                  f"  {self.evaluations} candidates simulated ({self.evaluations * self.n} runs, engine "
-                 f"{self.engine}), {self.resumed} from the log, {self.generations} generation{"s" if self.generations != 1 else ""}: "
+                 f"{self.engine}), {self.resumed} from the log, {self.generations} generation{'s' if self.generations != 1 else ''}: "
                  f"{self.message}"]
         for g in self.gains:
             lo, hi = self.bounds[g]
@@ -416,10 +403,14 @@ def tune(scenario, gains: Mapping, uncertainty=None, objective="success_rate", n
             engines.add(used)
             fresh = []
             for k, table in zip(todo, tables):
-                value = float(statistic(table))
+                returned = statistic(table)
+                try:
+                    value = float(returned)
+                except (TypeError, ValueError):
+                    value = math.nan
                 if math.isnan(value):
-                    raise ValueError(f"objective {obj_name!r} returned {value!r} for gains {dict(zip(names, k))}; "
-                                     "it must be a number (inf for the worst)")
+                    raise ValueError(f"objective {obj_name!r} returned {returned!r} for gains {dict(zip(names, k))}; "
+                                     "it must be a number (inf for the worst), not NaN")
                 cache[k] = {"x": list(k), "objective": value, "success_rate": success_rate(table)}
                 fresh.append(cache[k])
             counts["evaluations"] += len(todo)

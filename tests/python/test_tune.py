@@ -2,6 +2,7 @@
 from its log without recomputing, refuses bad input, is judged on a held-out sample, and runs
 from the CLI. Small: 16 runs of 7 s per candidate, a few generations."""
 import json
+import re
 import subprocess
 import sys
 
@@ -101,6 +102,25 @@ def test_resume_from_the_log_recomputes_nothing(tmp_path):
 def test_bad_input_is_refused(gains, objective, match):
     with pytest.raises(ValueError, match=match):
         hsuv.tune(SCEN, gains, objective=objective, **SMALL)
+
+
+@pytest.mark.parametrize("returned", [None, float("nan"), "good"])
+def test_an_objective_that_returns_no_number_is_refused(returned):
+    with pytest.raises(ValueError, match=rf"junk' returned {re.escape(repr(returned))} .*must be a number"):
+        def junk(table):
+            return returned
+        hsuv.tune(SCEN, GAINS, objective=junk, overrides=SHORT, **dict(SMALL, n=2))
+
+
+def test_progress_bar_and_bad_sizes(capsys):
+    pytest.importorskip("tqdm")
+    hsuv.tune(SCEN, {"controller.k": (1.0, 30.0)}, overrides=SHORT, n=2, maxiter=1, popsize=2, progress=True)
+    assert "tune paper-fig3-physical" in capsys.readouterr().err
+    for key, value, match in (("n", 0, "n must be >= 1, got 0"), ("maxiter", -1, "maxiter must be >= 0, got -1"),
+                              ("tol", -0.5, r"tol must be >= 0 \(got -0.5\)"),
+                              ("engine", "fast", "engine must be auto, scalar or lanes .*'fast'")):
+        with pytest.raises(ValueError, match=match):
+            hsuv.tune(SCEN, GAINS, **dict(SMALL, **{key: value}))
 
 
 def test_validate_uses_a_held_out_sample():

@@ -89,6 +89,31 @@ def test_resume_from_the_log_recomputes_nothing(tmp_path):
         hsuv.tune(SCEN, GAINS, overrides=BAD, objective="success_rate", resume=log, **SMALL)
 
 
+def settled_p95(stop_after=None):
+    """The p95 of max |e1| settled as a callable; it interrupts the tuning after stop_after calls
+    (the same qualified name either way, so both tunings share their log)."""
+    calls = [0]
+
+    def objective(table):
+        calls[0] += 1
+        if stop_after is not None and calls[0] > stop_after:
+            raise KeyboardInterrupt
+        return p95(table.max_e1_settled)
+    return objective
+
+
+def test_a_tuning_interrupted_midway_resumes_where_it_stopped(tmp_path):
+    log = tmp_path / "tune.jsonl"
+    full = hsuv.tune(SCEN, GAINS, overrides=BAD, objective=settled_p95(), **SMALL)
+    with pytest.raises(KeyboardInterrupt):
+        hsuv.tune(SCEN, GAINS, overrides=BAD, objective=settled_p95(stop_after=10), log=log, **SMALL)
+    logged = len(log.read_text().splitlines()) - 1
+    assert 0 < logged < full.evaluations
+    resumed = hsuv.tune(SCEN, GAINS, overrides=BAD, objective=settled_p95(), log=log, resume=True, **SMALL)
+    assert resumed.resumed == logged and resumed.evaluations == full.evaluations - logged
+    assert resumed.gains == full.gains and resumed.after == full.after
+
+
 @pytest.mark.parametrize("gains, objective, match", [
     ({"controller.cc": (1, 2)}, "success_rate", r"unknown parameter name 'controller.cc'"),
     ({"controller.c": (5, 5)}, "success_rate", r"gains\['controller.c'\]: low must be < high .*5\.0"),

@@ -89,3 +89,11 @@ class Model(_core.Model):
     def __repr__(self):
         return (f"Model(exit_model={self.exit_model!r}, density={self.density!r}, kappa={self.kappa}, "
                 f"yc_inertia={self.yc_inertia})")
+
+
+def nominal_model(config) -> Model:
+    """The model a ScenarioConfig's law inverts: ``config.vehicle`` (no plant errors) in its
+    environment and model options."""
+    m = config.model
+    return Model(config.vehicle, config.environment, exit_model=m.exit_model.name, density=m.density.name,
+                 kappa=m.kappa, yc_inertia=m.yc_inertia)

@@ -25,7 +25,7 @@ from typing import Mapping
 import numpy as np
 
 from . import _core
-from ._validate import InputTypeError, MAX_THREADS, check_memory, integer, vector
+from ._validate import InputTypeError, MAX_THREADS, check_memory, integer, shown, vector
 from .uncertainty import Uncertainty, parse_uncertainty
 
 __all__ = ["montecarlo", "run_batch", "success_rate", "reproduce_run", "reproduce_row", "MonteCarloPlan", "Trajectories", "STATE_NAMES",
@@ -257,7 +257,7 @@ def auto_chunk_size(config, n: int, workers: int, target_seconds: float = _TARGE
 
 def montecarlo(scenario, uncertainty=None, n: int = 1000, seed: int = 0, num_threads=None, client=None,
                chunk_size=None, progress: bool = True, grid=None, trajectory_columns=None, overrides=None,
-               engine: str = "auto"):
+               engine: str = "auto", controller=None, num_workers=None):
     """Monte Carlo over the scenario's uncertain parameters.
 
     scenario: a shipped name, a .toml path, a Scenario or a ``_core.ScenarioConfig`` (no
@@ -277,7 +277,23 @@ def montecarlo(scenario, uncertainty=None, n: int = 1000, seed: int = 0, num_thr
     verdict_reason (in words), the sampled parameters (by their names), the metrics (radians,
     seconds; see hsuv._core.Metrics), final_<state>, status (IntegrationStatus as int, -1 = the
     run failed) and message. ``success_rate(df)`` is the fraction of runs judged tracked. ``df.attrs`` holds seed, n, sampling, the uncertainty and the nominal values.
+
+    controller: your own controller instead of the scenario's law (hsuv.own_controller): an
+    object with ``evaluate(inp, xc)``, a factory ``callable(config) -> controller`` called per run
+    with the run's config, or ``"module:factory"``. The plant, the samples (the same as for the
+    built-in law with this seed: a paired comparison) and the verdicts are the scenario's; the
+    runs go through ``Simulator.run`` in this process (``num_workers`` 1, the default) or in
+    ``num_workers`` worker processes, chunks of ``chunk_size`` runs (default: about four per
+    worker, at most 16). The table is the same for any worker count. A controller that raises or
+    returns a non-finite command fails its run only (status -1, verdict "failed", the reason).
+    ``num_threads``, ``client`` and ``engine="lanes"`` do not apply to it and are refused.
     """
+    if controller is not None:
+        return _montecarlo_own(scenario, uncertainty, n, seed, num_threads, client, chunk_size, progress, grid,
+                               trajectory_columns, overrides, engine, controller, num_workers)
+    if num_workers is not None:
+        raise ValueError("num_workers sets the worker processes of a Python controller (controller=...); the "
+                         "scenario's own law runs on C++ threads: use num_threads")
     plan = MonteCarloPlan(scenario, uncertainty, n, seed, overrides)
     want_traj = grid is not None
     cols = list(DEFAULT_TRAJECTORY_COLUMNS if trajectory_columns is None else trajectory_columns)
@@ -307,6 +323,45 @@ def montecarlo(scenario, uncertainty=None, n: int = 1000, seed: int = 0, num_thr
         if bar is not None:
             bar.close()
     return _assemble(plan, bounds, results, want_traj)
+
+
+def _montecarlo_own(scenario, uncertainty, n, seed, num_threads, client, chunk_size, progress, grid,
+                    trajectory_columns, overrides, engine, controller, num_workers):
+    """montecarlo() with the user's controller (see there): the same plan, run by ControllerRuns."""
+    from .own_controller import ControllerRuns, check_grid, default_chunk_size, worker_count
+
+    refused = [f"{name} {shown(value)}" for name, value, given in (
+        ("num_threads", num_threads, num_threads is not None), ("client", client, client is not None),
+        ("engine", engine, str(engine) not in ("auto", "scalar"))) if given]
+    if refused:
+        raise ValueError(f"{refused[0]} does not apply to a Python controller (controller=...): it runs through "
+                         "Simulator.run, in this process or in num_workers worker processes")
+    workers = 1 if num_workers is None else worker_count(num_workers)
+    plan = MonteCarloPlan(scenario, uncertainty, n, seed, overrides)
+    want_traj = grid is not None
+    cols = list(DEFAULT_TRAJECTORY_COLUMNS if trajectory_columns is None else trajectory_columns)
+    g = None if grid is None else vector(np.ravel(grid) if isinstance(grid, np.ndarray) else grid, "grid")
+    if g is not None:
+        check_grid(g, plan.config.options.t_end)
+    chunk_size = chunk_size_of(chunk_size)
+    plan.check_memory(0 if g is None else g.size, len(cols) if want_traj else 0)
+    bounds = chunk_bounds(plan.n, chunk_size or default_chunk_size(plan.n, workers))
+    results = [None] * len(bounds)
+    bar = None
+    with ControllerRuns(plan.config, plan.names, controller, workers, g, cols if want_traj else None) as runs:
+        bar = _progress(plan.n, progress, f"montecarlo {plan.label} ({runs.name})")
+        try:
+            for k, values, result in runs.map((k, plan.samples(a, b)) for k, (a, b) in enumerate(bounds)):
+                results[k] = result
+                if bar is not None:
+                    bar.update(values.shape[0])
+        finally:
+            if bar is not None:
+                bar.close()
+    out = _assemble(plan, bounds, results, want_traj)
+    df = out[0] if want_traj else out
+    df.attrs["controller"] = runs.label
+    return out
 
 
 def _run_on_dask(client, plan, bounds, threads, grid, cols, bar, engine="auto"):

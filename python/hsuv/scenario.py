@@ -864,11 +864,9 @@ class Scenario:
 
     def nominal_model(self):
         """The controller's nominal model (vehicle without plant_errors) as an hsuv.Model."""
-        from .model import Model
+        from .model import nominal_model
 
-        cfg = self._config
-        return Model(cfg.vehicle, cfg.environment, exit_model=cfg.model.exit_model.name,
-                     density=cfg.model.density.name, kappa=cfg.model.kappa, yc_inertia=cfg.model.yc_inertia)
+        return nominal_model(self._config)
 
     def run(self, integrator=None, dt=None, rtol=None, atol=None, t_eval=None, controller=None,
             **sim_overrides) -> "RunResult":
@@ -917,8 +915,8 @@ class Scenario:
         return (f"Scenario({self.name!r}, controller={k.kind.name!r}/{controller_model_name(self._config)!r}, "
                 f"density={self._config.model.density.name!r}, t_end={self._config.options.t_end:g})")
 
-    def __reduce__(self):  # rebuilt (and validated) from its data
-        return _rebuild_scenario, (self.data, self.source)
+    def __reduce__(self):  # rebuilt (and validated) from its data, then its live config (an in-place edit kept)
+        return _rebuild_scenario, (self.data, self.source, self._config)
 
     def _repr_markdown_(self) -> str:
         head = f"**Scenario `{self.name}`**" + (f": {self.description}" if self.description else "")
@@ -926,8 +924,11 @@ class Scenario:
         return f"{head}{src}\n\n```toml\n{self.to_toml(resolved=False)}```\n"
 
 
-def _rebuild_scenario(data, source):
-    return Scenario(data, source=source)
+def _rebuild_scenario(data, source, config=None):
+    scen = Scenario(data, source=source)
+    if config is not None:
+        scen.config = config  # validated and copied
+    return scen
 
 
 def controller_model_name(cfg: _core.ScenarioConfig) -> str:

@@ -24,6 +24,7 @@ import argparse
 import hashlib
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -106,8 +107,12 @@ def _sha256(*parts) -> str:
 
 
 def sweep_identity(manifest: dict) -> str:
-    """The fingerprint of what a sweep is (the manifest's identity fields), shared by its chunks."""
-    return _sha256(json.dumps({k: manifest.get(k) for k in _IDENTITY}, sort_keys=True, allow_nan=True))
+    """The fingerprint of what a sweep is (the manifest's identity fields, and the controller of
+    a sweep of one's own controller), shared by its chunks."""
+    fields = {k: manifest.get(k) for k in _IDENTITY}
+    if manifest.get("controller") is not None:  # a sweep of the scenario's own law keeps its fingerprint
+        fields["controller"] = manifest["controller"]
+    return _sha256(json.dumps(fields, sort_keys=True, allow_nan=True))
 
 
 def _samples_hash(values) -> str:
@@ -177,7 +182,7 @@ def _check_chunk(d: dict, identity: str, start: int, stop: int, n_names: int, n_
     if str(d["checksum"]) != _checksum(d):
         return "does not match its checksum (edited or damaged)"
     if str(d["sweep_identity"]) != identity:
-        return "belongs to another sweep (scenario, n, seed, chunk size, uncertainty or grid differ)"
+        return "belongs to another sweep (scenario, controller, n, seed, chunk size, uncertainty or grid differ)"
     if d["run_range"].tolist() != [start, stop]:
         a, b = d["run_range"].tolist()
         return f"holds runs {a}..{b - 1}, not {start}..{stop - 1}"
@@ -235,13 +240,27 @@ def default_grid(config, step: float = 0.1) -> np.ndarray:
     return g[g <= t_end]
 
 
-def _plan_manifest(plan, scenario_data, chunk_size, grid, columns) -> dict:
+def _controller_identity(runs) -> dict | None:
+    """What names the controller of a sweep in its manifest: the spec or the object's qualified
+    name, and a hash of its pickle when it has one (other gains: another sweep)."""
+    if runs is None:
+        return None
+    import pickle
+
+    try:
+        digest = hashlib.sha256(pickle.dumps(runs.source)).hexdigest()
+    except Exception:  # a controller that does not pickle (it runs in this process): its name only
+        digest = None
+    return {"source": runs.label, "name": runs.name, "sha256": digest}
+
+
+def _plan_manifest(plan, scenario_data, chunk_size, grid, columns, controller=None) -> dict:
     bounds = chunk_bounds(plan.n, chunk_size)
     return _jsonable({
         "format": FORMAT, "scenario": plan.label, "scenario_data": scenario_data, "n": plan.n,
         "seed": int(plan.seed), "chunk_size": int(chunk_size), "names": plan.names,
         "uncertainty": plan.uncertainty.to_dict(), "nominal": plan.nominal, "grid": list(map(float, grid)),
-        "trajectory_columns": list(columns), "hsuv_version": _version(),
+        "trajectory_columns": list(columns), "hsuv_version": _version(), "controller": controller,
         "chunks": [{"index": k, "start": a, "stop": b, "file": _chunk_path(Path("."), k).as_posix()}
                    for k, (a, b) in enumerate(bounds)],
         "done": [],
@@ -258,7 +277,7 @@ def _version():
 
 def run_sweep(scenario, out, n: int = 1000, seed: int = 0, uncertainty=None, overrides=None, chunk_size=None,
               num_threads=None, client=None, grid_step: float = 0.1, progress: bool = True, force: bool = False,
-              max_chunks=None, report=_report) -> SweepResult:
+              max_chunks=None, report=_report, controller=None, num_workers=None) -> SweepResult:
     """Runs (or resumes) a sweep into directory ``out`` and returns the SweepResult.
 
     Restarting with the same scenario, n, seed, chunk size and uncertainty resumes; different
@@ -269,8 +288,19 @@ def run_sweep(scenario, out, n: int = 1000, seed: int = 0, uncertainty=None, ove
     if killed between two chunks; for tests); the result is then partial (``complete`` False)
     and nothing is lost. With ``client`` (dask.distributed) the chunks run as Dask tasks and are
     written as they arrive. Sizes are checked before any work: a grid or a table that would not
-    fit in memory is refused with the numbers."""
+    fit in memory is refused with the numbers.
+
+    ``controller`` (an object with evaluate(inp, xc), a factory callable(config) -> controller or
+    "module:factory"; see ``hsuv.montecarlo``) runs your own controller on the same samples, in
+    this process or in ``num_workers`` worker processes; the manifest records it (its spec or
+    name and a hash of its pickle), so a sweep of another controller does not resume this one."""
     out = Path(out)
+    if controller is None and num_workers is not None:
+        raise ValueError("num_workers sets the worker processes of a Python controller (controller=...); the "
+                         "scenario's own law runs on C++ threads: use num_threads")
+    if controller is not None and (client is not None or num_threads is not None):
+        raise ValueError(f"{'client' if client is not None else 'num_threads'} does not apply to a Python controller "
+                         "(controller=...): it runs in this process or in num_workers worker processes")
     plan = MonteCarloPlan(scenario, uncertainty, n, seed, overrides)
     if plan.source is None:
         raise ValueError("a sweep records its scenario in the manifest: pass a scenario name, path or Scenario, "
@@ -281,6 +311,12 @@ def run_sweep(scenario, out, n: int = 1000, seed: int = 0, uncertainty=None, ove
     n_grid = grid_points(plan.config, grid_step)
     plan.check_memory(n_grid, len(columns), "sweep", "a larger grid_step")
     grid = default_grid(plan.config, grid_step)
+    runs = None
+    if controller is not None:
+        from .own_controller import ControllerRuns, worker_count
+
+        runs = ControllerRuns(plan.config, plan.names, controller, 1 if num_workers is None else worker_count(num_workers),
+                              grid, columns)
     manifest_path = out / MANIFEST
     old = None
     if manifest_path.is_file():
@@ -293,15 +329,19 @@ def run_sweep(scenario, out, n: int = 1000, seed: int = 0, uncertainty=None, ove
         if old is not None and old.get("n") == plan.n and old.get("seed") == plan.seed and \
                 isinstance(old.get("chunk_size"), int) and old["chunk_size"] >= 1:
             chunk_size = int(old["chunk_size"])
+        elif runs is not None:
+            from .own_controller import default_chunk_size
+
+            chunk_size = default_chunk_size(plan.n, runs.num_workers)
         elif client is not None:
             chunk_size = auto_chunk_size(plan.config, plan.n, sum(client.nthreads().values()) or 1)
         else:
             chunk_size = max(64, 16 * _core.batch_thread_count(threads, 1 << 20))
-    manifest = _plan_manifest(plan, plan.source.data, chunk_size, grid, columns)
+    manifest = _plan_manifest(plan, plan.source.data, chunk_size, grid, columns, _controller_identity(runs))
     identity = sweep_identity(manifest)
     diff = []
     if old is not None:
-        diff = [k for k in _IDENTITY if old.get(k) != manifest.get(k)]
+        diff = [k for k in _IDENTITY + ("controller",) if old.get(k) != manifest.get(k)]
         if diff and not force:
             raise ValueError(f"{out} holds a different sweep ({', '.join(diff)} differ): use another --out, "
                              "the same arguments to resume, or --force to start over")
@@ -355,7 +395,12 @@ def run_sweep(scenario, out, n: int = 1000, seed: int = 0, uncertainty=None, ove
             bar.update(c["stop"] - c["start"])
 
     try:
-        if client is None:
+        if runs is not None:
+            with runs:
+                by_index = {c["index"]: c for c in todo}
+                for k, values, result in runs.map((c["index"], plan.samples(c["start"], c["stop"])) for c in todo):
+                    finished(by_index[k], values, result)
+        elif client is None:
             for c in todo:
                 values = plan.samples(c["start"], c["stop"])
                 finished(c, values, run_batch(plan.config, plan.names, values, threads, grid, columns))
@@ -402,6 +447,8 @@ def _collect(out, manifest, loaded, names, recomputed=()) -> SweepResult:
         table = frame_of(names, np.empty((0, len(names))), empty, 0)
     for key in ("scenario", "n", "seed", "uncertainty", "nominal"):
         table.attrs[key] = manifest[key]
+    if manifest.get("controller") is not None:
+        table.attrs["controller"] = manifest["controller"]["source"]
     table.attrs["sampling"] = manifest["uncertainty"]["sampling"]
     grid = np.asarray(manifest["grid"])
     traj = {k: (np.concatenate(v, axis=0) if v else np.empty((0, grid.size), np.float32)) for k, v in trajs.items()}
@@ -463,6 +510,10 @@ def add_cli(subparsers) -> argparse.ArgumentParser:
     s.add_argument("--grid-step", type=float, default=0.1, help="trajectory grid step for envelopes [s] (default 0.1)")
     s.add_argument("--plot", metavar="FILE", help="write the envelopes of theta - theta_c and of the tracking error e1 (PNG, PDF, SVG ...)")
     s.add_argument("--plots-dir", metavar="DIR", help="write all plots (envelope, histograms, CDFs, success rate, sensitivity)")
+    s.add_argument("--controller", metavar="MODULE:FACTORY",
+                   help="run your own Python controller instead of the scenario's law: FACTORY(config) -> controller "
+                        "(or a controller object) in an importable module (PYTHONPATH or the current directory)")
+    s.add_argument("--workers", type=int, help="worker processes for --controller (default 1: in this process)")
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
     s.add_argument("--force", action="store_true", help="discard a different sweep found in --out")
     s.set_defaults(func=main)
@@ -529,7 +580,8 @@ def _summary(result) -> str:
 
     t = result.table
     ok = t["status"] == 0
-    lines = [verdict_counts(t),
+    own = result.manifest.get("controller")
+    lines = ([f"controller {own['name']} ({own['source']})"] if own else []) + [verdict_counts(t),
              f"{len(t)} runs, {int(ok.sum())} reached t_end, {int((t['status'] < 0).sum())} failed"]
     deg = 180.0 / np.pi
     for name in ("rms_e1", "max_e1", "max_e1_after"):
@@ -548,11 +600,20 @@ def main(args) -> int:
     out = Path(args.out) if args.out else Path(f"sweep-{scenario.name}-n{args.n}-s{args.seed}")
     uncertainty = _uncertainty_from_args(args)
     check_outputs(out, args.plot, args.plots_dir)
+    if args.workers is not None and not args.controller:
+        raise ValueError("--workers sets the worker processes of --controller; the scenario's own law runs on C++ "
+                         "threads: use --threads")
+    if args.controller and (args.dask or args.threads is not None):
+        raise ValueError(f"{'--dask' if args.dask else '--threads'} does not apply to --controller (a Python "
+                         "controller runs in this process or in --workers worker processes)")
+    if args.controller and os.getcwd() not in sys.path and "" not in sys.path:
+        sys.path.insert(0, os.getcwd())  # MODULE may sit in the current directory, as for python -m
     client, cluster = _client_from_args(args.dask)
     try:
         result = run_sweep(scenario, out, n=args.n, seed=args.seed, uncertainty=uncertainty,
                            chunk_size=args.chunk_size, num_threads=args.threads, client=client,
-                           grid_step=args.grid_step, progress=not args.no_progress, force=args.force)
+                           grid_step=args.grid_step, progress=not args.no_progress, force=args.force,
+                           controller=args.controller or None, num_workers=args.workers)
     finally:
         if client is not None:
             client.close()

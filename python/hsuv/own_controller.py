@@ -29,8 +29,11 @@ import functools
 import importlib
 import math
 import multiprocessing
+import multiprocessing.connection
+import os
 import pickle
 import signal
+import threading
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
 import numpy as np
@@ -235,8 +238,18 @@ def run_rows(config, names, values, source: ControllerSource, grid=None, columns
 _WORKER: dict = {}
 
 
+def _exit_with_parent() -> None:
+    """Ends this worker when the process that started it is gone (killed, say): a worker is never
+    left behind waiting for chunks."""
+    parent = multiprocessing.parent_process()
+    if parent is not None:
+        multiprocessing.connection.wait([parent.sentinel])
+        os._exit(1)
+
+
 def _worker_init(config_bytes: bytes, source_bytes: bytes, names, grid, columns):
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: it stops the pool
+    threading.Thread(target=_exit_with_parent, daemon=True).start()
     _WORKER.update(config_bytes=config_bytes, source_bytes=source_bytes, names=names, grid=grid, columns=columns)
 
 

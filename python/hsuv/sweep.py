@@ -539,6 +539,9 @@ def _uncertainty_from_args(args):
     return table
 
 
+EXIT_INTERRUPTED = 130
+"""Exit code of ``hsuv sweep`` stopped by Ctrl-C (128 + SIGINT, as shells report it)."""
+
 DASK_CONNECT_TIMEOUT = 10.0
 """Seconds ``--dask ADDRESS`` waits for the scheduler before giving up with a message."""
 
@@ -614,6 +617,10 @@ def main(args) -> int:
                            chunk_size=args.chunk_size, num_threads=args.threads, client=client,
                            grid_step=args.grid_step, progress=not args.no_progress, force=args.force,
                            controller=args.controller or None, num_workers=args.workers)
+    except KeyboardInterrupt:
+        print(f"hsuv sweep: interrupted; the finished chunks stay in {out}: run the same command again to resume",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
     finally:
         if client is not None:
             client.close()

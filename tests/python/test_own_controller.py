@@ -284,7 +284,8 @@ def test_ctrl_c_stops_the_workers(tmp_path):
         t0 = time.monotonic()
         proc.wait(timeout=60)
         assert time.monotonic() - t0 < 30
-        assert proc.returncode != 0
+        assert proc.returncode == 130
+        assert "interrupted; the finished chunks stay in" in proc.stderr.read()
         time.sleep(0.5)
         assert not [p for p in children if pathlib.Path(f"/proc/{p}").exists() and _state(p) != "Z"]
     finally:

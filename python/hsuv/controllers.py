@@ -24,6 +24,8 @@ the C++ loop (the slow path: one Python call per evaluation). See docs/controlle
 """
 from __future__ import annotations
 
+import copyreg
+
 import numpy as np
 
 from . import _core
@@ -173,3 +175,26 @@ def as_controller(obj) -> _core.Controller:
         return _core.PythonController(obj)
     raise InputTypeError(f"controller must be an hsuv controller or an object with evaluate(inp, xc), "
                     f"got {type(obj).__name__}")
+
+
+# ------------------------------------------------------------------------------------------------
+# The registry's laws pickle (to worker processes: hsuv.montecarlo(..., controller=law,
+# num_workers=2)) as what builds them: kind, settings and, for a model-based law, its nominal
+# model and the resolved controller model.
+_KIND_OF_CLASS = {law["law_class"]: kind for kind, law in LAWS.items()}
+
+
+def _rebuild_law(kind: str, settings, model=None, which=None):
+    law = LAWS[kind]
+    return law["law_class"](model, settings, which) if law["model_based"] else law["law_class"](settings)
+
+
+def _reduce_law(law):
+    kind = _KIND_OF_CLASS[type(law)]
+    if LAWS[kind]["model_based"]:
+        return _rebuild_law, (kind, law.settings, law.model, law.controller_model)
+    return _rebuild_law, (kind, law.settings)
+
+
+for _law_class in _KIND_OF_CLASS:
+    copyreg.pickle(_law_class, _reduce_law)

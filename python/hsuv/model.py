@@ -7,6 +7,8 @@ x0 points up, the surface is x0 = x_s. Internally hsuv integrates body velocitie
 """
 from __future__ import annotations
 
+import copyreg
+
 from . import _core
 from ._validate import InputTypeError, boolean, choice, number
 from .params import Environment, VehicleParams
@@ -89,6 +91,10 @@ class Model(_core.Model):
     def __repr__(self):
         return (f"Model(exit_model={self.exit_model!r}, density={self.density!r}, kappa={self.kappa}, "
                 f"yc_inertia={self.yc_inertia})")
+
+
+# A bare _core.Model (what a law's .model returns) pickles as its constructor's arguments.
+copyreg.pickle(_core.Model, lambda m: (_core.Model, (m.vehicle, m.environment, m.options)))
 
 
 def nominal_model(config) -> Model:

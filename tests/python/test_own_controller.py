@@ -115,12 +115,25 @@ def test_a_controller_object_starts_every_run_from_a_fresh_copy(pid_scen):
     assert_tables_identical(df, df2)
 
 
-def test_a_cpp_law_object_is_accepted_in_process(pid_scen):
+def test_a_cpp_law_object_runs_in_process_and_in_workers(pid_scen):
     g = pid_scen.config.controller.pid
     law = hsuv.controllers.pid(kp=g.kp, ki=g.ki, kd=g.kd, k_aw=g.k_aw, delta_max=g.delta_max)
     builtin = montecarlo(pid_scen, SPREAD, n=2, seed=3, engine="scalar", progress=False)
-    own = montecarlo(pid_scen, SPREAD, n=2, seed=3, controller=law, progress=False)
-    assert_tables_identical(builtin.drop(columns=[]), own)
+    assert_tables_identical(builtin, montecarlo(pid_scen, SPREAD, n=2, seed=3, controller=law, progress=False))
+    assert_tables_identical(builtin, montecarlo(pid_scen, SPREAD, n=2, seed=3, controller=law, num_workers=2,
+                                                progress=False))
+
+
+def test_the_registry_laws_pickle_and_run_as_before():
+    scen = hsuv.load_scenario("paper-fig3-physical", overrides={"simulation.t_end": 6.0})
+    model = scen.nominal_model()
+    laws = [_core.make_controller(scen.config), hsuv.controllers.sliding_mode(model, k=6.0, controller_model="air"),
+            hsuv.controllers.feedback_linearization(model, kp=30.0), hsuv.controllers.pid(kp=3.0)]
+    for law in laws:
+        back = pickle.loads(pickle.dumps(law))
+        assert type(back) is type(law) and back.settings == law.settings
+        assert getattr(back, "controller_model", None) == getattr(law, "controller_model", None)
+        assert scen.run(controller=back).data.tobytes() == scen.run(controller=law).data.tobytes()
 
 
 # ------------------------------------------------------------------------------------------------

@@ -35,6 +35,7 @@ import pickle
 import signal
 import threading
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 
 import numpy as np
 
@@ -359,4 +360,11 @@ class ControllerRuns:
             done, _ = wait(list(pending), return_when=FIRST_COMPLETED)
             for f in done:
                 key, values = pending.pop(f)
-                yield key, values, f.result()
+                try:
+                    result = f.result()
+                except BrokenProcessPool:
+                    raise RuntimeError(
+                        "a worker process stopped abruptly (killed, out of memory, or the main script starts "
+                        "the runs without an `if __name__ == \"__main__\":` guard, which the 'spawn' start method "
+                        "needs: every worker imports the main script)") from None
+                yield key, values, result

@@ -271,6 +271,14 @@ def test_cli_sweep_with_a_module_factory_and_workers(tmp_path):
     from hsuv.sweep import load_sweep
 
     assert_tables_close(load_sweep(tmp_path / "ref").table, load_sweep(tmp_path / "own").table)
+    script = pathlib.Path(sys.executable).with_name("hsuv")  # the console script: MODULE found in the current directory
+    if script.is_file():
+        env = dict(os.environ)
+        env.pop("PYTHONPATH", None)
+        here = subprocess.run([str(script), *base, "--n", "2", "--out", str(tmp_path / "cwd"), "--controller",
+                               "own_controller_example:make_pid", "--workers", "2"], capture_output=True, text=True,
+                              env=env, cwd=str(HERE), timeout=300)
+        assert here.returncode == 0, here.stderr
     bad = subprocess.run([sys.executable, "-m", "hsuv", *base, "--out", str(tmp_path / "x"), "--workers", "2"],
                          capture_output=True, text=True, env=_env(), timeout=120)
     assert bad.returncode == 2 and "--workers sets the worker processes of --controller" in bad.stderr

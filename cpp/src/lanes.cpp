@@ -396,18 +396,7 @@ HSUV_CLONES void step_group(Group<Law, N>& g) {
       for (int i = 0; i < D; ++i) sum[i] = s == 3 ? sum[i] + k[i] : sum[i] + 2.0 * k[i];
     }
     const B h6 = h / 6.0;
-    // What the driver tests after the step, 4 lanes at once: x * 0 is 0 exactly for a finite x
-    // (NaN otherwise), and the scalar path's stop tests (v < v_min, |omega| > omega_max) flag
-    // the lane for it; the probe of the row adds to the same sum (0 exactly: the lane goes on).
-    B finite_even = B(0.0), finite_odd = B(0.0);
-    for (int i = 0; i < D; ++i) {
-      x[i] = x0[i] + h6 * sum[i];
-      x[i].store(&g.X[i][l]);
-      if (i % 2 == 0) finite_even += x[i] * 0.0; else finite_odd += x[i] * 0.0;
-    }
-    const B v2 = x[0] * x[0] + x[1] * x[1];
-    const B stop = math::select((v2 < u.v_min * u.v_min) | (math::abs(x[2]) > u.omega_max), B(1.0), B(0.0));
-    (B::load(&g.probe[l]) + (finite_even + finite_odd) + stop).store(&g.probe[l]);
+    for (int i = 0; i < D; ++i) (x0[i] + h6 * sum[i]).store(&g.X[i][l]);
   }
 }
 
@@ -596,7 +585,11 @@ struct LanesKernel::Impl {
         const bool lands = remaining <= g.u.dt * (1.0 + 1e-9);
         g.t[l] = lands ? g.u.t_end : g.t[l] + g.h[l];
         ++g.steps[l];
-        if (!(g.probe[l] == 0.0)) {  // a non-finite row or state, or a stop test (step_group)
+        double zero = 0.0;  // x * 0 is NaN exactly for a non-finite x: one test, no branch per entry
+        for (int i = 0; i < 8 + N; ++i) zero += g.X[i][l] * 0.0;
+        const bool finite = zero == 0.0;
+        const double v2 = g.X[0][l] * g.X[0][l] + g.X[1][l] * g.X[1][l];
+        if (!finite || !(g.probe[l] == 0.0) || v2 < g.u.v_min * g.u.v_min || std::abs(g.X[2][l]) > g.u.omega_max) {
           scalar_lane(l);
           continue;
         }

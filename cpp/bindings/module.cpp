@@ -633,7 +633,8 @@ PYBIND11_MODULE(_core, m) {
   // --- simulation -------------------------------------------------------------------------------------
   py::enum_<IntegratorKind>(m, "IntegratorKind")
       .value("rk4", IntegratorKind::Rk4)
-      .value("dopri5", IntegratorKind::Dopri5);
+      .value("dopri5", IntegratorKind::Dopri5)
+      .value("dop853", IntegratorKind::Dop853);
   py::enum_<IntegrationStatus>(m, "IntegrationStatus")
       .value("success", IntegrationStatus::Success)
       .value("terminal_event", IntegrationStatus::TerminalEvent)
@@ -914,8 +915,9 @@ PYBIND11_MODULE(_core, m) {
         OdeSolution sol;
         {
           py::gil_scoped_release release;
-          sol = method == IntegratorKind::Rk4 ? solve<Rk4>(sys, sign * t0, x0, sign * t_end, so)
-                                              : solve<Dopri5>(sys, sign * t0, x0, sign * t_end, so);
+          sol = method == IntegratorKind::Rk4      ? solve<Rk4>(sys, sign * t0, x0, sign * t_end, so)
+                : method == IntegratorKind::Dopri5 ? solve<Dopri5>(sys, sign * t0, x0, sign * t_end, so)
+                                                   : solve<Dop853>(sys, sign * t0, x0, sign * t_end, so);
         }
         interrupt.raise_if_interrupted();
         // A terminal event's step is cut exactly at the root, but the run ends in the event state
@@ -948,11 +950,11 @@ PYBIND11_MODULE(_core, m) {
       py::arg("h_max") = std::numeric_limits<double>::infinity(), py::arg("events") = std::vector<py::function>{},
       py::arg("directions") = std::vector<int>{}, py::arg("terminal") = std::vector<py::object>{},
       py::arg("event_tol") = 4.0 * std::numeric_limits<double>::epsilon(), py::arg("first_step") = py::none(),
-      "Integrates y' = fun(t, y) from t0 to t_end (backwards if t_end < t0) with DOPRI5 (rtol, atol, h_max) or RK4 "
-      "(dt). events: g(t, y) functions, with directions (-1, 0, 1: of g as the integration proceeds, so reversed in t "
+      "Integrates y' = fun(t, y) from t0 to t_end (backwards if t_end < t0) with DOPRI5 or DOP853 (rtol, atol, "
+      "h_max) or RK4 (dt). events: g(t, y) functions, with directions (-1, 0, 1: of g as the integration proceeds, so reversed in t "
       "when integrating backwards, as SciPy) and terminal (bool, or a positive int n: stop at "
       "the n-th crossing). event_tol: the absolute time tolerance of event location (at least 4 ulp of t; default "
-      "4 * 2^-52 s, i.e. to machine precision). first_step: DOPRI5's first step (default automatic, never past "
+      "4 * 2^-52 s, i.e. to machine precision). first_step: the adaptive methods' first step (default automatic, never past "
       "t_end). t_end may be +-inf (the run then ends by a terminal event or max_steps). Returns a dict: t, y (rows), events [(index, t, y, direction)], "
       "status, message, n_steps, n_rejected, n_rhs.");
 

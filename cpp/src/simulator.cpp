@@ -47,10 +47,10 @@ void SimulationOptions::validate() const {
                               " (the integrator stops at every sample; t_end / control_period = " +
                               std::to_string(t_end / control_period) + ")",
                           control_period);
-  // DOPRI5's steps are at most max_step and, without t_eval, each adds a log row: a run needs
-  // at least t_end / max_step steps and rows. (How short the steps may stay is bounded while
-  // running, by the stall detection.)
-  if (integrator == IntegratorKind::Dopri5) {
+  // An adaptive integrator's steps are at most max_step and, without t_eval, each adds a log
+  // row: a run needs at least t_end / max_step steps and rows. (How short the steps may stay is
+  // bounded while running, by the stall detection.)
+  if (integrator != IntegratorKind::Rk4) {
     const double h_max = std::min(max_step, t_end);
     const double min_steps = t_end / h_max;
     if (min_steps > static_cast<double>(max_steps))
@@ -246,11 +246,11 @@ class ClosedLoopSystem : public SystemBase {
   /// The regime after event i in `direction`, or the current one if the event is no change.
   Phase regime_after(int i, int direction) const { return plant_.regime_after(regime_, i, direction); }
   /// Events that change no regime are only recorded (on_event returns Continue, X unchanged):
-  /// with DOPRI5 the recorded state is then the 4th-order dense output (no re-step, 6 right-hand
-  /// sides saved per such event). RK4 keeps the exact re-step: its continuous extension is only
+  /// with DOPRI5 (DOP853) the recorded state is then the 4th-order (7th-order) dense output (no
+  /// re-step, 6 (12) right-hand sides saved per such event). RK4 keeps the exact re-step: its continuous extension is only
   /// 3rd order and the re-step costs 4 right-hand sides once per crossing.
   bool event_is_record_only(int i, int direction) const {
-    return opt_.integrator == IntegratorKind::Dopri5 && regime_after(i, direction) == regime_;
+    return opt_.integrator != IntegratorKind::Rk4 && regime_after(i, direction) == regime_;
   }
 
   EventAction on_event(int i, double t, StateVector& X, int direction) {
@@ -633,9 +633,9 @@ SimulationResult run_closed_loop(const Simulator& sim, const Vector6& x0, const 
     sys.append_initial_eval(0.0, X);
   }
 
-  IntegrationResult ir = options_.integrator == IntegratorKind::Rk4
-                             ? drive<Rk4>(sys, 0.0, X, options_.t_end, so)
-                             : drive<Dopri5>(sys, 0.0, X, options_.t_end, so);
+  IntegrationResult ir = options_.integrator == IntegratorKind::Rk4      ? drive<Rk4>(sys, 0.0, X, options_.t_end, so)
+                         : options_.integrator == IntegratorKind::Dopri5 ? drive<Dopri5>(sys, 0.0, X, options_.t_end, so)
+                                                                         : drive<Dop853>(sys, 0.0, X, options_.t_end, so);
   result.status = ir.status;
   result.n_steps = ir.n_steps;
   result.n_rejected = ir.n_rejected;

@@ -43,6 +43,7 @@ void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 namespace {
 
+using hsuv::Dop853;
 using hsuv::Dopri5;
 using hsuv::EventAction;
 using hsuv::FunctionSystem;
@@ -1036,6 +1037,8 @@ void expect_no_allocation(const StepperOptions& opts) {
 }
 
 TEST(Integrators, NoHeapAllocationDopri5) { expect_no_allocation<Dopri5>(StepperOptions{}); }
+
+TEST(Integrators, NoHeapAllocationDop853) { expect_no_allocation<Dop853>(StepperOptions{}); }
 
 TEST(Integrators, NoHeapAllocationRk4) { expect_no_allocation<Rk4>(rk4_step(1e-3)); }
 

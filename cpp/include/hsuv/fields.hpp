@@ -326,12 +326,12 @@ inline const char* field_owner(FieldsOf<SimulationOptions>) { return "Simulation
 inline auto field_list(FieldsOf<SimulationOptions>) {
   using S = SimulationOptions;
   return std::make_tuple(
-      field("integrator", &S::integrator, Bound::Any, "rk4 or dopri5"),
+      field("integrator", &S::integrator, Bound::Any, "rk4, dopri5 or dop853"),
       field("t_end", &S::t_end, Bound::Positive, "end time [s]"),
       field("dt", &S::dt, Bound::Positive, "RK4 step [s]"),
-      field("rtol", &S::rtol, Bound::Positive, "DOPRI5 relative tolerance"),
-      field("atol", &S::atol, Bound::Positive, "DOPRI5 absolute tolerance"),
-      field("max_step", &S::max_step, Bound::PositiveOrInf, "DOPRI5 maximum step [s]"),
+      field("rtol", &S::rtol, Bound::Positive, "DOPRI5 / DOP853 relative tolerance"),
+      field("atol", &S::atol, Bound::Positive, "DOPRI5 / DOP853 absolute tolerance"),
+      field("max_step", &S::max_step, Bound::PositiveOrInf, "DOPRI5 / DOP853 maximum step [s]"),
       field("control_period", &S::control_period, Bound::NonNegative, "control sample period [s]; 0 = per control_hold"),
       field("control_hold", &S::control_hold, Bound::Any, "auto, step or continuous"),
       field("initial_elevator", &S::initial_elevator, Bound::FiniteOrNaN,

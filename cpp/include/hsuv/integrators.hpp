@@ -2,6 +2,8 @@
 //
 //   * Rk4     : classic fourth-order Runge-Kutta, fixed step, 3rd-order continuous extension.
 //   * Dopri5  : Dormand-Prince 5(4), FSAL, PI step-size control, 4th-order dense output.
+//   * Dop853  : Dormand-Prince 8(5,3), FSAL, Hairer's DOP853 error estimate and step-size
+//               control, 7th-order dense output (three more stages, evaluated on demand).
 //   * integrate() / solve(): the driver, with events g(t, x) = 0 (direction, Continue / Restart /
 //     Stop), breakpoints (sample instants the stepper must land on) and a zero-order-hold hook.
 //
@@ -9,7 +11,11 @@
 //   [HNW] E. Hairer, S. P. Norsett, G. Wanner, Solving Ordinary Differential Equations I,
 //         Nonstiff Problems, 2nd ed., Springer 1993: II.1 (RK4), II.4 (error norm, starting step),
 //         II.5 (DOPRI5 tableau, Table 5.2), II.6 (dense output), and the Fortran code DOPRI5
-//         (PI control, Section IV.2 of vol. II, "stabilized step size control").
+//         (PI control, Section IV.2 of vol. II, "stabilized step size control"); II.5 (the
+//         8(5,3) pair, its error estimate) and II.6 (its 7th-order dense output) as in the
+//         Fortran code DOP853 (Hairer and Wanner, 1993 and later).
+//   [PD]  P. J. Prince, J. R. Dormand, High order embedded Runge-Kutta formulae, J. Comput.
+//         Appl. Math. 7 (1981) 67-75 -- the 8th-order coefficients of DOP853.
 //   [Sha] L. F. Shampine, Some practical Runge-Kutta formulas, Math. Comp. 46 (1986) -- the
 //         continuous extension used by DOPRI5's CONTD5 and by scipy's RK45 (its matrix P).
 //
@@ -729,6 +735,507 @@ class Dopri5 {
 };
 
 // ----------------------------------------------------------------------------------------------
+// Dop853
+// ----------------------------------------------------------------------------------------------
+
+/// The coefficients of Dormand and Prince's 8(5,3) pair and its 7th-order dense output, as in
+/// Hairer's code DOP853 ([HNW] II.5 and II.6, [PD]). Stages 0..11 make a step, stage 12 is
+/// f(t + h, y1) (the next step's first stage), stages 13..15 serve only the dense output.
+/// Stage i is evaluated at t + c[i] h on y0 + h sum_j a[i][j] k_j; row 12 of a holds the
+/// weights b of the 8th-order solution. tests/cpp/test_dop853.cpp checks the order conditions.
+namespace dop853 {
+inline constexpr double c[16] = {
+    0.0, 0.526001519587677318785587544488e-01, 0.789002279381515978178381316732e-01,
+    0.118350341907227396726757197510, 0.281649658092772603273242802490,
+    0.333333333333333333333333333333, 0.25, 0.307692307692307692307692307692,
+    0.651282051282051282051282051282, 0.6, 0.857142857142857142857142857142, 1.0, 1.0, 0.1, 0.2,
+    0.777777777777777777777777777778};
+inline constexpr double a[16][16] = {
+    {},
+    {5.26001519587677318785587544488e-2},
+    {1.97250569845378994544595329183e-2, 5.91751709536136983633785987549e-2},
+    {2.95875854768068491816892993775e-2, 0.0, 8.87627564304205475450678981324e-2},
+    {2.41365134159266685502369798665e-1, 0.0, -8.84549479328286085344864962717e-1,
+     9.24834003261792003115737966543e-1},
+    {3.7037037037037037037037037037e-2, 0.0, 0.0, 1.70828608729473871279604482173e-1,
+     1.25467687566822425016691814123e-1},
+    {3.7109375e-2, 0.0, 0.0, 1.70252211019544039314978060272e-1, 6.02165389804559606850219397283e-2,
+     -1.7578125e-2},
+    {3.70920001185047927108779319836e-2, 0.0, 0.0, 1.70383925712239993810214054705e-1,
+     1.07262030446373284651809199168e-1, -1.53194377486244017527936158236e-2,
+     8.27378916381402288758473766002e-3},
+    {6.24110958716075717114429577812e-1, 0.0, 0.0, -3.36089262944694129406857109825,
+     -8.68219346841726006818189891453e-1, 2.75920996994467083049415600797e1,
+     2.01540675504778934086186788979e1, -4.34898841810699588477366255144e1},
+    {4.77662536438264365890433908527e-1, 0.0, 0.0, -2.48811461997166764192642586468,
+     -5.90290826836842996371446475743e-1, 2.12300514481811942347288949897e1,
+     1.52792336328824235832596922938e1, -3.32882109689848629194453265587e1,
+     -2.03312017085086261358222928593e-2},
+    {-9.3714243008598732571704021658e-1, 0.0, 0.0, 5.18637242884406370830023853209,
+     1.09143734899672957818500254654, -8.14978701074692612513997267357,
+     -1.85200656599969598641566180701e1, 2.27394870993505042818970056734e1,
+     2.49360555267965238987089396762, -3.0467644718982195003823669022},
+    {2.27331014751653820792359768449, 0.0, 0.0, -1.05344954667372501984066689879e1,
+     -2.00087205822486249909675718444, -1.79589318631187989172765950534e1,
+     2.79488845294199600508499808837e1, -2.85899827713502369474065508674,
+     -8.87285693353062954433549289258, 1.23605671757943030647266201528e1,
+     6.43392746015763530355970484046e-1},
+    {5.42937341165687622380535766363e-2, 0.0, 0.0, 0.0, 0.0, 4.45031289275240888144113950566,
+     1.89151789931450038304281599044, -5.8012039600105847814672114227,
+     3.1116436695781989440891606237e-1, -1.52160949662516078556178806805e-1,
+     2.01365400804030348374776537501e-1, 4.47106157277725905176885569043e-2},
+    {5.61675022830479523392909219681e-2, 0.0, 0.0, 0.0, 0.0, 0.0,
+     2.53500210216624811088794765333e-1, -2.46239037470802489917441475441e-1,
+     -1.24191423263816360469010140626e-1, 1.5329179827876569731206322685e-1,
+     8.20105229563468988491666602057e-3, 7.56789766054569976138603589584e-3, -8.298e-3},
+    {3.18346481635021405060768473261e-2, 0.0, 0.0, 0.0, 0.0, 2.83009096723667755288322961402e-2,
+     5.35419883074385676223797384372e-2, -5.49237485713909884646569340306e-2, 0.0, 0.0,
+     -1.08347328697249322858509316994e-4, 3.82571090835658412954920192323e-4,
+     -3.40465008687404560802977114492e-4, 1.41312443674632500278074618366e-1},
+    {-4.28896301583791923408573538692e-1, 0.0, 0.0, 0.0, 0.0, -4.69762141536116384314449447206,
+     7.68342119606259904184240953878, 4.06898981839711007970213554331,
+     3.56727187455281109270669543021e-1, 0.0, 0.0, 0.0, -1.39902416515901462129418009734e-3,
+     2.9475147891527723389556272149, -9.15095847217987001081870187138}};
+inline constexpr double e5[12] = {
+    0.1312004499419488073250102996e-1, 0.0, 0.0, 0.0, 0.0, -0.1225156446376204440720569753e+1,
+    -0.4957589496572501915214079952, 0.1664377182454986536961530415e+1,
+    -0.3503288487499736816886487290, 0.3341791187130174790297318841,
+    0.8192320648511571246570742613e-1, -0.2235530786388629525884427845e-1};
+inline constexpr double bhh[3] = {0.244094488188976377952755905512, 0.733846688281611857341361741547, 0.220588235294117647058823529412e-1};
+inline constexpr double d[4][16] = {
+    {-0.84289382761090128651353491142e+1, 0.0, 0.0, 0.0, 0.0, 0.56671495351937776962531783590,
+     -0.30689499459498916912797304727e+1, 0.23846676565120698287728149680e+1,
+     0.21170345824450282767155149946e+1, -0.87139158377797299206789907490,
+     0.22404374302607882758541771650e+1, 0.63157877876946881815570249290,
+     -0.88990336451333310820698117400e-1, 0.18148505520854727256656404962e+2,
+     -0.91946323924783554000451984436e+1, -0.44360363875948939664310572000e+1},
+    {0.10427508642579134603413151009e+2, 0.0, 0.0, 0.0, 0.0, 0.24228349177525818288430175319e+3,
+     0.16520045171727028198505394887e+3, -0.37454675472269020279518312152e+3,
+     -0.22113666853125306036270938578e+2, 0.77334326684722638389603898808e+1,
+     -0.30674084731089398182061213626e+2, -0.93321305264302278729567221706e+1,
+     0.15697238121770843886131091075e+2, -0.31139403219565177677282850411e+2,
+     -0.93529243588444783865713862664e+1, 0.35816841486394083752465898540e+2},
+    {0.19985053242002433820987653617e+2, 0.0, 0.0, 0.0, 0.0, -0.38703730874935176555105901742e+3,
+     -0.18917813819516756882830838328e+3, 0.52780815920542364900561016686e+3,
+     -0.11573902539959630126141871134e+2, 0.68812326946963000169666922661e+1,
+     -0.10006050966910838403183860980e+1, 0.77771377980534432092869265740,
+     -0.27782057523535084065932004339e+1, -0.60196695231264120758267380846e+2,
+     0.84320405506677161018159903784e+2, 0.11992291136182789328035130030e+2},
+    {-0.25693933462703749003312586129e+2, 0.0, 0.0, 0.0, 0.0, -0.15418974869023643374053993627e+3,
+     -0.23152937917604549567536039109e+3, 0.35763911791061412378285349910e+3,
+     0.93405324183624310003907691704e+2, -0.37458323136451633156875139351e+2,
+     0.10409964950896230045147246184e+3, 0.29840293426660503123344363579e+2,
+     -0.43533456590011143754432175058e+2, 0.96324553959188282948394950600e+2,
+     -0.39177261675615439165231486172e+2, -0.14972683625798562581422125276e+3}};
+}  // namespace dop853
+
+/// Dormand-Prince 8(5,3) ([HNW] II.5, Hairer's DOP853): 12 stages, local extrapolation, FSAL
+/// (12 right-hand sides per accepted step, 11 per rejected trial).
+///  * Error: Hairer's combination of the 5th-order estimate E5 = h sum(e5_i k_i) and the
+///    3rd-order estimate E3 = h (sum(b_i k_i) - bhh_1 k_1 - bhh_2 k_9 - bhh_3 k_12), both scaled
+///    by sc = atol + rtol * max(|y0|, |y1|): err = |E5|^2 / sqrt(n (|E5|^2 + 0.01 |E3|^2)) with
+///    |.|^2 the sums of squares -- an estimate of the 8th-order error that stays reliable when h
+///    is large.
+///  * Step-size control as in DOP853 (its defaults): h_new = h * clamp(0.9 err^(-1/8), 1/3, 6),
+///    no growth right after a rejection (DOP853's default beta = 0: no PI memory).
+///  * A non-finite trial state, error or f(t + h, y1) counts as a rejection and shrinks h by 1/3.
+///  * Dense output: DOP853's 7th-order continuous extension (CONTD8). It needs three more
+///    right-hand sides, evaluated only for the steps whose dense output (or derivative bound) is
+///    asked for, on the first request after the step (event scans, t_eval rows, record-only
+///    events) -- with the system's input held as during the step, which integrate() guarantees
+///    (it asks before begin_step). Should an extra stage be non-finite, that step's dense output
+///    is the cubic Hermite interpolant of its end points instead.
+///  * Automatic initial step: [HNW] II.4 (Hairer's HINIT with order 8).
+class Dop853 {
+ public:
+  static constexpr int order = 8;
+  static constexpr const char* name = "DOP853";
+
+  template <class System>
+  void reset(System& sys, double t0, const StateVector& x0, const StepperOptions& opts) {
+    opts_ = opts;
+    const int n = sys.dim();
+    for (auto& k : k_) k.setZero(n);
+    for (auto& k : k_dense_) k.setZero(n);
+    for (auto& r : dense_coeff_) r.setZero(n);
+    stage_.setZero(n);
+    increment_.setZero(n);
+    scratch_.setZero(n);
+    n_steps_ = n_rejected_ = n_rhs_ = 0;
+    t_bound_ = std::numeric_limits<double>::infinity();
+    span_ = 0.0;
+    n_small_steps_ = 0;
+    bind(sys);
+    restart(t0, x0);
+  }
+
+  /// The interval of the run, as Dopri5::set_interval.
+  void set_interval(double t0, double t_end) {
+    t_bound_ = t_end;
+    span_ = std::isfinite(t_end) ? std::abs(t_end - t0) : 0.0;
+  }
+
+  /// Restart at (t, x), as Dopri5::restart (keep_step: keep the step-size proposal).
+  void restart(double t, const StateVector& x, bool keep_step = false) {
+    t_ = t_prev_ = t;
+    x_ = x_prev_ = x;
+    h_ = 0.0;
+    if (!(keep_step && h_next_ > 0.0)) h_next_ = opts_.h_init;  // 0 -> automatic
+    last_rejected_ = false;
+    last_trial_non_finite_ = false;
+    fsal_ = Fsal::Invalid;
+    dense_ready_ = false;
+  }
+
+  /// One accepted step towards t_limit (> t()), never past it, as Dopri5::step.
+  template <class System>
+  IntegrationStatus step(System& sys, double t_limit) {
+    if (!(t_limit > t_)) return IntegrationStatus::StepSizeTooSmall;
+    bind(sys);
+    if (!prepare_first_stage(sys)) {
+      h_failed_ = 0.0;
+      return IntegrationStatus::NonFiniteState;  // f(t, x) itself is not finite
+    }
+    for (;;) {
+      const double h_cap = std::min(h_next_, opts_.h_max);
+      const double stretch = std::min(1.01, opts_.h_max / h_cap);
+      const detail::StepPlan plan = detail::plan_step(t_, t_limit, h_cap, stretch);
+      if (!(plan.h > 0.0) ||
+          (!plan.lands && !(plan.h >= opts_.h_min * std::max(1.0, std::abs(t_))))) {
+        h_failed_ = plan.h;
+        return (last_trial_non_finite_ || std::isnan(plan.h)) ? IntegrationStatus::NonFiniteState
+                                                               : IntegrationStatus::StepSizeTooSmall;
+      }
+      advance(sys, t_, x_, plan.h);
+      const double err = error_norm(plan.h);
+      const double t_new = plan.lands ? t_limit : t_ + plan.h;
+      bool finite = std::isfinite(err) && detail::all_finite(stage_);
+      if (finite && err <= 1.0) {
+        sys.rhs(t_new, stage_, k_[12]);  // f(t + h, y1): FSAL and the dense output
+        ++n_rhs_;
+        finite = detail::all_finite(k_[12]);
+      }
+      if (!finite) {
+        last_trial_non_finite_ = true;
+        reject(plan.h * kFacMin);
+        continue;
+      }
+      last_trial_non_finite_ = false;
+      const double err_pow = std::pow(err, kExponent);
+      if (err <= 1.0) {
+        const double fac = std::clamp(err_pow / kSafety, 1.0 / kFacMax, 1.0 / kFacMin);
+        double h_new = plan.h / fac;
+        if (last_rejected_) h_new = std::min(h_new, plan.h);
+        if (plan.lands && plan.h < h_cap) h_new = std::max(h_new, h_cap);
+        last_rejected_ = false;
+        accept(plan.h, t_new);
+        h_next_ = h_new;
+        if (!plan.lands && opts_.stall_steps > 0) {
+          const bool small = plan.h < opts_.stall_step_rel * std::max(std::abs(t_), span_);
+          n_small_steps_ = small ? n_small_steps_ + 1 : 0;
+          if (n_small_steps_ >= opts_.stall_steps) {
+            h_failed_ = plan.h;
+            return IntegrationStatus::Stalled;  // the step is accepted: t(), x() are valid
+          }
+        }
+        return IntegrationStatus::Success;
+      }
+      reject(plan.h / std::min(1.0 / kFacMin, err_pow / kSafety));
+    }
+  }
+
+  /// The held input changed at the current point: the FSAL stage must be evaluated again.
+  void input_changed() { fsal_ = Fsal::Invalid; }
+
+  /// Recompute the last step exactly from (t_prev, x_prev) to t_target in (t_prev, t], with the
+  /// same held input (full 8th order). Returns false if not finite.
+  template <class System>
+  bool restep_to(System& sys, double t_target) {
+    bind(sys);
+    const double h = t_target - t_prev_;
+    advance(sys, t_prev_, x_prev_, h);  // k_[0] still holds f(t_prev, x_prev)
+    sys.rhs(t_target, stage_, k_[12]);
+    ++n_rhs_;
+    accept_state(h, t_target);
+    return detail::all_finite(x_) && detail::all_finite(k_[12]);
+  }
+
+  /// 7th-order dense output on [t_prev, t] (extrapolates outside), Hairer's CONTD8. The first
+  /// call after a step evaluates the three extra stages.
+  void dense(double t, StateVector& out) const {
+    if (h_ == 0.0) {
+      out = x_;
+      return;
+    }
+    prepare_dense();
+    const auto& r = dense_coeff_;
+    const double s = (t - t_prev_) / h_, s1 = 1.0 - s;
+    out.noalias() =
+        x_prev_ +
+        s * (r[0] + s1 * (r[1] + s * (r[2] + s1 * (r[3] + s * (r[4] + s1 * (r[5] + s * r[6]))))));
+  }
+
+  /// A bound on |d/dt dense(t)_j| over the last step. dense = x_prev + sum_m r_m p_m(s) with
+  /// p = s, s s1, s^2 s1, s^2 s1^2, s^3 s1^2, s^3 s1^3, s^4 s1^3 (s1 = 1 - s), whose derivatives
+  /// on [0, 1] are bounded by 1, 1, 1, sqrt(3)/9 < 0.193, 0.1356 < 0.136, 0.0537 < 0.054 and
+  /// 0.0336 < 0.034 (up to round-off).
+  double derivative_bound(int j) const {
+    if (h_ == 0.0) return 0.0;
+    prepare_dense();
+    const auto& r = dense_coeff_;
+    return (std::abs(r[0][j]) + std::abs(r[1][j]) + std::abs(r[2][j]) + 0.193 * std::abs(r[3][j]) +
+            0.136 * std::abs(r[4][j]) + 0.054 * std::abs(r[5][j]) + 0.034 * std::abs(r[6][j])) /
+           std::abs(h_);
+  }
+
+  double t() const { return t_; }
+  double t_prev() const { return t_prev_; }
+  const StateVector& x() const { return x_; }
+  const StateVector& x_prev() const { return x_prev_; }
+  double h() const { return h_; }            ///< size of the last accepted step
+  double h_next() const { return h_next_; }  ///< proposal for the next step (0 = automatic)
+  double h_failed() const { return h_failed_; }  ///< the step size that failed h_min
+  long n_steps() const { return n_steps_; }
+  long n_rejected() const { return n_rejected_; }
+  long n_rhs() const { return n_rhs_; }  ///< the dense output's extra stages included
+  /// For the event driver: a step restored after exact re-steps keeps their evaluation count.
+  void set_n_rhs(long n) { n_rhs_ = n; }
+
+ private:
+  // Step-size controller (Hairer's DOP853 defaults: safety 0.9, h_new/h in [0.333, 6], beta 0).
+  static constexpr double kExponent = 1.0 / 8.0, kSafety = 0.9;
+  static constexpr double kFacMin = 0.333, kFacMax = 6.0;
+
+  enum class Fsal { Invalid, InLastStage, Ready };
+
+  /// Weights of stage row I (I = 12: the solution's b) as a compile-time function of j.
+  template <int I>
+  struct RowA {
+    static constexpr double at(std::size_t j) { return dop853::a[I][j]; }
+  };
+  struct RowE5 {
+    static constexpr double at(std::size_t j) { return dop853::e5[j]; }
+  };
+  template <int R>
+  struct RowD {
+    static constexpr double at(std::size_t j) { return dop853::d[R][j]; }
+  };
+
+  /// sum_j W::at(j) k_j[e] over the stages j of the sequence, zero weights skipped at compile
+  /// time (k: the 16 stage vectors' data).
+  template <class W, std::size_t J>
+  static void add_term(double& acc, const double* const* k, int e) {
+    if constexpr (W::at(J) != 0.0) acc += W::at(J) * k[J][e];
+  }
+  template <class W, std::size_t... J>
+  static double weighted(const double* const* k, int e, std::index_sequence<J...>) {
+    double acc = 0.0;
+    (add_term<W, J>(acc, k, e), ...);
+    return acc;
+  }
+
+  /// The 16 stage vectors' data (k_ then k_dense_); rebuilt per use: a copied stepper must not
+  /// point into the original.
+  std::array<const double*, 16> stage_data() const {
+    std::array<const double*, 16> k{};
+    for (int j = 0; j < 13; ++j) k[j] = k_[j].data();
+    for (int j = 0; j < 3; ++j) k[13 + j] = k_dense_[j].data();
+    return k;
+  }
+
+  /// stage_ = y0 + h sum_{j < I} a[I][j] k_j.
+  template <int I>
+  void stage_point(const StateVector& y0, double h) const {
+    const auto k = stage_data();
+    const int n = static_cast<int>(y0.size());
+    for (int e = 0; e < n; ++e)
+      stage_[e] = y0[e] + h * weighted<RowA<I>>(k.data(), e, std::make_index_sequence<I>{});
+  }
+
+  template <class System>
+  static void call_rhs(void* sys, double t, const StateVector& x, StateVector& dxdt) {
+    static_cast<System*>(sys)->rhs(t, x, dxdt);
+  }
+  /// Remembers the system for the dense output's extra stages (two stores, no allocation).
+  template <class System>
+  void bind(System& sys) {
+    system_ = static_cast<void*>(&sys);
+    rhs_ = &call_rhs<System>;
+  }
+
+  /// Makes k_[0] = f(t_, x_): FSAL shift, or a fresh evaluation (+ automatic first step).
+  template <class System>
+  bool prepare_first_stage(System& sys) {
+    if (fsal_ == Fsal::InLastStage) {
+      k_[0] = k_[12];
+    } else if (fsal_ == Fsal::Invalid) {
+      sys.rhs(t_, x_, k_[0]);
+      ++n_rhs_;
+      if (!detail::all_finite(k_[0])) return false;
+      if (!(h_next_ > 0.0)) h_next_ = initial_step(sys);
+    }
+    fsal_ = Fsal::Ready;
+    return true;
+  }
+
+  /// [HNW] II.4 starting step, as Dopri5's with the order 8.
+  template <class System>
+  double initial_step(System& sys) {
+    scratch_ = (opts_.atol + opts_.rtol * x_.array().abs()).matrix();  // scale
+    const double d0 = detail::rms_scaled(x_, scratch_);
+    const double d1n = detail::rms_scaled(k_[0], scratch_);
+    double h0 = (d0 < 1e-5 || d1n < 1e-5) ? 1e-6 : 0.01 * d0 / d1n;
+    if (!(h0 > 0.0) || !std::isfinite(h0)) h0 = 1e-6;
+    const double interval = t_bound_ - t_;
+    h0 = std::min({h0, opts_.h_max, interval});
+    stage_.noalias() = x_ + h0 * k_[0];
+    sys.rhs(t_ + h0, stage_, k_[1]);
+    ++n_rhs_;
+    k_[2] = k_[1] - k_[0];
+    const double d2 = detail::rms_scaled(k_[2], scratch_) / h0;
+    const double dmax = std::max(d1n, d2);
+    double h1;
+    if (!std::isfinite(d2)) {
+      h1 = 1e-3 * h0;
+    } else if (dmax <= 1e-15) {
+      h1 = std::max(1e-6, 1e-3 * h0);
+    } else {
+      h1 = std::pow(0.01 / dmax, 1.0 / order);
+    }
+    const double h = std::min({100.0 * h0, h1, opts_.h_max, interval});
+    return h > 0.0 ? h : h0;
+  }
+
+  /// Stages 1..11 from (t0, y0) with step h, k_[0] = f(t0, y0) given; increment_ = sum b_i k_i
+  /// and y1 = y0 + h increment_ -> stage_.
+  template <class System>
+  void advance(System& sys, double t0, const StateVector& y0, double h) {
+    using dop853::c;
+    stage_point<1>(y0, h);
+    sys.rhs(t0 + c[1] * h, stage_, k_[1]);
+    stage_point<2>(y0, h);
+    sys.rhs(t0 + c[2] * h, stage_, k_[2]);
+    stage_point<3>(y0, h);
+    sys.rhs(t0 + c[3] * h, stage_, k_[3]);
+    stage_point<4>(y0, h);
+    sys.rhs(t0 + c[4] * h, stage_, k_[4]);
+    stage_point<5>(y0, h);
+    sys.rhs(t0 + c[5] * h, stage_, k_[5]);
+    stage_point<6>(y0, h);
+    sys.rhs(t0 + c[6] * h, stage_, k_[6]);
+    stage_point<7>(y0, h);
+    sys.rhs(t0 + c[7] * h, stage_, k_[7]);
+    stage_point<8>(y0, h);
+    sys.rhs(t0 + c[8] * h, stage_, k_[8]);
+    stage_point<9>(y0, h);
+    sys.rhs(t0 + c[9] * h, stage_, k_[9]);
+    stage_point<10>(y0, h);
+    sys.rhs(t0 + c[10] * h, stage_, k_[10]);
+    stage_point<11>(y0, h);
+    sys.rhs(t0 + h, stage_, k_[11]);
+    n_rhs_ += 11;
+    const auto k = stage_data();
+    const int n = static_cast<int>(y0.size());
+    for (int e = 0; e < n; ++e) {
+      increment_[e] = weighted<RowA<12>>(k.data(), e, std::make_index_sequence<12>{});
+      stage_[e] = y0[e] + h * increment_[e];
+    }
+  }
+
+  /// DOP853's error norm (x_ = y0, stage_ = y1, increment_ = sum b_i k_i).
+  double error_norm(double h) const {
+    const auto k = stage_data();
+    const int n = static_cast<int>(x_.size());
+    if (n == 0) return 0.0;
+    double err5 = 0.0, err3 = 0.0;
+    for (int e = 0; e < n; ++e) {
+      const double sc = opts_.atol + opts_.rtol * std::max(std::abs(x_[e]), std::abs(stage_[e]));
+      const double e3 = increment_[e] - dop853::bhh[0] * k[0][e] - dop853::bhh[1] * k[8][e] -
+                        dop853::bhh[2] * k[11][e];
+      const double e5 = weighted<RowE5>(k.data(), e, std::make_index_sequence<12>{});
+      err3 += (e3 / sc) * (e3 / sc);
+      err5 += (e5 / sc) * (e5 / sc);
+    }
+    double denominator = err5 + 0.01 * err3;
+    if (denominator <= 0.0) denominator = 1.0;
+    return std::abs(h) * err5 * std::sqrt(1.0 / (static_cast<double>(n) * denominator));
+  }
+
+  void reject(double h_new) {
+    h_next_ = h_new;
+    last_rejected_ = true;
+    ++n_rejected_;
+  }
+
+  void accept(double h, double t_new) {
+    t_prev_ = t_;
+    x_prev_ = x_;
+    accept_state(h, t_new);
+    ++n_steps_;
+  }
+
+  /// x_ <- y1 (k_[12] = f(t_new, y1) already evaluated); the dense output is built on demand.
+  void accept_state(double h, double t_new) {
+    t_ = t_new;
+    x_ = stage_;
+    h_ = h;
+    fsal_ = Fsal::InLastStage;
+    dense_ready_ = false;
+  }
+
+  /// The three extra stages and the CONTD8 coefficients r0..r6 of the last step, once per step.
+  void prepare_dense() const {
+    if (dense_ready_) return;
+    dense_ready_ = true;
+    using dop853::c;
+    const double h = h_;
+    stage_point<13>(x_prev_, h);
+    rhs_(system_, t_prev_ + c[13] * h, stage_, k_dense_[0]);
+    stage_point<14>(x_prev_, h);
+    rhs_(system_, t_prev_ + c[14] * h, stage_, k_dense_[1]);
+    stage_point<15>(x_prev_, h);
+    rhs_(system_, t_prev_ + c[15] * h, stage_, k_dense_[2]);
+    n_rhs_ += 3;
+    const bool extra_finite = detail::all_finite(k_dense_[0]) && detail::all_finite(k_dense_[1]) &&
+                              detail::all_finite(k_dense_[2]);
+    auto& r = dense_coeff_;
+    r[0] = x_ - x_prev_;
+    r[1] = h * k_[0] - r[0];
+    r[2] = r[0] - h * k_[12] - r[1];
+    const auto k = stage_data();
+    const int n = static_cast<int>(x_.size());
+    for (int e = 0; e < n; ++e) {
+      if (!extra_finite) {
+        r[3][e] = r[4][e] = r[5][e] = r[6][e] = 0.0;  // the cubic Hermite interpolant
+        continue;
+      }
+      r[3][e] = h * weighted<RowD<0>>(k.data(), e, std::make_index_sequence<16>{});
+      r[4][e] = h * weighted<RowD<1>>(k.data(), e, std::make_index_sequence<16>{});
+      r[5][e] = h * weighted<RowD<2>>(k.data(), e, std::make_index_sequence<16>{});
+      r[6][e] = h * weighted<RowD<3>>(k.data(), e, std::make_index_sequence<16>{});
+    }
+  }
+
+  StepperOptions opts_;
+  double t_ = 0.0, t_prev_ = 0.0, h_ = 0.0, h_next_ = 0.0, h_failed_ = 0.0;
+  double t_bound_ = std::numeric_limits<double>::infinity(), span_ = 0.0;
+  long n_small_steps_ = 0;  ///< consecutive accepted steps below the stall floor
+  bool last_rejected_ = false, last_trial_non_finite_ = false;
+  Fsal fsal_ = Fsal::Invalid;
+  StateVector x_, x_prev_, increment_, scratch_;
+  std::array<StateVector, 13> k_;  ///< stages 0..11 and f(t + h, y1)
+  // The dense output, built on the first request after a step (dense() is const for callers).
+  mutable StateVector stage_;
+  mutable std::array<StateVector, 3> k_dense_;
+  mutable std::array<StateVector, 7> dense_coeff_;
+  mutable bool dense_ready_ = false;
+  mutable long n_rhs_ = 0;
+  void* system_ = nullptr;
+  void (*rhs_)(void*, double, const StateVector&, StateVector&) = nullptr;
+  long n_steps_ = 0, n_rejected_ = 0;
+};
+
+// ----------------------------------------------------------------------------------------------
 // Driver
 // ----------------------------------------------------------------------------------------------
 
@@ -1019,7 +1526,7 @@ std::string format_message(const char* fmt, Args... args) {
 /// step is ~1 us, with a Python right-hand side ~50 us: well under the 0.1 s poll budget).
 inline constexpr int kInterruptCheckSteps = 64;
 
-/// Integrates sys from (t0, x0) to t_end with `stepper` (Rk4 or Dopri5).
+/// Integrates sys from (t0, x0) to t_end with `stepper` (Rk4, Dopri5 or Dop853).
 ///
 /// Each step goes towards min(t_end, next breakpoint) and lands on it exactly. After each
 /// accepted step the event functions are checked for sign changes at t_prev, at

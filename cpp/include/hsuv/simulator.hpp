@@ -20,7 +20,7 @@
 
 namespace hsuv {
 
-enum class IntegratorKind { Rk4, Dopri5 };
+enum class IntegratorKind { Rk4, Dopri5, Dop853 };  ///< RK4 fixed step; DOPRI5 and DOP853 adaptive
 
 /// What a run keeps besides its metrics, events and final state.
 enum class LogMode {
@@ -31,10 +31,10 @@ enum class LogMode {
 
 /// How the control law's output reaches the plant between samples.
 enum class ControlHold {
-  Auto,        ///< Step for RK4, Continuous for DOPRI5 (unless a control_period is set)
+  Auto,        ///< Step for RK4, Continuous for DOPRI5 and DOP853 (unless a control_period is set)
   Step,        ///< a new sample at every integrator step, held over the step (zero-order hold)
   Continuous,  ///< the law is evaluated inside every right-hand side: a smooth closed loop that
-               ///< DOPRI5 integrates to full order (with sign(s) the right-hand side is discontinuous:
+               ///< the adaptive integrators integrate to full order (with sign(s) the right-hand side is discontinuous:
                ///< use the boundary layer, or RK4 with a step hold)
 };
 
@@ -42,8 +42,8 @@ struct SimulationOptions {
   IntegratorKind integrator = IntegratorKind::Rk4;
   double t_end = 10.0;  ///< [s]
   double dt = 1e-3;     ///< RK4 step [s]
-  double rtol = 1e-8, atol = 1e-10;  ///< DOPRI5 tolerances
-  double max_step = std::numeric_limits<double>::infinity();  ///< DOPRI5 maximum step [s]
+  double rtol = 1e-8, atol = 1e-10;  ///< DOPRI5 / DOP853 tolerances
+  double max_step = std::numeric_limits<double>::infinity();  ///< DOPRI5 / DOP853 maximum step [s]
   /// Control sampling: a fixed sample period [s] with zero-order hold (the
   /// integrator lands on every sample instant), or 0 = per control_hold.
   double control_period = 0.0;
@@ -56,7 +56,7 @@ struct SimulationOptions {
   /// Whether the law is evaluated inside the right-hand side under these options.
   bool continuous_control() const {
     if (control_period > 0.0) return false;
-    if (control_hold == ControlHold::Auto) return integrator == IntegratorKind::Dopri5;
+    if (control_hold == ControlHold::Auto) return integrator != IntegratorKind::Rk4;
     return control_hold == ControlHold::Continuous;
   }
   /// Output times; empty = one row per accepted step (and at each event).

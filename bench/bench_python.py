@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import pathlib
 import statistics
 import subprocess
@@ -31,8 +30,7 @@ import numpy as np
 
 HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "tests" / "python"))
-import controller_reference as cref  # noqa: E402
-import reference_plant as ref  # noqa: E402
+import closed_loop_reference as clref  # noqa: E402
 
 import hsuv  # noqa: E402
 
@@ -54,63 +52,10 @@ def median_time(fn, repeat):
 # DOPRI5 vs solve_ivp: the same closed loop in Python
 # ----------------------------------------------------------------------------------------------
 def python_closed_loop(method, rtol, atol):
-    """paper-fig2 (continuous ABSMC) with solve_ivp, piecewise between the surface events.
-    Returns (theta on GRID, nfev)."""
-    from scipy.integrate import solve_ivp
-
-    p, env = cref.torpedo_533(), cref.environment()
-    pp, penv = ref.torpedo_533(), ref.torpedo_533_environment()
-    L, xs = pp["L"], penv["x_s"]
-    funcs = [lambda X: X[4] + 0.5 * L * abs(math.cos(X[3])) - xs,   # nose reaches the surface
-             lambda X: X[4] - xs,                                     # CB crosses (recorded only)
-             lambda X: X[4] - 0.5 * L * abs(math.cos(X[3])) - xs]    # tail leaves
-    X = np.concatenate([ref.paper_to_body(X0), [X0[3], X0[2]], np.zeros(5)])
-    phase, t, nfev = 0, 0.0, 0
-    pieces = []
-
-    def make_rhs(phase):
-        def fun(tt, Y):
-            Xb = Y[:6]
-            x = ref.body_to_paper(Xb)
-            z1r, z2r, ph = Y[6], Y[7], Y[8:13]
-            thc = 5.0 * cref.DEG * math.sin(2.0 * math.pi * 0.1 * tt)
-            z2r_dot = -1.0 * z1r - 0.3 * z2r + 1.0 * thc
-            u, _s, _V, rate = cref.absmc_law(x, z1r, z2r, z2r_dot, ph, 5.0, 8.0, 0.01, 0.05, 20.0,
-                                             which="water", p=p, env=env, mode="paper")
-            u = min(max(u, -p["delta_max"]), p["delta_max"])
-            dXb = ref.rhs_body(tt, Xb, u, pp, penv, "wetted_length", "paper", phase=phase)
-            return np.concatenate([dXb, [z2r, z2r_dot], rate])
-        return fun
-
-    skip = None
-    while t < T_END:
-        evs = []
-        for i in (0, 2):
-            if i == skip:
-                continue
-            def ev(tt, Y, i=i):
-                return funcs[i](Y)
-            ev.terminal, ev.direction = True, 1.0
-            ev.index = i
-            evs.append(ev)
-        sol = solve_ivp(make_rhs(phase), (t, T_END), X, method=method, rtol=rtol, atol=atol, dense_output=True,
-                        events=evs)
-        nfev += sol.nfev
-        pieces.append((t, float(sol.t[-1]), sol.sol))
-        if sol.status != 1:
-            break
-        cand = [(float(sol.t_events[k][0]), k) for k in range(len(evs)) if len(sol.t_events[k])]
-        t_ev, k = min(cand)
-        X = np.array(sol.y_events[k][0])
-        phase = 1 if evs[k].index == 0 else 2
-        skip = evs[k].index
-        t = t_ev
-    theta = np.empty(GRID.size)
-    for j, tg in enumerate(GRID):
-        for (a, b, dense) in pieces:
-            if a <= tg <= b:
-                theta[j] = dense(tg)[3]
-    return theta, nfev
+    """paper-fig2 (continuous ABSMC) with solve_ivp, piecewise between the surface events
+    (tests/python/closed_loop_reference.py). Returns (theta on GRID, nfev)."""
+    states, _events, nfev = clref.paper_fig2(method, rtol, atol, GRID)
+    return states[:, 3], nfev
 
 
 _FIG2 = None

@@ -3,7 +3,7 @@
     hsuv list                                  the shipped scenarios
     hsuv dump-config SCENARIO [--set k=v]...   the scenario as TOML, every setting explicit
     hsuv schema [--out FILE]                   the JSON Schema of scenario files (for editors)
-    hsuv run SCENARIO [--plot FILE] [--out FILE.csv|.npz|.parquet] [--set k=v]... [--integrator rk4|dopri5]
+    hsuv run SCENARIO [--plot FILE] [--out FILE.csv|.npz|.parquet] [--set k=v]... [--integrator rk4|dopri5|dop853]
                       [--dt DT] [--compare]
 
 SCENARIO is a shipped name or the path of a .toml file. ``--set section.key=value`` overrides a
@@ -67,7 +67,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("scenario", help="shipped scenario name or path of a .toml file")
     r.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override a setting (repeatable), e.g. --set controller.k=4")
-    r.add_argument("--integrator", choices=("rk4", "dopri5"), help="override [simulation] integrator")
+    r.add_argument("--integrator", choices=("rk4", "dopri5", "dop853"), help="override [simulation] integrator")
     r.add_argument("--dt", type=float, help="RK4 step [s]")
     r.add_argument("--plot", metavar="FILE", help="write the figure (PNG, PDF, SVG ...; needs matplotlib)")
     r.add_argument("--out", metavar="FILE",

@@ -127,8 +127,9 @@ PERTURBATION_FIELDS = field_names(_core.Perturbation)
 SIMULATION_FIELDS = ("t_end", "integrator", "dt", "rtol", "atol", "max_step", "control_period", "control_hold",
                      "continuous_control", "v_min", "omega_max", "max_steps", "max_log_rows", "event_tol")
 _RESOLVED_SIMULATION = tuple(f for f in SIMULATION_FIELDS if f != "continuous_control")
-# The [simulation] keys only one integrator reads (RK4 has a fixed step, DOPRI5 adapts it).
-INTEGRATOR_KEYS = {"rk4": ("dt",), "dopri5": ("rtol", "atol", "max_step")}
+# The [simulation] keys only some integrators read (RK4 has a fixed step, DOPRI5 and DOP853
+# adapt it).
+INTEGRATOR_KEYS = {"rk4": ("dt",), "dopri5": ("rtol", "atol", "max_step"), "dop853": ("rtol", "atol", "max_step")}
 INITIAL_FIELDS = ("v", "alpha_deg", "omega_deg_s", "theta_deg", "x0", "y0")
 # [verdict]: the bounds a run is judged by (_core.VerdictBounds); key -> (field, factor to SI).
 VERDICT_FIELDS = {"settle_after": ("settle_after", 1.0), "max_e1_settled_deg": ("max_e1_settled", math.pi / 180),
@@ -543,10 +544,10 @@ def _refuse_other_integrator_keys(integrator, keys, where: str):
     if not isinstance(integrator, str) or integrator not in INTEGRATOR_KEYS:
         return  # an unknown integrator is refused with the list of integrators
     for key in keys:
-        for other, own in INTEGRATOR_KEYS.items():
-            if other != integrator and key in own:
-                raise ValueError(f"{where} {key} does nothing for integrator {integrator!r}: it applies to "
-                                 f"{other!r}; remove it or change the integrator")
+        owners = [other for other, own in INTEGRATOR_KEYS.items() if key in own]
+        if owners and integrator not in owners:
+            raise ValueError(f"{where} {key} does nothing for integrator {integrator!r}: it applies to "
+                             f"{' and '.join(map(repr, owners))}; remove it or change the integrator")
 
 
 def _build_controller(cfg, sec: dict):
@@ -726,7 +727,7 @@ def _resolved(data: dict, cfg) -> dict:
     out["initial"] = {"v": float(x0[0]), "alpha_deg": _deg(x0[1]), "omega_deg_s": _deg(x0[2]),
                       "theta_deg": _deg(x0[3]), "x0": float(x0[4]), "y0": float(x0[5])}
     o = cfg.options
-    other = {k for i, keys in INTEGRATOR_KEYS.items() if i != o.integrator.name for k in keys}
+    other = {k for keys in INTEGRATOR_KEYS.values() for k in keys} - set(INTEGRATOR_KEYS[o.integrator.name])
     out["simulation"] = {f: (getattr(o, f).name if f in ("integrator", "control_hold") else getattr(o, f))
                          for f in _RESOLVED_SIMULATION if f not in other}
     vb = cfg.verdict
@@ -941,9 +942,10 @@ def _drop_keys_of_old_type(base: dict, extra: dict):
     new, old = extra.get("simulation"), base.get("simulation")
     if isinstance(new, dict) and isinstance(old, dict) and isinstance(new.get("integrator"), str) and \
             new["integrator"] in INTEGRATOR_KEYS:
-        for key in INTEGRATOR_KEYS:
-            if key != new["integrator"]:
-                for k in INTEGRATOR_KEYS[key]:
+        own = INTEGRATOR_KEYS[new["integrator"]]
+        for keys in INTEGRATOR_KEYS.values():
+            for k in keys:
+                if k not in own:
                     old.pop(k, None)
 
 

@@ -12,7 +12,8 @@ from ._validate import InputTypeError, boolean, choice, integer, number, state, 
 from .model import Model
 from .trajectory import Trajectory
 
-INTEGRATORS = {"rk4": _core.IntegratorKind.rk4, "dopri5": _core.IntegratorKind.dopri5}
+INTEGRATORS = {"rk4": _core.IntegratorKind.rk4, "dopri5": _core.IntegratorKind.dopri5,
+               "dop853": _core.IntegratorKind.dop853}
 CONTROL_HOLDS = {"auto": _core.ControlHold.auto, "step": _core.ControlHold.step,
                  "continuous": _core.ControlHold.continuous}
 NUMBER_OPTIONS = ("control_period", "v_min", "omega_max", "event_tol")
@@ -128,7 +129,7 @@ def simulate(model: Model, initial_state=None, t_end: float | None = None, eleva
     and follows with the lag ``actuator_tau`` and at most ``delta_rate_max``. A rate limit
     without a lag needs sampled control, so the default hold is then "step" (else "continuous").
     RK4 uses the
-    fixed step dt; DOPRI5 adapts its step to rtol/atol (max_step caps it). Both stop their steps
+    fixed step dt; DOPRI5 and DOP853 adapt their step to rtol/atol (max_step caps it). All stop their steps
     at the surface events (where sigma has kinks) and report them in ``events``. Output: a row
     per step, or exactly at the times t_eval (dense output). The GIL is released while C++ runs.
     Returns a Trajectory with columns t, v, alpha, omega, theta, x0, y0, delta_e, sigma, phase.

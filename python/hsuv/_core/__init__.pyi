@@ -1510,8 +1510,11 @@ class IntegratorKind(metaclass=pybind11_type):
       rk4
     
       dopri5
+    
+      dop853
     """
     __members__: typing.ClassVar[dict[str, IntegratorKind]]
+    dop853: typing.ClassVar[IntegratorKind]
     dopri5: typing.ClassVar[IntegratorKind]
     rk4: typing.ClassVar[IntegratorKind]
     @typing.overload
@@ -1724,7 +1727,7 @@ class SimulationOptions(metaclass=pybind11_type):
     @property
     def atol(self) -> float:
         """
-        DOPRI5 absolute tolerance; > 0
+        DOPRI5 / DOP853 absolute tolerance; > 0
         """
     @atol.setter
     def atol(self, arg1: typing.Any) -> None:
@@ -1775,7 +1778,7 @@ class SimulationOptions(metaclass=pybind11_type):
     @property
     def integrator(self) -> IntegratorKind:
         """
-        rk4 or dopri5
+        rk4, dopri5 or dop853
         """
     @integrator.setter
     def integrator(self, arg1: typing.Any) -> None:
@@ -1799,7 +1802,7 @@ class SimulationOptions(metaclass=pybind11_type):
     @property
     def max_step(self) -> float:
         """
-        DOPRI5 maximum step [s]; > 0
+        DOPRI5 / DOP853 maximum step [s]; > 0
         """
     @max_step.setter
     def max_step(self, arg1: typing.Any) -> None:
@@ -1823,7 +1826,7 @@ class SimulationOptions(metaclass=pybind11_type):
     @property
     def rtol(self) -> float:
         """
-        DOPRI5 relative tolerance; > 0
+        DOPRI5 / DOP853 relative tolerance; > 0
         """
     @rtol.setter
     def rtol(self, arg1: typing.Any) -> None:
@@ -2349,7 +2352,7 @@ def run_batch(config: ScenarioConfig, names: collections.abc.Sequence[str], valu
     """
 def solve_ode(fun: collections.abc.Callable, t0: typing.SupportsFloat | typing.SupportsIndex, y0: typing.Any, t_end: typing.SupportsFloat | typing.SupportsIndex, method: IntegratorKind = IntegratorKind.dopri5, rtol: typing.SupportsFloat | typing.SupportsIndex = 1e-06, atol: typing.SupportsFloat | typing.SupportsIndex = 1e-09, dt: typing.SupportsFloat | typing.SupportsIndex = 0.001, h_max: typing.SupportsFloat | typing.SupportsIndex = ..., events: collections.abc.Sequence[collections.abc.Callable] = [], directions: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex] = [], terminal: collections.abc.Sequence[typing.Any] = [], event_tol: typing.SupportsFloat | typing.SupportsIndex = 8.881784197001252e-16, first_step: typing.SupportsFloat | typing.SupportsIndex | None = None) -> dict:
     """
-    Integrates y' = fun(t, y) from t0 to t_end (backwards if t_end < t0) with DOPRI5 (rtol, atol, h_max) or RK4 (dt). events: g(t, y) functions, with directions (-1, 0, 1: of g as the integration proceeds, so reversed in t when integrating backwards, as SciPy) and terminal (bool, or a positive int n: stop at the n-th crossing). event_tol: the absolute time tolerance of event location (at least 4 ulp of t; default 4 * 2^-52 s, i.e. to machine precision). first_step: DOPRI5's first step (default automatic, never past t_end). t_end may be +-inf (the run then ends by a terminal event or max_steps). Returns a dict: t, y (rows), events [(index, t, y, direction)], status, message, n_steps, n_rejected, n_rhs.
+    Integrates y' = fun(t, y) from t0 to t_end (backwards if t_end < t0) with DOPRI5 or DOP853 (rtol, atol, h_max) or RK4 (dt). events: g(t, y) functions, with directions (-1, 0, 1: of g as the integration proceeds, so reversed in t when integrating backwards, as SciPy) and terminal (bool, or a positive int n: stop at the n-th crossing). event_tol: the absolute time tolerance of event location (at least 4 ulp of t; default 4 * 2^-52 s, i.e. to machine precision). first_step: the adaptive methods' first step (default automatic, never past t_end). t_end may be +-inf (the run then ends by a terminal event or max_steps). Returns a dict: t, y (rows), events [(index, t, y, direction)], status, message, n_steps, n_rejected, n_rhs.
     """
 def switching_value(kind: Switching, s: typing.SupportsFloat | typing.SupportsIndex, delta: typing.SupportsFloat | typing.SupportsIndex) -> float:
     ...

@@ -1,4 +1,5 @@
-"""Python-side benchmarks (DOPRI5 vs solve_ivp, the Python controller, import and CLI start-up). Reports; asserts nothing.
+"""Python-side benchmarks (DOPRI5 vs solve_ivp, DOP853 vs DOPRI5, the Python controller, import and CLI start-up).
+Reports; asserts nothing.
 
 DOPRI5 vs solve_ivp: hsuv DOPRI5 (rtol 1e-8, continuous control) against scipy's solve_ivp RK45 with a
           Python right-hand side of the *same closed loop* (paper-fig2: plant of
@@ -9,6 +10,9 @@ DOPRI5 vs solve_ivp: hsuv DOPRI5 (rtol 1e-8, continuous control) against scipy's
           RHS evaluations are compared at equal rtol and at equal accuracy: hsuv's rtol is
           loosened by factors 2^(k/4), k = 0, 1, ..., while its error stays <= scipy's (the
           contiguous run from k = 0: the error is not monotone in rtol).
+DOP853 vs DOPRI5: paper-fig2 (a row per step) by both at rtol 1e-10 (atol 1e-12): right-hand-side
+          evaluations, steps, wall time, and the max abs final-state error against DOP853 at
+          rtol 1e-13 (its spread from DOPRI5 at 1e-13 is reported too).
 The Python controller: a Python controller in the C++ loop: run time minus the same run with the C++ constant
           elevator, per control sample.
 Import and CLI start-up: `import hsuv` (in a fresh interpreter, minus the bare interpreter) and
@@ -93,6 +97,32 @@ def target2(repeat):
 
 
 # ----------------------------------------------------------------------------------------------
+# DOP853 vs DOPRI5: right-hand sides at rtol 1e-10 on paper-fig2
+# ----------------------------------------------------------------------------------------------
+def dop853_vs_dopri5(repeat, rtol=1e-10, reference_rtol=1e-13):
+    """paper-fig2 (continuous ABSMC, a row per step) by DOP853 and DOPRI5 at the same rtol
+    (atol = rtol / 100): RHS evaluations, steps, wall time and the max abs final-state error
+    (public states) against DOP853 at reference_rtol (checked against DOPRI5 there)."""
+    scen = hsuv.load_scenario("paper-fig2")
+    cols = ("v", "alpha", "omega", "theta", "x0", "y0")
+
+    def run(integrator, tol):
+        res = scen.run(integrator=integrator, rtol=tol, atol=tol * 1e-2)
+        return res, np.array([float(np.asarray(res[c])[-1]) for c in cols])
+
+    _, ref8 = run("dop853", reference_rtol)
+    _, ref5 = run("dopri5", reference_rtol)
+    out = dict(rtol=rtol, reference_rtol=reference_rtol, reference_spread=float(np.abs(ref8 - ref5).max()))
+    for integrator in ("dopri5", "dop853"):
+        t, (res, final) = median_time(lambda: run(integrator, rtol), repeat)
+        out[integrator] = dict(rhs=int(res.n_rhs), steps=int(res.n_steps), rejected=int(res.n_rejected),
+                               ms=t * 1e3, final_err=float(np.abs(final - ref8).max()),
+                               theta_err=float(abs(final[3] - ref8[3])))
+    out["rhs_saving"] = 1.0 - out["dop853"]["rhs"] / out["dopri5"]["rhs"]
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
 # The Python controller: a Python controller in the C++ loop
 # ----------------------------------------------------------------------------------------------
 class ConstantPython:
@@ -141,7 +171,8 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--json", help="write the results here")
     args = ap.parse_args(argv)
-    res = dict(target2=target2(args.repeat), target3=target3(args.repeat), target5=target5(args.repeat))
+    res = dict(target2=target2(args.repeat), target3=target3(args.repeat), target5=target5(args.repeat),
+               dop853=dop853_vs_dopri5(args.repeat))
     print(json.dumps(res, indent=1))
     if args.json:
         pathlib.Path(args.json).write_text(json.dumps(res, indent=1))

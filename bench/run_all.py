@@ -5,7 +5,7 @@
 1. builds the C++ benchmarks (cmake -DHSUV_BUILD_BENCHMARKS=ON, Release) into --build-dir and
    runs the closed-loop, plant and integrator benchmarks with --benchmark_repetitions=R in
    random interleaved order, and the lanes batch benchmarks (the lanes batch) R/3 times (medians);
-2. runs bench/bench_python.py (DOPRI5 vs solve_ivp, the Python controller, import and CLI start-up) against the installed hsuv;
+2. runs bench/bench_python.py (DOPRI5 vs solve_ivp, DOP853 vs DOPRI5, the Python controller, import and CLI start-up) against the installed hsuv;
 3. writes the table of the targets (measured, target, met) and a bar plot.
 Benchmarks are not tests: nothing here asserts, and CI does not run it.
 """
@@ -97,6 +97,7 @@ def main(argv=None):
     per_core, scaling = s1_ns / l1_ns, l2_rps / l1_rps
     t2 = {r["rtol"]: r for r in py["target2"]}[1e-8]
     t3 = py["target3"]
+    d8 = py["dop853"]
     t5 = py["target5"]
     rows = [
         ("closed-loop RK4 step vs hand-written baseline (BM_ClosedLoopPaired: alternating runs)",
@@ -110,6 +111,10 @@ def main(argv=None):
          "hsuv <= scipy", t2["eq_rhs"] <= t2["scipy_rhs"]),
         ("DOPRI5 RHS evaluations at equal rtol 1e-8", f"hsuv {t2['hsuv_rhs']}, scipy {t2['scipy_rhs']}",
          "(information)", t2["hsuv_rhs"] <= t2["scipy_rhs"]),
+        ("DOP853 vs DOPRI5 RHS evaluations at rtol 1e-10 (paper-fig2, a row per step)",
+         f"{d8['dop853']['rhs']} vs {d8['dopri5']['rhs']}: {100 * d8['rhs_saving']:.0f} % fewer "
+         f"(final-state error {d8['dop853']['final_err']:.1e} vs {d8['dopri5']['final_err']:.1e})",
+         ">= 30 % fewer", d8["rhs_saving"] >= 0.30),
         ("Python controller in the C++ loop", f"{t3['ns_per_sample']:.0f} ns / sample", "<= 500 ns",
          t3["ns_per_sample"] <= 500),
         ("batch of 1,000 fig3 runs: lanes kernel per evaluation per core (1 thread)",
@@ -141,6 +146,14 @@ def main(argv=None):
         lines.append(f"| {r['rtol']:.0e} | {r['hsuv_ms']:.2f} | {r['hsuv_rhs']} | {r['hsuv_err']:.1e} | "
                      f"{r['scipy_ms']:.0f} | {r['scipy_rhs']} | {r['scipy_err']:.1e} | {r['speedup']:.0f}x | "
                      f"{r['eq_rtol']:.2g}, {r['eq_rhs']}, {r['eq_err']:.1e} |")
+    lines += ["", f"- DOP853 vs DOPRI5 on paper-fig2 at rtol {d8['rtol']:.0e} (atol 1e-2 rtol), final-state error "
+              f"against DOP853 at rtol {d8['reference_rtol']:.0e} (which differs from DOPRI5 there by "
+              f"{d8['reference_spread']:.1e}):", "",
+              "| integrator | RHS | steps | rejected | ms | final-state error | theta error |", "|---|---|---|---|---|---|---|"]
+    for k in ("dopri5", "dop853"):
+        r = d8[k]
+        lines.append(f"| {k} | {r['rhs']} | {r['steps']} | {r['rejected']} | {r['ms']:.2f} | {r['final_err']:.1e} | "
+                     f"{r['theta_err']:.1e} |")
     lines += ["", f"- the Python controller: open loop {t3['open_loop_ms']:.1f} ms, Python controller {t3['python_ms']:.1f} ms, "
               f"C++ SMC {t3['cpp_smc_ms']:.1f} ms for {t3['samples']} samples",
               f"- import and CLI start-up: bare interpreter {t5['interpreter_ms']:.0f} ms", ""]

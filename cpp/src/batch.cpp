@@ -18,7 +18,9 @@ namespace hsuv {
 // Which scenarios the lanes kernel runs (the engine choice of run_batch; lanes.hpp).
 std::string lanes_config_reason(const ScenarioConfig& c) {
   const SimulationOptions& o = c.options;
-  if (o.integrator != IntegratorKind::Rk4) return "the integrator is adaptive (the lanes kernel is RK4 only)";
+  if (o.integrator != IntegratorKind::Rk4)
+    return std::string("the integrator is ") + (o.integrator == IntegratorKind::Dopri5 ? Dopri5::name : Dop853::name) +
+           " (the lanes kernel is RK4 only)";
   if (o.control_period > 0.0) return "a control_period is set (the lanes kernel holds the control over each step)";
   if (o.continuous_control()) return "control_hold is continuous (the lanes kernel holds the control over each step)";
   if (!o.t_eval.empty()) return "t_eval is set (the lanes kernel streams metrics, no output grid)";

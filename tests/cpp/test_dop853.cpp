@@ -121,6 +121,24 @@ TEST(Dop853Tableau, DenseWeightsIntegratePolynomialsToDegreeSix) {
   }
 }
 
+// The factors of Dop853::derivative_bound bound the slopes of the dense output's basis
+// polynomials on [0, 1], and tightly (within 2 %).
+TEST(Dop853Tableau, DenseSlopeBoundsHold) {
+  auto slope = [](int m, double s) {  // d/ds of s^a (1 - s)^b for the CONTD8 basis
+    const int a[7] = {1, 1, 2, 2, 3, 3, 4}, b[7] = {0, 1, 1, 2, 2, 3, 3};
+    const double s1 = 1.0 - s;
+    double d = a[m] * std::pow(s, a[m] - 1) * std::pow(s1, b[m]);
+    if (b[m] > 0) d -= b[m] * std::pow(s, a[m]) * std::pow(s1, b[m] - 1);
+    return std::abs(d);
+  };
+  for (int m = 0; m < 7; ++m) {
+    double worst = 0.0;
+    for (int k = 0; k <= 100000; ++k) worst = std::max(worst, slope(m, k / 100000.0));
+    EXPECT_LE(worst, Dop853::kDenseSlopeBounds[m]) << "m = " << m;
+    EXPECT_GT(worst, 0.98 * Dop853::kDenseSlopeBounds[m]) << "m = " << m;
+  }
+}
+
 // ---- Orders ---------------------------------------------------------------------------------------
 
 /// Options under which DOP853 runs with the fixed step h (the tolerance never binds).

@@ -564,6 +564,17 @@ TEST(EventShortcut, ChangesNothingDopri5) {
   }
 }
 
+// DOP853's steps are long (40-50 steps over [0, 20] even at 1e-10): |g| rarely exceeds 2 R h, so
+// the skip applies to few steps; what matters is that it changes nothing where it does.
+TEST(EventShortcut, ChangesNothingDop853) {
+  for (double tol : {1e-4, 1e-7, 1e-10}) {
+    StepperOptions opts;
+    opts.rtol = opts.atol = tol;
+    expect_shortcut_changes_nothing<Dop853>(EventAction::Continue, opts, false);
+    expect_shortcut_changes_nothing<Dop853>(EventAction::Restart, opts, false);
+  }
+}
+
 TEST(EventShortcut, ChangesNothingRk4) {
   for (double dt : {1e-3, 1e-2, 0.1}) {
     expect_shortcut_changes_nothing<Rk4>(EventAction::Continue, rk4_step(dt), dt < 0.01);
@@ -622,6 +633,11 @@ TEST(EventShortcut, DerivativeBoundsHold) {
   EXPECT_LE(b.worst, 1.0 + 1e-9);
   EXPECT_GT(a.worst, 0.5);  // and they are not wildly loose
   EXPECT_GT(b.worst, 0.5);
+  SlopeCheck c;
+  Dop853 d8;
+  ASSERT_EQ(hsuv::integrate(d8, c, 0.0, vec({1.0, 0.0}), 10.0, opts).status, IntegrationStatus::Success);
+  EXPECT_LE(c.worst, 1.0 + 1e-9);
+  EXPECT_GT(c.worst, 0.5);
 }
 
 // Record-only events: no re-step; the state is the dense output, located to event_tol on it.

@@ -278,6 +278,40 @@ inline StepPlan plan_step(double t, double t_limit, double h, double stretch) {
   return {h, false};
 }
 
+/// [HNW] II.4 starting step for a method of order `order` at (t, x), f0 = f(t, x): h0 from
+/// |x|/|f|, one explicit Euler probe for the second derivative, h1 = (0.01 / max(|f|, |f'|))^(1/order);
+/// result min(100 h0, h1, h_max, t_bound - t). scale, probe, f1, diff: scratch of the stepper.
+template <class System>
+double starting_step(System& sys, double t, const StateVector& x, const StateVector& f0, int order,
+                     const StepperOptions& opts, double t_bound, StateVector& scale, StateVector& probe,
+                     StateVector& f1, StateVector& diff, long& n_rhs) {
+  scale = (opts.atol + opts.rtol * x.array().abs()).matrix();
+  const double d0 = rms_scaled(x, scale);
+  const double d1n = rms_scaled(f0, scale);
+  double h0 = (d0 < 1e-5 || d1n < 1e-5) ? 1e-6 : 0.01 * d0 / d1n;
+  if (!(h0 > 0.0) || !std::isfinite(h0)) h0 = 1e-6;  // |x| or |f| overflowed the norm
+  // Capped by the interval (the probe must not evaluate f past t_end) but not by t_limit: a
+  // breakpoint close ahead must not make the first step (and all after it) tiny.
+  const double interval = t_bound - t;
+  h0 = std::min({h0, opts.h_max, interval});
+  probe.noalias() = x + h0 * f0;
+  sys.rhs(t + h0, probe, f1);
+  ++n_rhs;
+  diff = f1 - f0;
+  const double d2 = rms_scaled(diff, scale) / h0;
+  const double dmax = std::max(d1n, d2);
+  double h1;
+  if (!std::isfinite(d2)) {
+    h1 = 1e-3 * h0;  // the probe blew up: start cautiously, the controller takes over
+  } else if (dmax <= 1e-15) {
+    h1 = std::max(1e-6, 1e-3 * h0);
+  } else {
+    h1 = std::pow(0.01 / dmax, 1.0 / order);
+  }
+  const double h = std::min({100.0 * h0, h1, opts.h_max, interval});
+  return h > 0.0 ? h : h0;  // NaN-safe: h1 may be NaN if the probe's f overflowed
+}
+
 }  // namespace detail
 
 // ----------------------------------------------------------------------------------------------
@@ -628,35 +662,11 @@ class Dopri5 {
     return true;
   }
 
-  /// [HNW] II.4 starting step: h0 from |x|/|f|, one explicit Euler probe for the second
-  /// derivative, h1 = (0.01 / max(|f|, |f'|))^(1/5); result min(100 h0, h1, h_max).
+  /// [HNW] II.4 starting step (detail::starting_step with the order 5).
   template <class System>
   double initial_step(System& sys) {
-    scratch_ = (opts_.atol + opts_.rtol * x_.array().abs()).matrix();  // scale
-    const double d0 = detail::rms_scaled(x_, scratch_);
-    const double d1n = detail::rms_scaled(k_[0], scratch_);
-    double h0 = (d0 < 1e-5 || d1n < 1e-5) ? 1e-6 : 0.01 * d0 / d1n;
-    if (!(h0 > 0.0) || !std::isfinite(h0)) h0 = 1e-6;  // |x| or |f| overflowed the norm
-    // Capped by the interval (the probe must not evaluate f past t_end) but not by t_limit: a
-    // breakpoint close ahead must not make the first step (and all after it) tiny.
-    const double interval = t_bound_ - t_;
-    h0 = std::min({h0, opts_.h_max, interval});
-    stage_.noalias() = x_ + h0 * k_[0];
-    sys.rhs(t_ + h0, stage_, k_[1]);
-    ++n_rhs_;
-    k_[2] = k_[1] - k_[0];
-    const double d2 = detail::rms_scaled(k_[2], scratch_) / h0;
-    const double dmax = std::max(d1n, d2);
-    double h1;
-    if (!std::isfinite(d2)) {
-      h1 = 1e-3 * h0;  // the probe blew up: start cautiously, the controller takes over
-    } else if (dmax <= 1e-15) {
-      h1 = std::max(1e-6, 1e-3 * h0);
-    } else {
-      h1 = std::pow(0.01 / dmax, 1.0 / order);
-    }
-    const double h = std::min({100.0 * h0, h1, opts_.h_max, interval});
-    return h > 0.0 ? h : h0;  // NaN-safe: h1 may be NaN if the probe's f overflowed
+    return detail::starting_step(sys, t_, x_, k_[0], order, opts_, t_bound_, scratch_, stage_, k_[1], k_[2],
+                                 n_rhs_);
   }
 
   /// Stages 2..7 from (t0, y0) with step h, k_[0] = f(t0, y0) given; y1 -> stage_ at the end.
@@ -975,17 +985,19 @@ class Dop853 {
         s * (r[0] + s1 * (r[1] + s * (r[2] + s1 * (r[3] + s * (r[4] + s1 * (r[5] + s * r[6]))))));
   }
 
-  /// A bound on |d/dt dense(t)_j| over the last step. dense = x_prev + sum_m r_m p_m(s) with
-  /// p = s, s s1, s^2 s1, s^2 s1^2, s^3 s1^2, s^3 s1^3, s^4 s1^3 (s1 = 1 - s), whose derivatives
-  /// on [0, 1] are bounded by 1, 1, 1, sqrt(3)/9 < 0.193, 0.1356 < 0.136, 0.0537 < 0.054 and
-  /// 0.0336 < 0.034 (up to round-off).
+  /// Bounds of |p_m'(s)| on [0, 1] for the CONTD8 basis p = s, s s1, s^2 s1, s^2 s1^2, s^3 s1^2,
+  /// s^3 s1^3, s^4 s1^3 (s1 = 1 - s): 1, 1, 1, sqrt(3)/9 < 0.193, 0.1356 < 0.136, 0.0537 < 0.054,
+  /// 0.0336 < 0.034 (tests/cpp/test_dop853.cpp checks them).
+  static constexpr std::array<double, 7> kDenseSlopeBounds = {1.0, 1.0, 1.0, 0.193, 0.136, 0.054, 0.034};
+
+  /// A bound on |d/dt dense(t)_j| over the last step: dense = x_prev + sum_m r_m p_m(s), so
+  /// sum_m kDenseSlopeBounds[m] |r_m| / h (up to round-off).
   double derivative_bound(int j) const {
     if (h_ == 0.0) return 0.0;
     prepare_dense();
-    const auto& r = dense_coeff_;
-    return (std::abs(r[0][j]) + std::abs(r[1][j]) + std::abs(r[2][j]) + 0.193 * std::abs(r[3][j]) +
-            0.136 * std::abs(r[4][j]) + 0.054 * std::abs(r[5][j]) + 0.034 * std::abs(r[6][j])) /
-           std::abs(h_);
+    double sum = 0.0;
+    for (int m = 0; m < 7; ++m) sum += kDenseSlopeBounds[m] * std::abs(dense_coeff_[m][j]);
+    return sum / std::abs(h_);
   }
 
   double t() const { return t_; }
@@ -1078,32 +1090,11 @@ class Dop853 {
     return true;
   }
 
-  /// [HNW] II.4 starting step, as Dopri5's with the order 8.
+  /// [HNW] II.4 starting step (detail::starting_step with the order 8).
   template <class System>
   double initial_step(System& sys) {
-    scratch_ = (opts_.atol + opts_.rtol * x_.array().abs()).matrix();  // scale
-    const double d0 = detail::rms_scaled(x_, scratch_);
-    const double d1n = detail::rms_scaled(k_[0], scratch_);
-    double h0 = (d0 < 1e-5 || d1n < 1e-5) ? 1e-6 : 0.01 * d0 / d1n;
-    if (!(h0 > 0.0) || !std::isfinite(h0)) h0 = 1e-6;
-    const double interval = t_bound_ - t_;
-    h0 = std::min({h0, opts_.h_max, interval});
-    stage_.noalias() = x_ + h0 * k_[0];
-    sys.rhs(t_ + h0, stage_, k_[1]);
-    ++n_rhs_;
-    k_[2] = k_[1] - k_[0];
-    const double d2 = detail::rms_scaled(k_[2], scratch_) / h0;
-    const double dmax = std::max(d1n, d2);
-    double h1;
-    if (!std::isfinite(d2)) {
-      h1 = 1e-3 * h0;
-    } else if (dmax <= 1e-15) {
-      h1 = std::max(1e-6, 1e-3 * h0);
-    } else {
-      h1 = std::pow(0.01 / dmax, 1.0 / order);
-    }
-    const double h = std::min({100.0 * h0, h1, opts_.h_max, interval});
-    return h > 0.0 ? h : h0;
+    return detail::starting_step(sys, t_, x_, k_[0], order, opts_, t_bound_, scratch_, stage_, k_[1], k_[2],
+                                 n_rhs_);
   }
 
   /// Stages 1..11 from (t0, y0) with step h, k_[0] = f(t0, y0) given; increment_ = sum b_i k_i

@@ -117,3 +117,16 @@ def test_solve_ode_dop853_order_by_step_halving():
         errs.append(np.abs(r["y"][:, 0] - np.exp(np.sin(r["t"]))).max())
     order = math.log2(errs[0] / errs[1])
     assert abs(order - 8.0) < 0.5, (order, errs)
+
+
+def test_cli_runs_dop853(tmp_path):
+    import os
+    import subprocess
+    import sys
+    p = subprocess.run([sys.executable, "-m", "hsuv", "run", "paper-fig2", "--integrator", "dop853", "--out", "f.npz",
+                        "--set", "simulation.t_end=2"], capture_output=True, text=True, cwd=tmp_path,
+                       env={**os.environ, "MPLBACKEND": "Agg"})
+    assert p.returncode == 0, p.stderr
+    assert "dop853" in p.stdout
+    z = np.load(tmp_path / "f.npz")
+    assert z["t"][-1] == pytest.approx(2.0)

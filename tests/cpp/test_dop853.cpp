@@ -221,9 +221,9 @@ struct ScalarProblem {
   double (*exact)(double t);
 };
 
-// DETEST A1, A2, A4 (A3 is above). On A3 the global error of DOP853 is not monotone in the
-// tolerance (SciPy 1.17's DOP853 on [0, 20]: 1.4e-6 at 1e-6, 6.0e-6 at 1e-8, 2.5e-9 at 1e-10):
-// its error estimate underestimates on some steps there, in Hairer's formula as in SciPy's.
+// DETEST A1, A2, A4 (A3 is above). On A3 DOP853's global error does not follow the tolerance
+// (here 5.2e-7, 3.3e-7, 6.2e-10 at 1e-6, 1e-8, 1e-10; SciPy 1.17's DOP853 on [0, 20]: 1.4e-6,
+// 6.0e-6, 2.5e-9): the error estimate underestimates on some steps there, in both.
 const ScalarProblem kDetest[] = {
     {"A1", [](double, double y) { return -y; }, [](double t) { return std::exp(-t); }},
     {"A2", [](double, double y) { return -0.5 * y * y * y; }, [](double t) { return 1.0 / std::sqrt(t + 1.0); }},

@@ -264,6 +264,59 @@ TEST(Dop853, FewerStepsThanDopri5AtTightTolerance) {
   }
 }
 
+// ---- Step-size control, by hand ------------------------------------------------------------------
+
+/// DOP853's error of one step of A3 from (t0, y0) with step h, computed here from the tableau:
+/// err = |E5|^2 / sqrt(n (|E5|^2 + 0.01 |E3|^2)), E5 = h sum e5_i k_i / sc, E3 = h (sum b_i k_i -
+/// bhh_1 k_1 - bhh_2 k_9 - bhh_3 k_12) / sc, sc = atol + rtol max(|y0|, |y1|) (n = 1).
+double a3_step_error(double t0, double y0, double h, double tol) {
+  double k[12];
+  for (int i = 0; i < 12; ++i) {
+    double y = y0;
+    for (int j = 0; j < i; ++j) y += h * tab::a[i][j] * k[j];
+    k[i] = y * std::cos(t0 + tab::c[i] * h);
+  }
+  double bk = 0.0, e5 = 0.0;
+  for (int i = 0; i < 12; ++i) {
+    bk += tab::a[12][i] * k[i];
+    e5 += tab::e5[i] * k[i];
+  }
+  const double y1 = y0 + h * bk;
+  const double sc = tol + tol * std::max(std::abs(y0), std::abs(y1));
+  const double E5 = h * e5 / sc, E3 = h * (bk - tab::bhh[0] * k[0] - tab::bhh[1] * k[8] - tab::bhh[2] * k[11]) / sc;
+  return E5 * E5 / std::sqrt(E5 * E5 + 0.01 * E3 * E3);
+}
+
+// The proposal after an accepted step is h * clamp(0.9 err^(-1/8), 1/3, 6); after a rejection
+// the next accepted step does not grow.
+TEST(Dop853, StepSizeControlAsInDop853) {
+  const double t0 = 0.3, y0 = a3_exact(t0), h = 0.5;
+  const double tol = a3_step_error(t0, y0, h, 1.0) / 0.1;  // err = 0.1 at this tolerance
+  FunctionSystem sys = a3_system();
+  StepperOptions opts;
+  opts.rtol = opts.atol = tol;
+  opts.h_init = h;
+  Dop853 stepper;
+  stepper.reset(sys, t0, vec({y0}), opts);
+  ASSERT_EQ(stepper.step(sys, 100.0), IntegrationStatus::Success);
+  ASSERT_EQ(stepper.n_rejected(), 0);
+  const double err = a3_step_error(t0, y0, h, tol);
+  EXPECT_NEAR(err, 0.1, 1e-9);
+  EXPECT_NEAR(stepper.h_next(), h * 0.9 * std::pow(err, -1.0 / 8.0), 1e-9 * h);
+
+  // Four times the step: rejected (err ~ 4^9 x 0.1), then accepted at a shorter h whose own
+  // proposal would grow -- but no growth right after a rejection.
+  opts.h_init = 4.0 * h;
+  Dop853 retry;
+  retry.reset(sys, t0, vec({y0}), opts);
+  ASSERT_EQ(retry.step(sys, 100.0), IntegrationStatus::Success);
+  ASSERT_GT(retry.n_rejected(), 0);
+  const double err_accepted = a3_step_error(t0, y0, retry.h(), tol);
+  ASSERT_LE(err_accepted, 1.0);
+  ASSERT_GT(0.9 * std::pow(err_accepted, -1.0 / 8.0), 1.0) << "the test needs a proposal that would grow";
+  EXPECT_EQ(retry.h_next(), retry.h());
+}
+
 // ---- Published problems against closed forms ---------------------------------------------------
 
 // y' = -y (DETEST A1) on [0, 20] and the harmonic oscillator x'' = -x over 10 periods.

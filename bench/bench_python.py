@@ -1,4 +1,5 @@
-"""Python-side benchmarks (DOPRI5 vs solve_ivp, the Python controller, import and CLI start-up). Reports; asserts nothing.
+"""Python-side benchmarks (DOPRI5 vs solve_ivp, DOP853 vs DOPRI5, the Python controller, import and CLI start-up).
+Reports; asserts nothing.
 
 DOPRI5 vs solve_ivp: hsuv DOPRI5 (rtol 1e-8, continuous control) against scipy's solve_ivp RK45 with a
           Python right-hand side of the *same closed loop* (paper-fig2: plant of
@@ -9,6 +10,9 @@ DOPRI5 vs solve_ivp: hsuv DOPRI5 (rtol 1e-8, continuous control) against scipy's
           RHS evaluations are compared at equal rtol and at equal accuracy: hsuv's rtol is
           loosened by factors 2^(k/4), k = 0, 1, ..., while its error stays <= scipy's (the
           contiguous run from k = 0: the error is not monotone in rtol).
+DOP853 vs DOPRI5: paper-fig2 (a row per step) by both at rtol 1e-10 (atol 1e-12): right-hand-side
+          evaluations, steps, wall time, and the max abs final-state error against DOP853 at
+          rtol 1e-13 (its spread from DOPRI5 at 1e-13 is reported too).
 The Python controller: a Python controller in the C++ loop: run time minus the same run with the C++ constant
           elevator, per control sample.
 Import and CLI start-up: `import hsuv` (in a fresh interpreter, minus the bare interpreter) and
@@ -20,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import pathlib
 import statistics
 import subprocess
@@ -31,8 +34,7 @@ import numpy as np
 
 HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "tests" / "python"))
-import controller_reference as cref  # noqa: E402
-import reference_plant as ref  # noqa: E402
+import closed_loop_reference as clref  # noqa: E402
 
 import hsuv  # noqa: E402
 
@@ -54,63 +56,10 @@ def median_time(fn, repeat):
 # DOPRI5 vs solve_ivp: the same closed loop in Python
 # ----------------------------------------------------------------------------------------------
 def python_closed_loop(method, rtol, atol):
-    """paper-fig2 (continuous ABSMC) with solve_ivp, piecewise between the surface events.
-    Returns (theta on GRID, nfev)."""
-    from scipy.integrate import solve_ivp
-
-    p, env = cref.torpedo_533(), cref.environment()
-    pp, penv = ref.torpedo_533(), ref.torpedo_533_environment()
-    L, xs = pp["L"], penv["x_s"]
-    funcs = [lambda X: X[4] + 0.5 * L * abs(math.cos(X[3])) - xs,   # nose reaches the surface
-             lambda X: X[4] - xs,                                     # CB crosses (recorded only)
-             lambda X: X[4] - 0.5 * L * abs(math.cos(X[3])) - xs]    # tail leaves
-    X = np.concatenate([ref.paper_to_body(X0), [X0[3], X0[2]], np.zeros(5)])
-    phase, t, nfev = 0, 0.0, 0
-    pieces = []
-
-    def make_rhs(phase):
-        def fun(tt, Y):
-            Xb = Y[:6]
-            x = ref.body_to_paper(Xb)
-            z1r, z2r, ph = Y[6], Y[7], Y[8:13]
-            thc = 5.0 * cref.DEG * math.sin(2.0 * math.pi * 0.1 * tt)
-            z2r_dot = -1.0 * z1r - 0.3 * z2r + 1.0 * thc
-            u, _s, _V, rate = cref.absmc_law(x, z1r, z2r, z2r_dot, ph, 5.0, 8.0, 0.01, 0.05, 20.0,
-                                             which="water", p=p, env=env, mode="paper")
-            u = min(max(u, -p["delta_max"]), p["delta_max"])
-            dXb = ref.rhs_body(tt, Xb, u, pp, penv, "wetted_length", "paper", phase=phase)
-            return np.concatenate([dXb, [z2r, z2r_dot], rate])
-        return fun
-
-    skip = None
-    while t < T_END:
-        evs = []
-        for i in (0, 2):
-            if i == skip:
-                continue
-            def ev(tt, Y, i=i):
-                return funcs[i](Y)
-            ev.terminal, ev.direction = True, 1.0
-            ev.index = i
-            evs.append(ev)
-        sol = solve_ivp(make_rhs(phase), (t, T_END), X, method=method, rtol=rtol, atol=atol, dense_output=True,
-                        events=evs)
-        nfev += sol.nfev
-        pieces.append((t, float(sol.t[-1]), sol.sol))
-        if sol.status != 1:
-            break
-        cand = [(float(sol.t_events[k][0]), k) for k in range(len(evs)) if len(sol.t_events[k])]
-        t_ev, k = min(cand)
-        X = np.array(sol.y_events[k][0])
-        phase = 1 if evs[k].index == 0 else 2
-        skip = evs[k].index
-        t = t_ev
-    theta = np.empty(GRID.size)
-    for j, tg in enumerate(GRID):
-        for (a, b, dense) in pieces:
-            if a <= tg <= b:
-                theta[j] = dense(tg)[3]
-    return theta, nfev
+    """paper-fig2 (continuous ABSMC) with solve_ivp, piecewise between the surface events
+    (tests/python/closed_loop_reference.py). Returns (theta on GRID, nfev)."""
+    states, _events, nfev = clref.paper_fig2(method, rtol, atol, GRID)
+    return states[:, 3], nfev
 
 
 _FIG2 = None
@@ -145,6 +94,32 @@ def target2(repeat):
                          scipy_ms=t_s * 1e3, scipy_rhs=n_s, scipy_err=err_s,
                          speedup=t_s / t_h, reference_rhs=nfev_ref, **eq))
     return rows
+
+
+# ----------------------------------------------------------------------------------------------
+# DOP853 vs DOPRI5: right-hand sides at rtol 1e-10 on paper-fig2
+# ----------------------------------------------------------------------------------------------
+def dop853_vs_dopri5(repeat, rtol=1e-10, reference_rtol=1e-13):
+    """paper-fig2 (continuous ABSMC, a row per step) by DOP853 and DOPRI5 at the same rtol
+    (atol = rtol / 100): RHS evaluations, steps, wall time and the max abs final-state error
+    (public states) against DOP853 at reference_rtol (checked against DOPRI5 there)."""
+    scen = hsuv.load_scenario("paper-fig2")
+    cols = ("v", "alpha", "omega", "theta", "x0", "y0")
+
+    def run(integrator, tol):
+        res = scen.run(integrator=integrator, rtol=tol, atol=tol * 1e-2)
+        return res, np.array([float(np.asarray(res[c])[-1]) for c in cols])
+
+    _, ref8 = run("dop853", reference_rtol)
+    _, ref5 = run("dopri5", reference_rtol)
+    out = dict(rtol=rtol, reference_rtol=reference_rtol, reference_spread=float(np.abs(ref8 - ref5).max()))
+    for integrator in ("dopri5", "dop853"):
+        t, (res, final) = median_time(lambda: run(integrator, rtol), repeat)
+        out[integrator] = dict(rhs=int(res.n_rhs), steps=int(res.n_steps), rejected=int(res.n_rejected),
+                               ms=t * 1e3, final_err=float(np.abs(final - ref8).max()),
+                               theta_err=float(abs(final[3] - ref8[3])))
+    out["rhs_saving"] = 1.0 - out["dop853"]["rhs"] / out["dopri5"]["rhs"]
+    return out
 
 
 # ----------------------------------------------------------------------------------------------
@@ -196,7 +171,8 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--json", help="write the results here")
     args = ap.parse_args(argv)
-    res = dict(target2=target2(args.repeat), target3=target3(args.repeat), target5=target5(args.repeat))
+    res = dict(target2=target2(args.repeat), target3=target3(args.repeat), target5=target5(args.repeat),
+               dop853=dop853_vs_dopri5(args.repeat))
     print(json.dumps(res, indent=1))
     if args.json:
         pathlib.Path(args.json).write_text(json.dumps(res, indent=1))

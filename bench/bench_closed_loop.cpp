@@ -238,6 +238,23 @@ static void BM_ClosedLoopPaired(benchmark::State& state) {
 }
 BENCHMARK(BM_ClosedLoopPaired)->Unit(benchmark::kMillisecond);
 
+/// The run of BM_ClosedLoopHsuv through the step API: reset, then 1,000 steps of 10 ms (10 RK4
+/// steps each), as a policy or a learning environment drives it; the difference to
+/// BM_ClosedLoopHsuv is the cost of pausing and resuming (and of reset's configuration copy).
+static void BM_ClosedLoopStepped(benchmark::State& state) {
+  const ScenarioConfig cf = fig2();
+  Simulator sim = make_simulator(cf);
+  for (auto _ : state) {
+    sim.reset(cf.x0);
+    while (!sim.step(0.01).done) {
+    }
+    benchmark::DoNotOptimize(sim.log().data());
+  }
+  state.counters["steps"] = static_cast<double>(sim.result().n_steps);
+  state.counters["ns_per_step"] = benchmark::Counter(1e4, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_ClosedLoopStepped)->Unit(benchmark::kMillisecond);
+
 /// fig3 (the perturbed plant) through hsuv: the scalar single-run loop that the lane-batched
 /// benchmark (bench_lanes.cpp) compares against.
 static void BM_ClosedLoopHsuvFig3(benchmark::State& state) {

@@ -329,6 +329,15 @@ class PythonInterrupt {
   Interrupt interrupt_{&PythonInterrupt::poll, this};
 };
 
+/// Simulator.step's result for Python: the step and a copy of the rows it added.
+struct PyStepResult {
+  StepResult step;
+  RowMatrix rows;
+};
+
+/// Simulator.step releases the GIL (and polls Ctrl-C) for steps of at least this duration [s].
+constexpr double kLongStep = 0.1;
+
 }  // namespace
 
 PYBIND11_MODULE(_core, m) {
@@ -642,7 +651,8 @@ PYBIND11_MODULE(_core, m) {
       .value("max_steps_exceeded", IntegrationStatus::MaxStepsExceeded)
       .value("non_finite_state", IntegrationStatus::NonFiniteState)
       .value("stalled", IntegrationStatus::Stalled)
-      .value("interrupted", IntegrationStatus::Interrupted);
+      .value("interrupted", IntegrationStatus::Interrupted)
+      .value("in_progress", IntegrationStatus::InProgress);
 
   py::enum_<ControlHold>(m, "ControlHold")
       .value("auto", ControlHold::Auto)
@@ -706,6 +716,23 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("saturated", &ClosedLoopLinearization::saturated,
                     "the command is at the limit: the elevator does not respond there");
 
+  py::class_<PyStepResult>(m, "StepResult", "What one Simulator.step did.")
+      .def_property_readonly("rows", [](const PyStepResult& r) { return r.rows; },
+                             "The log rows the step added (a copy; none with log = metrics_only; with t_eval, those at the output "
+                             "times it passed)")
+      .def_property_readonly("first_row", [](const PyStepResult& r) { return r.step.first_row; },
+                             "Index of the step's first row in the run's log")
+      .def_property_readonly("t", [](const PyStepResult& r) { return r.step.t; }, "The time reached [s]")
+      .def_property_readonly("status", [](const PyStepResult& r) { return r.step.status; },
+                             "in_progress while the run goes on, then how it ended")
+      .def_property_readonly("done", [](const PyStepResult& r) { return r.step.done; }, "The run has ended")
+      .def_property_readonly("message", [](const PyStepResult& r) { return r.step.message; },
+                             "Why it stopped, if it did not reach t_end")
+      .def("__repr__", [](const PyStepResult& r) {
+        return "StepResult(t=" + std::to_string(r.step.t) + ", rows=" + std::to_string(r.step.rows) +
+               ", status=" + to_string(r.step.status) + ", done=" + (r.step.done ? "True" : "False") + ")";
+      });
+
   py::class_<Simulator>(m, "Simulator")
       .def(py::init<Model, std::shared_ptr<const Controller>, ReferenceModel, Command, Perturbation, SimulationOptions>(),
            py::arg("plant"), py::arg("controller"), py::arg("reference"), py::arg("command"), py::arg("perturbation"),
@@ -732,6 +759,48 @@ PYBIND11_MODULE(_core, m) {
              return result;
            },
            py::arg("x0"), py::arg("controller_initial") = py::none())
+      .def("reset",
+           [](Simulator& sim, const Eigen::VectorXd& x0, std::optional<Eigen::VectorXd> xc0) {
+             const Vector6 x = as_state(x0, "x0");
+             if (xc0 && xc0->size() != sim.controller().num_states())
+               throw py::value_error("controller_initial must have num_states = " +
+                                     std::to_string(sim.controller().num_states()) + " entries");
+             sim.reset(x, xc0 ? xc0->data() : nullptr);
+           },
+           py::arg("x0"), py::arg("controller_initial") = py::none(),
+           "Starts the run run(x0) would do, to be advanced with step(); a run in progress is dropped.")
+      .def("step",
+           [](Simulator& sim, double duration, std::optional<double> elevator) {
+             // Long steps release the GIL and poll Ctrl-C as run() does; short ones (a policy's
+             // control interval) keep it: releasing costs more than the step.
+             const bool long_step = duration >= kLongStep;
+             PythonInterrupt interrupt;
+             StepResult r;
+             if (long_step) {
+               py::gil_scoped_release release;
+               r = elevator ? sim.step(duration, *elevator, interrupt.get()) : sim.step(duration, interrupt.get());
+             } else {
+               r = elevator ? sim.step(duration, *elevator) : sim.step(duration);
+             }
+             interrupt.raise_if_interrupted();
+             const auto log = sim.log();
+             PyStepResult out{r, log.middleRows(r.first_row, r.rows)};
+             return out;
+           },
+           py::arg("duration"), py::arg("elevator") = py::none(),
+           "Advances the run by duration [s]: up to the first integrator step at or after time() + duration "
+           "(the step sequence of run(), so a run in steps equals run() bit for bit). With elevator [rad], that "
+           "command replaces the controller's over exactly [time(), time() + duration] (saturated, through the "
+           "actuator). Returns a StepResult; refused after the run has ended (see done()).")
+      .def("result", &Simulator::result,
+           "The run so far (status in_progress until it ends, then what run() returns).")
+      .def("time", &Simulator::time, "The time reached [s].")
+      .def("state", &Simulator::state, "The state [v, alpha, omega, theta, x0, y0] at time() (radians).")
+      .def("full_state", &Simulator::full_state,
+           "The integrated state at time(): [v, alpha, omega, theta, x0, y0, z1r, z2r, controller states..., "
+           "(the elevator, with an actuator lag)].")
+      .def("done", &Simulator::done, "Whether the run has ended (t_end reached or stopped).")
+      .def_property_readonly("running", &Simulator::running, "Whether reset() has started a run.")
       .def_property_readonly("columns", &Simulator::columns)
       .def_property_readonly("plant", [](const Simulator& self) { return self.plant(); })
       .def_property_readonly("reference", [](const Simulator& self) { return self.reference(); })

@@ -152,7 +152,8 @@ class ClosedLoopSystem : public SystemBase {
         pert_(perturbation_coefficients(sim.perturbation())),
         pert_structured_(sim.perturbation().structured()),
         metrics_only_(opt_.log == LogMode::MetricsOnly),
-        metrics_(sim.metrics_settings()) {
+        metrics_(sim.metrics_settings()),
+        law_commands_continuously_(continuous_) {
     const Diagnostics diagnostics = ctrl_.diagnostics();
     s_defined_ = diagnostics.s;
     lyapunov_defined_ = diagnostics.lyapunov;
@@ -193,14 +194,14 @@ class ClosedLoopSystem : public SystemBase {
       inp = &cache_.in;
       if (evaluate_in_rhs_) {
         std::copy(cache_.xc_dot, cache_.xc_dot + n_ctrl_, dX.data() + kCtrl);
-        if (continuous_) u_source = std::clamp(cache_.out.delta_cmd, -delta_max_, delta_max_);
+        if (law_commands_continuously_) u_source = std::clamp(cache_.out.delta_cmd, -delta_max_, delta_max_);
       }
     } else {
       fill_control_input(t, X, fresh);
       inp = &fresh;
       if (evaluate_in_rhs_) {
         const ControlOutput out = law(fresh, X.data() + kCtrl, dX.data() + kCtrl);
-        if (continuous_) u_source = std::clamp(out.delta_cmd, -delta_max_, delta_max_);
+        if (law_commands_continuously_) u_source = std::clamp(out.delta_cmd, -delta_max_, delta_max_);
       }
     }
     const ControlInput& in = *inp;
@@ -272,8 +273,30 @@ class ClosedLoopSystem : public SystemBase {
   }
 
   double next_breakpoint(double t) const {
-    if (opt_.control_period <= 0.0) return std::numeric_limits<double>::infinity();
-    return next_sample_after(t);
+    const double sample = opt_.control_period <= 0.0 ? std::numeric_limits<double>::infinity() : next_sample_after(t);
+    return std::min(sample, command_until_);
+  }
+
+  // --- an external elevator command (Simulator::step(duration, elevator)) ------------------------
+  /// From the next begin_step on, `command` [rad] replaces the law's command until `until` (a
+  /// breakpoint: the run lands there). It is sampled at once (a new sample instant) and then
+  /// wherever the law's command would be: saturated, rate-limited, through the actuator.
+  void hold_command(double command, double until) {
+    external_ = true;
+    external_command_ = command;
+    command_until_ = until;
+    law_commands_continuously_ = false;
+    if (continuous_) held_ = std::clamp(command, -delta_max_, delta_max_);
+    force_sample_ = true;
+    input_switched_ = true;
+  }
+  /// The law's command again (from the next begin_step on).
+  void release_command() {
+    if (!external_) return;
+    external_ = false;
+    command_until_ = std::numeric_limits<double>::infinity();
+    law_commands_continuously_ = continuous_;
+    input_switched_ = true;
   }
 
   /// Returns whether the held input changed (else DOPRI5 keeps its FSAL stage: with continuous
@@ -283,7 +306,9 @@ class ClosedLoopSystem : public SystemBase {
     const double held_before = held_;
     sample_if_due(t, X);
     if (opt_.t_eval.empty()) append_row(t, X, held_of(X));
-    return !(held_ == held_before);
+    const bool switched = input_switched_;
+    input_switched_ = false;
+    return switched || !(held_ == held_before);
   }
 
   template <class Stepper>
@@ -342,7 +367,7 @@ class ClosedLoopSystem : public SystemBase {
     const Evaluation& ev = evaluate_at(t, X);
     const ControlInput& in = ev.in;
     const ControlOutput& out = ev.out;
-    if (continuous_ && !lag_) applied = std::clamp(out.delta_cmd, -delta_max_, delta_max_);
+    if (law_commands_continuously_ && !lag_) applied = std::clamp(out.delta_cmd, -delta_max_, delta_max_);
     const double sigma = std::clamp(plant_.immersion(in.kin, regime_).sigma, 0.0, 1.0);
     const std::size_t index = metrics_only_ ? 0 : n_rows_;
     if (index == static_cast<std::size_t>(log_.rows()))
@@ -364,7 +389,7 @@ class ClosedLoopSystem : public SystemBase {
     r[column::e2] = X[2] - in.z2r;
     r[column::s] = out.s;
     r[column::delta_e] = applied;
-    r[column::delta_e_cmd] = out.delta_cmd;
+    r[column::delta_e_cmd] = external_ ? external_command_ : out.delta_cmd;
     r[column::sigma] = sigma;
     r[column::phase] = static_cast<double>(static_cast<int>(regime_));
     r[column::lyapunov] = out.lyapunov;
@@ -398,6 +423,10 @@ class ClosedLoopSystem : public SystemBase {
     n_rows_ = 0;
   }
   std::size_t n_rows() const { return n_rows_; }
+  /// The rows written so far (none with MetricsOnly).
+  Eigen::Map<const RowMatrix> rows_so_far() const {
+    return {log_.data(), metrics_only_ ? 0 : static_cast<Eigen::Index>(n_rows_), n_cols_};
+  }
   double last_row_time() const {
     return last_row_ == nullptr ? -std::numeric_limits<double>::infinity() : last_row_[column::t];
   }
@@ -525,8 +554,10 @@ class ClosedLoopSystem : public SystemBase {
 
   void sample_if_due(double t, const StateVector& X) {
     if (continuous_) return;
-    if (opt_.control_period > 0.0 && t < next_sample_t_ - 1e-9 * opt_.control_period) return;
-    const double u = std::clamp(evaluate_at(t, X).out.delta_cmd, -delta_max_, delta_max_);
+    if (opt_.control_period > 0.0 && !force_sample_ && t < next_sample_t_ - 1e-9 * opt_.control_period) return;
+    force_sample_ = false;
+    const double command = external_ ? external_command_ : evaluate_at(t, X).out.delta_cmd;
+    const double u = std::clamp(command, -delta_max_, delta_max_);
     if (lag_ || !std::isfinite(rate_max_)) {
       held_ = u;
     } else {  // discrete rate limiter at the sample instants
@@ -575,91 +606,297 @@ class ClosedLoopSystem : public SystemBase {
   double cache_x_[kMaxStateDim] = {};
   double command_t_ = std::numeric_limits<double>::quiet_NaN();
   double command_value_ = 0.0;
+  // The external command (hold_command): whether it is held, its value and until when.
+  bool law_commands_continuously_;  // continuous_ while no external command is held
+  bool external_ = false, force_sample_ = false, input_switched_ = false;
+  double external_command_ = 0.0;
+  double command_until_ = std::numeric_limits<double>::infinity();
 };
 
-template <class Stepper, class Law>
-IntegrationResult drive(ClosedLoopSystem<Law>& sys, double t0, const StateVector& X0, double t_end,
-                        const StepperOptions& so) {
-  Stepper stepper;
-  const IntegrationResult r = integrate(stepper, sys, t0, X0, t_end, so);
-  sys.append_final(stepper.t(), stepper.x());
-  return r;
+StepperOptions stepper_options(const SimulationOptions& o) {
+  StepperOptions so;
+  so.rtol = o.rtol;
+  so.atol = o.atol;
+  so.h_max = o.max_step;
+  so.dt = o.dt;
+  so.max_steps = o.max_steps;
+  so.event_tol = o.event_tol;
+  so.event_scan_shortcut = o.event_scan_shortcut;
+  return so;
 }
 
-template <class Law>
-SimulationResult run_closed_loop(const Simulator& sim, const Vector6& x0, const double* controller_initial,
-                                 Interrupt* interrupt) {
-  using System = ClosedLoopSystem<Law>;
-  const SimulationOptions& options_ = sim.options();
-  const Controller* controller_ = &sim.controller();
+void require_start(const Simulator& sim, const Vector6& x0) {
   for (int i = 0; i < 6; ++i)
     if (!std::isfinite(x0[i])) detail::throw_invalid("x0[" + std::to_string(i) + "]", "finite", x0[i]);
-  if (!(x0[0] > options_.v_min))
-    detail::throw_invalid("x0[0] (v)", "> SimulationOptions.v_min = " + std::to_string(options_.v_min) + " m/s", x0[0]);
+  if (!(x0[0] > sim.options().v_min))
+    detail::throw_invalid("x0[0] (v)", "> SimulationOptions.v_min = " + std::to_string(sim.options().v_min) + " m/s", x0[0]);
+}
 
-  SimulationResult result;
-  result.columns = sim.columns();
-  System sys(sim, result);
-  StateVector X(sys.dim());
-  X.setZero();
-  X.head<6>() = Model::to_body(x0);
-  X[System::kRef] = x0[3];      // zr(0) = (theta(0), omega(0))
-  X[System::kRef + 1] = x0[2];
-  const int nc = controller_->num_states();
-  if (controller_initial != nullptr) {
-    for (int j = 0; j < nc; ++j) X[System::kCtrl + j] = controller_initial[j];
-  } else if (nc > 0) {
-    controller_->initial_states(X.data() + System::kCtrl);
+}  // namespace
+
+namespace detail {
+
+/// A closed-loop run in progress: the system, the stepper and the driver between two steps.
+class SteppedRun {
+ public:
+  virtual ~SteppedRun() = default;
+  /// elevator: nullptr = the law's command.
+  virtual StepResult step(double duration, const double* elevator, Interrupt* interrupt) = 0;
+  virtual SimulationResult result() const = 0;
+  virtual bool done() const = 0;
+  virtual double time() const = 0;
+  virtual Eigen::VectorXd full_state() const = 0;
+  virtual Eigen::Map<const RowMatrix> log() const = 0;
+};
+
+}  // namespace detail
+
+namespace {
+
+/// run() and reset()/step() are the same object: run() is one step to the end. `own` (reset) is
+/// the copy of the configuration the run reads, or null (run: the simulator itself).
+template <class Law, class Stepper>
+class ClosedLoopRun final : public detail::SteppedRun {
+  using System = ClosedLoopSystem<Law>;
+
+ public:
+  ClosedLoopRun(std::unique_ptr<const Simulator> own, const Simulator& sim, const Vector6& x0,
+                const double* controller_initial)
+      : own_(std::move(own)),
+        sim_(own_ ? *own_ : sim),
+        sys_(sim_, result_),
+        integration_(stepper_, sys_, stepper_options(sim_.options())) {
+    const SimulationOptions& options = sim_.options();
+    result_.columns = sim_.columns();
+    StateVector X(sys_.dim());
+    X.setZero();
+    X.template head<6>() = Model::to_body(x0);
+    X[System::kRef] = x0[3];  // zr(0) = (theta(0), omega(0))
+    X[System::kRef + 1] = x0[2];
+    const int nc = sim_.controller().num_states();
+    if (controller_initial != nullptr) {
+      for (int j = 0; j < nc; ++j) X[System::kCtrl + j] = controller_initial[j];
+    } else if (nc > 0) {
+      sim_.controller().initial_states(X.data() + System::kCtrl);
+    }
+    sys_.initialise(0.0, X);
+    if (options.log == LogMode::MetricsOnly) {
+      sys_.reserve_rows(1);
+      sys_.append_initial_eval(0.0, X);
+    } else if (options.t_eval.empty()) {
+      const double per_step = options.integrator == IntegratorKind::Rk4 ? options.dt : 1e-3;
+      sys_.reserve_rows(static_cast<std::size_t>(std::min(options.t_end / per_step, 2e6)) + 16);
+    } else {
+      sys_.reserve_rows(options.t_eval.size());
+      sys_.append_initial_eval(0.0, X);
+    }
+    integration_.start(0.0, X, options.t_end);
   }
-  sys.initialise(0.0, X);
 
-  StepperOptions so;
-  so.rtol = options_.rtol;
-  so.atol = options_.atol;
-  so.h_max = options_.max_step;
-  so.dt = options_.dt;
-  so.max_steps = options_.max_steps;
-  so.event_tol = options_.event_tol;
-  so.event_scan_shortcut = options_.event_scan_shortcut;
-  so.interrupt = interrupt;
-  if (options_.log == LogMode::MetricsOnly) {
-    sys.reserve_rows(1);
-    sys.append_initial_eval(0.0, X);
-  } else if (options_.t_eval.empty()) {
-    const double per_step = options_.integrator == IntegratorKind::Rk4 ? options_.dt : 1e-3;
-    sys.reserve_rows(static_cast<std::size_t>(std::min(options_.t_end / per_step, 2e6)) + 16);
-  } else {
-    sys.reserve_rows(options_.t_eval.size());
-    sys.append_initial_eval(0.0, X);
+  StepResult step(double duration, const double* elevator, Interrupt* interrupt) override {
+    const long first_row = logged_rows();
+    const double t0 = stepper_.t();
+    const double t_stop = t0 + duration;
+    // An external command lands on t_stop; the law's own run pauses at its first point there.
+    const double t_pause = elevator != nullptr ? t_stop : t_stop - 1e-9 * std::max(1.0, std::abs(t_stop));
+    if (t_pause > t0) {
+      if (elevator != nullptr) {
+        sys_.hold_command(*elevator, t_stop);
+      } else {
+        sys_.release_command();
+      }
+      integration_.set_interrupt(interrupt);
+      const bool ended = integration_.advance(t_pause);
+      integration_.set_interrupt(nullptr);
+      if (ended) finish();
+    }
+    StepResult r;
+    r.first_row = first_row;
+    r.rows = logged_rows() - first_row;
+    r.t = stepper_.t();
+    r.done = done_;
+    r.status = done_ ? result_.status : IntegrationStatus::InProgress;
+    if (done_) r.message = result_.message;
+    return r;
   }
 
-  IntegrationResult ir = options_.integrator == IntegratorKind::Rk4
-                             ? drive<Rk4>(sys, 0.0, X, options_.t_end, so)
-                             : drive<Dopri5>(sys, 0.0, X, options_.t_end, so);
-  result.status = ir.status;
-  result.n_steps = ir.n_steps;
-  result.n_rejected = ir.n_rejected;
-  result.n_rhs = ir.n_rhs;
-  result.message = ir.status == IntegrationStatus::StoppedBySystem ? sys.stop_message() : ir.message;
-  result.metrics = sys.metrics(ir.status);
-  result.log = sys.take_log();
-  const Diagnostics defined = sim.controller().diagnostics();
-  if (!defined.s) result.undefined_columns.push_back("s");
-  if (!defined.lyapunov) result.undefined_columns.push_back("lyapunov");
-  return result;
+  /// run(): to the end, then the result (moved out).
+  SimulationResult run_to_end(Interrupt* interrupt) {
+    integration_.set_interrupt(interrupt);
+    integration_.advance(std::numeric_limits<double>::infinity());
+    finish();
+    return std::move(result_);
+  }
+
+  SimulationResult result() const override {
+    if (done_) return result_;
+    SimulationResult r;
+    r.columns = result_.columns;
+    r.events = result_.events;
+    r.status = IntegrationStatus::InProgress;
+    std::ostringstream os;
+    os << "in progress at t = " << stepper_.t() << " s (t_end = " << sim_.options().t_end << " s)";
+    r.message = os.str();
+    r.metrics = sys_.metrics(IntegrationStatus::InProgress);
+    r.log = log();
+    const IntegrationResult ir = integration_.result();
+    r.n_steps = ir.n_steps;
+    r.n_rejected = ir.n_rejected;
+    r.n_rhs = ir.n_rhs;
+    r.undefined_columns = undefined_columns();
+    return r;
+  }
+
+  bool done() const override { return done_; }
+  double time() const override { return stepper_.t(); }
+  Eigen::VectorXd full_state() const override {
+    const StateVector& X = stepper_.x();
+    Eigen::VectorXd out(X.size());
+    out.head<6>() = Model::to_public(X.template head<6>());
+    out.tail(X.size() - 6) = X.tail(X.size() - 6);
+    return out;
+  }
+  Eigen::Map<const RowMatrix> log() const override {
+    if (done_) return {result_.log.data(), result_.log.rows(), result_.log.cols()};
+    return sys_.rows_so_far();
+  }
+
+ private:
+  long logged_rows() const { return done_ ? static_cast<long>(result_.log.rows()) : static_cast<long>(sys_.rows_so_far().rows()); }
+
+  std::vector<std::string> undefined_columns() const {
+    std::vector<std::string> u;
+    const Diagnostics defined = sim_.controller().diagnostics();
+    if (!defined.s) u.push_back("s");
+    if (!defined.lyapunov) u.push_back("lyapunov");
+    return u;
+  }
+
+  void finish() {
+    if (done_) return;
+    sys_.append_final(stepper_.t(), stepper_.x());
+    IntegrationResult ir = integration_.take_result();
+    result_.status = ir.status;
+    result_.n_steps = ir.n_steps;
+    result_.n_rejected = ir.n_rejected;
+    result_.n_rhs = ir.n_rhs;
+    result_.message = ir.status == IntegrationStatus::StoppedBySystem ? sys_.stop_message() : std::move(ir.message);
+    result_.metrics = sys_.metrics(ir.status);
+    result_.log = sys_.take_log();
+    result_.undefined_columns = undefined_columns();
+    done_ = true;
+  }
+
+  std::unique_ptr<const Simulator> own_;
+  const Simulator& sim_;
+  SimulationResult result_;  // columns and events as they come; the rest when the run ends
+  System sys_;
+  Stepper stepper_;
+  Integration<Stepper, System> integration_;
+  bool done_ = false;
+};
+
+template <class T>
+struct Tag {
+  using type = T;
+};
+
+/// f(Tag<Law>, Tag<Stepper>) with the controller's final class (when it is a built-in
+/// model-based law: inlined into the right-hand side) and the options' integrator.
+template <class F>
+decltype(auto) with_run_types(const Simulator& sim, F&& f) {
+  auto with_stepper = [&](auto law) -> decltype(auto) {
+    if (sim.options().integrator == IntegratorKind::Rk4) return f(law, Tag<Rk4>{});
+    return f(law, Tag<Dopri5>{});
+  };
+  const Controller* c = &sim.controller();
+  if (dynamic_cast<const AdaptiveBacksteppingSMC*>(c)) return with_stepper(Tag<AdaptiveBacksteppingSMC>{});
+  if (dynamic_cast<const SlidingModeController*>(c)) return with_stepper(Tag<SlidingModeController>{});
+  if (dynamic_cast<const FeedbackLinearization*>(c)) return with_stepper(Tag<FeedbackLinearization>{});
+  return with_stepper(Tag<Controller>{});
 }
 
 }  // namespace
 
 SimulationResult Simulator::run(const Vector6& x0, const double* controller_initial, Interrupt* interrupt) const {
-  const Controller* c = controller_.get();
-  if (dynamic_cast<const AdaptiveBacksteppingSMC*>(c))
-    return run_closed_loop<AdaptiveBacksteppingSMC>(*this, x0, controller_initial, interrupt);
-  if (dynamic_cast<const SlidingModeController*>(c))
-    return run_closed_loop<SlidingModeController>(*this, x0, controller_initial, interrupt);
-  if (dynamic_cast<const FeedbackLinearization*>(c))
-    return run_closed_loop<FeedbackLinearization>(*this, x0, controller_initial, interrupt);
-  return run_closed_loop<Controller>(*this, x0, controller_initial, interrupt);
+  require_start(*this, x0);
+  return with_run_types(*this, [&](auto law, auto stepper) {
+    ClosedLoopRun<typename decltype(law)::type, typename decltype(stepper)::type> run(nullptr, *this, x0,
+                                                                                      controller_initial);
+    return run.run_to_end(interrupt);
+  });
 }
+
+// --- a run step by step -----------------------------------------------------------------------
+
+Simulator::Simulator(const Simulator& other)
+    : plant_(other.plant_),
+      controller_(other.controller_),
+      reference_(other.reference_),
+      command_(other.command_),
+      perturbation_(other.perturbation_),
+      options_(other.options_),
+      metrics_(other.metrics_) {}
+
+Simulator& Simulator::operator=(const Simulator& other) {
+  if (this != &other) *this = Simulator(other);
+  return *this;
+}
+
+Simulator::Simulator(Simulator&&) noexcept = default;
+Simulator& Simulator::operator=(Simulator&&) noexcept = default;
+Simulator::~Simulator() = default;
+
+void Simulator::reset(const Vector6& x0, const double* controller_initial) {
+  require_start(*this, x0);
+  auto own = std::make_unique<const Simulator>(*this);
+  const Simulator& config = *own;
+  // Built before the run in progress is dropped: a refused configuration leaves it as it was.
+  std::unique_ptr<detail::SteppedRun> next =
+      with_run_types(config, [&](auto law, auto stepper) -> std::unique_ptr<detail::SteppedRun> {
+        return std::make_unique<ClosedLoopRun<typename decltype(law)::type, typename decltype(stepper)::type>>(
+            std::move(own), config, x0, controller_initial);
+      });
+  stepped_ = std::move(next);
+}
+
+const detail::SteppedRun& Simulator::stepped(const char* caller) const {
+  if (!stepped_) throw std::invalid_argument(std::string("Simulator.") + caller + ": no run in progress: call reset(x0) first");
+  return *stepped_;
+}
+
+namespace {
+void require_duration(double duration) {
+  if (!(duration >= 0.0) || !std::isfinite(duration))
+    detail::throw_invalid("Simulator.step duration", ">= 0 and finite [s]", duration);
+}
+}  // namespace
+
+StepResult Simulator::step(double duration, Interrupt* interrupt) {
+  const detail::SteppedRun& run = stepped("step");
+  require_duration(duration);
+  if (run.done())
+    throw std::invalid_argument("Simulator.step: the run has ended at t = " + std::to_string(run.time()) +
+                                " s (status " + to_string(run.result().status) + "): call reset(x0) to start another");
+  return stepped_->step(duration, nullptr, interrupt);
+}
+
+StepResult Simulator::step(double duration, double elevator, Interrupt* interrupt) {
+  const detail::SteppedRun& run = stepped("step");
+  require_duration(duration);
+  detail::require_finite("Simulator.step elevator", elevator);
+  if (run.done())
+    throw std::invalid_argument("Simulator.step: the run has ended at t = " + std::to_string(run.time()) +
+                                " s (status " + to_string(run.result().status) + "): call reset(x0) to start another");
+  return stepped_->step(duration, &elevator, interrupt);
+}
+
+SimulationResult Simulator::result() const { return stepped("result").result(); }
+bool Simulator::running() const { return stepped_ != nullptr; }
+bool Simulator::done() const { return stepped("done").done(); }
+double Simulator::time() const { return stepped("time").time(); }
+Vector6 Simulator::state() const { return stepped("state").full_state().head<6>(); }
+Eigen::VectorXd Simulator::full_state() const { return stepped("full_state").full_state(); }
+Eigen::Map<const RowMatrix> Simulator::log() const { return stepped("log").log(); }
 
 }  // namespace hsuv

@@ -108,6 +108,10 @@ LONG_CALLS = {
     # a long batch on C++ worker threads, both engines
     "batch_lanes": "run_batch(cfg, ['x0.v'], values, num_threads=2, engine='lanes')",
     "batch_scalar": "run_batch(cfg, ['x0.v'], values, num_threads=2, engine='scalar')",
+    # one long step of a stepped run (deep under the surface, 1e-5 s steps, no log)
+    "simulator_step": ("o = cfg.options; o.t_end = 400.0; o.dt = 1e-5; o.log = hsuv._core.LogMode.metrics_only; "
+                       "cfg.options = o; x = cfg.x0; x[4] = -1e4; cfg.x0 = x; s = hsuv._core.make_simulator(cfg); "
+                       "s.reset(cfg.x0); s.step(390.0)"),
     # the generic solver with a Python right-hand side (the interpreter's own check)
     "solve_ode": "hsuv._core.solve_ode(lambda t, y: -y, 0.0, [1.0], 1e9, hsuv._core.IntegratorKind.rk4, dt=1e-6)",
 }

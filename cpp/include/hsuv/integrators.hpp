@@ -67,7 +67,8 @@ enum class IntegrationStatus {
   NonFiniteState,    ///< the state (or the right-hand side) became NaN/Inf and could not be
                      ///< avoided by shrinking h
   Stalled,           ///< DOPRI5's step stayed below the stall floor for stall_steps steps
-  Interrupted        ///< the run's Interrupt was requested (e.g. Ctrl-C in Python)
+  Interrupted,       ///< the run's Interrupt was requested (e.g. Ctrl-C in Python)
+  InProgress         ///< not ended yet: the result so far of a run advanced step by step
 };
 
 inline const char* to_string(IntegrationStatus status) {
@@ -80,6 +81,7 @@ inline const char* to_string(IntegrationStatus status) {
     case IntegrationStatus::NonFiniteState: return "NonFiniteState";
     case IntegrationStatus::Stalled: return "Stalled";
     case IntegrationStatus::Interrupted: return "Interrupted";
+    case IntegrationStatus::InProgress: return "InProgress";
   }
   return "Unknown";
 }
@@ -1019,6 +1021,147 @@ std::string format_message(const char* fmt, Args... args) {
 /// step is ~1 us, with a Python right-hand side ~50 us: well under the 0.1 s poll budget).
 inline constexpr int kInterruptCheckSteps = 64;
 
+/// One integration of sys from (t0, x0) to t_end that can be advanced in pieces: start(), then
+/// advance(t_pause) as often as wanted, until it returns true (the run ended: result()). A pause
+/// falls between two iterations of the loop -- after a step's events and on_step, before the
+/// next begin_step -- so the stepper, the event scan and the system carry over untouched: the
+/// same steps are taken whether the run is advanced in one call or in many (integrate() is
+/// start() + advance(inf)). The system may change what next_breakpoint() and begin_step() see
+/// between two advance() calls (e.g. an input held from the pause on): both are consulted
+/// afresh when the run resumes.
+template <class Stepper, class System>
+class Integration {
+ public:
+  Integration(Stepper& stepper, System& sys, const StepperOptions& opts)
+      : stepper_(stepper), sys_(sys), opts_(opts), events_(stepper, sys, opts_) {}
+  Integration(const Integration&) = delete;
+  Integration& operator=(const Integration&) = delete;
+
+  void start(double t0, const StateVector& x0, double t_end) {
+    opts_.validate();
+    detail::validate_problem(sys_, t0, x0, t_end);
+    t_end_ = t_end;
+    stepper_.reset(sys_, t0, x0, opts_);
+    stepper_.set_interval(t0, t_end);
+    events_.start(t0, x0);
+    first_begin_ = true;
+    begin_pending_ = true;
+    until_interrupt_check_ = 0;
+    done_ = false;
+    result_ = IntegrationResult{};
+  }
+
+  /// Polled every kInterruptCheckSteps accepted steps from now on (nullptr: never).
+  void set_interrupt(Interrupt* interrupt) { opts_.interrupt = interrupt; }
+
+  /// Integrates until the run ends (returns true; result() says how) or until a step ends at
+  /// t >= t_pause (returns false: paused there, the stepper at that accepted point).
+  bool advance(double t_pause) {
+    if (done_) return true;
+    for (;;) {
+      if (begin_pending_) {
+        begin_pending_ = false;
+        if (first_begin_) {
+          first_begin_ = false;
+          detail::call_begin_step(sys_, stepper_.t(), stepper_.x());  // the first stage is evaluated after this anyway
+        } else if (stepper_.t() < t_end_ && detail::call_begin_step(sys_, stepper_.t(), stepper_.x())) {
+          stepper_.input_changed();  // DOPRI5's FSAL stage was computed with the old input
+        }
+        breakpoint_ = sys_.next_breakpoint(stepper_.t());
+      }
+      if (!(stepper_.t() < t_end_)) return finish(IntegrationStatus::Success, std::string());
+      if (opts_.interrupt != nullptr && --until_interrupt_check_ <= 0) {
+        until_interrupt_check_ = kInterruptCheckSteps;
+        if (opts_.interrupt->check())
+          return finish(IntegrationStatus::Interrupted,
+                        detail::format_message("%s: interrupted at t = %.17g", Stepper::name, stepper_.t()));
+      }
+      if (stepper_.n_steps() >= opts_.max_steps)
+        return finish(IntegrationStatus::MaxStepsExceeded,
+                      detail::format_message("%s: max_steps = %.0f reached at t = %.17g", Stepper::name,
+                                             double(opts_.max_steps), stepper_.t()));
+      const double t_limit = (breakpoint_ > stepper_.t() && breakpoint_ < t_end_) ? breakpoint_ : t_end_;
+      const IntegrationStatus status = stepper_.step(sys_, t_limit);
+      if (status == IntegrationStatus::Stalled)
+        return finish(status,
+                      detail::format_message(
+                          "%s: stalled at t = %.17g: %.0f consecutive steps below %.3g * max(|t|, "
+                          "t_end - t0) (last %.3g s; chattering, a discontinuous right-hand side "
+                          "or a blow-up?)",
+                          Stepper::name, stepper_.t(), double(opts_.stall_steps), opts_.stall_step_rel,
+                          stepper_.h_failed()));
+      if (status != IntegrationStatus::Success) {
+        const char* fmt =
+            status == IntegrationStatus::NonFiniteState
+                ? (stepper_.h_failed() == 0.0
+                       ? "%s: the right-hand side is not finite at t = %.17g (non-finite "
+                         "derivative of a finite state: overflow or an undefined input?)"
+                       : "%s: non-finite state or derivative at t = %.17g; step size shrunk to %.3g "
+                         "(solution blowing up?)")
+                : "%s: step size below h_min * max(1, |t|) at t = %.17g (%.3g s; blow-up, "
+                  "stiffness or a discontinuous right-hand side?)";
+        return finish(status, detail::format_message(fmt, Stepper::name, stepper_.t(), stepper_.h_failed()));
+      }
+      if (!detail::all_finite(stepper_.x()))
+        return finish(IntegrationStatus::NonFiniteState,
+                      detail::format_message("%s: non-finite state after the step %.3g to "
+                                             "t = %.17g (solution blowing up? reduce dt)",
+                                             Stepper::name, stepper_.t() - stepper_.t_prev(), stepper_.t()));
+      switch (events_.after_step()) {
+        case detail::StepEnd::Terminal:
+          return finish(IntegrationStatus::TerminalEvent,
+                        detail::format_message("%s: terminal event %.0f at t = %.17g", Stepper::name,
+                                               double(events_.last_event()), stepper_.t()));
+        case detail::StepEnd::StoppedBySystem:
+          return finish(IntegrationStatus::StoppedBySystem,
+                        detail::format_message("%s: stopped by the system (on_step) at t = %.17g",
+                                               Stepper::name, stepper_.t()));
+        case detail::StepEnd::Continue:
+        case detail::StepEnd::Restarted: break;
+      }
+      begin_pending_ = true;
+      if (stepper_.t() >= t_pause && stepper_.t() < t_end_) return false;
+    }
+  }
+
+  bool done() const { return done_; }
+  /// The counters so far; once done(), how the run ended.
+  IntegrationResult result() const {
+    if (done_) return result_;
+    IntegrationResult r;
+    r.t = stepper_.t();
+    r.n_steps = stepper_.n_steps();
+    r.n_rejected = stepper_.n_rejected();
+    r.n_rhs = stepper_.n_rhs();
+    r.n_event_scans = events_.n_scans();
+    return r;
+  }
+  IntegrationResult take_result() { return std::move(result_); }
+
+ private:
+  bool finish(IntegrationStatus status, std::string message) {
+    result_.status = status;
+    result_.t = stepper_.t();
+    result_.n_steps = stepper_.n_steps();
+    result_.n_rejected = stepper_.n_rejected();
+    result_.n_rhs = stepper_.n_rhs();
+    result_.n_event_scans = events_.n_scans();
+    result_.message = std::move(message);
+    done_ = true;
+    return true;
+  }
+
+  Stepper& stepper_;
+  System& sys_;
+  StepperOptions opts_;
+  detail::EventMonitor<Stepper, System> events_;
+  double t_end_ = 0.0;
+  double breakpoint_ = std::numeric_limits<double>::infinity();
+  bool first_begin_ = true, begin_pending_ = true, done_ = false;
+  int until_interrupt_check_ = 0;
+  IntegrationResult result_;
+};
+
 /// Integrates sys from (t0, x0) to t_end with `stepper` (Rk4 or Dopri5).
 ///
 /// Each step goes towards min(t_end, next breakpoint) and lands on it exactly. After each
@@ -1045,92 +1188,13 @@ inline constexpr int kInterruptCheckSteps = 64;
 ///
 /// On return, stepper.t() / stepper.x() hold the final time and state (after a terminal
 /// event's jump map, if any). Never allocates unless a message has to be written on exit.
-
 template <class Stepper, class System>
 IntegrationResult integrate(Stepper& stepper, System& sys, double t0, const StateVector& x0,
                             double t_end, const StepperOptions& opts) {
-  opts.validate();
-  detail::validate_problem(sys, t0, x0, t_end);
-  stepper.reset(sys, t0, x0, opts);
-  stepper.set_interval(t0, t_end);
-  detail::EventMonitor<Stepper, System> events(stepper, sys, opts);
-  events.start(t0, x0);
-  detail::call_begin_step(sys, t0, x0);  // the first stage is evaluated after this anyway
-  double breakpoint = sys.next_breakpoint(t0);
-
-  IntegrationResult result;
-  auto finish = [&](IntegrationStatus status, std::string message) {
-    result.status = status;
-    result.t = stepper.t();
-    result.n_steps = stepper.n_steps();
-    result.n_rejected = stepper.n_rejected();
-    result.n_rhs = stepper.n_rhs();
-    result.n_event_scans = events.n_scans();
-    result.message = std::move(message);
-    return result;
-  };
-
-  int until_interrupt_check = 0;
-  while (stepper.t() < t_end) {
-    if (opts.interrupt != nullptr && --until_interrupt_check <= 0) {
-      until_interrupt_check = kInterruptCheckSteps;
-      if (opts.interrupt->check())
-        return finish(IntegrationStatus::Interrupted,
-                      detail::format_message("%s: interrupted at t = %.17g", Stepper::name,
-                                             stepper.t()));
-    }
-    if (stepper.n_steps() >= opts.max_steps)
-      return finish(IntegrationStatus::MaxStepsExceeded,
-                    detail::format_message("%s: max_steps = %.0f reached at t = %.17g",
-                                           Stepper::name, double(opts.max_steps), stepper.t()));
-    const double t_limit =
-        (breakpoint > stepper.t() && breakpoint < t_end) ? breakpoint : t_end;
-    const IntegrationStatus status = stepper.step(sys, t_limit);
-    if (status == IntegrationStatus::Stalled)
-      return finish(status,
-                    detail::format_message(
-                        "%s: stalled at t = %.17g: %.0f consecutive steps below %.3g * max(|t|, "
-                        "t_end - t0) (last %.3g s; chattering, a discontinuous right-hand side "
-                        "or a blow-up?)",
-                        Stepper::name, stepper.t(), double(opts.stall_steps), opts.stall_step_rel,
-                        stepper.h_failed()));
-    if (status != IntegrationStatus::Success) {
-      const char* fmt =
-          status == IntegrationStatus::NonFiniteState
-              ? (stepper.h_failed() == 0.0
-                     ? "%s: the right-hand side is not finite at t = %.17g (non-finite "
-                       "derivative of a finite state: overflow or an undefined input?)"
-                     : "%s: non-finite state or derivative at t = %.17g; step size shrunk to %.3g "
-                       "(solution blowing up?)")
-              : "%s: step size below h_min * max(1, |t|) at t = %.17g (%.3g s; blow-up, "
-                "stiffness or a discontinuous right-hand side?)";
-      return finish(status,
-                    detail::format_message(fmt, Stepper::name, stepper.t(), stepper.h_failed()));
-    }
-    if (!detail::all_finite(stepper.x()))
-      return finish(IntegrationStatus::NonFiniteState,
-                    detail::format_message("%s: non-finite state after the step %.3g to "
-                                           "t = %.17g (solution blowing up? reduce dt)",
-                                           Stepper::name, stepper.t() - stepper.t_prev(),
-                                           stepper.t()));
-    switch (events.after_step()) {
-      case detail::StepEnd::Terminal:
-        return finish(IntegrationStatus::TerminalEvent,
-                      detail::format_message("%s: terminal event %.0f at t = %.17g",
-                                             Stepper::name, double(events.last_event()),
-                                             stepper.t()));
-      case detail::StepEnd::StoppedBySystem:
-        return finish(IntegrationStatus::StoppedBySystem,
-                      detail::format_message("%s: stopped by the system (on_step) at t = %.17g",
-                                             Stepper::name, stepper.t()));
-      case detail::StepEnd::Continue:
-      case detail::StepEnd::Restarted: break;
-    }
-    if (stepper.t() < t_end && detail::call_begin_step(sys, stepper.t(), stepper.x()))
-      stepper.input_changed();  // DOPRI5's FSAL stage was computed with the old input
-    breakpoint = sys.next_breakpoint(stepper.t());
-  }
-  return finish(IntegrationStatus::Success, std::string());
+  Integration<Stepper, System> integration(stepper, sys, opts);
+  integration.start(t0, x0, t_end);
+  integration.advance(std::numeric_limits<double>::infinity());
+  return integration.take_result();
 }
 
 // ----------------------------------------------------------------------------------------------

@@ -104,6 +104,24 @@ struct SimulationResult {
   bool ok() const { return status == IntegrationStatus::Success; }
 };
 
+/// What one Simulator::step did: the rows it added to the log and where the run stands.
+struct StepResult {
+  /// Rows [first_row, first_row + rows) of the log are this step's (none with LogMode::MetricsOnly;
+  /// with t_eval, the rows at the output times it passed). A row records the elevator applied
+  /// from its time on, so the row at the time a step reaches is written by the next step (or,
+  /// when the run ends, by this one).
+  long first_row = 0, rows = 0;
+  double t = 0.0;  ///< the time reached [s]
+  /// InProgress while the run goes on; once done, how it ended (Success = reached t_end).
+  IntegrationStatus status = IntegrationStatus::InProgress;
+  bool done = false;    ///< the run ended: t_end, or stopped (status and message say why)
+  std::string message;  ///< why it stopped, if it did not reach t_end
+};
+
+namespace detail {
+class SteppedRun;  // a run in progress (simulator.cpp)
+}
+
 class Simulator {
  public:
   /// The controller is shared and must stay alive; it is only read (thread-safe).
@@ -115,6 +133,43 @@ class Simulator {
   /// the run polls it every few steps and ends with status Interrupted once it is requested.
   SimulationResult run(const Vector6& x0, const double* controller_initial = nullptr,
                        Interrupt* interrupt = nullptr) const;
+
+  // --- a run step by step (docs/cpp.md, "Stepping a run") ---------------------------------------
+  // reset() starts the run that run() would do, with a copy of the configuration (changing
+  // options() afterwards acts at the next reset); step() advances it. Cut into steps of any
+  // durations, the run equals run() bit for bit: the same rows, events, metrics and status.
+
+  /// Starts a run from x0 (as run()); a run in progress is dropped.
+  void reset(const Vector6& x0, const double* controller_initial = nullptr);
+  /// Advances the run by `duration` [s] >= 0: through the integrator's own steps, up to the
+  /// first accepted point at or after time() + duration (to within 1e-9 max(1, |t|) s; with RK4
+  /// and a duration that is a multiple of dt, exactly there), so the step sequence is the one of
+  /// run(). Returns early when the run ends (t_end, a tumble, divergence, an interrupt).
+  StepResult step(double duration, Interrupt* interrupt = nullptr);
+  /// The same with the elevator command `elevator` [rad] in place of the controller's over
+  /// exactly [time(), time() + duration]: the run lands on its end (an extra sample instant),
+  /// the command is saturated at delta_max and goes through the actuator model; the controller
+  /// still runs (its states evolve, its s and V are logged), only its command is replaced.
+  StepResult step(double duration, double elevator, Interrupt* interrupt = nullptr);
+  /// The run so far: the rows logged, the events, the metrics of those rows; status InProgress
+  /// until the run ends, then the result run() would have given.
+  SimulationResult result() const;
+  bool running() const;  ///< reset() was called (the run may have ended: done())
+  bool done() const;     ///< the run has ended; step() is refused until the next reset()
+  double time() const;   ///< the time reached [s]
+  /// The public state [v, alpha, omega, theta, x0, y0] at time().
+  Vector6 state() const;
+  /// The integrated state at time(): [v, alpha, omega, theta, x0, y0, z1r, z2r, controller
+  /// states..., (the elevator, with actuator_tau > 0)] (the order of linearize()).
+  Eigen::VectorXd full_state() const;
+  /// The rows logged so far (a view, valid until the next step or reset).
+  Eigen::Map<const RowMatrix> log() const;
+
+  Simulator(const Simulator& other);  ///< copies the configuration, not a run in progress
+  Simulator& operator=(const Simulator& other);
+  Simulator(Simulator&&) noexcept;
+  Simulator& operator=(Simulator&&) noexcept;
+  ~Simulator();
 
   /// Column names of the log: t, v, alpha, omega, theta, x0, y0, theta_c, z1r, z2r, e1, e2, s,
   /// delta_e, delta_e_cmd, sigma, phase, V, then the controller's states.
@@ -141,6 +196,8 @@ class Simulator {
   Perturbation perturbation_;
   SimulationOptions options_;
   MetricsSettings metrics_;
+  std::unique_ptr<detail::SteppedRun> stepped_;
+  const detail::SteppedRun& stepped(const char* caller) const;
 };
 
 /// Column indices of the fixed part of the log.

@@ -8,7 +8,7 @@ import numpy
 import numpy.typing
 import typing
 from . import presets
-__all__: list[str] = ['AdaptiveBacksteppingSMC', 'AdaptiveRegressor', 'AdaptiveSettings', 'ClosedLoopLinearization', 'Command', 'CommandKind', 'ControlHold', 'ControlInput', 'ControlOutput', 'Controller', 'ControllerConfig', 'ControllerKind', 'ControllerModel', 'DensityMode', 'ElevatorSchedule', 'Environment', 'ExitModel', 'FeedbackLinearization', 'FeedbackLinearizationGains', 'Immersion', 'IntegrationStatus', 'IntegratorKind', 'Kinematics', 'LogMode', 'Medium', 'Metrics', 'Model', 'ModelBasedController', 'ModelOptions', 'Perturbation', 'Phase', 'PidController', 'PidGains', 'PythonController', 'ReferenceModel', 'ScenarioConfig', 'SimulationOptions', 'SimulationResult', 'Simulator', 'SlidingModeController', 'SlidingModeGains', 'SurfaceEvent', 'Switching', 'Thrust', 'ThrustKind', 'VehicleParams', 'Verdict', 'VerdictBounds', 'VerdictKind', 'batch_thread_count', 'compute_metrics', 'copy_config', 'judge', 'kBatchRunFailed', 'kMaxStateDim', 'make_control_input', 'make_controller', 'make_simulator', 'paper_fig2_config', 'paper_fig3_config', 'parameter_names', 'presets', 'run_batch', 'solve_ode', 'switching_value']
+__all__: list[str] = ['AdaptiveBacksteppingSMC', 'AdaptiveRegressor', 'AdaptiveSettings', 'ClosedLoopLinearization', 'Command', 'CommandKind', 'ControlHold', 'ControlInput', 'ControlOutput', 'Controller', 'ControllerConfig', 'ControllerKind', 'ControllerModel', 'DensityMode', 'ElevatorSchedule', 'Environment', 'ExitModel', 'FeedbackLinearization', 'FeedbackLinearizationGains', 'Immersion', 'IntegrationStatus', 'IntegratorKind', 'Kinematics', 'LogMode', 'Medium', 'Metrics', 'Model', 'ModelBasedController', 'ModelOptions', 'Perturbation', 'Phase', 'PidController', 'PidGains', 'PythonController', 'ReferenceModel', 'ScenarioConfig', 'SimulationOptions', 'SimulationResult', 'Simulator', 'SlidingModeController', 'SlidingModeGains', 'StepResult', 'SurfaceEvent', 'Switching', 'Thrust', 'ThrustKind', 'VehicleParams', 'Verdict', 'VerdictBounds', 'VerdictKind', 'batch_thread_count', 'compute_metrics', 'copy_config', 'judge', 'kBatchRunFailed', 'kMaxStateDim', 'make_control_input', 'make_controller', 'make_simulator', 'paper_fig2_config', 'paper_fig3_config', 'parameter_names', 'presets', 'run_batch', 'solve_ode', 'switching_value']
 @typing.type_check_only
 class pybind11_type(type):
     """The metaclass of the bound classes (pybind11_builtins.pybind11_type)."""
@@ -1567,8 +1567,11 @@ class IntegrationStatus(metaclass=pybind11_type):
       stalled
     
       interrupted
+    
+      in_progress
     """
     __members__: typing.ClassVar[dict[str, IntegrationStatus]]
+    in_progress: typing.ClassVar[IntegrationStatus]
     interrupted: typing.ClassVar[IntegrationStatus]
     max_steps_exceeded: typing.ClassVar[IntegrationStatus]
     non_finite_state: typing.ClassVar[IntegrationStatus]
@@ -1947,15 +1950,79 @@ class ClosedLoopLinearization(metaclass=pybind11_type):
         """
         v, alpha, omega, theta, x0, y0, z1r, z2r, then the controller's states
         """
+class StepResult(metaclass=pybind11_type):
+    """
+    What one Simulator.step did.
+    """
+    def __repr__(self) -> str:
+        ...
+    @property
+    def done(self) -> bool:
+        """
+        The run has ended
+        """
+    @property
+    def first_row(self) -> int:
+        """
+        Index of the step's first row in the run's log
+        """
+    @property
+    def message(self) -> str:
+        """
+        Why it stopped, if it did not reach t_end
+        """
+    @property
+    def rows(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        The log rows the step added (a copy; none with log = metrics_only; with t_eval, those at the output times it passed)
+        """
+    @property
+    def status(self) -> IntegrationStatus:
+        """
+        in_progress while the run goes on, then how it ended
+        """
+    @property
+    def t(self) -> float:
+        """
+        The time reached [s]
+        """
 class Simulator(metaclass=pybind11_type):
     def __init__(self, plant: Model, controller: Controller, reference: ReferenceModel, command: Command, perturbation: Perturbation, options: SimulationOptions) -> None:
         ...
+    def done(self) -> bool:
+        """
+        Whether the run has ended (t_end reached or stopped).
+        """
+    def full_state(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        The integrated state at time(): [v, alpha, omega, theta, x0, y0, z1r, z2r, controller states..., (the elevator, with an actuator lag)].
+        """
     def linearize(self, t: typing.SupportsFloat | typing.SupportsIndex, state: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"]) -> ClosedLoopLinearization:
         """
         The exact Jacobians of the closed loop at time t and state [v, alpha, omega, theta, x0, y0, z1r, z2r, controller states...] (radians), with the command theta_c(t) as input and the law's command applied continuously (saturated); see docs/model.md, Linearisation.
         """
+    def reset(self, x0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"], controller_initial: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"] | None = None) -> None:
+        """
+        Starts the run run(x0) would do, to be advanced with step(); a run in progress is dropped.
+        """
+    def result(self) -> SimulationResult:
+        """
+        The run so far (status in_progress until it ends, then what run() returns).
+        """
     def run(self, x0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"], controller_initial: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"] | None = None) -> SimulationResult:
         ...
+    def state(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 1]"]:
+        """
+        The state [v, alpha, omega, theta, x0, y0] at time() (radians).
+        """
+    def step(self, duration: typing.SupportsFloat | typing.SupportsIndex, elevator: typing.SupportsFloat | typing.SupportsIndex | None = None) -> StepResult:
+        """
+        Advances the run by duration [s]: up to the first integrator step at or after time() + duration (the step sequence of run(), so a run in steps equals run() bit for bit). With elevator [rad], that command replaces the controller's over exactly [time(), time() + duration] (saturated, through the actuator). Returns a StepResult; refused after the run has ended (see done()).
+        """
+    def time(self) -> float:
+        """
+        The time reached [s].
+        """
     @property
     def columns(self) -> list[str]:
         ...
@@ -1971,6 +2038,11 @@ class Simulator(metaclass=pybind11_type):
     @property
     def reference(self) -> ReferenceModel:
         ...
+    @property
+    def running(self) -> bool:
+        """
+        Whether reset() has started a run.
+        """
 class ControllerKind(metaclass=pybind11_type):
     """
     Members:

@@ -273,8 +273,8 @@ class ClosedLoopSystem : public SystemBase {
   }
 
   double next_breakpoint(double t) const {
-    const double sample = opt_.control_period <= 0.0 ? std::numeric_limits<double>::infinity() : next_sample_after(t);
-    return std::min(sample, command_until_);
+    if (opt_.control_period <= 0.0) return command_until_;  // infinity unless a command is held
+    return std::min(next_sample_after(t), command_until_);
   }
 
   // --- an external elevator command (Simulator::step(duration, elevator)) ------------------------
@@ -301,14 +301,17 @@ class ClosedLoopSystem : public SystemBase {
 
   /// Returns whether the held input changed (else DOPRI5 keeps its FSAL stage: with continuous
   /// control, or between the samples of a control period, nothing the right-hand side reads
-  /// changes here).
-  bool begin_step(double t, const StateVector& X) {
+  /// changes here). Inlined into the driver's loop (which calls it from two places, the loop
+  /// and a resumption: out of line it would cost every step a call).
+  HSUV_INLINE bool begin_step(double t, const StateVector& X) {
     const double held_before = held_;
     sample_if_due(t, X);
     if (opt_.t_eval.empty()) append_row(t, X, held_of(X));
-    const bool switched = input_switched_;
-    input_switched_ = false;
-    return switched || !(held_ == held_before);
+    if (input_switched_) {  // an external command began or ended here
+      input_switched_ = false;
+      return true;
+    }
+    return !(held_ == held_before);
   }
 
   template <class Stepper>
@@ -552,12 +555,26 @@ class ClosedLoopSystem : public SystemBase {
     return t0_ + static_cast<double>(k) * T;
   }
 
-  void sample_if_due(double t, const StateVector& X) {
+  HSUV_INLINE void sample_if_due(double t, const StateVector& X) {  // in begin_step's code
     if (continuous_) return;
+    if (external_) {
+      sample_external(t);
+      return;
+    }
+    if (opt_.control_period > 0.0 && t < next_sample_t_ - 1e-9 * opt_.control_period) return;
+    hold_sample(t, std::clamp(evaluate_at(t, X).out.delta_cmd, -delta_max_, delta_max_));
+  }
+
+  /// The external command as the sample: at once when it begins, then wherever the law would
+  /// be sampled.
+  void sample_external(double t) {
     if (opt_.control_period > 0.0 && !force_sample_ && t < next_sample_t_ - 1e-9 * opt_.control_period) return;
     force_sample_ = false;
-    const double command = external_ ? external_command_ : evaluate_at(t, X).out.delta_cmd;
-    const double u = std::clamp(command, -delta_max_, delta_max_);
+    hold_sample(t, std::clamp(external_command_, -delta_max_, delta_max_));
+  }
+
+  /// Holds the sample u taken at t (through the discrete rate limiter, if any).
+  HSUV_INLINE void hold_sample(double t, double u) {
     if (lag_ || !std::isfinite(rate_max_)) {
       held_ = u;
     } else {  // discrete rate limiter at the sample instants

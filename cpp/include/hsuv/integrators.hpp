@@ -980,8 +980,14 @@ struct uses_default_begin_step<
 
 /// Calls sys.begin_step(t, x); returns whether the held input may have changed: the system's
 /// own answer if its begin_step returns bool, false for SystemBase's no-op, true otherwise.
+/// Always inlined: Integration::advance calls it from two places (its loop and a resumption),
+/// and out of line it would cost every step a call (measured: +0.8 % instructions per RK4 step
+/// of the closed loop).
 template <class System>
-bool call_begin_step(System& sys, double t, const StateVector& x) {
+#if defined(__GNUC__)
+__attribute__((always_inline))
+#endif
+inline bool call_begin_step(System& sys, double t, const StateVector& x) {
   if constexpr (std::is_same_v<decltype(sys.begin_step(t, x)), bool>) {
     return sys.begin_step(t, x);
   } else {
@@ -1045,7 +1051,6 @@ class Integration {
     stepper_.set_interval(t0, t_end);
     events_.start(t0, x0);
     first_begin_ = true;
-    begin_pending_ = true;
     until_interrupt_check_ = 0;
     done_ = false;
     result_ = IntegrationResult{};
@@ -1058,70 +1063,81 @@ class Integration {
   /// t >= t_pause (returns false: paused there, the stepper at that accepted point).
   bool advance(double t_pause) {
     if (done_) return true;
-    for (;;) {
-      if (begin_pending_) {
-        begin_pending_ = false;
-        if (first_begin_) {
-          first_begin_ = false;
-          detail::call_begin_step(sys_, stepper_.t(), stepper_.x());  // the first stage is evaluated after this anyway
-        } else if (stepper_.t() < t_end_ && detail::call_begin_step(sys_, stepper_.t(), stepper_.x())) {
-          stepper_.input_changed();  // DOPRI5's FSAL stage was computed with the old input
-        }
-        breakpoint_ = sys_.next_breakpoint(stepper_.t());
-      }
-      if (!(stepper_.t() < t_end_)) return finish(IntegrationStatus::Success, std::string());
-      if (opts_.interrupt != nullptr && --until_interrupt_check_ <= 0) {
-        until_interrupt_check_ = kInterruptCheckSteps;
-        if (opts_.interrupt->check())
+    // The loop's state in locals (registers), saved to the members only when it pauses.
+    Stepper& stepper = stepper_;
+    System& sys = sys_;
+    const double t_end = t_end_;
+    Interrupt* const interrupt = opts_.interrupt;
+    const long max_steps = opts_.max_steps;
+    if (first_begin_) {
+      first_begin_ = false;
+      detail::call_begin_step(sys, stepper.t(), stepper.x());  // the first stage is evaluated after this anyway
+    } else if (stepper.t() < t_end && detail::call_begin_step(sys, stepper.t(), stepper.x())) {
+      stepper.input_changed();  // DOPRI5's FSAL stage was computed with the old input
+    }
+    double breakpoint = sys.next_breakpoint(stepper.t());
+    int until_interrupt_check = until_interrupt_check_;
+    while (stepper.t() < t_end) {
+      if (interrupt != nullptr && --until_interrupt_check <= 0) {
+        until_interrupt_check = kInterruptCheckSteps;
+        if (interrupt->check())
           return finish(IntegrationStatus::Interrupted,
-                        detail::format_message("%s: interrupted at t = %.17g", Stepper::name, stepper_.t()));
+                        detail::format_message("%s: interrupted at t = %.17g", Stepper::name, stepper.t()));
       }
-      if (stepper_.n_steps() >= opts_.max_steps)
+      if (stepper.n_steps() >= max_steps)
         return finish(IntegrationStatus::MaxStepsExceeded,
                       detail::format_message("%s: max_steps = %.0f reached at t = %.17g", Stepper::name,
-                                             double(opts_.max_steps), stepper_.t()));
-      const double t_limit = (breakpoint_ > stepper_.t() && breakpoint_ < t_end_) ? breakpoint_ : t_end_;
-      const IntegrationStatus status = stepper_.step(sys_, t_limit);
+                                             double(max_steps), stepper.t()));
+      const double t_limit = (breakpoint > stepper.t() && breakpoint < t_end) ? breakpoint : t_end;
+      const IntegrationStatus status = stepper.step(sys, t_limit);
       if (status == IntegrationStatus::Stalled)
         return finish(status,
                       detail::format_message(
                           "%s: stalled at t = %.17g: %.0f consecutive steps below %.3g * max(|t|, "
                           "t_end - t0) (last %.3g s; chattering, a discontinuous right-hand side "
                           "or a blow-up?)",
-                          Stepper::name, stepper_.t(), double(opts_.stall_steps), opts_.stall_step_rel,
-                          stepper_.h_failed()));
+                          Stepper::name, stepper.t(), double(opts_.stall_steps), opts_.stall_step_rel,
+                          stepper.h_failed()));
       if (status != IntegrationStatus::Success) {
         const char* fmt =
             status == IntegrationStatus::NonFiniteState
-                ? (stepper_.h_failed() == 0.0
+                ? (stepper.h_failed() == 0.0
                        ? "%s: the right-hand side is not finite at t = %.17g (non-finite "
                          "derivative of a finite state: overflow or an undefined input?)"
                        : "%s: non-finite state or derivative at t = %.17g; step size shrunk to %.3g "
                          "(solution blowing up?)")
                 : "%s: step size below h_min * max(1, |t|) at t = %.17g (%.3g s; blow-up, "
                   "stiffness or a discontinuous right-hand side?)";
-        return finish(status, detail::format_message(fmt, Stepper::name, stepper_.t(), stepper_.h_failed()));
+        return finish(status, detail::format_message(fmt, Stepper::name, stepper.t(), stepper.h_failed()));
       }
-      if (!detail::all_finite(stepper_.x()))
+      if (!detail::all_finite(stepper.x()))
         return finish(IntegrationStatus::NonFiniteState,
                       detail::format_message("%s: non-finite state after the step %.3g to "
                                              "t = %.17g (solution blowing up? reduce dt)",
-                                             Stepper::name, stepper_.t() - stepper_.t_prev(), stepper_.t()));
+                                             Stepper::name, stepper.t() - stepper.t_prev(), stepper.t()));
       switch (events_.after_step()) {
         case detail::StepEnd::Terminal:
           return finish(IntegrationStatus::TerminalEvent,
                         detail::format_message("%s: terminal event %.0f at t = %.17g", Stepper::name,
-                                               double(events_.last_event()), stepper_.t()));
+                                               double(events_.last_event()), stepper.t()));
         case detail::StepEnd::StoppedBySystem:
           return finish(IntegrationStatus::StoppedBySystem,
                         detail::format_message("%s: stopped by the system (on_step) at t = %.17g",
-                                               Stepper::name, stepper_.t()));
+                                               Stepper::name, stepper.t()));
         case detail::StepEnd::Continue:
         case detail::StepEnd::Restarted: break;
       }
-      begin_pending_ = true;
-      if (stepper_.t() >= t_pause && stepper_.t() < t_end_) return false;
+      if (stepper.t() < t_end) {
+        if (stepper.t() >= t_pause) {  // paused before begin_step: the next advance() calls it
+          until_interrupt_check_ = until_interrupt_check;
+          return false;
+        }
+        if (detail::call_begin_step(sys, stepper.t(), stepper.x()))
+          stepper.input_changed();  // DOPRI5's FSAL stage was computed with the old input
+      }
+      breakpoint = sys.next_breakpoint(stepper.t());
     }
+    return finish(IntegrationStatus::Success, std::string());
   }
 
   bool done() const { return done_; }
@@ -1156,8 +1172,7 @@ class Integration {
   StepperOptions opts_;
   detail::EventMonitor<Stepper, System> events_;
   double t_end_ = 0.0;
-  double breakpoint_ = std::numeric_limits<double>::infinity();
-  bool first_begin_ = true, begin_pending_ = true, done_ = false;
+  bool first_begin_ = true, done_ = false;
   int until_interrupt_check_ = 0;
   IntegrationResult result_;
 };

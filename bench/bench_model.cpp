@@ -39,7 +39,7 @@ static void BM_PlantRhs(benchmark::State& state) {
   PlantInput in;
   in.delta_e = 0.01;
   for (auto _ : state) {
-    model.body_derivatives(1.0, xb.data(), in, Phase::Crossing, d.data());
+    model.body_derivatives(1.0, xb.data(), in, Regime::Crossing, d.data());
     benchmark::DoNotOptimize(d.data());
     benchmark::ClobberMemory();
   }
@@ -63,7 +63,7 @@ static void BM_PlantRk4Step(benchmark::State& state) {
     void rhs(double t, const StateVector& x, StateVector& dx) {
       PlantInput in;
       in.delta_e = 0.01;
-      model.body_derivatives(t, x.data(), in, Phase::Submerged, dx.data());
+      model.body_derivatives(t, x.data(), in, Regime::Submerged, dx.data());
     }
   } sys;
   StepperOptions so;

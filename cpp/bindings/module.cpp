@@ -388,10 +388,10 @@ PYBIND11_MODULE(_core, m) {
   py::enum_<DensityMode>(m, "DensityMode")
       .value("physical", DensityMode::Physical)
       .value("paper", DensityMode::Paper);
-  py::enum_<Phase>(m, "Phase")
-      .value("submerged", Phase::Submerged)
-      .value("crossing", Phase::Crossing)
-      .value("air", Phase::Air);
+  py::enum_<Regime>(m, "Regime")
+      .value("submerged", Regime::Submerged)
+      .value("crossing", Regime::Crossing)
+      .value("air", Regime::Air);
 
   bind_fields(py::class_<ModelOptions>(m, "ModelOptions"))
       .def(py::init<>())
@@ -524,7 +524,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("x", &ControlInput::x)
       .def_readonly("kin", &ControlInput::kin)
       .def_readonly("in_air", &ControlInput::in_air)
-      .def_readonly("phase", &ControlInput::phase)
+      .def_readonly("regime", &ControlInput::regime)
       .def_readonly("theta_c", &ControlInput::theta_c)
       .def_readonly("z1r", &ControlInput::z1r)
       .def_readonly("z2r", &ControlInput::z2r)
@@ -542,7 +542,7 @@ PYBIND11_MODULE(_core, m) {
           in.z2r = z2r;
           in.z2r_dot = z2r_dot;
           in.in_air = in_air;
-          in.phase = in_air ? Phase::Air : model.regime_of(in.x[4], in.x[3]);
+          in.regime = in_air ? Regime::Air : model.regime_of(in.x[4], in.x[3]);
           return in;
         },
         py::arg("model"), py::arg("t"), py::arg("x"), py::arg("theta_c"), py::arg("z1r"), py::arg("z2r"),

@@ -196,14 +196,14 @@ struct Run {
 
   /// The lane's coefficients in a regime (water or air): the plant's and the controller's
   /// fixed media, as Model::body_derivatives and ModelBasedController::pitch_channel pick them.
-  LaneCoefficientsT<double> coefficients(Phase regime) const {
+  LaneCoefficientsT<double> coefficients(Regime regime) const {
     const auto& law = static_cast<const ModelBasedController&>(*controller);
     const PlantCoefficients& p = plant->coefficients();
     const PlantCoefficients& n = law.model().coefficients();
     const bool controller_air = law.controller_model() == ControllerModel::Air ||
-                                (law.controller_model() == ControllerModel::Scheduled && regime == Phase::Air);
+                                (law.controller_model() == ControllerModel::Scheduled && regime == Regime::Air);
     LaneCoefficientsT<double> c{};
-    c.plant = regime == Phase::Air ? p.dry : p.wet;
+    c.plant = regime == Regime::Air ? p.dry : p.wet;
     c.controller = controller_air ? n.dry : n.wet;
     c.thrust0 = p.thrust0;
     c.thrust_rate = p.thrust_rate;
@@ -224,7 +224,7 @@ struct Group {
   alignas(64) double X[D][W];
   alignas(64) double t[W], h[W], held[W], probe[W];
   alignas(64) double length[W], surface[W];  // the plant's L and x_s (the surface test of every step)
-  Phase regime[W];
+  Regime regime[W];
   bool active[W];
   long run_id[W];
   long steps[W];
@@ -240,7 +240,7 @@ struct Group {
       t[l] = h[l] = held[l] = probe[l] = 0.0;
       length[l] = 1.0;
       surface[l] = 0.0;
-      regime[l] = Phase::Submerged;
+      regime[l] = Regime::Submerged;
       active[l] = false;
       run_id[l] = -1;
       steps[l] = 0;
@@ -255,7 +255,7 @@ struct Group {
   void set_lane_metrics(int l, const MetricsAccumulator& m) {
     MetricsAccumulatorT<B>::for_each_field_of([&](B& b, const double& d) { b.set(l % VW, d); }, metrics[l / VW], m);
   }
-  void set_regime(int l, Phase r) {
+  void set_regime(int l, Regime r) {
     regime[l] = r;
     pack(coefficients[l / VW], l % VW, run[l].coefficients(r));
   }
@@ -273,7 +273,7 @@ struct LaneSystem : SystemBase {
   MetricsAccumulator metrics;
   double held = 0.0;
   bool row_not_finite = false;
-  Phase regime = Phase::Submerged, pending = Phase::Submerged;
+  Regime regime = Regime::Submerged, pending = Regime::Submerged;
   bool has_pending = false, handback = false;
 
   LaneSystem(const Uniform& uu, const Group<Law, N>& g, int l)
@@ -293,8 +293,8 @@ struct LaneSystem : SystemBase {
     in.x[0] = in.kin.v;
     in.x[1] = in.kin.alpha;
     for (int i = 2; i < 6; ++i) in.x[i] = X[i];
-    in.phase = regime;
-    in.in_air = regime == Phase::Air;
+    in.regime = regime;
+    in.in_air = regime == Regime::Air;
     in.theta_c = run.config.command.value(t);
     in.z1r = X[6];
     in.z2r = X[7];
@@ -323,9 +323,9 @@ struct LaneSystem : SystemBase {
   int event_direction(int) const { return 0; }
   EventAction on_event(int i, double t, StateVector& X, int direction) {
     metrics.event(i, direction, t, std::sqrt(X[0] * X[0] + X[1] * X[1]));
-    const Phase next = plant.regime_after(regime, i, direction);
+    const Regime next = plant.regime_after(regime, i, direction);
     if (next == regime) return EventAction::Continue;
-    if (plant.options().exit_model == ExitModel::Switch) plant.apply_switch_jump(X.data(), next == Phase::Air);
+    if (plant.options().exit_model == ExitModel::Switch) plant.apply_switch_jump(X.data(), next == Regime::Air);
     pending = next;
     has_pending = true;
     return EventAction::Restart;
@@ -350,7 +350,7 @@ struct LaneSystem : SystemBase {
     const StateVector& X = s.x();
     const double v = std::sqrt(X[0] * X[0] + X[1] * X[1]);
     if (v < u.v_min || std::abs(X[2]) > u.omega_max || row_not_finite) return false;  // the scalar path tells why
-    if (regime != Phase::Crossing && far(X[0], X[1], X[4], plant.vehicle().L, plant.environment().x_s, u.dt) &&
+    if (regime != Regime::Crossing && far(X[0], X[1], X[4], plant.vehicle().L, plant.environment().x_s, u.dt) &&
         s.t() < u.t_end) {
       handback = true;
       return false;
@@ -515,7 +515,7 @@ struct LanesKernel::Impl {
       g.held[l] = sys.held;
       for (int i = 0; i < D; ++i) g.X[i][l] = stepper.x()[i];
       g.t[l] = stepper.t();
-      if (sys.regime != Phase::Crossing) g.set_regime(l, sys.regime);
+      if (sys.regime != Regime::Crossing) g.set_regime(l, sys.regime);
       else g.regime[l] = sys.regime;
       if (sys.handback) return;
       if (r.status == IntegrationStatus::Success) {
@@ -562,7 +562,7 @@ struct LanesKernel::Impl {
       for (int l = 0; l < W; ++l) {
         if (!g.active[l]) fill(l);
         // a lane that may reach the surface in its next step goes through the one-lane system
-        while (g.active[l] && (g.regime[l] == Phase::Crossing ||
+        while (g.active[l] && (g.regime[l] == Regime::Crossing ||
                                !LaneSystem<Law, N>::far(g.X[0][l], g.X[1][l], g.X[4][l], g.length[l], g.surface[l],
                                                      g.u.dt))) {
           surface(l);

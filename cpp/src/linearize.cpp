@@ -32,7 +32,7 @@ ClosedLoopLinearization linearize_with(const Simulator& sim, const Law& law, dou
   const AutoDiff theta_c = variable(sim.command().value(t), n);
   const AutoDiff tt = constant(t);
 
-  const Phase regime = plant.regime_of(state[4], state[3]);
+  const Regime regime = plant.regime_of(state[4], state[3]);
   const KinematicsT<AutoDiff> k = KinematicsT<AutoDiff>::of_body(xb);
   const AutoDiff z2r_dot = physics::reference_accel(sim.reference(), z1r, z2r, theta_c);
   LawInputT<AutoDiff> in{tt, k, regime, AutoDiff(k.theta - z1r), AutoDiff(k.omega - z2r), z2r_dot};

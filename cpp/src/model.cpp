@@ -100,9 +100,9 @@ Immersion Model::immersion(double x0, double theta) const {
   return im;
 }
 
-Phase Model::regime_of(double x0, double theta) const {
-  if (options_.exit_model == ExitModel::Switch) return x0 > environment_.x_s ? Phase::Air : Phase::Submerged;
-  return phase_of(immersion(x0, theta).sigma);
+Regime Model::regime_of(double x0, double theta) const {
+  if (options_.exit_model == ExitModel::Switch) return x0 > environment_.x_s ? Regime::Air : Regime::Submerged;
+  return regime_of(immersion(x0, theta).sigma);
 }
 
 std::array<double, 3> Model::surface_heights(const double* xb) const {
@@ -164,7 +164,7 @@ BodyAcceleration Model::body_acceleration(double t, const Kinematics& k, const M
   return out;
 }
 
-void Model::body_derivatives(double t, const double* xb, const PlantInput& input, Phase regime,
+void Model::body_derivatives(double t, const double* xb, const PlantInput& input, Regime regime,
                              double* xb_dot) const {
   body_derivatives(t, Kinematics::of_body(xb), input, regime, xb_dot);
 }
@@ -183,7 +183,7 @@ Model::Linearization linearization_of(const AutoDiff* rates) {
 }
 }  // namespace
 
-Model::Linearization Model::linearize_body(double t, const Vector6& xb, double delta_e, Phase regime) const {
+Model::Linearization Model::linearize_body(double t, const Vector6& xb, double delta_e, Regime regime) const {
   // Seven independent variables: the six body states and the elevator.
   AutoDiff x[6];
   for (int i = 0; i < 6; ++i) x[i] = AutoDiff(xb[i], kAutoDiffVariables, i);
@@ -256,7 +256,7 @@ std::pair<Vector6, Vector6> Model::affine(double t, const Vector6& x) const {
   require_public_state(x);
   const Vector6 xb = to_body(x);
   const Kinematics k = Kinematics::of_body(xb.data());
-  const Phase regime = regime_of(x);
+  const Regime regime = regime_of(x);
   const BodyAcceleration acc = body_acceleration(t, k, medium(immersion(k, regime)), sigma_rate(k, regime));
   Vector6 fb, gb = Vector6::Zero();
   fb << acc.drift, k.omega, k.vx * k.cos_theta - k.vy * k.sin_theta, k.vx * k.sin_theta + k.vy * k.cos_theta;
@@ -310,7 +310,7 @@ Vector5 Model::k3(const Vector6& x) const {
 double Model::wetted_fraction(const Vector6& x) const {
   for (int i = 0; i < 6; ++i)
     if (!std::isfinite(x[i])) detail::throw_invalid("x[" + std::to_string(i) + "]", "finite", x[i]);
-  if (options_.exit_model == ExitModel::Switch) return regime_of(x) == Phase::Air ? 0.0 : 1.0;
+  if (options_.exit_model == ExitModel::Switch) return regime_of(x) == Regime::Air ? 0.0 : 1.0;
   return immersion(x[4], x[3]).sigma;
 }
 

@@ -111,7 +111,7 @@ void Simulator::set_metrics_settings(double settle_band, double settle_after) {
 
 std::vector<std::string> Simulator::columns() const {
   std::vector<std::string> c = {"t", "v", "alpha", "omega", "theta", "x0", "y0", "theta_c", "z1r",
-                                "z2r", "e1", "e2", "s", "delta_e", "delta_e_cmd", "sigma", "phase", "lyapunov"};
+                                "z2r", "e1", "e2", "s", "delta_e", "delta_e_cmd", "sigma", "regime", "lyapunov"};
   for (const auto& n : controller_->state_names()) c.push_back(n);
   return c;
 }
@@ -246,7 +246,7 @@ class ClosedLoopSystem : public SystemBase {
   }
 
   /// The regime after event i in `direction`, or the current one if the event is no change.
-  Phase regime_after(int i, int direction) const { return plant_.regime_after(regime_, i, direction); }
+  Regime regime_after(int i, int direction) const { return plant_.regime_after(regime_, i, direction); }
   /// Events that change no regime are only recorded (on_event returns Continue, X unchanged):
   /// with DOPRI5 (DOP853) the recorded state is then the 4th-order (7th-order) dense output (no
   /// re-step, 6 (12) right-hand sides saved per such event). RK4 keeps the exact re-step: its continuous extension is only
@@ -265,9 +265,9 @@ class ClosedLoopSystem : public SystemBase {
     metrics_.event(i, direction, t, ev.state[0]);
     // The new regime takes effect after on_step has logged the rows of the cut step, which
     // belong to the old regime (the re-step to the event used the old regime too).
-    const Phase next = regime_after(i, direction);
+    const Regime next = regime_after(i, direction);
     if (next == regime_) return EventAction::Continue;
-    if (switch_model_) plant_.apply_switch_jump(X.data(), next == Phase::Air);
+    if (switch_model_) plant_.apply_switch_jump(X.data(), next == Regime::Air);
     pending_regime_ = next;
     has_pending_regime_ = true;
     return EventAction::Restart;  // a kink of sigma (or the switch jump): never step across it
@@ -335,7 +335,7 @@ class ClosedLoopSystem : public SystemBase {
     if (has_pending_regime_) {
       regime_ = pending_regime_;
       has_pending_regime_ = false;
-      cache_valid_ = false;  // the law's input (phase, scheduled immersion) changed
+      cache_valid_ = false;  // the law's input (regime, scheduled immersion) changed
     }
     const StateVector& X = s.x();
     const double v2 = X[0] * X[0] + X[1] * X[1];  // v < v_min <=> v^2 < v_min^2 (no overflow here)
@@ -395,7 +395,7 @@ class ClosedLoopSystem : public SystemBase {
     r[column::delta_e] = applied;
     r[column::delta_e_cmd] = external_ ? external_command_ : out.delta_cmd;
     r[column::sigma] = sigma;
-    r[column::phase] = static_cast<double>(static_cast<int>(regime_));
+    r[column::regime] = static_cast<double>(static_cast<int>(regime_));
     r[column::lyapunov] = out.lyapunov;
     for (int j = 0; j < n_ctrl_; ++j) r[column::count + j] = X[kCtrl + j];
     metrics_.row(t, r[column::e1], applied, r[column::omega], r[column::theta], r[column::theta_c],
@@ -489,8 +489,8 @@ class ClosedLoopSystem : public SystemBase {
     in.x[0] = in.kin.v;
     in.x[1] = in.kin.alpha;
     for (int i = 2; i < 6; ++i) in.x[i] = X[i];
-    in.phase = regime_;
-    in.in_air = regime_ == Phase::Air;
+    in.regime = regime_;
+    in.in_air = regime_ == Regime::Air;
     in.theta_c = command_at(t);
     in.z1r = X[kRef];
     in.z2r = X[kRef + 1];
@@ -599,8 +599,8 @@ class ClosedLoopSystem : public SystemBase {
   bool s_defined_ = true, lyapunov_defined_ = true;
   MetricsAccumulator metrics_;
   const double* last_row_ = nullptr;  // the last row written (in log_)
-  Phase regime_ = Phase::Submerged;
-  Phase pending_regime_ = Phase::Submerged;
+  Regime regime_ = Regime::Submerged;
+  Regime pending_regime_ = Regime::Submerged;
   bool has_pending_regime_ = false;
   double held_ = 0.0;
   double last_sample_t_ = 0.0, next_sample_t_ = 0.0, t0_ = 0.0;

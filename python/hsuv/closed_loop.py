@@ -117,7 +117,7 @@ def simulate_closed_loop(plant: Model, controller, initial_state=None, t_end: fl
     saturated at delta_max, rate-limited and lagged by the actuator of the plant's
     VehicleParams. Options: control_period, continuous_control, v_min, omega_max, max_steps,
     event_tol. Log columns: t, v, alpha, omega, theta, x0, y0, theta_c, z1r, z2r, e1, e2, s,
-    delta_e, delta_e_cmd, sigma, phase, lyapunov, and the controller states (phihat_j, ...)."""
+    delta_e, delta_e_cmd, sigma, regime, lyapunov, and the controller states (phihat_j, ...)."""
     if not isinstance(plant, _core.Model):
         raise InputTypeError(f"plant must be an hsuv.Model, got {type(plant).__name__}")
     x0 = as_initial_state(renamed_argument(options, "x0", "initial_state", initial_state))

@@ -6,13 +6,13 @@ scenario and the verdict, and ``load_run`` that reads any of the three back.
 
 Every file holds the same three parts (docs/files.md):
 
-- the columns, float64 (``phase`` as an integer in CSV), written exactly: CSV values use the
+- the columns, float64 (``regime`` as an integer in CSV), written exactly: CSV values use the
   shortest text that reads back to the same double (``0.003``, not ``0.0030000000000000001``);
 - the metadata, string values: ``verdict``, ``verdict_reason``, ``status``, ``message``, the
   step counts and, for a scenario run, ``scenario``, ``scenario_source``, ``scenario_toml`` (the
   resolved scenario, every setting explicit), ``controller``, ``label``, ``undefined_columns``
   and ``metrics`` (JSON), plus ``hsuv_version``;
-- ``units`` (one per column; empty for a code such as ``phase`` or a quantity without a single
+- ``units`` (one per column; empty for a code such as ``regime`` or a quantity without a single
   SI unit such as ``lyapunov``) and ``events`` (JSON: name, t, state, direction).
 """
 from __future__ import annotations
@@ -32,9 +32,9 @@ __all__ = ["UNITS", "column_unit", "load_run", "write_run", "check_output_path",
 UNITS = {
     "t": "s", "v": "m/s", "alpha": "rad", "omega": "rad/s", "theta": "rad", "x0": "m", "y0": "m",
     "theta_c": "rad", "z1r": "rad", "z2r": "rad/s", "e1": "rad", "e2": "rad/s", "s": "rad/s",
-    "delta_e": "rad", "delta_e_cmd": "rad", "sigma": "1", "phase": "", "lyapunov": "",
+    "delta_e": "rad", "delta_e_cmd": "rad", "sigma": "1", "regime": "", "lyapunov": "",
 }
-"""The unit of each log column (SI, radians). ``sigma`` is a fraction; ``phase`` a code
+"""The unit of each log column (SI, radians). ``sigma`` is a fraction; ``regime`` a code
 (0 submerged, 1 crossing, 2 air); ``lyapunov`` and the controller states (``phihat_*``) mix units."""
 
 SUFFIXES = (".csv", ".npz", ".parquet")
@@ -120,7 +120,7 @@ def _csv_read_value(text: str) -> str:
 
 def _csv_cell(name):
     # repr: the shortest decimal text that reads back to the same double
-    return (lambda x: str(int(x)) if math.isfinite(x) else repr(x)) if name == "phase" else repr
+    return (lambda x: str(int(x)) if math.isfinite(x) else repr(x)) if name == "regime" else repr
 
 
 def write_run(traj, path) -> None:

@@ -253,7 +253,7 @@ def _fields_repr(*names):
 
 
 # The read-only views the core hands out: the fields that say what they are.
-_core.ControlInput.__repr__ = _fields_repr("t", "x", "theta_c", "z1r", "z2r", "z2r_dot", "in_air", "phase")
+_core.ControlInput.__repr__ = _fields_repr("t", "x", "theta_c", "z1r", "z2r", "z2r_dot", "in_air", "regime")
 _core.ControlOutput.__repr__ = _fields_repr("delta_cmd", "s", "lyapunov")
 _core.Verdict.__repr__ = _fields_repr("name", "reason")
 _core.SimulationResult.__repr__ = lambda r: (f"SimulationResult({r.log.shape[0]} rows x {len(r.columns)} columns, "

@@ -996,7 +996,7 @@ def run_config(cfg: _core.ScenarioConfig, scenario: Scenario | None = None, labe
 
 class RunResult(Trajectory):
     """A Trajectory (named numpy columns t, v, alpha, omega, theta, x0, y0, theta_c, z1r, z2r,
-    e1, e2, s, delta_e, delta_e_cmd, sigma, phase, V, phihat_*; events; to_pandas/to_csv/to_npz)
+    e1, e2, s, delta_e, delta_e_cmd, sigma, regime, V, phihat_*; events; to_pandas/to_csv/to_npz)
     with the run's ``verdict`` ("tracked", "lost_tracking", "saturated", "tumbled", "diverged",
     "stalled", "failed"; "completed" for an open-loop run) and ``verdict_reason`` (in words),
     ``success`` (the verdict is tracked/completed), ``metrics`` (SI/radians, computed in C++),

@@ -19,7 +19,7 @@ CONTROL_HOLDS = {"auto": _core.ControlHold.auto, "step": _core.ControlHold.step,
 NUMBER_OPTIONS = ("control_period", "v_min", "omega_max", "event_tol")
 INTEGER_OPTIONS = {"max_steps": 2**63 - 1, "max_log_rows": 2**63 - 1}  # C++ long
 _OPTIONS = _core.SimulationOptions()  # the defaults of the C++ struct (never restated here)
-OPEN_LOOP_COLUMNS = ("t", "v", "alpha", "omega", "theta", "x0", "y0", "delta_e", "sigma", "phase")
+OPEN_LOOP_COLUMNS = ("t", "v", "alpha", "omega", "theta", "x0", "y0", "delta_e", "sigma", "regime")
 
 
 def simulation_options(t_end, integrator=_OPTIONS.integrator.name, dt=_OPTIONS.dt, rtol=_OPTIONS.rtol,
@@ -132,7 +132,7 @@ def simulate(model: Model, initial_state=None, t_end: float | None = None, eleva
     fixed step dt; DOPRI5 and DOP853 adapt their step to rtol/atol (max_step caps it). All stop their steps
     at the surface events (where sigma has kinks) and report them in ``events``. Output: a row
     per step, or exactly at the times t_eval (dense output). The GIL is released while C++ runs.
-    Returns a Trajectory with columns t, v, alpha, omega, theta, x0, y0, delta_e, sigma, phase.
+    Returns a Trajectory with columns t, v, alpha, omega, theta, x0, y0, delta_e, sigma, regime.
     """
     if not isinstance(model, _core.Model):
         raise InputTypeError(f"model must be an hsuv.Model, got {type(model).__name__}")

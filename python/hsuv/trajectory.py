@@ -51,7 +51,7 @@ class Trajectory:
     y0: np.ndarray
     delta_e: np.ndarray
     sigma: np.ndarray
-    phase: np.ndarray
+    regime: np.ndarray
     # Closed-loop runs (simulate_closed_loop, RunResult) also; controller states (phihat_1, ...)
     # are columns too, known only at run time.
     theta_c: np.ndarray
@@ -105,7 +105,7 @@ class Trajectory:
         if name not in self.columns:
             raise KeyError(f"no column {name!r}; columns are {', '.join(self.columns)}")
         col = self._log[:, self._all.index(name)]
-        return col.astype(np.int64) if name == "phase" else col
+        return col.astype(np.int64) if name == "regime" else col
 
     def __getattr__(self, name: str) -> np.ndarray:
         cols = self.__dict__.get("columns", ())

@@ -87,8 +87,8 @@ ControlInput input_of(const Model& model, const Case& c, double t = 0.3) {
   in.x = c.x;
   const Vector6 xb = Model::to_body(c.x);
   in.kin = Kinematics::of_body(xb.data());
-  in.phase = model.regime_of(c.x[4], c.x[3]);
-  in.in_air = in.phase == Phase::Air;
+  in.regime = model.regime_of(c.x[4], c.x[3]);
+  in.in_air = in.regime == Regime::Air;
   in.z1r = c.z1r;
   in.z2r = c.z2r;
   in.z2r_dot = c.z2r_dot;
@@ -317,15 +317,15 @@ TEST(Controllers, ScheduledModelUsesThePlantRegime) {
   c.z1r = c.z2r = c.z2r_dot = 0.0;
   ControlInput in = input_of(model, c);
   ASSERT_EQ(smc.immersion(in).sigma, 1.0);
-  ASSERT_NE(model.sigma_rate(in.kin, Phase::Crossing), 0.0);
-  in.phase = Phase::Crossing;
+  ASSERT_NE(model.sigma_rate(in.kin, Regime::Crossing), 0.0);
+  in.regime = Regime::Crossing;
   const PitchChannel crossing = smc.pitch_channel(in);
-  const PitchChannel shed = model.pitch_channel(in.t, in.kin, Immersion{1.0, 0.0}, Phase::Crossing);
-  const PitchChannel still = model.pitch_channel(in.t, in.kin, Immersion{1.0, 0.0}, Phase::Submerged);
+  const PitchChannel shed = model.pitch_channel(in.t, in.kin, Immersion{1.0, 0.0}, Regime::Crossing);
+  const PitchChannel still = model.pitch_channel(in.t, in.kin, Immersion{1.0, 0.0}, Regime::Submerged);
   EXPECT_EQ(crossing.f3, shed.f3);
   EXPECT_EQ(crossing.g3, shed.g3);
   EXPECT_GT(std::abs(crossing.f3 - still.f3), 1e-6 * std::abs(still.f3));  // the shed-mass term acts
-  in.phase = Phase::Submerged;
+  in.regime = Regime::Submerged;
   EXPECT_EQ(smc.pitch_channel(in).f3, still.f3);
 }
 

@@ -59,8 +59,8 @@ TEST(Linearize, PlantJacobiansMatchCentralDifferencesInEveryRegime) {
       for (const Point& p : points()) {
         const double u = 0.07;
         const Model::Linearization lin = model.linearize(0.3, p.x, u);
-        ASSERT_EQ(model.regime_of(p.x[4], p.x[3]), p.name[0] == 's' ? Phase::Submerged
-                                                   : p.name[0] == 'c' ? Phase::Crossing : Phase::Air);
+        ASSERT_EQ(model.regime_of(p.x[4], p.x[3]), p.name[0] == 's' ? Regime::Submerged
+                                                   : p.name[0] == 'c' ? Regime::Crossing : Regime::Air);
         const Eigen::MatrixXd A_fd = central_differences(
             [&](const Eigen::VectorXd& x) { return Eigen::VectorXd(model.derivatives(0.3, Vector6(x), u)); }, p.x);
         Eigen::VectorXd uu(1);
@@ -136,8 +136,8 @@ TEST(Linearize, ClosedLoopJacobiansMatchCentralDifferences) {
         in.t = t;
         in.kin = Kinematics::of_body(xb.data());
         in.x = x;
-        in.phase = plant.regime_of(x[4], x[3]);
-        in.in_air = in.phase == Phase::Air;
+        in.regime = plant.regime_of(x[4], x[3]);
+        in.in_air = in.regime == Regime::Air;
         in.theta_c = theta_c;
         in.z1r = st[6];
         in.z2r = st[7];

@@ -73,7 +73,7 @@ TEST(Model, MassMatrixSolveMatchesClosedForm) {
           const double delta = 0.3 * std::sin(i);
           const Kinematics k = Kinematics::of_body(xb.data());
           const Immersion im = model.immersion(x[4], x[3]);
-          const Phase regime = Model::phase_of(im.sigma);
+          const Regime regime = Model::regime_of(im.sigma);
           const double sd = model.sigma_rate(k, regime);
           const Eigen::Vector3d ref = numerical_body_accel(p, Environment{}, o, xb, delta, im.sigma, im.s_b, sd);
           Vector6 xb_dot;
@@ -97,7 +97,7 @@ TEST(Model, F3G3MatchNumericalSolve) {
     const Vector6 xb = Model::to_body(x);
     const Immersion im = model.immersion(x[4], x[3]);
     const Kinematics k = Kinematics::of_body(xb.data());
-    const double sd = model.sigma_rate(k, Model::phase_of(im.sigma));
+    const double sd = model.sigma_rate(k, Model::regime_of(im.sigma));
     const auto a0 = numerical_body_accel(model.vehicle(), model.environment(), model.options(), xb, 0.0, im.sigma, im.s_b, sd);
     const auto a1 = numerical_body_accel(model.vehicle(), model.environment(), model.options(), xb, 1.0, im.sigma, im.s_b, sd);
     EXPECT_NEAR(pc.f3, a0[2], 1e-10 * std::max(1.0, std::abs(a0[2])));
@@ -185,7 +185,7 @@ TEST(Model, FixedMediumFormMatchesGeneralPath) {
     o.density = density;
     const Model model(p, Environment{}, o);
     const Environment env;
-    for (const auto [sigma, regime] : {std::pair{1.0, Phase::Submerged}, std::pair{0.0, Phase::Air}}) {
+    for (const auto [sigma, regime] : {std::pair{1.0, Regime::Submerged}, std::pair{0.0, Regime::Air}}) {
       for (int i = 0; i < 200; ++i) {
         const Vector6 x = random_public_state(rng, -4.0, 4.0);
         const Vector6 xb = Model::to_body(x);
@@ -203,7 +203,7 @@ TEST(Model, FixedMediumFormMatchesGeneralPath) {
           EXPECT_NEAR(fast[j], general.drift[j] + general.control[j] * u, 1e-13 * scale) << j << " sigma " << sigma;
         }
         const PitchChannel pf = model.pitch_channel(0.0, k, Immersion{sigma, 0.0}, regime);
-        const PitchChannel pg = model.pitch_channel(0.0, k, Immersion{sigma, 0.0}, Phase::Crossing);
+        const PitchChannel pg = model.pitch_channel(0.0, k, Immersion{sigma, 0.0}, Regime::Crossing);
         EXPECT_NEAR(pf.f3, pg.f3, 1e-13 * std::max(1.0, std::abs(pg.f3)));
         EXPECT_NEAR(pf.g3, pg.g3, 1e-13 * std::abs(pg.g3));
         EXPECT_NE(pf.g3, 0.0);
@@ -232,7 +232,7 @@ TEST(Model, FreeFallDoesNotSpin) {
       Vector6 xb;
       xb << 10.0, 0.0, 0.0, th, 5.0, 0.0;
       Vector6 d;
-      model.body_derivatives(0.0, xb.data(), PlantInput{}, Phase::Air, d.data());
+      model.body_derivatives(0.0, xb.data(), PlantInput{}, Regime::Air, d.data());
       EXPECT_NEAR(d[2], 0.0, 1e-12) << "theta " << th;
       // Ballistic: the CG accelerates at -g along x0 (ground), i.e. R(theta) nu_dot = (-g, 0)
       // for omega = 0 at the CG offset.
@@ -275,15 +275,15 @@ TEST(Model, CrossingRegimeIsTheUnclippedFormula) {
   for (double x0 : {-2.0, 0.0, 1.5}) {  // inside the crossing: the same as the clipped sigma
     xb[4] = x0;
     const Kinematics k = Kinematics::of_body(xb.data());
-    EXPECT_DOUBLE_EQ(model.immersion(k, Phase::Crossing).sigma, model.immersion(x0, 0.1).sigma);
+    EXPECT_DOUBLE_EQ(model.immersion(k, Regime::Crossing).sigma, model.immersion(x0, 0.1).sigma);
   }
   xb[4] = -3.2;  // just before the nose event: the crossing formula continues smoothly above 1
   const Kinematics k = Kinematics::of_body(xb.data());
-  EXPECT_GT(model.immersion(k, Phase::Crossing).sigma, 1.0);
-  EXPECT_NE(model.sigma_rate(k, Phase::Crossing), 0.0);
-  EXPECT_EQ(model.sigma_rate(k, Phase::Submerged), 0.0);
-  EXPECT_EQ(model.immersion(k, Phase::Submerged).sigma, 1.0);
-  EXPECT_EQ(model.immersion(k, Phase::Air).sigma, 0.0);
+  EXPECT_GT(model.immersion(k, Regime::Crossing).sigma, 1.0);
+  EXPECT_NE(model.sigma_rate(k, Regime::Crossing), 0.0);
+  EXPECT_EQ(model.sigma_rate(k, Regime::Submerged), 0.0);
+  EXPECT_EQ(model.immersion(k, Regime::Submerged).sigma, 1.0);
+  EXPECT_EQ(model.immersion(k, Regime::Air).sigma, 0.0);
 }
 
 TEST(Model, SigmaRateMatchesFiniteDifference) {
@@ -291,9 +291,9 @@ TEST(Model, SigmaRateMatchesFiniteDifference) {
   Vector6 xb;
   xb << 30.0, -1.0, 0.3, 0.4, 0.5, 0.0;
   Vector6 d;
-  model.body_derivatives(0.0, xb.data(), PlantInput{}, Phase::Crossing, d.data());
+  model.body_derivatives(0.0, xb.data(), PlantInput{}, Regime::Crossing, d.data());
   const Kinematics k = Kinematics::of_body(xb.data());
-  const double s_rate = model.sigma_rate(k, Phase::Crossing);
+  const double s_rate = model.sigma_rate(k, Regime::Crossing);
   const double h = 1e-6;
   const double sp = model.immersion(xb[4] + h * d[4], xb[3] + h * d[3]).sigma;
   const double sm = model.immersion(xb[4] - h * d[4], xb[3] - h * d[3]).sigma;
@@ -341,8 +341,8 @@ TEST(Model, NpsAuv2PitchEigenvaluesScaleWithSpeed) {
       xp[1 + j] += h;
       xm[1 + j] -= h;
       Vector6 dp, dm;
-      model.body_derivatives(0.0, xp.data(), PlantInput{}, Phase::Submerged, dp.data());
-      model.body_derivatives(0.0, xm.data(), PlantInput{}, Phase::Submerged, dm.data());
+      model.body_derivatives(0.0, xp.data(), PlantInput{}, Regime::Submerged, dp.data());
+      model.body_derivatives(0.0, xm.data(), PlantInput{}, Regime::Submerged, dm.data());
       A(0, j) = (dp[1] - dm[1]) / (2 * h);
       A(1, j) = (dp[2] - dm[2]) / (2 * h);
     }

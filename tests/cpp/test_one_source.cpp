@@ -222,18 +222,18 @@ TEST(OneSourceApi, ModelAndControllersAreTheDoubleInstance) {
     double xb[6];
     random_state(gen, xb);
     const Kinematics k = Kinematics::of_body(xb);
-    for (Phase regime : {Phase::Submerged, Phase::Crossing, Phase::Air}) {
+    for (Regime regime : {Regime::Submerged, Regime::Crossing, Regime::Air}) {
       double dx[6];
       PlantInput in;
       in.delta_e = 0.1;
       model.body_derivatives(0.2, k, in, regime, dx);
       const PlantCoefficients& p = model.coefficients();
       BodyAccelerationT<double> a;
-      if (regime == Phase::Crossing) {
+      if (regime == Regime::Crossing) {
         const Medium med = physics::medium(p, opt.density, physics::crossing_immersion(p, k));
         a = physics::general_acceleration(p, opt, model.thrust_at(0.2), k, med, physics::crossing_sigma_rate(p, k), 0.1);
       } else {
-        a = physics::fixed_acceleration(regime == Phase::Air ? p.dry : p.wet, model.thrust_at(0.2), k, 0.1);
+        a = physics::fixed_acceleration(regime == Regime::Air ? p.dry : p.wet, model.thrust_at(0.2), k, 0.1);
       }
       EXPECT_TRUE(same_bits(dx[0], a.n0) && same_bits(dx[1], a.n1) && same_bits(dx[2], a.n2));
     }

@@ -104,7 +104,7 @@ TEST(Simulator, BuoyancyAndAddedMassVanishAfterTailLeaves) {
     prev_sigma = sigma;
     if (r.log(i, column::t) > r.events[2].t) {
       EXPECT_EQ(sigma, 0.0);
-      EXPECT_EQ(static_cast<int>(r.log(i, column::phase)), static_cast<int>(Phase::Air));
+      EXPECT_EQ(static_cast<int>(r.log(i, column::regime)), static_cast<int>(Regime::Air));
     }
   }
   // In air, vertical: v' = (T - G - rho_air S Cx v^2 / 2) / m (no added mass, no buoyancy).

@@ -44,7 +44,7 @@ def test_run_writes_csv_npz_and_plot(tmp_path):
         rows = [r for r in csv.reader(f) if not r[0].startswith("#")]  # the metadata lines come first
         header = rows[0]
     for c in ("t", "v", "alpha", "omega", "theta", "x0", "y0", "theta_c", "z1r", "z2r", "e1", "e2", "s", "delta_e",
-              "delta_e_cmd", "sigma", "phase", "lyapunov", "phihat_0"):
+              "delta_e_cmd", "sigma", "regime", "lyapunov", "phihat_0"):
         assert c in header
     data = np.array(rows[1:], dtype=float)
     assert data.shape[1] == len(header) and data[-1, 0] == pytest.approx(6.0)

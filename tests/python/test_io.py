@@ -73,7 +73,7 @@ def test_open_loop_trajectory_round_trips(open_loop, tmp_path, suffix):
     _same_run(back, open_loop)
     assert back.scenario is None and back.verdict == open_loop.verdict
     assert back.n_steps == open_loop.n_steps and back.status == open_loop.status
-    assert back["phase"].dtype == np.int64 and np.array_equal(back.phase, open_loop.phase)
+    assert back["regime"].dtype == np.int64 and np.array_equal(back.regime, open_loop.regime)
 
 
 def test_csv_writes_the_shortest_exact_text(run, tmp_path):

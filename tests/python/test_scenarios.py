@@ -178,7 +178,7 @@ def test_run_uses_the_config_and_behaves_like_a_trajectory():
     r2 = run_config(s.config)
     np.testing.assert_array_equal(r.data, r2.data)
     for c in ("t", "v", "alpha", "omega", "theta", "x0", "y0", "theta_c", "z1r", "z2r", "e1", "e2", "s", "delta_e",
-              "delta_e_cmd", "sigma", "phase", "lyapunov", "phihat_0"):
+              "delta_e_cmd", "sigma", "regime", "lyapunov", "phihat_0"):
         assert c in r.columns
     assert r.t[-1] == pytest.approx(2.0) and r.ok and r.scenario is s
     assert set(hsuv.metrics.NAMES) <= set(r.metrics)

@@ -147,15 +147,15 @@ def test_dopri5_matches_reference(hsuv, kappa):
     assert tail[4] - 0.5 * L * abs(math.cos(tail[3])) == pytest.approx(env.x_s, abs=1e-7)
     assert evs["cb_crosses_surface"].state[4] == pytest.approx(env.x_s, abs=1e-7)
 
-    # sigma, phase and elevator columns
+    # sigma, regime and elevator columns
     x = states_of(tr)
     sig = np.asarray(tr.sigma, dtype=float)
     sig_own = np.clip(0.5 + (env.x_s - x[:, 4]) / (L * np.abs(np.cos(x[:, 3]))), 0, 1)
     np.testing.assert_allclose(sig, sig_own, atol=1e-12)
     np.testing.assert_allclose(sig, ref.sigma, atol=1e-6)
-    phase = np.asarray(tr.phase)
-    np.testing.assert_array_equal(phase, np.where(sig >= 1, 0, np.where(sig <= 0, 2, 1)))
-    assert np.all(np.diff(phase) >= 0) and phase[0] == 0 and phase[-1] == 2
+    regime = np.asarray(tr.regime)
+    np.testing.assert_array_equal(regime, np.where(sig >= 1, 0, np.where(sig <= 0, 2, 1)))
+    assert np.all(np.diff(regime) >= 0) and regime[0] == 0 and regime[-1] == 2
     np.testing.assert_allclose(np.asarray(tr.delta_e, dtype=float), DELTA, rtol=0, atol=0)
 
 
@@ -256,7 +256,7 @@ def test_switch_model_matches_reference(hsuv, kappa):
     bad = np.flatnonzero(sig != ref.sigma)
     assert bad.size == 0, (f"sigma column wrong at t = {t_eval[bad]} (x0 = {x[bad, 4]}): "
                            f"{sig[bad]} vs {ref.sigma[bad]}")
-    np.testing.assert_array_equal(np.asarray(tr.phase), np.where(ref.sigma >= 1, 0, 2))
+    np.testing.assert_array_equal(np.asarray(tr.regime), np.where(ref.sigma >= 1, 0, 2))
 
 
 def test_switch_kappa0_close_to_smooth_exit(hsuv):
@@ -356,13 +356,13 @@ def test_elevator_callable_receives_public_state(hsuv, options):
 # ---------------------------------------------------------------------------------------------
 def test_trajectory_access(hsuv):
     tr = _run(hsuv, DELTA)
-    for name in ("t",) + COLUMNS + ("delta_e", "sigma", "phase"):
+    for name in ("t",) + COLUMNS + ("delta_e", "sigma", "regime"):
         a, b = np.asarray(getattr(tr, name)), np.asarray(tr[name])
         assert a.shape == (len(T_EVAL),), name
         np.testing.assert_array_equal(a, b)
     assert isinstance(tr.message, str)
     df = tr.to_pandas()
-    for name in ("t",) + COLUMNS + ("delta_e", "sigma", "phase"):
+    for name in ("t",) + COLUMNS + ("delta_e", "sigma", "regime"):
         assert name in df.columns, name
         np.testing.assert_array_equal(df[name].to_numpy(), np.asarray(tr[name]))
     assert len(df) == len(T_EVAL)

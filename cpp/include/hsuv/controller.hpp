@@ -11,13 +11,13 @@
 namespace hsuv {
 
 /// What a controller measures and knows at one instant. The full state is measured (the paper
-/// assumes full-state feedback); `phase` is the plant's regime (the known medium), `in_air` the
+/// assumes full-state feedback); `regime` is the plant's (the known medium: submerged, crossing, air), `in_air` the
 /// same as a flag.
 struct ControlInput {
   double t = 0.0;
   Vector6 x = Vector6::Zero();  ///< measured public state [v, alpha, omega, theta, x0, y0]
   Kinematics kin{};             ///< the same state's trigonometric terms (computed once)
-  Phase phase = Phase::Submerged;
+  Regime regime = Regime::Submerged;
   bool in_air = false;
   double theta_c = 0.0;         ///< command [rad]
   double z1r = 0.0, z2r = 0.0;  ///< reference-model states [rad], [rad/s]

@@ -23,7 +23,7 @@ template <class T>
 struct LawInputT {
   T t;
   KinematicsT<T> kin;
-  Phase phase;          ///< the plant's regime (the known medium)
+  Regime regime;          ///< the plant's regime (the known medium)
   T e1, e2;             ///< theta - z1r, omega - z2r
   T z2r_dot;
 };
@@ -71,13 +71,13 @@ class ModelBasedController : public Controller {
   /// The controller's (f3h, g3h) at a measured state.
   PitchChannel pitch_channel(const ControlInput& in) const;
   /// The immersion the controller's model uses at a measured state.
-  Immersion immersion(const ControlInput& in) const { return immersion(in.kin, in.phase); }
+  Immersion immersion(const ControlInput& in) const { return immersion(in.kin, in.regime); }
   template <class T>
-  ImmersionT<T> immersion(const KinematicsT<T>& k, Phase plant_regime) const;
+  ImmersionT<T> immersion(const KinematicsT<T>& k, Regime plant_regime) const;
   /// The regime the controller's model is in: submerged (water), air, or the plant's known
   /// regime (scheduled), so its shed-mass rate acts exactly where the plant's does.
-  Phase regime(const ControlInput& in) const { return regime(in.phase); }
-  Phase regime(Phase plant_regime) const;
+  Regime regime(const ControlInput& in) const { return regime(in.regime); }
+  Regime regime(Regime plant_regime) const;
   /// (f3h, g3h) and r(sigma_hat) = rho / rho_water of the controller's model, on any scalar.
   template <class T>
   PitchChannelT<T> pitch_channel(const LawInputT<T>& in, T* rho_ratio) const;
@@ -348,7 +348,7 @@ bool visit_law(const Controller& c, F&& f) {
 inline double switching_value(Switching kind, double s, double delta) { return laws::switching_value(kind, s, delta); }
 
 template <class T>
-inline ImmersionT<T> ModelBasedController::immersion(const KinematicsT<T>& k, Phase plant_regime) const {
+inline ImmersionT<T> ModelBasedController::immersion(const KinematicsT<T>& k, Regime plant_regime) const {
   switch (which_) {
     case ControllerModel::Auto:  // resolved at construction: never reached
     case ControllerModel::Water: return ImmersionT<T>{T(1.0), T(0.0)};
@@ -358,21 +358,21 @@ inline ImmersionT<T> ModelBasedController::immersion(const KinematicsT<T>& k, Ph
   return ImmersionT<T>{};
 }
 
-inline Phase ModelBasedController::regime(Phase plant_regime) const {
+inline Regime ModelBasedController::regime(Regime plant_regime) const {
   switch (which_) {
     case ControllerModel::Auto:
-    case ControllerModel::Water: return Phase::Submerged;
-    case ControllerModel::Air: return Phase::Air;
+    case ControllerModel::Water: return Regime::Submerged;
+    case ControllerModel::Air: return Regime::Air;
     case ControllerModel::Scheduled: return plant_regime;
   }
-  return Phase::Submerged;
+  return Regime::Submerged;
 }
 
 template <class T>
 inline PitchChannelT<T> ModelBasedController::pitch_channel(const LawInputT<T>& in, T* rho_ratio) const {
-  const ImmersionT<T> im = immersion(in.kin, in.phase);
+  const ImmersionT<T> im = immersion(in.kin, in.regime);
   if (rho_ratio != nullptr) *rho_ratio = model_.medium(im).rho / model_.environment().rho_water;
-  return model_.pitch_channel(in.t, in.kin, im, regime(in.phase));
+  return model_.pitch_channel(in.t, in.kin, im, regime(in.regime));
 }
 
 inline PitchChannel ModelBasedController::pitch_channel(const ControlInput& in) const {
@@ -389,7 +389,7 @@ inline double ModelBasedController::invert(double numerator, double g3h) const {
 
 namespace detail {
 inline LawInputT<double> law_input_of(const ControlInput& in) {
-  return {in.t, in.kin, in.phase, in.x[3] - in.z1r, in.x[2] - in.z2r, in.z2r_dot};
+  return {in.t, in.kin, in.regime, in.x[3] - in.z1r, in.x[2] - in.z2r, in.z2r_dot};
 }
 inline ControlOutput output_of(const LawOutputT<double>& o) {
   ControlOutput out;

@@ -53,15 +53,15 @@ class Model {
   Immersion immersion(double x0, double theta) const;
   /// The regime of a state without history: from the clipped sigma (wetted_length) or, in
   /// switch mode, air when the CB is above the surface.
-  Phase regime_of(double x0, double theta) const;
+  Regime regime_of(double x0, double theta) const;
   /// The immersion in a known regime (the simulator tracks the regime as a discrete state,
   /// switched at the located surface events). Submerged: 1; air: 0; crossing: the *unclipped*
   /// line-body formula, smooth over the whole crossing, so no integrator stage that lands on an
   /// event evaluates the wrong side of a kink. Switch mode: 1 or 0.
   template <class T>
-  ImmersionT<T> immersion(const KinematicsT<T>& k, Phase regime) const {
-    if (regime == Phase::Submerged) return ImmersionT<T>{T(1.0), T(0.0)};
-    if (regime == Phase::Air || options_.exit_model == ExitModel::Switch) return ImmersionT<T>{T(0.0), T(0.0)};
+  ImmersionT<T> immersion(const KinematicsT<T>& k, Regime regime) const {
+    if (regime == Regime::Submerged) return ImmersionT<T>{T(1.0), T(0.0)};
+    if (regime == Regime::Air || options_.exit_model == ExitModel::Switch) return ImmersionT<T>{T(0.0), T(0.0)};
     return physics::crossing_immersion(coef_, k);
   }
   /// Effective density, added masses and buoyancy at an immersion.
@@ -71,11 +71,11 @@ class Model {
   }
   /// d sigma / dt of the wetted_length model in a regime (0 outside the crossing and in switch mode).
   template <class T>
-  T sigma_rate(const KinematicsT<T>& k, Phase regime) const {
-    if (options_.exit_model == ExitModel::Switch || regime != Phase::Crossing) return T(0.0);
+  T sigma_rate(const KinematicsT<T>& k, Regime regime) const {
+    if (options_.exit_model == ExitModel::Switch || regime != Regime::Crossing) return T(0.0);
     return physics::crossing_sigma_rate(coef_, k);
   }
-  static Phase phase_of(double sigma) { return sigma >= 1.0 ? Phase::Submerged : (sigma <= 0.0 ? Phase::Air : Phase::Crossing); }
+  static Regime regime_of(double sigma) { return sigma >= 1.0 ? Regime::Submerged : (sigma <= 0.0 ? Regime::Air : Regime::Crossing); }
 
   /// Surface events of the body state: [top end, CB, bottom end] heights above x_s [m]. The top
   /// end (the nose in a nose-first exit) reaching 0 is where sigma leaves 1, the CB crossing is
@@ -83,11 +83,11 @@ class Model {
   std::array<double, 3> surface_heights(const double* xb) const;
   /// The regime after surface event `event` (an index of surface_heights) in `direction`, or
   /// `current` if the event changes none: in switch mode only the CB crossing switches.
-  Phase regime_after(Phase current, int event, int direction) const {
+  Regime regime_after(Regime current, int event, int direction) const {
     if (options_.exit_model == ExitModel::Switch)
-      return event == 1 ? (direction > 0 ? Phase::Air : Phase::Submerged) : current;
-    if (event == 0) return direction > 0 ? Phase::Crossing : Phase::Submerged;
-    if (event == 2) return direction > 0 ? Phase::Air : Phase::Crossing;
+      return event == 1 ? (direction > 0 ? Regime::Air : Regime::Submerged) : current;
+    if (event == 0) return direction > 0 ? Regime::Crossing : Regime::Submerged;
+    if (event == 2) return direction > 0 ? Regime::Air : Regime::Crossing;
     return current;  // the CB crossing is no kink of sigma
   }
 
@@ -100,25 +100,25 @@ class Model {
   /// Affine split of the body accelerations at a given medium and sigma rate.
   BodyAcceleration body_acceleration(double t, const Kinematics& k, const Medium& med, double sigma_dot) const;
   /// xb_dot for the plant in a regime (see immersion(k, regime)).
-  void body_derivatives(double t, const double* xb, const PlantInput& input, Phase regime, double* xb_dot) const;
+  void body_derivatives(double t, const double* xb, const PlantInput& input, Regime regime, double* xb_dot) const;
   /// The same from the body state's Kinematics (computed once and shared with the controller:
   /// the hot path of the closed loop; no allocation). In water and air the fixed-medium form,
   /// in the crossing (and with yc_inertia) the general forces and M(sigma)^-1.
   template <class T>
-  void body_derivatives(const T& t, const KinematicsT<T>& k, const PlantInputT<T>& input, Phase regime,
+  void body_derivatives(const T& t, const KinematicsT<T>& k, const PlantInputT<T>& input, Regime regime,
                         T* xb_dot) const;
   /// Pitch channel at a chosen immersion (the controller's model may differ from the plant's),
   /// in a regime: as in body_derivatives, the shed-mass rate acts only in the crossing.
   template <class T>
-  PitchChannelT<T> pitch_channel(const T& t, const KinematicsT<T>& k, const ImmersionT<T>& im, Phase regime) const;
-  /// The same in the regime the immersion itself tells (phase_of(sigma)).
+  PitchChannelT<T> pitch_channel(const T& t, const KinematicsT<T>& k, const ImmersionT<T>& im, Regime regime) const;
+  /// The same in the regime the immersion itself tells (regime_of(sigma)).
   PitchChannel pitch_channel(double t, const Kinematics& k, const Immersion& im) const {
-    return pitch_channel(t, k, im, phase_of(im.sigma));
+    return pitch_channel(t, k, im, regime_of(im.sigma));
   }
   /// The fixed medium of a regime (nullptr in the crossing or with yc_inertia).
-  const FixedMediumT<double>* fixed_medium(Phase regime) const {
-    if (options_.yc_inertia || regime == Phase::Crossing) return nullptr;
-    return regime == Phase::Submerged ? &coef_.wet : &coef_.dry;
+  const FixedMediumT<double>* fixed_medium(Regime regime) const {
+    if (options_.yc_inertia || regime == Regime::Crossing) return nullptr;
+    return regime == Regime::Submerged ? &coef_.wet : &coef_.dry;
   }
   /// T(t) [N]: constant, ramp (templated) or table (double).
   template <class T>
@@ -152,7 +152,7 @@ class Model {
   Linearization linearize(double t, const Vector6& x, double delta_e) const;
   /// The same in the integrated body coordinates xb = [v_x, v_y, omega, theta, x0, y0] in a
   /// given regime (regular at any attitude).
-  Linearization linearize_body(double t, const Vector6& xb, double delta_e, Phase regime) const;
+  Linearization linearize_body(double t, const Vector6& xb, double delta_e, Regime regime) const;
 
   static Vector6 to_body(const Vector6& x);    ///< [v, alpha, ...] -> [v_x, v_y, ...]
   static Vector6 to_public(const Vector6& xb); ///< [v_x, v_y, ...] -> [v, alpha, ...]
@@ -160,7 +160,7 @@ class Model {
   static Vector6 public_rate(const Vector6& xb, const Vector6& xb_dot);
 
  private:
-  Phase regime_of(const Vector6& x) const { return regime_of(x[4], x[3]); }
+  Regime regime_of(const Vector6& x) const { return regime_of(x[4], x[3]); }
 
   VehicleParams vehicle_;
   Environment environment_;
@@ -179,7 +179,7 @@ inline T Model::thrust_at(const T& t) const {
 }
 
 template <class T>
-inline void Model::body_derivatives(const T& t, const KinematicsT<T>& k, const PlantInputT<T>& input, Phase regime,
+inline void Model::body_derivatives(const T& t, const KinematicsT<T>& k, const PlantInputT<T>& input, Regime regime,
                                     T* xb_dot) const {
   // In the crossing sigma may round to exactly 1 or 0 at its ends, where the shed-mass rate
   // still acts: only the submerged and air regimes are fixed media.
@@ -196,9 +196,9 @@ inline void Model::body_derivatives(const T& t, const KinematicsT<T>& k, const P
 
 template <class T>
 inline PitchChannelT<T> Model::pitch_channel(const T& t, const KinematicsT<T>& k, const ImmersionT<T>& im,
-                                             Phase regime) const {
+                                             Regime regime) const {
   // The controller's model. Only the pitch row of M^-1 is formed.
-  if (!options_.yc_inertia && regime != Phase::Crossing) {
+  if (!options_.yc_inertia && regime != Regime::Crossing) {
     const double sigma = value_of(im.sigma);
     if (sigma == 1.0) return physics::fixed_pitch_channel(coef_.wet, k);
     if (sigma == 0.0) return physics::fixed_pitch_channel(coef_.dry, k);

@@ -28,7 +28,7 @@ enum class DensityMode {
 
 /// Where the hull is: the discrete state of the exit, switched at the located surface events.
 /// Codes are stable (they appear in logs): 0, 1, 2.
-enum class Phase : int { Submerged = 0, Crossing = 1, Air = 2 };
+enum class Regime : int { Submerged = 0, Crossing = 1, Air = 2 };
 
 struct ModelOptions {
   ExitModel exit_model = ExitModel::WettedLength;

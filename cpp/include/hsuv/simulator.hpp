@@ -172,7 +172,7 @@ class Simulator {
   ~Simulator();
 
   /// Column names of the log: t, v, alpha, omega, theta, x0, y0, theta_c, z1r, z2r, e1, e2, s,
-  /// delta_e, delta_e_cmd, sigma, phase, V, then the controller's states.
+  /// delta_e, delta_e_cmd, sigma, regime, V, then the controller's states.
   std::vector<std::string> columns() const;
 
   const Model& plant() const { return plant_; }
@@ -202,7 +202,7 @@ class Simulator {
 
 /// Column indices of the fixed part of the log.
 namespace column {
-enum : int { t = 0, v, alpha, omega, theta, x0, y0, theta_c, z1r, z2r, e1, e2, s, delta_e, delta_e_cmd, sigma, phase, lyapunov, count };
+enum : int { t = 0, v, alpha, omega, theta, x0, y0, theta_c, z1r, z2r, e1, e2, s, delta_e, delta_e_cmd, sigma, regime, lyapunov, count };
 }
 
 }  // namespace hsuv

@@ -8,7 +8,7 @@ import numpy
 import numpy.typing
 import typing
 from . import presets
-__all__: list[str] = ['AdaptiveBacksteppingSMC', 'AdaptiveRegressor', 'AdaptiveSettings', 'ClosedLoopLinearization', 'Command', 'CommandKind', 'ControlHold', 'ControlInput', 'ControlOutput', 'Controller', 'ControllerConfig', 'ControllerKind', 'ControllerModel', 'DensityMode', 'ElevatorSchedule', 'Environment', 'ExitModel', 'FeedbackLinearization', 'FeedbackLinearizationGains', 'Immersion', 'IntegrationStatus', 'IntegratorKind', 'Kinematics', 'LogMode', 'Medium', 'Metrics', 'Model', 'ModelBasedController', 'ModelOptions', 'Perturbation', 'Phase', 'PidController', 'PidGains', 'PythonController', 'ReferenceModel', 'ScenarioConfig', 'SimulationOptions', 'SimulationResult', 'Simulator', 'SlidingModeController', 'SlidingModeGains', 'StepResult', 'SurfaceEvent', 'Switching', 'Thrust', 'ThrustKind', 'VehicleParams', 'Verdict', 'VerdictBounds', 'VerdictKind', 'batch_thread_count', 'compute_metrics', 'control_laws', 'copy_config', 'judge', 'kBatchRunFailed', 'kMaxStateDim', 'make_control_input', 'make_controller', 'make_simulator', 'paper_fig2_config', 'paper_fig3_config', 'parameter_names', 'presets', 'run_batch', 'solve_ode', 'switching_value']
+__all__: list[str] = ['AdaptiveBacksteppingSMC', 'AdaptiveRegressor', 'AdaptiveSettings', 'ClosedLoopLinearization', 'Command', 'CommandKind', 'ControlHold', 'ControlInput', 'ControlOutput', 'Controller', 'ControllerConfig', 'ControllerKind', 'ControllerModel', 'DensityMode', 'ElevatorSchedule', 'Environment', 'ExitModel', 'FeedbackLinearization', 'FeedbackLinearizationGains', 'Immersion', 'IntegrationStatus', 'IntegratorKind', 'Kinematics', 'LogMode', 'Medium', 'Metrics', 'Model', 'ModelBasedController', 'ModelOptions', 'Perturbation', 'PidController', 'PidGains', 'PythonController', 'ReferenceModel', 'Regime', 'ScenarioConfig', 'SimulationOptions', 'SimulationResult', 'Simulator', 'SlidingModeController', 'SlidingModeGains', 'StepResult', 'SurfaceEvent', 'Switching', 'Thrust', 'ThrustKind', 'VehicleParams', 'Verdict', 'VerdictBounds', 'VerdictKind', 'batch_thread_count', 'compute_metrics', 'control_laws', 'copy_config', 'judge', 'kBatchRunFailed', 'kMaxStateDim', 'make_control_input', 'make_controller', 'make_simulator', 'paper_fig2_config', 'paper_fig3_config', 'parameter_names', 'presets', 'run_batch', 'solve_ode', 'switching_value']
 @typing.type_check_only
 class pybind11_type(type):
     """The metaclass of the bound classes (pybind11_builtins.pybind11_type)."""
@@ -503,7 +503,7 @@ class DensityMode(metaclass=pybind11_type):
     @property
     def value(self) -> int:
         ...
-class Phase(metaclass=pybind11_type):
+class Regime(metaclass=pybind11_type):
     """
     Members:
     
@@ -513,12 +513,12 @@ class Phase(metaclass=pybind11_type):
     
       air
     """
-    __members__: typing.ClassVar[dict[str, Phase]]
-    air: typing.ClassVar[Phase]
-    crossing: typing.ClassVar[Phase]
-    submerged: typing.ClassVar[Phase]
+    __members__: typing.ClassVar[dict[str, Regime]]
+    air: typing.ClassVar[Regime]
+    crossing: typing.ClassVar[Regime]
+    submerged: typing.ClassVar[Regime]
     @typing.overload
-    def __eq__(self, other: Phase) -> bool:
+    def __eq__(self, other: Regime) -> bool:
         ...
     @typing.overload
     def __eq__(self, other: typing.Any) -> bool:
@@ -534,7 +534,7 @@ class Phase(metaclass=pybind11_type):
     def __int__(self) -> int:
         ...
     @typing.overload
-    def __ne__(self, other: Phase) -> bool:
+    def __ne__(self, other: Regime) -> bool:
         ...
     @typing.overload
     def __ne__(self, other: typing.Any) -> bool:
@@ -1045,7 +1045,7 @@ class ControlInput(metaclass=pybind11_type):
     def kin(self) -> Kinematics:
         ...
     @property
-    def phase(self) -> Phase:
+    def regime(self) -> Regime:
         ...
     @property
     def t(self) -> float:

@@ -87,6 +87,7 @@ const Case kCases[] = {
     {"fig2_dopri5", scenarios::paper_fig2, IntegratorKind::Dopri5},
     {"fig3_rk4", scenarios::paper_fig3, IntegratorKind::Rk4},
     {"fig3_dopri5", scenarios::paper_fig3, IntegratorKind::Dopri5},
+    {"fig2_dop853", scenarios::paper_fig2, IntegratorKind::Dop853},
 };
 
 ScenarioConfig config_of(const Case& c) {

@@ -7,7 +7,7 @@ import pytest
 
 from hsuv import _core
 
-CASES = [("fig2", "rk4"), ("fig2", "dopri5"), ("fig3", "rk4"), ("fig3", "dopri5")]
+CASES = [("fig2", "rk4"), ("fig2", "dopri5"), ("fig3", "rk4"), ("fig3", "dopri5"), ("fig2", "dop853")]
 
 
 def config(fig, integrator):

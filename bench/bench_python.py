@@ -17,6 +17,10 @@ The Python controller: a Python controller in the C++ loop: run time minus the s
           elevator, per control sample.
 Import and CLI start-up: `import hsuv` (in a fresh interpreter, minus the bare interpreter) and
           `hsuv run paper-fig2` (whole process, no plot).
+The gymnasium environment: env steps per second of hsuv/WaterExitPitch-v0 (paper-fig3-physical, RK4
+          dt 1 ms, randomised plants, a PD policy that flies whole episodes, resets included) for one
+          env, the native vector env and gymnasium's SyncVectorEnv (64 runs), at control periods
+          0.05 s and 0.01 s; and the bare Simulator.step calls of the same periods (the C++ share).
 
     python bench/bench_python.py [--repeat 5] [--json FILE]
 """
@@ -166,13 +170,61 @@ def target5(repeat):
                 float("nan"), run_fig2_ms=run * 1e3)
 
 
+# ----------------------------------------------------------------------------------------------
+# The gymnasium environment: env steps per second
+# ----------------------------------------------------------------------------------------------
+def _pd(obs):
+    return np.clip(3.0 * obs[..., 0:1] + 0.5 * obs[..., 1:2], -0.5, 0.5)
+
+
+def gym_throughput(repeat, num_envs=64, env_steps=12000):
+    from hsuv import _core, envs
+
+    def single(period):
+        env = envs.WaterExitPitchEnv(control_period=period)
+        obs, _ = env.reset(seed=0)
+        for _ in range(env_steps):
+            obs, _, term, trunc, _ = env.step(_pd(obs))
+            if term or trunc:
+                obs, _ = env.reset()
+
+    def vector(make, period):
+        vec = make(num_envs, control_period=period)
+        obs, _ = vec.reset(seed=0)
+        for _ in range(env_steps // num_envs):
+            obs, *_ = vec.step(_pd(obs))
+
+    def bare(period):  # the same periods, the simulator alone (nominal plant, the law flying)
+        cfg = hsuv.load_scenario("paper-fig3-physical").config
+        cfg.options.log = _core.LogMode.metrics_only
+        sim = _core.make_simulator(cfg)
+        sim.reset(cfg.x0)
+        for _ in range(env_steps):
+            if sim.step(period, 0.0).done:
+                sim.reset(cfg.x0)
+
+    out = {"num_envs": num_envs, "env_steps": env_steps}
+    for period in (0.05, 0.01):
+        key = f"{period:g}"
+        rate = {}
+        rate["single"] = env_steps / median_time(lambda: single(period), repeat)[0]
+        rate["vector"] = (env_steps // num_envs) * num_envs / median_time(
+            lambda: vector(envs.WaterExitPitchVectorEnv, period), repeat)[0]
+        rate["sync_vector"] = (env_steps // num_envs) * num_envs / median_time(
+            lambda: vector(envs.make_sync_vector_env, period), repeat)[0]
+        rate["simulator_step"] = env_steps / median_time(lambda: bare(period), repeat)[0]
+        rate["cpp_share_of_vector"] = rate["vector"] / rate["simulator_step"]
+        out[key] = rate
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--json", help="write the results here")
     args = ap.parse_args(argv)
     res = dict(target2=target2(args.repeat), target3=target3(args.repeat), target5=target5(args.repeat),
-               dop853=dop853_vs_dopri5(args.repeat))
+               dop853=dop853_vs_dopri5(args.repeat), gym=gym_throughput(args.repeat))
     print(json.dumps(res, indent=1))
     if args.json:
         pathlib.Path(args.json).write_text(json.dumps(res, indent=1))

@@ -93,12 +93,10 @@ class _Run:
         sim.reset(cfg.x0)
         return sim, sim.plant
 
-    def observe(self, sim, plant, out: np.ndarray) -> tuple:
-        """Writes the observation into `out`; returns (pitch error, omega, the sim time)."""
-        t = sim.time()
+    def observe(self, sim, plant, t: float) -> list:
+        """The observation at the sim time t (a list of floats: one conversion per step, not one per entry)."""
         x = sim.state()
-        v, alpha, omega, theta, x0 = x[0], x[1], x[2], x[3], x[4]
-        error = theta - self.command.value(t)
+        v, alpha, omega, theta, x0, _ = x.tolist()
         depth = self.x_s - x0
         climb = v * math.cos(theta - alpha)  # d x0 / dt: theta from the vertical, v_y = -v sin(alpha)
         if depth <= 0.0:
@@ -107,14 +105,7 @@ class _Run:
             to_surface = depth / climb
         else:
             to_surface = TIME_TO_SURFACE_MAX
-        out[0] = error
-        out[1] = omega
-        out[2] = v
-        out[3] = alpha
-        out[4] = depth
-        out[5] = plant.wetted_fraction(x)
-        out[6] = to_surface
-        return error, omega, t
+        return [theta - self.command.value(t), omega, v, alpha, depth, plant.wetted_fraction(x), to_surface]
 
     def action(self, action) -> float:
         u = float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
@@ -123,14 +114,14 @@ class _Run:
         return min(max(u, -self.delta_max), self.delta_max)
 
     def advance(self, sim, u: float) -> tuple:
-        """One control period with the elevator u; returns (status, sim ended, message)."""
+        """One control period with the elevator u; returns (time reached, status, sim ended, message)."""
         duration = self.control_period
         if self.t_end - sim.time() <= duration * (1.0 + 1e-9):
             # the last period: past t_end, so the run ends there (the simulator stops at t_end; a
             # duration of exactly t_end - time() can fall short of it by a rounding)
             duration *= 1.5
         step = sim.step(duration, u)
-        return step.status, step.done, step.message
+        return step.t, step.status, step.done, step.message
 
     def outcome(self, error, omega, u, t, status, ended) -> tuple:
         """(reward, terminated, truncated, why) of a step that reached t."""
@@ -179,7 +170,6 @@ class WaterExitPitchEnv(gym.Env):
         self.observation_space = _observation_space()
         d = np.float32(self._run.delta_max)
         self.action_space = spaces.Box(-d, d, shape=(1,), dtype=np.float32)
-        self._obs = np.zeros(7, dtype=np.float64)
         self._sim = None
         self._plant = None
         self._stream = None
@@ -210,21 +200,22 @@ class WaterExitPitchEnv(gym.Env):
         self._parameters = self._run.sample(self._stream, self._episode)
         self._sim, self._plant = self._run.start(self._parameters)
         self._ended = False
-        _, _, t = self._run.observe(self._sim, self._plant, self._obs)
-        return self._obs.astype(np.float32), {"t": t, "parameters": dict(self._parameters)}
+        t = self._sim.time()
+        obs = np.array(self._run.observe(self._sim, self._plant, t), dtype=np.float32)
+        return obs, {"t": t, "parameters": dict(self._parameters)}
 
     def step(self, action):
         if self._ended:
             raise RuntimeError("step() after the episode ended: call reset()")
         u = self._run.action(action)
-        status, ended, message = self._run.advance(self._sim, u)
-        error, omega, t = self._run.observe(self._sim, self._plant, self._obs)
-        reward, terminated, truncated, why = self._run.outcome(error, omega, u, t, status, ended)
+        t, status, ended, message = self._run.advance(self._sim, u)
+        obs = self._run.observe(self._sim, self._plant, t)
+        reward, terminated, truncated, why = self._run.outcome(obs[0], obs[1], u, t, status, ended)
         info = {"t": t, "parameters": dict(self._parameters)}
         if terminated or truncated:
             self._ended = True
             info["why"] = message or why
-        return self._obs.astype(np.float32), reward, terminated, truncated, info
+        return np.array(obs, dtype=np.float32), reward, terminated, truncated, info
 
 
 class WaterExitPitchVectorEnv(gym.vector.VectorEnv):
@@ -251,19 +242,19 @@ class WaterExitPitchVectorEnv(gym.vector.VectorEnv):
         self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, self.num_envs)
         self.action_space = gym.vector.utils.batch_space(self.single_action_space, self.num_envs)
         n = self.num_envs
-        self._obs = np.zeros((n, 7), dtype=np.float64)
         self._sims = [None] * n
         self._plants = [None] * n
         self._streams = [None] * n
         self._episodes = [0] * n
         self._parameters = [{}] * n
-        self._ended = np.zeros(n, dtype=bool)
+        self._ended = [False] * n
 
-    def _start(self, i: int):
+    def _start(self, i: int) -> list:
+        """Starts sub-environment i's episode; its first observation."""
         self._parameters[i] = self._run.sample(self._streams[i], self._episodes[i])
         self._sims[i], self._plants[i] = self._run.start(self._parameters[i])
         self._ended[i] = False
-        return self._run.observe(self._sims[i], self._plants[i], self._obs[i])[2]
+        return self._run.observe(self._sims[i], self._plants[i], self._sims[i].time())
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
@@ -276,15 +267,15 @@ class WaterExitPitchVectorEnv(gym.vector.VectorEnv):
             seeds = [int(seed) + i for i in range(n)]
         else:
             seeds = [None] * n
-        times = np.empty(n)
+        rows = []
         for i in range(n):
             if seeds[i] is not None or self._streams[i] is None:
                 self._streams[i] = seeds[i] if seeds[i] is not None else int(self.np_random.integers(_SEED_MAX))
                 self._episodes[i] = 0
             else:
                 self._episodes[i] += 1
-            times[i] = self._start(i)
-        return self._obs.astype(np.float32), {"t": times}
+            rows.append(self._start(i))
+        return np.array(rows, dtype=np.float32), {"t": np.array([sim.time() for sim in self._sims])}
 
     def step(self, actions):
         actions = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)[:, 0]
@@ -292,24 +283,22 @@ class WaterExitPitchVectorEnv(gym.vector.VectorEnv):
             raise ValueError(f"actions (elevator commands) must be finite (got {actions[~np.isfinite(actions)][:3]!r})")
         u_all = np.clip(actions, -self._run.delta_max, self._run.delta_max)
         n = self.num_envs
-        rewards = np.zeros(n)
-        terminated = np.zeros(n, dtype=bool)
-        truncated = np.zeros(n, dtype=bool)
-        times = np.empty(n)
-        run, obs, ended = self._run, self._obs, self._ended
-        for i in range(n):
+        rows, rewards, terminated, truncated, times = [], [0.0] * n, [False] * n, [False] * n, [0.0] * n
+        run, sims, plants, ended = self._run, self._sims, self._plants, self._ended
+        for i, u in enumerate(u_all.tolist()):
             if ended[i]:  # next-step autoreset: this step starts the sub-environment's next episode
                 self._episodes[i] += 1
-                times[i] = self._start(i)
+                rows.append(self._start(i))
                 continue
-            sim = self._sims[i]
-            u = float(u_all[i])
-            status, done, _ = run.advance(sim, u)
-            error, omega, t = run.observe(sim, self._plants[i], obs[i])
-            rewards[i], terminated[i], truncated[i], _ = run.outcome(error, omega, u, t, status, done)
+            sim = sims[i]
+            t, status, done, _ = run.advance(sim, u)
+            obs = run.observe(sim, plants[i], t)
+            rewards[i], terminated[i], truncated[i], _ = run.outcome(obs[0], obs[1], u, t, status, done)
             times[i] = t
             ended[i] = terminated[i] or truncated[i]
-        return obs.astype(np.float32), rewards, terminated, truncated, {"t": times}
+            rows.append(obs)
+        return (np.array(rows, dtype=np.float32), np.array(rewards), np.array(terminated), np.array(truncated),
+                {"t": np.array(times)})
 
     def parameters(self, i: int) -> dict:
         """The sampled parameters of sub-environment i's episode."""

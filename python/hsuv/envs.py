@@ -95,8 +95,7 @@ class _Run:
 
     def observe(self, sim, plant, t: float) -> list:
         """The observation at the sim time t (a list of floats: one conversion per step, not one per entry)."""
-        x = sim.state()
-        v, alpha, omega, theta, x0, _ = x.tolist()
+        v, alpha, omega, theta, x0, _ = sim.state().tolist()
         depth = self.x_s - x0
         climb = v * math.cos(theta - alpha)  # d x0 / dt: theta from the vertical, v_y = -v sin(alpha)
         if depth <= 0.0:
@@ -105,7 +104,8 @@ class _Run:
             to_surface = depth / climb
         else:
             to_surface = TIME_TO_SURFACE_MAX
-        return [theta - self.command.value(t), omega, v, alpha, depth, plant.wetted_fraction(x), to_surface]
+        # immersion(x0, theta).sigma is wetted_fraction(x) without converting the state vector (~10x cheaper)
+        return [theta - self.command.value(t), omega, v, alpha, depth, plant.immersion(x0, theta).sigma, to_surface]
 
     def action(self, action) -> float:
         u = float(np.asarray(action, dtype=np.float64).reshape(-1)[0])

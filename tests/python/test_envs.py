@@ -239,3 +239,19 @@ def test_sync_vector_env_factory_and_make_vec():
         np.testing.assert_array_equal(ra, rb)
     vec = gym.make_vec(envs.ENV_ID, num_envs=2, vectorization_mode="vector_entry_point")
     assert isinstance(vec.unwrapped, envs.WaterExitPitchVectorEnv)
+
+
+def test_sigma_through_the_crossing_is_the_models_wetted_fraction():
+    env = envs.WaterExitPitchEnv(randomize=False)
+    obs, _ = env.reset(seed=0)
+    seen = []
+    for _ in range(200):
+        obs, _, term, trunc, _ = env.step(np.clip([3.0 * obs[0] + 0.5 * obs[1]], -0.5, 0.5))
+        x = env.sim.state()
+        assert obs[5] == np.float32(env.sim.plant.wetted_fraction(x))
+        assert obs[4] == np.float32(env.sim.plant.environment.x_s - x[4])
+        seen.append(obs[5])
+        if term or trunc:
+            break
+    assert trunc  # the PD law flies the whole run, through the exit into the air
+    assert max(seen) == 1.0 and min(seen) == 0.0 and any(0.0 < s < 1.0 for s in seen)

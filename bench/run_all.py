@@ -99,6 +99,8 @@ def main(argv=None):
     t3 = py["target3"]
     d8 = py["dop853"]
     t5 = py["target5"]
+    gy = py["gym"]
+    g5, g1 = gy["0.05"], gy["0.01"]
     rows = [
         ("closed-loop RK4 step vs hand-written baseline (BM_ClosedLoopPaired: alternating runs)",
          f"{ph:.0f} ns / {pb:.0f} ns = {r1:.2f}x", "<= 1.3x", r1 <= 1.3),
@@ -125,6 +127,9 @@ def main(argv=None):
          "< 150 ms", t5["import_ms"] < 150),
         ("hsuv run paper-fig2 (no plot, whole process)", f"{t5['run_fig2_ms']:.0f} ms", "< 1000 ms",
          t5["run_fig2_ms"] < 1000),
+        (f"gymnasium vector env, {gy['num_envs']} runs, one core: env steps per second",
+         f"{g5['vector']:,.0f} /s (control period 0.05 s), {g1['vector']:,.0f} /s (0.01 s)", ">= 100,000 /s",
+         g5["vector"] >= 1e5),
     ]
     lines = ["# Performance results", "", f"Machine: {mach}.", "",
              f"Medians of {args.repeat} repetitions (C++ in random interleaved order; the lanes batch: "
@@ -156,7 +161,15 @@ def main(argv=None):
                      f"{r['theta_err']:.1e} |")
     lines += ["", f"- the Python controller: open loop {t3['open_loop_ms']:.1f} ms, Python controller {t3['python_ms']:.1f} ms, "
               f"C++ SMC {t3['cpp_smc_ms']:.1f} ms for {t3['samples']} samples",
-              f"- import and CLI start-up: bare interpreter {t5['interpreter_ms']:.0f} ms", ""]
+              f"- import and CLI start-up: bare interpreter {t5['interpreter_ms']:.0f} ms",
+              "- the gymnasium environment (paper-fig3-physical, RK4 dt 1 ms, randomised plants, resets included), "
+              "env steps per second:", "",
+              "| control period | one env | native vector env | SyncVectorEnv | bare Simulator.step | C++ share |",
+              "|---|---|---|---|---|---|"]
+    for key, g in (("0.05", g5), ("0.01", g1)):
+        lines.append(f"| {key} s | {g['single']:,.0f} | {g['vector']:,.0f} | {g['sync_vector']:,.0f} | "
+                     f"{g['simulator_step']:,.0f} | {100 * g['cpp_share_of_vector']:.0f} % |")
+    lines += [""]
     (HERE / "results.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     try:

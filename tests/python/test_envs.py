@@ -89,6 +89,12 @@ def test_seed_draws_the_plant_from_the_scenarios_uncertainty():
     assert [info1["parameters"][n] for n in spread.names] == list(spread.sample(scen.config, 2, seed=7, start=1)[0])
     _, info2 = env.reset(seed=8)
     assert info2["parameters"] != params
+    # and the Monte Carlo layer's runs 0, 1 of seed 7 are these plants
+    from hsuv.montecarlo import MonteCarloPlan
+
+    plan = MonteCarloPlan(SCENARIO, n=2, seed=7)
+    assert plan.names == spread.names
+    np.testing.assert_array_equal(plan.samples(), [[p[n] for n in spread.names] for p in (params, info1["parameters"])])
 
 
 def test_same_seed_same_episode():

@@ -11,7 +11,6 @@ import pytest
 gym = pytest.importorskip("gymnasium")
 
 import hsuv  # noqa: E402
-from hsuv import _core  # noqa: E402
 from hsuv import envs  # noqa: E402
 from hsuv.uncertainty import parse_uncertainty  # noqa: E402
 

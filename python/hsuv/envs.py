@@ -108,7 +108,10 @@ class _Run:
         return [theta - self.command.value(t), omega, v, alpha, depth, plant.immersion(x0, theta).sigma, to_surface]
 
     def action(self, action) -> float:
-        u = float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
+        a = np.asarray(action, dtype=np.float64)
+        if a.size != 1:
+            raise ValueError(f"action must hold one elevator command [rad] (got shape {a.shape})")
+        u = float(a.reshape(-1)[0])
         if not math.isfinite(u):
             raise ValueError(f"action (elevator command) must be finite (got {u!r})")
         return min(max(u, -self.delta_max), self.delta_max)
@@ -278,7 +281,11 @@ class WaterExitPitchVectorEnv(gym.vector.VectorEnv):
         return np.array(rows, dtype=np.float32), {"t": np.array([sim.time() for sim in self._sims])}
 
     def step(self, actions):
-        actions = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)[:, 0]
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.size != self.num_envs:
+            raise ValueError(f"actions must hold one elevator command [rad] per sub-environment, {self.num_envs} "
+                             f"(got shape {actions.shape})")
+        actions = actions.reshape(-1)
         if not np.all(np.isfinite(actions)):
             raise ValueError(f"actions (elevator commands) must be finite (got {actions[~np.isfinite(actions)][:3]!r})")
         u_all = np.clip(actions, -self._run.delta_max, self._run.delta_max)

@@ -191,8 +191,10 @@ def test_bad_input_is_refused():
     env.reset(seed=0)
     with pytest.raises(ValueError, match="finite"):
         env.step(np.array([np.nan]))
+    with pytest.raises(ValueError, match="one elevator command"):
+        env.step(np.zeros(2))
     with pytest.raises(ValueError, match="num_envs"):
-        envs.WaterExitPitchVectorEnv(0)
+        envs.make_sync_vector_env(0)
 
 
 needs_vector_api = pytest.mark.skipif(not hasattr(gym.vector, "AutoresetMode"), reason="gymnasium < 1.0")
@@ -242,6 +244,10 @@ def test_sync_vector_env_factory_and_make_vec():
         b, rb, *_ = native.step(u)
         np.testing.assert_array_equal(a, b)
         np.testing.assert_array_equal(ra, rb)
+    with pytest.raises(ValueError, match="per sub-environment"):
+        native.step(np.zeros((3, 1)))
+    with pytest.raises(ValueError, match="num_envs"):
+        envs.WaterExitPitchVectorEnv(0)
     vec = gym.make_vec(envs.ENV_ID, num_envs=2, vectorization_mode="vector_entry_point")
     assert isinstance(vec.unwrapped, envs.WaterExitPitchVectorEnv)
 

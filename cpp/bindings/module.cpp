@@ -608,6 +608,25 @@ PYBIND11_MODULE(_core, m) {
         return py::make_tuple(pc.f3, pc.g3);
       });
 
+  py::class_<LqrDesignPoint>(m, "LqrDesignPoint")
+      .def_readonly("sigma", &LqrDesignPoint::sigma)
+      .def_readonly("delta_trim", &LqrDesignPoint::delta_trim)
+      .def_readonly("a21", &LqrDesignPoint::a21)
+      .def_readonly("a22", &LqrDesignPoint::a22)
+      .def_readonly("b2", &LqrDesignPoint::b2)
+      .def_readonly("P", &LqrDesignPoint::P)
+      .def_readonly("K", &LqrDesignPoint::K)
+      .def_readonly("stiffness", &LqrDesignPoint::stiffness)
+      .def_readonly("damping", &LqrDesignPoint::damping)
+      .def_readonly("residual", &LqrDesignPoint::residual)
+      .def("__repr__", [](const LqrDesignPoint& d) {
+        return "LqrDesignPoint(sigma=" + std::to_string(d.sigma) + ", K=[" + std::to_string(d.K[0]) + ", " +
+               std::to_string(d.K[1]) + "])";
+      });
+  m.def("solve_pitch_lqr", &solve_pitch_lqr, py::arg("a21"), py::arg("a22"), py::arg("b2"), py::arg("q_theta"),
+        py::arg("q_omega"), py::arg("r"),
+        "LQR of the pitch channel e' = [[0, 1], [a21, a22]] e + [0, b2] u, Q = diag(q_theta, q_omega), closed form.");
+
   // The laws of the registry (controllers.hpp): each one's settings and class, and the kind
   // naming it; control_laws() tells the Python facade what they are.
   py::enum_<ControllerKind> kinds(m, "ControllerKind");
@@ -629,6 +648,15 @@ PYBIND11_MODULE(_core, m) {
       cls.def(py::init<Settings>(), py::arg("settings"));
     }
     cls.def_property_readonly("settings", &Law::settings);
+    if constexpr (std::is_same_v<Law, GainScheduledLqr>) {
+      cls.def_property_readonly("design", [](const Law& self) {
+        py::list points;
+        for (const LqrDesignPoint& d : self.design()) points.append(py::cast(d));
+        return py::tuple(points);
+      }, "The design at each schedule point (LqrDesignPoint), in the schedule's order.");
+      cls.def("scheduled_sigma", &Law::scheduled_sigma, py::arg("inp"),
+              "The wetted fraction the gains are interpolated on at a measured state.");
+    }
     kinds.value(Law::kName, law.kind);
     py::dict entry;
     entry["kind"] = Law::kName;

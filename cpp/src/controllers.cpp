@@ -146,4 +146,111 @@ ControlOutput PidController::evaluate(const ControlInput& in, const double* xc, 
   return out;
 }
 
+// ------------------------------------------------------------------------------------------------
+// Gain-scheduled LQR
+
+void LqrSettings::validate() const {
+  check_fields(*this);
+  for (int i = 0; i + 1 < 3; ++i)
+    if (!(schedule[i] > schedule[i + 1]))
+      throw std::invalid_argument("GainScheduledLqr.schedule must be strictly decreasing (water to air), got [" +
+                                  std::to_string(schedule[0]) + ", " + std::to_string(schedule[1]) + ", " +
+                                  std::to_string(schedule[2]) + "]");
+  if (std::abs(std::cos(design_theta)) < 0.1)
+    throw std::invalid_argument(
+        "GainScheduledLqr.design_theta must leave the hull crossing the surface, |cos(design_theta)| >= 0.1 (got " +
+        std::to_string(design_theta) + " rad)");
+}
+
+LqrDesignPoint solve_pitch_lqr(double a21, double a22, double b2, double q_theta, double q_omega, double r) {
+  for (const auto& [name, v] : {std::pair{"a21", a21}, {"a22", a22}, {"b2", b2}}) detail::require_finite(name, v);
+  detail::require_positive("q_theta", q_theta);
+  detail::require_non_negative("q_omega", q_omega);
+  detail::require_positive("r", r);
+  const double s = b2 * b2 / r;  // B R^-1 B' = diag(0, s)
+  if (!(s > 0.0) || !std::isfinite(s))
+    throw std::invalid_argument("no elevator authority (b2 = " + std::to_string(b2) +
+                                "): the pitch channel cannot be stabilised");
+  // With P = [[p1, p2], [p2, p3]] the Riccati equation's entries read
+  //   (1,1): 2 a21 p2 - s p2^2 + q_theta = 0,   (2,2): 2 p2 + 2 a22 p3 - s p3^2 + q_omega = 0,
+  //   (1,2): p1 + a22 p2 + a21 p3 - s p2 p3 = 0;
+  // the stabilising roots are those with p2, p3 > 0, written without cancellation.
+  const double root1 = std::sqrt(a21 * a21 + s * q_theta);
+  const double p2 = a21 >= 0.0 ? (a21 + root1) / s : q_theta / (root1 - a21);
+  const double root2 = std::sqrt(a22 * a22 + s * (2.0 * p2 + q_omega));
+  const double p3 = a22 >= 0.0 ? (a22 + root2) / s : (2.0 * p2 + q_omega) / (root2 - a22);
+  const double p1 = s * p2 * p3 - a22 * p2 - a21 * p3;
+  LqrDesignPoint d;
+  d.a21 = a21;
+  d.a22 = a22;
+  d.b2 = b2;
+  d.P << p1, p2, p2, p3;
+  d.K << b2 * p2 / r, b2 * p3 / r;
+  d.stiffness = root1;  // b2 K_1 - a21 = s p2 - a21
+  d.damping = root2;    // b2 K_2 - a22 = s p3 - a22
+  // The check: the residual of the equation itself, P positive definite, A - BK Hurwitz.
+  Eigen::Matrix2d A, Q;
+  A << 0.0, 1.0, a21, a22;
+  Q << q_theta, 0.0, 0.0, q_omega;
+  const Eigen::Vector2d B(0.0, b2);
+  const Eigen::Matrix2d AtP = A.transpose() * d.P;
+  const Eigen::Matrix2d PB = d.P * B * B.transpose() * d.P / r;
+  const double scale = std::max({AtP.cwiseAbs().maxCoeff(), PB.cwiseAbs().maxCoeff(), q_theta, q_omega});
+  d.residual = (AtP + AtP.transpose() - PB + Q).cwiseAbs().maxCoeff() / scale;
+  const bool definite = p1 > 0.0 && p1 * p3 - p2 * p2 > 0.0;
+  if (!std::isfinite(d.residual) || d.residual > 1e-9 || !definite || !(d.stiffness > 0.0) || !(d.damping > 0.0))
+    throw std::invalid_argument("the Riccati equation has no stabilising solution here (a21 = " +
+                                std::to_string(a21) + ", a22 = " + std::to_string(a22) + ", b2 = " +
+                                std::to_string(b2) + ", relative residual " + std::to_string(d.residual) + ")");
+  return d;
+}
+
+GainScheduledLqr::GainScheduledLqr(Model model, Settings settings, ControllerModel which)
+    : ModelBasedLaw(std::move(model), which), settings_(settings) {
+  settings_.validate();
+  if (model_.options().density == DensityMode::Paper && which_ != ControllerModel::Water)
+    throw std::invalid_argument(
+        "GainScheduledLqr schedules on the density of the controller model's medium, which paper density holds "
+        "at rho_water: use controller model 'water' in paper density (or physical density)");
+  const VehicleParams& v = model_.vehicle();
+  const double dmax = v.delta_max;
+  const double abs_cos = std::abs(std::cos(settings_.design_theta));
+  for (int i = 0; i < 3; ++i) {
+    const double sigma = settings_.schedule[i];
+    const Phase regime = sigma >= 1.0 ? Phase::Submerged : (sigma <= 0.0 ? Phase::Air : Phase::Crossing);
+    // The operating point: moving along the body axis, the CB where the line body's wetted
+    // fraction is sigma (sigma = 1/2 + depth / (L |cos theta|)).
+    Vector6 xb;
+    xb << settings_.design_speed, 0.0, 0.0, settings_.design_theta,
+        model_.environment().x_s - (sigma - 0.5) * v.L * abs_cos, 0.0;
+    const Kinematics kin = Kinematics::of_body(xb.data());
+    const PitchChannel pc = model_.pitch_channel(0.0, kin, model_.immersion(kin, regime), regime);
+    const double trim = pc.g3 != 0.0 ? std::clamp(-pc.f3 / pc.g3, -dmax, dmax) : 0.0;
+    const Model::Linearization lin = model_.linearize_body(0.0, xb, trim, regime);
+    try {
+      design_[i] = solve_pitch_lqr(lin.A(2, 3), lin.A(2, 2), lin.B(2), settings_.q_theta, settings_.q_omega,
+                                   settings_.r);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument("GainScheduledLqr: at schedule point " + std::to_string(i) + " (sigma = " +
+                                  std::to_string(sigma) + "): " + e.what());
+    }
+    design_[i].sigma = sigma;
+    design_[i].delta_trim = trim;
+    coefficients_.lqr_sigma[i] = sigma;
+    coefficients_.lqr_stiffness[i] = design_[i].stiffness;
+    coefficients_.lqr_damping[i] = design_[i].damping;
+  }
+  coefficients_.lqr_inverse_span[0] = 1.0 / (settings_.schedule[0] - settings_.schedule[1]);
+  coefficients_.lqr_inverse_span[1] = 1.0 / (settings_.schedule[1] - settings_.schedule[2]);
+  const double rho_water = model_.environment().rho_water;
+  if (!(model_.environment().rho_air < rho_water))
+    throw std::invalid_argument("GainScheduledLqr schedules on the density, which needs rho_air < rho_water");
+  coefficients_.lqr_rho_air = model_.environment().rho_air / rho_water;
+  coefficients_.lqr_sigma_per_ratio = 1.0 / (1.0 - coefficients_.lqr_rho_air);
+}
+
+double GainScheduledLqr::scheduled_sigma(const ControlInput& in) const {
+  return laws::scheduled_sigma(coefficients_, rho_ratio(in));
+}
+
 }  // namespace hsuv

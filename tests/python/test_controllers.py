@@ -309,7 +309,7 @@ def test_bad_controller_inputs_raise():
         lambda: C.pid(kp=-1.0),
         lambda: C.pid(ki=-1.0),
         lambda: C.pid(delta_max=0.0),
-        lambda: C.make("lqr", model),
+        lambda: C.make("mpc", model),
     ]
     for i, f in enumerate(bad):
         with pytest.raises(ValueError):

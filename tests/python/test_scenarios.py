@@ -90,7 +90,7 @@ def test_unknown_keys_name_key_and_section(override, words):
 
 @pytest.mark.parametrize("override, match", [
     (["model.density=vacuum"], "density"),
-    (["controller.type=lqr"], "type"),
+    (["controller.type=mpc"], "type"),
     (["controller.k=fast"], "number"),
     (["vehicle.preset=submarine"], "preset"),
     (["vehicle.delta_max=0.5", "vehicle.delta_max_deg=30"], "not both"),

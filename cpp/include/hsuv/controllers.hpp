@@ -6,6 +6,7 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <memory>
 #include <tuple>
@@ -229,6 +230,77 @@ class AdaptiveBacksteppingSMC final : public ModelBasedLaw<AdaptiveBacksteppingS
   Settings settings_;
 };
 
+/// Settings of GainScheduledLqr: the LQR weights of the pitch channel and where it is designed.
+struct LqrSettings {
+  double q_theta = 400.0;  ///< weight of the pitch error e1 [1/rad^2]
+  double q_omega = 4.0;    ///< weight of the pitch-rate error e2 [s^2/rad^2]
+  double r = 1.0;          ///< weight of the elevator [1/rad^2]
+  /// Wetted fractions of the design points, decreasing: water, crossing, air.
+  Eigen::Vector3d schedule = Eigen::Vector3d(1.0, 0.5, 0.0);
+  double design_speed = 20.0;  ///< speed of the operating points [m/s]
+  double design_theta = 0.0;   ///< pitch attitude of the operating points [rad]
+  void validate() const;
+};
+inline const char* field_owner(FieldsOf<LqrSettings>) { return "GainScheduledLqr"; }
+inline auto field_list(FieldsOf<LqrSettings>) {
+  using S = LqrSettings;
+  return std::make_tuple(
+      field("q_theta", &S::q_theta, Bound::Positive, "weight of the pitch error [1/rad^2]"),
+      field("q_omega", &S::q_omega, Bound::NonNegative, "weight of the pitch-rate error [s^2/rad^2]"),
+      field("r", &S::r, Bound::Positive, "weight of the elevator [1/rad^2]"),
+      field("schedule", &S::schedule, Bound::UnitInterval, "wetted fractions of the design points, decreasing"),
+      field("design_speed", &S::design_speed, Bound::Positive, "speed of the operating points [m/s]"),
+      field("design_theta", &S::design_theta, Bound::Finite, "pitch attitude of the operating points [rad]"));
+}
+
+/// One point of the gain schedule: the operating point, the pitch channel's linearisation there
+/// (e' = A e + B u with A = [[0, 1], [a21, a22]], B = [0, b2]), the stabilising solution P of the
+/// Riccati equation A'P + PA - PBB'P/r + Q = 0, the gain K = B'P/r and the closed loop A - BK.
+struct LqrDesignPoint {
+  double sigma = 1.0;       ///< wetted fraction
+  double delta_trim = 0.0;  ///< elevator holding omega_dot = 0 there (within +-delta_max) [rad]
+  double a21 = 0.0, a22 = 0.0, b2 = 0.0;
+  Eigen::Matrix2d P = Eigen::Matrix2d::Zero();
+  Eigen::RowVector2d K = Eigen::RowVector2d::Zero();  ///< [rad/rad, rad s/rad]
+  double stiffness = 0.0;   ///< b2 K_1 - a21 [1/s^2]
+  double damping = 0.0;     ///< b2 K_2 - a22 [1/s]
+  double residual = 0.0;    ///< max |A'P + PA - PBB'P/r + Q| relative to the largest term
+};
+
+/// The LQR of the pitch channel's linearisation (a21, a22, b2) for weights Q = diag(q_theta,
+/// q_omega) and r, in closed form; throws std::invalid_argument when it has no stabilising
+/// solution (no elevator authority, b2 = 0) or the solution fails its residual check.
+LqrDesignPoint solve_pitch_lqr(double a21, double a22, double b2, double q_theta, double q_omega, double r);
+
+/// Gain-scheduled LQR on the pitch channel (docs/controllers.md): at each wetted fraction of the
+/// schedule, the controller model's pitch channel is linearised at the operating point (speed
+/// design_speed along the body axis, attitude design_theta, omega = 0, the CB at the height that
+/// gives that wetted fraction, the elevator trimmed) and an LQR designed on e = [e1, e2]. The
+/// law imposes the closed loop A - BK of the design nearest in sigma, interpolated linearly:
+///   g3h u = z2r_dot - f3h - k_theta(sigma) e1 - k_omega(sigma) e2,
+/// i.e. feedback linearisation whose gains are the LQR's closed-loop stiffness and damping. Its
+/// sigma is the wetted fraction of the controller's model (1 throughout with model "water").
+class GainScheduledLqr final : public ModelBasedLaw<GainScheduledLqr> {
+ public:
+  using Settings = LqrSettings;
+  static constexpr const char* kName = "lqr";
+  GainScheduledLqr(Model model, Settings settings = {}, ControllerModel which = ControllerModel::Auto);
+  template <int N, class T, class P>
+  HSUV_INLINE static LawOutputT<T> law_of(const LawCoefficientsT<P>& c, const LawOptions&, const LawTermsT<T>& in,
+                                          const T*, T*) {
+    return laws::gain_scheduled_lqr(c, in.e1, in.e2, in.z2r_dot, in.pc, in.rho_ratio);
+  }
+  const Settings& settings() const { return settings_; }
+  /// The design at each point of the schedule, in its order.
+  const std::array<LqrDesignPoint, 3>& design() const { return design_; }
+  /// The wetted fraction the law schedules on at a measured state (that of the controller's model).
+  double scheduled_sigma(const ControlInput& in) const;
+
+ private:
+  Settings settings_;
+  std::array<LqrDesignPoint, 3> design_;
+};
+
 struct PidGains {
   double kp = 2.0;    ///< [rad/rad]
   double ki = 1.0;    ///< [1/s]
@@ -273,7 +345,7 @@ class PidController final : public Controller {
 // adding a law is its template (laws.hpp), its class above and its line in control_laws().
 
 /// Which controller a ControllerConfig builds.
-enum class ControllerKind { OpenLoop, FeedbackLinearization, SlidingMode, AdaptiveBackstepping, Pid };
+enum class ControllerKind { OpenLoop, FeedbackLinearization, SlidingMode, AdaptiveBackstepping, Pid, Lqr };
 
 /// The settings of every law; ControllerConfig::kind names the one that is built (the others
 /// keep their values, so a config can switch law by its kind alone).
@@ -284,6 +356,7 @@ struct ControllerConfig {
   SlidingModeGains sliding_mode{};  ///< used by SlidingMode
   AdaptiveSettings adaptive{};      ///< used by AdaptiveBackstepping (its .gains are the SMC gains)
   PidGains pid{};
+  LqrSettings lqr{};
   double open_loop_elevator = 0.0;  ///< [rad], OpenLoop
 };
 
@@ -311,7 +384,8 @@ inline auto control_laws() {
                                       "SlidingModeGains"},
       LawEntry<AdaptiveBacksteppingSMC>{K::AdaptiveBackstepping, &C::adaptive, "adaptive", "AdaptiveBacksteppingSMC",
                                         "AdaptiveSettings"},
-      LawEntry<PidController>{K::Pid, &C::pid, "pid", "PidController", "PidGains"});
+      LawEntry<PidController>{K::Pid, &C::pid, "pid", "PidController", "PidGains"},
+      LawEntry<GainScheduledLqr>{K::Lqr, &C::lqr, "lqr", "GainScheduledLqr", "LqrSettings"});
 }
 
 /// f(entry) for each law of the registry, in order.

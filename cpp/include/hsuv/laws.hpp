@@ -31,11 +31,21 @@ struct LawCoefficientsT {
   P limit;             ///< |delta_cmd| <= limit = 1000 delta_max (finite when g3 vanishes)
   P fade_top;          ///< 1.1 delta_max: adaptation fades out between delta_max and fade_top
   P fade_gain;         ///< 1 / (0.1 delta_max)
+  /// Gain-scheduled LQR: the schedule's wetted fractions (decreasing), the reciprocals of its two
+  /// spans, the closed-loop stiffness and damping designed at each point, and the map from the
+  /// controller medium's density ratio r to its wetted fraction, sigma = (r - r_air) sigma_per_ratio.
+  P lqr_sigma[3], lqr_inverse_span[2], lqr_stiffness[3], lqr_damping[3];
+  P lqr_rho_air, lqr_sigma_per_ratio;
 
   template <class Self, class F>
   static void for_each_field(Self& s, F&& f) {
     f(s.c), f(s.k), f(s.q_s), f(s.delta), f(s.kp), f(s.kd), f(s.gamma), f(s.phi_max), f(s.limit), f(s.fade_top),
         f(s.fade_gain);
+    for (auto& x : s.lqr_sigma) f(x);
+    for (auto& x : s.lqr_inverse_span) f(x);
+    for (auto& x : s.lqr_stiffness) f(x);
+    for (auto& x : s.lqr_damping) f(x);
+    f(s.lqr_rho_air), f(s.lqr_sigma_per_ratio);
   }
 };
 
@@ -109,6 +119,41 @@ HSUV_INLINE LawOutputT<T> sliding_mode(const LawCoefficientsT<P>& g, Switching s
   out.delta_cmd = invert(T(z2r_dot - pc.f3 - g.c * e2 - g.k * s - g.q_s * switching_value(switching, s, g.delta)),
                          pc.g3, g.limit);
   out.lyapunov = 0.5 * s * s;
+  return out;
+}
+
+/// The value at `sigma` of a quantity given at the three schedule points sigma_0 > sigma_1 >
+/// sigma_2: linear between neighbours, held beyond the ends.
+template <class T, class P>
+HSUV_INLINE T scheduled(const LawCoefficientsT<P>& g, const P* value, const T& sigma) {
+  const T upper = math::clamp(T((sigma - g.lqr_sigma[1]) * g.lqr_inverse_span[0]), T(0.0), T(1.0));
+  const T lower = math::clamp(T((sigma - g.lqr_sigma[2]) * g.lqr_inverse_span[1]), T(0.0), T(1.0));
+  return math::select(sigma >= g.lqr_sigma[1], T(value[1] + upper * (value[0] - value[1])),
+                      T(value[2] + lower * (value[1] - value[2])));
+}
+
+/// The controller medium's wetted fraction from its density ratio r = rho / rho_water, which
+/// physical density makes linear in sigma: r = r_air + sigma (1 - r_air).
+template <class T, class P>
+HSUV_INLINE T scheduled_sigma(const LawCoefficientsT<P>& g, const T& rho_ratio) {
+  return math::clamp(T((rho_ratio - g.lqr_rho_air) * g.lqr_sigma_per_ratio), T(0.0), T(1.0));
+}
+
+/// Gain-scheduled LQR on the pitch channel, in feedback-linearised form:
+///   g3h u = z2r_dot - f3h - k_theta(sigma) e1 - k_omega(sigma) e2,
+/// where k_theta = b2 K_1 - a21 and k_omega = b2 K_2 - a22 are the closed-loop stiffness and
+/// damping that the LQR gain K of the pitch channel's linearisation (a21, a22, b2) gives at each
+/// schedule point, interpolated on the controller medium's wetted fraction. Nominally the error
+/// then obeys e2' = -k_theta e1 - k_omega e2: at a design point the poles of A - B K.
+template <class T, class P>
+HSUV_INLINE LawOutputT<T> gain_scheduled_lqr(const LawCoefficientsT<P>& g, const T& e1, const T& e2, const T& z2r_dot,
+                                             const PitchChannelT<T>& pc, const T& rho_ratio) {
+  const T sigma = scheduled_sigma(g, rho_ratio);
+  const T stiffness = scheduled(g, g.lqr_stiffness, sigma);
+  const T damping = scheduled(g, g.lqr_damping, sigma);
+  LawOutputT<T> out;
+  out.delta_cmd = invert(T(z2r_dot - pc.f3 - damping * e2 - stiffness * e1), pc.g3, g.limit);
+  out.lyapunov = 0.5 * (stiffness * e1 * e1 + e2 * e2);
   return out;
 }
 

@@ -662,6 +662,7 @@ def config_to_dict(cfg: _core.ScenarioConfig) -> dict:
             "adaptive": {**fields(k.adaptive, tuple(f for f in field_names(_core.AdaptiveSettings) if f != "gains")),
                          "gains": fields(k.adaptive.gains, sm)},
             "pid": fields(k.pid, field_names(_core.PidGains)),
+            "lqr": fields(k.lqr, field_names(_core.LqrSettings)),
         },
         "reference": fields(cfg.reference, field_names(_core.ReferenceModel)),
         "command": fields(cfg.command, field_names(_core.Command)),

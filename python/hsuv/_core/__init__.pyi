@@ -8,7 +8,7 @@ import numpy
 import numpy.typing
 import typing
 from . import presets
-__all__: list[str] = ['AdaptiveBacksteppingSMC', 'AdaptiveRegressor', 'AdaptiveSettings', 'ClosedLoopLinearization', 'Command', 'CommandKind', 'ControlHold', 'ControlInput', 'ControlOutput', 'Controller', 'ControllerConfig', 'ControllerKind', 'ControllerModel', 'DensityMode', 'ElevatorSchedule', 'Environment', 'ExitModel', 'FeedbackLinearization', 'FeedbackLinearizationGains', 'Immersion', 'IntegrationStatus', 'IntegratorKind', 'Kinematics', 'LogMode', 'Medium', 'Metrics', 'Model', 'ModelBasedController', 'ModelOptions', 'Perturbation', 'Phase', 'PidController', 'PidGains', 'PythonController', 'ReferenceModel', 'ScenarioConfig', 'SimulationOptions', 'SimulationResult', 'Simulator', 'SlidingModeController', 'SlidingModeGains', 'StepResult', 'SurfaceEvent', 'Switching', 'Thrust', 'ThrustKind', 'VehicleParams', 'Verdict', 'VerdictBounds', 'VerdictKind', 'batch_thread_count', 'compute_metrics', 'control_laws', 'copy_config', 'judge', 'kBatchRunFailed', 'kMaxStateDim', 'make_control_input', 'make_controller', 'make_simulator', 'paper_fig2_config', 'paper_fig3_config', 'parameter_names', 'presets', 'run_batch', 'solve_ode', 'switching_value']
+__all__: list[str] = ['AdaptiveBacksteppingSMC', 'AdaptiveRegressor', 'AdaptiveSettings', 'ClosedLoopLinearization', 'Command', 'CommandKind', 'ControlHold', 'ControlInput', 'ControlOutput', 'Controller', 'ControllerConfig', 'ControllerKind', 'ControllerModel', 'DensityMode', 'ElevatorSchedule', 'Environment', 'ExitModel', 'FeedbackLinearization', 'FeedbackLinearizationGains', 'GainScheduledLqr', 'Immersion', 'IntegrationStatus', 'IntegratorKind', 'Kinematics', 'LogMode', 'LqrDesignPoint', 'LqrSettings', 'Medium', 'Metrics', 'Model', 'ModelBasedController', 'ModelOptions', 'Perturbation', 'Phase', 'PidController', 'PidGains', 'PythonController', 'ReferenceModel', 'ScenarioConfig', 'SimulationOptions', 'SimulationResult', 'Simulator', 'SlidingModeController', 'SlidingModeGains', 'StepResult', 'SurfaceEvent', 'Switching', 'Thrust', 'ThrustKind', 'VehicleParams', 'Verdict', 'VerdictBounds', 'VerdictKind', 'batch_thread_count', 'compute_metrics', 'control_laws', 'copy_config', 'judge', 'kBatchRunFailed', 'kMaxStateDim', 'make_control_input', 'make_controller', 'make_simulator', 'paper_fig2_config', 'paper_fig3_config', 'parameter_names', 'presets', 'run_batch', 'solve_ode', 'solve_pitch_lqr', 'switching_value']
 @typing.type_check_only
 class pybind11_type(type):
     """The metaclass of the bound classes (pybind11_builtins.pybind11_type)."""
@@ -1267,6 +1267,39 @@ class ModelBasedController(Controller, metaclass=pybind11_type):
     @property
     def model(self) -> Model:
         ...
+class LqrDesignPoint(metaclass=pybind11_type):
+    def __repr__(self) -> str:
+        ...
+    @property
+    def K(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[1, 2]"]:
+        ...
+    @property
+    def P(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 2]"]:
+        ...
+    @property
+    def a21(self) -> float:
+        ...
+    @property
+    def a22(self) -> float:
+        ...
+    @property
+    def b2(self) -> float:
+        ...
+    @property
+    def damping(self) -> float:
+        ...
+    @property
+    def delta_trim(self) -> float:
+        ...
+    @property
+    def residual(self) -> float:
+        ...
+    @property
+    def sigma(self) -> float:
+        ...
+    @property
+    def stiffness(self) -> float:
+        ...
 class ControllerKind(metaclass=pybind11_type):
     """
     Members:
@@ -1280,10 +1313,13 @@ class ControllerKind(metaclass=pybind11_type):
       adaptive_backstepping
     
       pid
+    
+      lqr
     """
     __members__: typing.ClassVar[dict[str, ControllerKind]]
     adaptive_backstepping: typing.ClassVar[ControllerKind]
     feedback_linearization: typing.ClassVar[ControllerKind]
+    lqr: typing.ClassVar[ControllerKind]
     open_loop: typing.ClassVar[ControllerKind]
     pid: typing.ClassVar[ControllerKind]
     smc: typing.ClassVar[ControllerKind]
@@ -1608,6 +1644,91 @@ class PidController(Controller, metaclass=pybind11_type):
         ...
     @property
     def settings(self) -> PidGains:
+        ...
+class LqrSettings(metaclass=pybind11_type):
+    __hash__: typing.ClassVar[None] = None  # type: ignore[assignment]
+    def __eq__(a, b):
+        ...
+    @staticmethod
+    def fields() -> list[tuple[str, typing.Any, str, str]]:
+        """
+        The fields as (name, default, bound, doc) tuples, in declaration order.
+        """
+    @staticmethod
+    def key_fields() -> list[str]:
+        """
+        The fields one sets by name in a scenario file or a sweep (not those set from other fields).
+        """
+    def __init__(self, *args, **kwargs):
+        """
+        LqrSettings(**fields): the C++ defaults, then the given fields (q_theta, q_omega, r, schedule, design_speed, design_theta); an unknown keyword is a TypeError.
+        """
+    def __repr__(self) -> str:
+        ...
+    def validate(self) -> None:
+        ...
+    @property
+    def design_speed(self) -> float:
+        """
+        speed of the operating points [m/s]; > 0
+        """
+    @design_speed.setter
+    def design_speed(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def design_theta(self) -> float:
+        """
+        pitch attitude of the operating points [rad]; finite
+        """
+    @design_theta.setter
+    def design_theta(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def q_omega(self) -> float:
+        """
+        weight of the pitch-rate error [s^2/rad^2]; >= 0
+        """
+    @q_omega.setter
+    def q_omega(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def q_theta(self) -> float:
+        """
+        weight of the pitch error [1/rad^2]; > 0
+        """
+    @q_theta.setter
+    def q_theta(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def r(self) -> float:
+        """
+        weight of the elevator [1/rad^2]; > 0
+        """
+    @r.setter
+    def r(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def schedule(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        wetted fractions of the design points, decreasing; in [0, 1]
+        """
+    @schedule.setter
+    def schedule(self, arg1: typing.Any) -> None:
+        ...
+class GainScheduledLqr(ModelBasedController, metaclass=pybind11_type):
+    def __init__(self, model: Model, settings: LqrSettings, controller_model: ControllerModel = ControllerModel.auto) -> None:
+        ...
+    def scheduled_sigma(self, inp: ControlInput) -> float:
+        """
+        The wetted fraction the gains are interpolated on at a measured state.
+        """
+    @property
+    def design(self) -> tuple:
+        """
+        The design at each schedule point (LqrDesignPoint), in the schedule's order.
+        """
+    @property
+    def settings(self) -> LqrSettings:
         ...
 class PythonController(Controller, metaclass=pybind11_type):
     def __init__(self, obj: typing.Any) -> None:
@@ -2178,7 +2299,7 @@ class ControllerConfig(metaclass=pybind11_type):
         """
     def __init__(self, *args, **kwargs):
         """
-        ControllerConfig(**fields): the C++ defaults, then the given fields (kind, model, feedback_linearization, sliding_mode, adaptive, pid, open_loop_elevator); an unknown keyword is a TypeError.
+        ControllerConfig(**fields): the C++ defaults, then the given fields (kind, model, feedback_linearization, sliding_mode, adaptive, pid, lqr, open_loop_elevator); an unknown keyword is a TypeError.
         """
     @property
     def adaptive(self) -> AdaptiveSettings:
@@ -2203,6 +2324,14 @@ class ControllerConfig(metaclass=pybind11_type):
         """
     @kind.setter
     def kind(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def lqr(self) -> LqrSettings:
+        """
+        settings of a law (read when kind names it)
+        """
+    @lqr.setter
+    def lqr(self, arg1: typing.Any) -> None:
         ...
     @property
     def model(self) -> ControllerModel:
@@ -2496,8 +2625,12 @@ def solve_ode(fun: collections.abc.Callable, t0: typing.SupportsFloat | typing.S
     """
     Integrates y' = fun(t, y) from t0 to t_end (backwards if t_end < t0) with DOPRI5 or DOP853 (rtol, atol, h_max) or RK4 (dt). events: g(t, y) functions, with directions (-1, 0, 1: of g as the integration proceeds, so reversed in t when integrating backwards, as SciPy) and terminal (bool, or a positive int n: stop at the n-th crossing). event_tol: the absolute time tolerance of event location (at least 4 ulp of t; default 4 * 2^-52 s, i.e. to machine precision). first_step: the adaptive methods' first step (default automatic, never past t_end). t_end may be +-inf (the run then ends by a terminal event or max_steps). Returns a dict: t, y (rows), events [(index, t, y, direction)], status, message, n_steps, n_rejected, n_rhs.
     """
+def solve_pitch_lqr(a21: typing.SupportsFloat | typing.SupportsIndex, a22: typing.SupportsFloat | typing.SupportsIndex, b2: typing.SupportsFloat | typing.SupportsIndex, q_theta: typing.SupportsFloat | typing.SupportsIndex, q_omega: typing.SupportsFloat | typing.SupportsIndex, r: typing.SupportsFloat | typing.SupportsIndex) -> LqrDesignPoint:
+    """
+    LQR of the pitch channel e' = [[0, 1], [a21, a22]] e + [0, b2] u, Q = diag(q_theta, q_omega), closed form.
+    """
 def switching_value(kind: Switching, s: typing.SupportsFloat | typing.SupportsIndex, delta: typing.SupportsFloat | typing.SupportsIndex) -> float:
     ...
-control_laws: tuple = ({'kind': 'feedback_linearization', 'settings_member': 'feedback_linearization', 'settings_class': FeedbackLinearizationGains, 'law_class': FeedbackLinearization, 'model_based': True, 'templated': True}, {'kind': 'smc', 'settings_member': 'sliding_mode', 'settings_class': SlidingModeGains, 'law_class': SlidingModeController, 'model_based': True, 'templated': True}, {'kind': 'adaptive_backstepping', 'settings_member': 'adaptive', 'settings_class': AdaptiveSettings, 'law_class': AdaptiveBacksteppingSMC, 'model_based': True, 'templated': True}, {'kind': 'pid', 'settings_member': 'pid', 'settings_class': PidGains, 'law_class': PidController, 'model_based': False, 'templated': False})
+control_laws: tuple = ({'kind': 'feedback_linearization', 'settings_member': 'feedback_linearization', 'settings_class': FeedbackLinearizationGains, 'law_class': FeedbackLinearization, 'model_based': True, 'templated': True}, {'kind': 'smc', 'settings_member': 'sliding_mode', 'settings_class': SlidingModeGains, 'law_class': SlidingModeController, 'model_based': True, 'templated': True}, {'kind': 'adaptive_backstepping', 'settings_member': 'adaptive', 'settings_class': AdaptiveSettings, 'law_class': AdaptiveBacksteppingSMC, 'model_based': True, 'templated': True}, {'kind': 'pid', 'settings_member': 'pid', 'settings_class': PidGains, 'law_class': PidController, 'model_based': False, 'templated': False}, {'kind': 'lqr', 'settings_member': 'lqr', 'settings_class': LqrSettings, 'law_class': GainScheduledLqr, 'model_based': True, 'templated': True})
 kBatchRunFailed: int = -1
 kMaxStateDim: int = 24

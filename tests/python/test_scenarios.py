@@ -15,7 +15,8 @@ import hsuv
 from hsuv import _core
 from hsuv.scenario import Scenario, config_to_dict, dumps_toml, load_scenario, parse_overrides, run_config
 
-NAMES = ["paper-fig2", "paper-fig3", "paper-phi2", "paper-fig2-physical", "paper-fig3-physical", "exit-water-model"]
+NAMES = ["paper-fig2", "paper-fig3", "paper-phi2", "paper-fig2-physical", "paper-fig3-physical", "exit-water-model",
+         "lqr-exit-physical"]
 DEG = math.pi / 180
 DOCS = Path(__file__).resolve().parents[2] / "docs"
 
@@ -153,7 +154,8 @@ def test_uncertainty_table_of_fig3():
 @pytest.mark.parametrize("name", NAMES)
 @pytest.mark.parametrize("resolved", [True, False])
 def test_dump_load_round_trip(name, resolved):
-    s = load_scenario(name, ["controller.k=4", "plant_errors.Cy_alpha=0.2"])
+    gain = "controller.q_theta=300" if name == "lqr-exit-physical" else "controller.k=4"  # a key of its law
+    s = load_scenario(name, [gain, "plant_errors.Cy_alpha=0.2"])
     text = s.to_toml(resolved=resolved)
     s2 = Scenario.from_toml(text)
     _close(config_to_dict(s.config), config_to_dict(s2.config))

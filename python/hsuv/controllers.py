@@ -115,7 +115,7 @@ def _require_model(model):
 
 def make(kind: str, model: Model | None = None, controller_model: str | None = None, **settings) -> _core.Controller:
     """A controller by its kind (``LAWS``: "feedback_linearization", "smc", "adaptive_backstepping",
-    "pid"), its settings as keywords. A model-based law needs the nominal ``model`` and takes
+    "pid", "lqr"), its settings as keywords. A model-based law needs the nominal ``model`` and takes
     ``controller_model``; the others take neither."""
     s = settings_of(kind, **settings)
     law = LAWS[kind]

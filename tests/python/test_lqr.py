@@ -114,3 +114,16 @@ def test_paper_density_needs_the_water_model():
     sc = hsuv.load_scenario("paper-fig2", ["controller.type=lqr", "controller.model=scheduled"])
     with pytest.raises(ValueError, match="paper density"):
         sc.run()
+
+
+def test_closed_loop_linearisation_has_the_design_poles():
+    # Nominal plant in water at the design point: the closed loop's Jacobian (exact, from the law
+    # on AutoDiff) holds the poles of A - BK among its eigenvalues.
+    sc = hsuv.load_scenario("paper-fig2-physical", ["controller.type=lqr"])
+    lin = hsuv.linearize(sc, np.array([20.0, 0.0, 0.0, 0.0, -100.0, 0.0, 0.0, 0.0]))
+    eig = np.linalg.eigvals(lin.A)
+    d = hsuv.controllers.make("lqr", hsuv.Model()).design[0]
+    A = np.array([[0.0, 1.0], [d.a21, d.a22]])
+    B = np.array([[0.0], [d.b2]])
+    for pole in np.linalg.eigvals(A - B @ np.ravel(d.K)[None, :]):
+        assert np.min(np.abs(eig - pole)) < 1e-6 * abs(pole)

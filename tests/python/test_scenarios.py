@@ -15,7 +15,8 @@ import hsuv
 from hsuv import _core
 from hsuv.scenario import Scenario, config_to_dict, dumps_toml, load_scenario, parse_overrides, run_config
 
-NAMES = ["paper-fig2", "paper-fig3", "paper-phi2", "paper-fig2-physical", "paper-fig3-physical", "exit-water-model"]
+NAMES = ["paper-fig2", "paper-fig3", "paper-phi2", "paper-fig2-physical", "paper-fig3-physical", "exit-water-model",
+         "lqr-exit-physical"]
 DEG = math.pi / 180
 DOCS = Path(__file__).resolve().parents[2] / "docs"
 
@@ -90,7 +91,7 @@ def test_unknown_keys_name_key_and_section(override, words):
 
 @pytest.mark.parametrize("override, match", [
     (["model.density=vacuum"], "density"),
-    (["controller.type=lqr"], "type"),
+    (["controller.type=mpc"], "type"),
     (["controller.k=fast"], "number"),
     (["vehicle.preset=submarine"], "preset"),
     (["vehicle.delta_max=0.5", "vehicle.delta_max_deg=30"], "not both"),
@@ -153,7 +154,8 @@ def test_uncertainty_table_of_fig3():
 @pytest.mark.parametrize("name", NAMES)
 @pytest.mark.parametrize("resolved", [True, False])
 def test_dump_load_round_trip(name, resolved):
-    s = load_scenario(name, ["controller.k=4", "plant_errors.Cy_alpha=0.2"])
+    gain = "controller.q_theta=300" if name == "lqr-exit-physical" else "controller.k=4"  # a key of its law
+    s = load_scenario(name, [gain, "plant_errors.Cy_alpha=0.2"])
     text = s.to_toml(resolved=resolved)
     s2 = Scenario.from_toml(text)
     _close(config_to_dict(s.config), config_to_dict(s2.config))

@@ -97,9 +97,14 @@ struct LaneCoefficientsT {
 
 /// Lane `i` of a vector of coefficients set from one run's (the fields in their one order).
 void pack(LaneCoefficientsT<B>& dst, int i, const LaneCoefficientsT<double>& src) {
-  const double* values[256];
+  constexpr int kMaxFields = 256;
+  const double* values[kMaxFields];
   int n = 0;
-  LaneCoefficientsT<double>::for_each_field(src, [&](const double& x) { values[n++] = &x; });
+  LaneCoefficientsT<double>::for_each_field(src, [&](const double& x) {
+    if (n < kMaxFields) values[n] = &x;
+    ++n;
+  });
+  if (n > kMaxFields) throw std::logic_error("lanes: a run has more coefficients than pack() holds");
   n = 0;
   LaneCoefficientsT<B>::for_each_field(dst, [&](B& x) { x.set(i, *values[n++]); });
 }

@@ -5,7 +5,7 @@ the water and in the air shows how the pitch channel changes through the exit (p
 authority). python-control then takes the pitch transfer function and checks the trim point.
 Needs the control extra: pip install hsuv[control].
 """
-import control
+import control  # type: ignore[import-untyped]  # python-control ships no type information
 import numpy as np
 
 import hsuv

@@ -26,7 +26,6 @@ std::string lanes_config_reason(const ScenarioConfig& c) {
     return "control_hold is continuous (the lanes kernel's RK4 holds the control over each step)";
   if (!o.t_eval.empty()) return "t_eval is set (the lanes kernel streams metrics, no output grid)";
   if (c.model.yc_inertia) return "model.yc_inertia is on";
-  if (c.environment.sea.active()) return "a sea is set (the lanes kernel runs still water: its fixed-medium steps have no orbital flow)";
   bool templated = false;
   std::string kind = "open_loop", templated_names;
   for_each_law([&](const auto& law) {

@@ -113,6 +113,38 @@ void pack(LaneCoefficientsT<B>& dst, int i, const LaneCoefficientsT<double>& src
   LaneCoefficientsT<B>::for_each_field(dst, [&](B& x) { x.set(i, *values[n++]); });
 }
 
+/// The seas of a vector's lanes in water (nullptr: still water, or a lane in air) and their
+/// still levels x_s.
+struct VectorSeas {
+  const Sea* sea[VW];
+  double x_s[VW];
+};
+
+/// The lanes' kinematics relative to the water at their CB (Model::sea_body_derivatives in water):
+/// each lane's sea is evaluated lane by lane by the double code of the single run (the sum over
+/// the wave components dominates a sea run's cost); lanes without a sea keep k exactly.
+HSUV_INLINE physics::RelativeFlowT<B> lane_flow(const VectorSeas& s, const B& t, const KinematicsT<B>& k,
+                                                math::Mask<B>& in_sea) {
+  WaterFlowT<B> w;
+  B has(0.0);
+  for (int i = 0; i < VW; ++i) {
+    if (s.sea[i] == nullptr) continue;
+    const WaterFlowT<double> wi = s.sea[i]->flow(k.x0[i] - s.x_s[i], k.y0[i], t[i]);
+    w.u_x0.set(i, wi.u_x0);
+    w.u_y0.set(i, wi.u_y0);
+    w.a_x0.set(i, wi.a_x0);
+    w.a_y0.set(i, wi.a_y0);
+    has.set(i, 1.0);
+  }
+  in_sea = has != 0.0;
+  physics::RelativeFlowT<B> r = physics::relative_flow(k, w);
+  r.flow.vx = math::select(in_sea, r.flow.vx, k.vx);
+  r.flow.vy = math::select(in_sea, r.flow.vy, k.vy);
+  r.flow.v = math::select(in_sea, r.flow.v, k.v);
+  r.flow.alpha = math::select(in_sea, r.flow.alpha, k.alpha);
+  return r;
+}
+
 /// x * 0 is 0 exactly for a finite x: one sum tells whether a row's values are all finite (v^2
 /// stands for v and alpha; a row that is not goes to the scalar path, which counts them).
 template <class T>
@@ -125,10 +157,11 @@ HSUV_INLINE T row_probe(const T& t, const T* x, const T& held, const T& theta_c)
 /// One evaluation of the closed loop in a fixed medium: ClosedLoopSystem::rhs of the scalar path
 /// (and, with `sample`, its sample: held = clamp(delta_cmd)), on any scalar.
 /// `theta_c` is the command at t: computed here unless `have_theta_c` (stages at the same time
-/// share it, as the scalar path's command_at does).
+/// share it, as the scalar path's command_at does). `seas`: the lanes' seas, or nullptr if no
+/// lane of the vector is in a sea's water.
 template <class Law, int N, class T>
-HSUV_INLINE void evaluate(const Uniform& u, const LaneCoefficientsT<T>& c, const T& t, const T* x, bool sample,
-                          T& held, T* dx, T& theta_c, bool have_theta_c) {
+HSUV_INLINE void evaluate(const Uniform& u, const LaneCoefficientsT<T>& c, const VectorSeas* seas, const T& t,
+                          const T* x, bool sample, T& held, T* dx, T& theta_c, bool have_theta_c) {
   const KinematicsT<T> k = KinematicsT<T>::of_body(x);
   if (!have_theta_c) theta_c = physics::command_value(u.command, t);
   const T tc = theta_c;
@@ -146,7 +179,19 @@ HSUV_INLINE void evaluate(const Uniform& u, const LaneCoefficientsT<T>& c, const
     if (sample) held = math::clamp(out.delta_cmd, T(-c.delta_max), c.delta_max);
   }
   const T thrust_now = u.thrust_ramp ? T(c.thrust0 + c.thrust_rate * t) : c.thrust0;
-  const BodyAccelerationT<T> a = physics::fixed_acceleration(c.plant, u.hydrodynamics, thrust_now, k, held);
+  BodyAccelerationT<T> a;
+  if (seas != nullptr) {
+    math::Mask<T> in_sea;
+    const physics::RelativeFlowT<T> r = lane_flow(*seas, t, k, in_sea);
+    a = physics::fixed_acceleration(c.plant, u.hydrodynamics, thrust_now, k, r.flow, held);
+    BodyAccelerationT<T> with_water = a;
+    physics::add_water_acceleration(c.plant, r.a_x, r.a_y, with_water);
+    a.n0 = math::select(in_sea, with_water.n0, a.n0);
+    a.n1 = math::select(in_sea, with_water.n1, a.n1);
+    a.n2 = math::select(in_sea, with_water.n2, a.n2);
+  } else {
+    a = physics::fixed_acceleration(c.plant, u.hydrodynamics, thrust_now, k, held);
+  }
   PlantInputT<T> input;
   input.delta_e = held;
   input.pitch_accel = physics::perturbation_accel(c.perturbation, u.perturbation_structured,
@@ -235,7 +280,8 @@ struct Group {
   MetricsAccumulatorT<B> metrics[W / VW];
   alignas(64) double X[D][W];
   alignas(64) double t[W], h[W], held[W], probe[W];
-  alignas(64) double length[W], surface[W];  // the plant's L and x_s (the surface test of every step)
+  alignas(64) double length[W], surface[W];  // twice the surface's reach (lane_length) and x_s
+  const Sea* sea[W];  // the run's sea (nullptr in still water)
   Regime regime[W];
   bool active[W];
   long run_id[W];
@@ -260,6 +306,7 @@ struct Group {
       t[l] = h[l] = held[l] = probe[l] = 0.0;
       length[l] = 1.0;
       surface[l] = 0.0;
+      sea[l] = nullptr;
       regime[l] = Regime::Submerged;
       active[l] = false;
       run_id[l] = -1;
@@ -285,7 +332,22 @@ struct Group {
     regime[l] = r;
     pack(coefficients[l / VW], l % VW, run[l].coefficients(r));
   }
+  /// The seas of the vector of lanes [l, l + VW) in water, in `out`; nullptr if it has none (the
+  /// sea acts in water only: the plant in air has no sea terms).
+  const VectorSeas* vector_seas(int l, VectorSeas& out) const {
+    bool any = false;
+    for (int i = 0; i < VW; ++i) {
+      out.sea[i] = regime[l + i] == Regime::Submerged ? sea[l + i] : nullptr;
+      out.x_s[i] = surface[l + i];
+      any = any || out.sea[i] != nullptr;
+    }
+    return any ? &out : nullptr;
+  }
 };
+
+/// Twice the largest height of a point of the hull over the still level that the surface can
+/// reach: the hull's reach from its CB and the sea's largest elevation.
+double lane_length(const Model& plant) { return 2.0 * (plant.surface_reach() + plant.sea().max_elevation()); }
 
 /// The one-lane system at the surface: the integrator's own driver (events, exact re-steps) on
 /// the scalar path's right-hand side (ClosedLoopSystem::rhs: the double Model and controller).
@@ -341,7 +403,7 @@ struct LaneSystem : SystemBase {
     PlantInput input;
     input.delta_e = applied;
     if (run.perturbed) {
-      const double r = plant.medium(plant.immersion(in.kin, regime)).rho / plant.environment().rho_water;
+      const double r = plant.medium(plant.immersion_at(t, in.kin, regime)).rho / plant.environment().rho_water;
       input = run.config.perturbation.input(run.perturbation, run.structured, t, in.kin, r, applied);
     }
     plant.body_derivatives(t, in.kin, input, regime, dX.data());
@@ -349,8 +411,8 @@ struct LaneSystem : SystemBase {
     dX[7] = in.z2r_dot;
   }
   int num_events() const { return plant.num_surface_events(); }
-  void event_values(double, const StateVector& X, double* g) const {
-    const auto heights = plant.surface_heights(X.data());
+  void event_values(double t, const StateVector& X, double* g) const {
+    const auto heights = plant.surface_heights(t, X.data());
     for (int i = 0; i < 3; ++i) g[i] = heights[i];
     if (plant.has_fin_events()) {
       const auto fins = plant.fin_heights(X.data());
@@ -359,6 +421,11 @@ struct LaneSystem : SystemBase {
     }
   }
   int event_direction(int) const { return 0; }
+  template <class Stepper>
+  bool event_rate_bounds(const Stepper& s, double* R) const {  // ClosedLoopSystem's
+    plant.surface_event_rates(s.derivative_bound(4), s.derivative_bound(3), s.derivative_bound(5), R);
+    return true;
+  }
   /// As ClosedLoopSystem: with an adaptive stepper an event that changes no regime is recorded
   /// at the dense output (no re-step).
   bool event_is_record_only(int i, int direction) const {
@@ -402,7 +469,7 @@ struct LaneSystem : SystemBase {
     double h_next = 0.0;
     if constexpr (!std::is_same_v<Stepper, Rk4>) h_next = s.h_next();
     if (regime != Regime::Crossing &&
-        far(X[0], X[1], X[4], 2.0 * plant.surface_reach(), plant.environment().x_s, reach_of(u, h_next)) &&
+        far(X[0], X[1], X[4], lane_length(plant), plant.environment().x_s, reach_of(u, h_next)) &&
         s.t() < u.t_end) {
       handback = true;
       return false;
@@ -438,6 +505,8 @@ HSUV_CLONES void step_group(Group<Law, N>& g) {
   const Uniform& u = g.u;
   for (int l = 0; l < W; l += VW) {
     const LaneCoefficientsT<B>& c = g.coefficients[l / VW];
+    VectorSeas seas_of;
+    const VectorSeas* seas = g.vector_seas(l, seas_of);
     // k1 + 2 k2 + 2 k3 + k4 summed as the stages come, in Rk4::advance's order (((k1 + 2 k2) +
     // 2 k3) + k4): the same bits, with two arrays of stages live instead of four.
     B x0[D], k[D], sum[D], x[D];
@@ -446,7 +515,7 @@ HSUV_CLONES void step_group(Group<Law, N>& g) {
     // stage 1 at the accepted point, with the sample (held = clamp(delta_cmd)) and the log row
     B held = B::load(&g.held[l]);
     B theta_c, theta_c_mid;
-    evaluate<Law, N>(u, c, t, x0, true, held, k, theta_c, false);
+    evaluate<Law, N>(u, c, seas, t, x0, true, held, k, theta_c, false);
     held.store(&g.held[l]);
     const B row_values[8] = {x0[0] * x0[0] + x0[1] * x0[1], x0[1], x0[2], x0[3], x0[4], x0[5], x0[6], x0[7]};
     row_probe(t, row_values, held, theta_c).store(&g.probe[l]);
@@ -458,7 +527,7 @@ HSUV_CLONES void step_group(Group<Law, N>& g) {
       for (int i = 0; i < D; ++i) x[i] = x0[i] + step * k[i];
       B hs = held;
       // stages 2 and 3 are both at t0 + h/2: one command for the two
-      evaluate<Law, N>(u, c, ts, x, false, hs, k, s == 3 ? theta_c : theta_c_mid, s == 2);
+      evaluate<Law, N>(u, c, seas, ts, x, false, hs, k, s == 3 ? theta_c : theta_c_mid, s == 2);
       for (int i = 0; i < D; ++i) sum[i] = s == 3 ? sum[i] + k[i] : sum[i] + 2.0 * k[i];
     }
     const B h6 = h / 6.0;
@@ -481,6 +550,8 @@ HSUV_CLONES void step_group_dopri5(Group<Law, N>& g) {
   const bool sample = u.continuous;  // else the input is held over the step (the sample at t)
   for (int l = 0; l < W; l += VW) {
     const LaneCoefficientsT<B>& c = g.coefficients[l / VW];
+    VectorSeas seas_of;
+    const VectorSeas* seas = g.vector_seas(l, seas_of);
     B y0[D], k[7][D], x[D];
     for (int i = 0; i < D; ++i) y0[i] = B::load(&g.X[i][l]);
     const B t = B::load(&g.t[l]), h = B::load(&g.h[l]);
@@ -488,7 +559,7 @@ HSUV_CLONES void step_group_dopri5(Group<Law, N>& g) {
     const auto fresh = B::load(&g.fresh[l]) != 0.0, row = B::load(&g.row_due[l]) != 0.0;
     if (math::any(fresh)) {
       B held_f = held, theta_f;
-      evaluate<Law, N>(u, c, t, y0, true, held_f, k[0], theta_f, false);
+      evaluate<Law, N>(u, c, seas, t, y0, true, held_f, k[0], theta_f, false);
       for (int i = 0; i < D; ++i) k[0][i] = select(fresh, k[0][i], B::load(&g.K0[i][l]));
       held = select(fresh, held_f, held);
       theta_c = select(fresh, theta_f, theta_c);
@@ -514,7 +585,7 @@ HSUV_CLONES void step_group_dopri5(Group<Law, N>& g) {
     B theta_s;
     auto stage = [&](int s, const B& ts, bool same_time) HSUV_LAMBDA {
       B hs = held;
-      evaluate<Law, N>(u, c, ts, x, sample, hs, k[s], theta_s, same_time);
+      evaluate<Law, N>(u, c, seas, ts, x, sample, hs, k[s], theta_s, same_time);
       return hs;
     };
     for (int i = 0; i < D; ++i) x[i] = y0[i] + (h * M::a21) * k[0][i];
@@ -586,6 +657,7 @@ struct LanesKernel::Impl {
       g.active[l] = false;
       g.run_id[l] = -1;
       g.h[l] = 0.0;
+      g.sea[l] = nullptr;
       return id;
     };
     auto scalar_lane = [&](int l) {  // the run did not reach t_end in the kernel: the scalar path's answer
@@ -629,8 +701,9 @@ struct LanesKernel::Impl {
             continue;
           }
           run.plant = std::make_unique<Model>(c.plant_vehicle, c.environment, c.model);
-          g.length[l] = 2.0 * run.plant->surface_reach();  // L, or more with the strip model's rims
+          g.length[l] = lane_length(*run.plant);
           g.surface[l] = c.environment.x_s;
+          g.sea[l] = run.plant->sea().active() ? &run.plant->sea() : nullptr;
           run.perturbation = perturbation_coefficients(c.perturbation);
           run.perturbed = c.perturbation.active();
           run.structured = c.perturbation.structured();
@@ -647,7 +720,7 @@ struct LanesKernel::Impl {
           g.t[l] = 0.0;
           g.h[l] = 0.0;
           g.held[l] = 0.0;
-          g.set_regime(l, run.plant->regime_of(c.x0[4], c.x0[3]));
+          g.set_regime(l, run.plant->regime_at(0.0, xb.data()));
           g.steps[l] = 0;
           g.control[l] = Dopri5::StepControl{};  // h_next 0: the first step is the one-lane system's
           g.last_rejected[l] = false;

@@ -42,6 +42,7 @@ PlantCoefficients plant_coefficients(const VehicleParams& v, const Environment& 
   c.kappa = o.kappa;
   c.G = v.m * e.g;
   c.B_w = e.rho_water * e.g * v.V;
+  c.displaced_mass = e.rho_water * v.V;
   c.m_xc = v.m * v.xc;
   c.wet = physics::make_fixed_medium(c, o.density, 1.0);
   c.dry = physics::make_fixed_medium(c, o.density, 0.0);
@@ -143,6 +144,12 @@ FixedMediumT<double> physics::make_fixed_medium(const PlantCoefficients& p, Dens
   row(v.i12, v.i22, f.w, f.w_u);
   f.vy_cf = cross_flow(v.i11, v.i12);
   f.w_cf = cross_flow(v.i12, v.i22);
+  // The water's acceleration (a_x, a_y) in a sea: F_x += (rho V sigma + lambda11) a_x,
+  // F_y += (rho V sigma + lambda22) a_y, M_z += (lambda26 + rho V sigma s_b) a_y.
+  const double fk = sigma * p.displaced_mass;
+  f.x_ax = v.i00 * (fk + med.lambda11);
+  f.vy_ay = v.i11 * (fk + med.lambda22) + v.i12 * (med.lambda26 + fk * med.s_b);
+  f.w_ay = v.i12 * (fk + med.lambda22) + v.i22 * (med.lambda26 + fk * med.s_b);
   f.rho_ratio = med.rho / p.rho_water;
   return f;
 }
@@ -213,6 +220,27 @@ std::array<double, 3> Model::surface_heights(double t, const double* xb) const {
     return flat - sea_.surface(xb[5] + s * sn, t).eta;
   };
   return {height(top), height(0.0), height(-top)};
+}
+
+void Model::surface_event_rates(double rate_x0, double rate_theta, double rate_y0, double* R) const {
+  // The heights are g_i = x0 - x_s + c_i (L/2)|cos(theta)| with c = (1, 0, -1) (and the ends'
+  // rims): |dg_i/dt| <= |x0'| + |c_i| reach |theta'| along any path (|sin| <= 1).
+  const double rate_ends = surface_reach() * rate_theta;
+  R[0] = rate_x0 + rate_ends;
+  R[1] = rate_x0;
+  R[2] = rate_x0 + rate_ends;
+  if (has_fin_events()) {  // fins: x0 + (fin_station cos +- chord/2 |cos|)
+    const double reach = std::abs(vehicle_.fin_station) + 0.5 * vehicle_.fin_chord;
+    R[3] = R[4] = rate_x0 + reach * rate_theta;
+  }
+  if (sea_.active()) {
+    // In a sea g_i also carries -eta(y0 + s_i sin(theta), t): |d eta/dt| <= sum a omega, and
+    // |d eta/dy| <= sum a k times the point's horizontal rate |y0'| + |s_i| |theta'|.
+    const double half = 0.5 * vehicle_.L;
+    R[0] += sea_.max_rate() + sea_.max_slope() * (rate_y0 + half * rate_theta);
+    R[1] += sea_.max_rate() + sea_.max_slope() * rate_y0;
+    R[2] += sea_.max_rate() + sea_.max_slope() * (rate_y0 + half * rate_theta);
+  }
 }
 
 Regime Model::regime_at(double t, const double* xb) const {

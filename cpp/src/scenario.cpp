@@ -187,6 +187,12 @@ void set_parameter(ScenarioConfig& config, const std::string& name, double value
     sea.period = tp;
     return;
   }
+  if (name == "sea.seed") {  // an integer field: each value its own irregular sea
+    if (value != std::floor(value) || !(value >= 0.0) || value > 2147483647.0)
+      detail::throw_invalid("sea.seed", "an integer in [0, 2147483647]", value);
+    config.environment.sea.seed = static_cast<int>(value);
+    return;
+  }
   visit_parameter(config, name, [value](double& slot) { slot = value; });
 }
 
@@ -207,6 +213,7 @@ double get_parameter(const ScenarioConfig& config, const std::string& name) {
     }
     return std::numeric_limits<double>::quiet_NaN();
   }
+  if (name == "sea.seed") return config.environment.sea.seed;
   double out = 0.0;
   bool first = true;
   // visit_parameter needs a mutable config; reading does not change it.
@@ -233,6 +240,7 @@ std::vector<std::string> parameter_names() {
     names.push_back(std::string("sea.") + n);
   }
   names.push_back("sea.state");
+  names.push_back("sea.seed");
   for (const auto& n : controller_field_names()) names.push_back("controller." + n);
   for (const auto& [n, f] : perturbation_fields()) {
     (void)f;

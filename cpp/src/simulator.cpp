@@ -239,30 +239,11 @@ class ClosedLoopSystem : public SystemBase {
   }
   int event_direction(int) const { return 0; }
 
-  /// The event functions are heights, g_i = x0 - x_s + c_i (L/2)|cos(theta)| with c = (1, 0, -1):
-  /// |dg_i/dt| <= |x0'| + |c_i| (L/2) |theta'| along any path (|sin| <= 1), so the stepper's
-  /// bounds of the dense output's |x0'| and |theta'| over the step bound the event rates.
+  /// The stepper's bounds of the dense output's |x0'|, |theta'| and |y0'| over the step bound the
+  /// event rates (Model::surface_event_rates).
   template <class Stepper>
   bool event_rate_bounds(const Stepper& s, double* R) const {
-    const double rate_x0 = s.derivative_bound(4);
-    const double rate_ends = plant_.surface_reach() * s.derivative_bound(3);
-    R[0] = rate_x0 + rate_ends;
-    R[1] = rate_x0;
-    R[2] = rate_x0 + rate_ends;
-    if (plant_.has_fin_events()) {  // fins: x0 + (fin_station cos +- chord/2 |cos|)
-      const double reach = std::abs(plant_.vehicle().fin_station) + 0.5 * plant_.vehicle().fin_chord;
-      R[3] = R[4] = rate_x0 + reach * s.derivative_bound(3);
-    }
-    if (plant_.sea().active()) {
-      // In a sea g_i also carries -eta(y0 + s_i sin(theta), t): |d eta/dt| <= sum a omega, and
-      // |d eta/dy| <= sum a k times the point's horizontal rate |y0'| + |s_i| |theta'|.
-      const Sea& sea = plant_.sea();
-      const double rate_y0 = s.derivative_bound(5), rate_theta = s.derivative_bound(3);
-      const double half = 0.5 * plant_.vehicle().L;
-      R[0] += sea.max_rate() + sea.max_slope() * (rate_y0 + half * rate_theta);
-      R[1] += sea.max_rate() + sea.max_slope() * rate_y0;
-      R[2] += sea.max_rate() + sea.max_slope() * (rate_y0 + half * rate_theta);
-    }
+    plant_.surface_event_rates(s.derivative_bound(4), s.derivative_bound(3), s.derivative_bound(5), R);
     return true;
   }
 

@@ -86,8 +86,8 @@ def run_batch(config, names, values, num_threads=None, grid=None, trajectory_col
     kernel, vectorised across runs, when the scenario is vectorisable and no grid is asked for,
     ~4x faster per core; else the scalar path), "scalar" (Simulator.run per run) or "lanes"
     (ValueError with the reason if the scenario is not vectorisable); ``result["engine"]`` says
-    which ran. Row i is bit-identical to the same row alone through the same engine (a batch of
-    one, ``reproduce_row``); the two engines agree to ~1e-12 relative, not bit for bit.
+    which ran. Row i is bit-identical to the same row alone (a batch of one, ``reproduce_row``)
+    and, on either engine, to the single run of its config (the kernel runs the same equations).
     progress: None or a callable ``progress(n_finished)``, called on this thread about every
     20 ms while the batch runs (an exception it raises stops the batch and is raised here)."""
     names = [str(n) for n in names]

@@ -1,14 +1,21 @@
 // The sea: the dispersion relation, the linear wave field against the equations it must satisfy
 // (continuity, the kinematic and dynamic free-surface conditions, the sea bed), an irregular
 // sea's variance, and the plant in a sea: a sea of zero height is the still-water run bit for
-// bit, and the surface events sit on the moving surface (against a densely sampled root).
+// bit, the surface events sit on the moving surface (against a densely sampled root), and the
+// lanes kernel runs a sea bit for bit as the scalar path.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
+#include <algorithm>
 #include <limits>
+#include <random>
 
+#include "hsuv/batch.hpp"
+#include "hsuv/lanes.hpp"
 #include "hsuv/scenario.hpp"
 #include "hsuv/sea.hpp"
+#include "engine_parity.hpp"
 
 using namespace hsuv;
 
@@ -210,6 +217,57 @@ TEST(Sea, EventsSitOnTheMovingSurface) {
       }
       ASSERT_FALSE(std::isnan(root)) << ev.name << " at " << ev.t;
       EXPECT_NEAR(ev.t, root, 1e-7) << ev.name;
+    }
+  }
+}
+
+// Runs in a sea through the lanes kernel equal the scalar path's bit for bit: every run its own
+// stretch of its own sea (height, period, phase, launch time, direction, seed), one run in still
+// water among them (height 0), RK4 and DOPRI5, any lane position and thread count; and a single
+// run through the kernel equals its scalar run.
+TEST(Sea, RunsInTheLanesKernelBitForBit) {
+  const std::vector<std::string> names = {"sea.height", "sea.period", "sea.phase", "sea.time_offset",
+                                          "sea.direction", "sea.seed"};
+  std::mt19937_64 gen(11);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const int n = 13;  // not a multiple of the lane count
+  RowMatrix v(n, static_cast<Eigen::Index>(names.size()));
+  for (int i = 0; i < n; ++i) {
+    v(i, 0) = i == 5 ? 0.0 : 0.5 + 2.0 * u(gen);
+    v(i, 1) = 6.0 + 4.0 * u(gen);
+    v(i, 2) = 6.283185307179586 * u(gen);
+    v(i, 3) = 600.0 * u(gen);
+    v(i, 4) = u(gen) < 0.5 ? -1.0 : 1.0;
+    v(i, 5) = static_cast<double>(1 + i);
+  }
+  for (const SeaState& st : {regular(1.0, 8.0), jonswap(1.88, 8.8, 40)}) {
+    for (const IntegratorKind integrator : {IntegratorKind::Rk4, IntegratorKind::Dopri5}) {
+      ScenarioConfig c = sea_scenario(st);
+      c.options.integrator = integrator;
+      c.options.rtol = 1e-7;
+      c.options.atol = 1e-9;
+      RowMatrix vs = v;
+      if (st.kind == SeaState::Kind::Regular) vs.col(0) *= 0.4;  // below the breaking steepness
+      const std::string what = std::string(st.kind == SeaState::Kind::Regular ? "regular" : "jonswap") + " " +
+                               (integrator == IntegratorKind::Rk4 ? "rk4" : "dopri5");
+      const auto r = hsuv::testing::expect_engines_bit_identical(c, names, vs, 2, what);
+      const auto& mn = r.scalar.metric_names;
+      const Eigen::Index exit_col = std::find(mn.begin(), mn.end(), "exit_time") - mn.begin();
+      int crossed = 0;
+      for (Eigen::Index i = 0; i < vs.rows(); ++i) {
+        EXPECT_EQ(r.scalar.status[i], 0) << what << " run " << i << ": " << r.scalar.messages[i];
+        crossed += std::isfinite(r.scalar.metrics(i, exit_col));
+      }
+      EXPECT_GT(crossed, n / 2) << what;  // the runs meet the waves
+      // one run through the kernel alone, and its scalar run
+      ScenarioConfig one = c;
+      for (std::size_t j = 0; j < names.size(); ++j) set_parameter(one, names[j], vs(3, static_cast<Eigen::Index>(j)));
+      const LaneRunResult alone = LanesKernel(c, names, 0.0).run_one(one);
+      const SimulationResult single = make_simulator(one).run(one.x0);
+      const std::vector<double> a = alone.metrics.values(), b = single.metrics.values();
+      ASSERT_EQ(a.size(), b.size());
+      EXPECT_EQ(std::memcmp(a.data(), b.data(), sizeof(double) * a.size()), 0) << what;
+      EXPECT_FALSE(alone.scalar) << what;  // the kernel's own run, not a hand-off to the scalar path
     }
   }
 }

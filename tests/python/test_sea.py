@@ -104,20 +104,33 @@ def test_zero_height_sea_is_the_still_water_run():
     assert [e.t for e in a.events] == [e.t for e in b.events]
 
 
-def test_sea_runs_take_the_scalar_engine_and_lanes_says_why():
+def test_sea_runs_take_the_lanes_engine_bit_for_bit():
     from hsuv.montecarlo import run_batch
 
     cfg = load_scenario("paper-fig3-sea4", overrides=["simulation.t_end=8"]).config
-    values = np.array([[3.0, 10.0], [4.0, 20.0]])
-    out = run_batch(cfg, ["sea.state", "sea.time_offset"], values, num_threads=1)
-    assert out["engine"] == "scalar"
-    with pytest.raises(ValueError, match="a sea is set"):
-        run_batch(cfg, ["sea.state"], values[:, :1], num_threads=1, engine="lanes")
-    # each row is the single run of its config
-    j = list(out["metric_names"]).index("rms_e1")
-    for i in range(2):
+    names = ["sea.state", "sea.time_offset", "sea.seed"]
+    values = np.array([[3.0, 10.0, 1.0], [4.0, 20.0, 2.0], [5.0, 300.0, 3.0], [4.0, 450.0, 9.0], [3.0, 5.0, 4.0]])
+    out = run_batch(cfg, names, values, num_threads=2)
+    assert out["engine"] == "lanes"  # the default engine choice takes the kernel for a sea
+    scalar = run_batch(cfg, names, values, num_threads=1, engine="scalar")
+    assert np.array_equal(out["metrics"], scalar["metrics"], equal_nan=True)
+    assert np.array_equal(out["final_state"], scalar["final_state"], equal_nan=True)
+    # each row is the single run of its config, bit for bit
+    names_m = list(out["metric_names"])
+    for i in range(len(values)):
         one = load_scenario("paper-fig3-sea4", overrides=["simulation.t_end=8"]).config
-        one.set_parameter("sea.state", values[i, 0])
-        one.set_parameter("sea.time_offset", values[i, 1])
-        single = _core.make_simulator(one).run(one.x0)
-        assert out["metrics"][i, j] == single.metrics.to_dict()["rms_e1"]
+        for name, value in zip(names, values[i]):
+            one.set_parameter(name, value)
+        single = _core.make_simulator(one).run(one.x0).metrics.to_dict()
+        for j, name in enumerate(names_m):
+            a, b = out["metrics"][i, j], single[name]
+            assert a == b or (np.isnan(a) and np.isnan(b)), (i, name, a, b)
+
+
+def test_sea_seed_is_a_parameter():
+    cfg = load_scenario("paper-fig3-sea4").config
+    cfg.set_parameter("sea.seed", 12.0)
+    assert cfg.environment.sea.seed == 12 and cfg.get_parameter("sea.seed") == 12.0
+    for bad in (1.5, -1.0, 3e9):
+        with pytest.raises(ValueError, match="sea.seed"):
+            cfg.set_parameter("sea.seed", bad)

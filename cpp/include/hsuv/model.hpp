@@ -99,6 +99,10 @@ class Model {
   /// Surface events against the surface at time t: [top end, CB, bottom end] heights above the
   /// local surface x_s + eta(y, t) at each point [m] (surface_heights(xb) in still water).
   std::array<double, 3> surface_heights(double t, const double* xb) const;
+  /// Bounds R[0..num_surface_events()) of |d g_i / dt| for the surface events' heights g_i over
+  /// a stretch of path on which |x0'| <= rate_x0, |theta'| <= rate_theta, |y0'| <= rate_y0 (what
+  /// lets an integrator skip scanning a step for events).
+  void surface_event_rates(double rate_x0, double rate_theta, double rate_y0, double* R) const;
   /// The regime of a body state at time t from its surface heights (regime_of(x0, theta) in
   /// still water).
   Regime regime_at(double t, const double* xb) const;
@@ -162,7 +166,7 @@ class Model {
   template <class T>
   T thrust_at(const T& t) const;
 
-  /// body_derivatives in a sea (not in the lanes kernel, which runs still water only).
+  /// body_derivatives in a sea's water (in the submerged regime the fixed medium, as the lanes kernel).
   template <class T>
   void sea_body_derivatives(const T& t, const KinematicsT<T>& k, const PlantInputT<T>& input, Regime regime,
                             T* xb_dot) const;
@@ -246,28 +250,28 @@ inline void Model::body_derivatives(const T& t, const KinematicsT<T>& k, const P
 template <class T>
 inline void Model::sea_body_derivatives(const T& t, const KinematicsT<T>& k, const PlantInputT<T>& input,
                                         Regime regime, T* xb_dot) const {
-  // The water's motion at the wetted centroid (the CB when submerged), rotated into body axes
-  // (v_x = x0' cos(theta) + y0' sin(theta), v_y = -x0' sin(theta) + y0' cos(theta)).
+  // The water's motion at the wetted centroid (the CB when submerged), in body axes.
+  const bool has_moment = value_of(input.moment) != 0.0;
+  if (const FixedMediumT<double>* fm = fixed_medium(regime)) {  // submerged: the fixed medium (the lanes' form)
+    const physics::RelativeFlowT<T> r = physics::relative_flow(k, sea_.flow(T(k.x0 - coef_.x_s), k.y0, t));
+    BodyAccelerationT<T> a =
+        physics::fixed_acceleration(*fm, options_.hydrodynamics, thrust_at(t), k, r.flow, input.delta_e);
+    physics::add_water_acceleration(*fm, r.a_x, r.a_y, a);
+    return physics::body_rates(a, input, has_moment, k, xb_dot);
+  }
   T sigma_dot;
   const MediumT<T> med = medium(immersion_at(t, k, regime, &sigma_dot));
-  const T c = k.cos_theta, sn = k.sin_theta;
-  const WaterFlowT<T> w =
-      sea_.flow(T(k.x0 + med.s_b * c - coef_.x_s), T(k.y0 + med.s_b * sn), t);
-  KinematicsT<T> flow = k;  // relative to the water
-  flow.vx = k.vx - (w.u_x0 * c + w.u_y0 * sn);
-  flow.vy = k.vy - (-w.u_x0 * sn + w.u_y0 * c);
-  flow.v = math::sqrt(flow.vx * flow.vx + flow.vy * flow.vy);
-  flow.alpha = -math::atan2(flow.vy, flow.vx);
-  const T ax = w.a_x0 * c + w.a_y0 * sn, ay = -w.a_x0 * sn + w.a_y0 * c;
-  physics::ForcesT<T> f = physics::forces(coef_, options_, thrust_at(t), k, flow, med, sigma_dot, true);
+  const physics::RelativeFlowT<T> r = physics::relative_flow(
+      k, sea_.flow(T(k.x0 + med.s_b * k.cos_theta - coef_.x_s), T(k.y0 + med.s_b * k.sin_theta), t));
+  physics::ForcesT<T> f = physics::forces(coef_, options_, thrust_at(t), k, r.flow, med, sigma_dot, true);
   // The water's acceleration: the Froude-Krylov force of the wave's pressure gradient on the
   // wetted volume (at its centroid) and the added mass's reaction to it (docs/model.md, Waves).
-  const T rho_V = med.sigma * (coef_.rho_water * vehicle_.V);
-  f.Fx += (rho_V + med.lambda11) * ax;
-  f.Fy += (rho_V + med.lambda22) * ay;
-  f.Mz += (med.lambda26 + rho_V * med.s_b) * ay;
-  physics::body_rates(physics::acceleration_of(f, coef_, options_, med, input.delta_e), input,
-                      value_of(input.moment) != 0.0, k, xb_dot);
+  const T rho_V = med.sigma * coef_.displaced_mass;
+  f.Fx += (rho_V + med.lambda11) * r.a_x;
+  f.Fy += (rho_V + med.lambda22) * r.a_y;
+  f.Mz += (med.lambda26 + rho_V * med.s_b) * r.a_y;
+  physics::body_rates(physics::acceleration_of(f, coef_, options_, med, input.delta_e), input, has_moment, k,
+                      xb_dot);
 }
 
 template <class T>

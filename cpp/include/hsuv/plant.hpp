@@ -159,6 +159,9 @@ struct FixedMediumT {
   P vy[5], vy_u;
   P w[5], w_u;
   P vy_cf, w_cf;  ///< coefficients of -v_y |v_y| (cross-flow hydrodynamics only)
+  /// Coefficients of the water's acceleration in body axes (a_x, a_y) in a sea: its Froude-Krylov
+  /// force on the wetted volume and the added mass's reaction, through M^-1.
+  P x_ax, vy_ay, w_ay;
   P rho_ratio;  ///< rho / rho_water of the medium (scales the hydrodynamic perturbations)
 
   template <class Self, class F>
@@ -167,7 +170,7 @@ struct FixedMediumT {
     for (auto& x : s.vy) f(x);
     f(s.vy_u);
     for (auto& x : s.w) f(x);
-    f(s.w_u), f(s.vy_cf), f(s.w_cf), f(s.rho_ratio);
+    f(s.w_u), f(s.vy_cf), f(s.w_cf), f(s.x_ax), f(s.vy_ay), f(s.w_ay), f(s.rho_ratio);
   }
 };
 
@@ -182,6 +185,7 @@ struct PlantCoefficientsT {
   P rho_water, rho_air, x_s, kappa;
   P G;      ///< weight [N]
   P B_w;    ///< buoyancy of the fully wetted hull [N]
+  P displaced_mass;  ///< rho_water V: the water the fully wetted hull displaces [kg]
   P m_xc;   ///< m x_c [kg m]
   FixedMediumT<P> wet, dry;  ///< sigma = 1 and sigma = 0 (without yc_inertia)
 
@@ -190,7 +194,8 @@ struct PlantCoefficientsT {
     f(s.m), f(s.L), f(s.S), f(s.Jz), f(s.xc), f(s.yc), f(s.lambda11), f(s.lambda22), f(s.lambda26), f(s.lambda66);
     f(s.Cx), f(s.Cy_alpha), f(s.Cy_delta), f(s.Cy_omega), f(s.mz_alpha), f(s.mz_delta), f(s.mz_omega);
     f(s.cf_force), f(s.cf_moment);
-    f(s.thrust0), f(s.thrust_rate), f(s.rho_water), f(s.rho_air), f(s.x_s), f(s.kappa), f(s.G), f(s.B_w), f(s.m_xc);
+    f(s.thrust0), f(s.thrust_rate), f(s.rho_water), f(s.rho_air), f(s.x_s), f(s.kappa), f(s.G), f(s.B_w),
+        f(s.displaced_mass), f(s.m_xc);
     FixedMediumT<P>::for_each_field(s.wet, f);
     FixedMediumT<P>::for_each_field(s.dry, f);
   }
@@ -571,14 +576,17 @@ HSUV_INLINE BodyAccelerationT<T> general_acceleration(const PlantCoefficientsT<P
 }
 
 /// Body accelerations in a fixed medium (water or air, without yc_inertia): a few dozen flops.
+/// As forces(): the fluid's terms see `flow` (the kinematics relative to the water; k itself in
+/// still water), the rigid body's terms (m v_x omega, m v_y omega, m x_c omega^2) see k.
 template <class T, class P>
 HSUV_INLINE BodyAccelerationT<T> fixed_acceleration(const FixedMediumT<P>& fm, Hydrodynamics hydro,
-                                                    const T& thrust_now, const KinematicsT<T>& k, const T& u) {
-  const T v2 = k.v * k.v, w = k.omega;
-  const T tau1 = k.v * w, tau4 = k.vx * w;
+                                                    const T& thrust_now, const KinematicsT<T>& k,
+                                                    const KinematicsT<T>& flow, const T& u) {
+  const T v2 = flow.v * flow.v, w = k.omega;
+  const T tau1 = flow.v * w, tau4 = k.vx * w;
   BodyAccelerationT<T> out;
   if (hydro == Hydrodynamics::Linear) {
-    const T tau0 = v2 * k.alpha;
+    const T tau0 = v2 * flow.alpha;
     out.n0 = fm.i00 * thrust_now + fm.x_drag * v2 + fm.x_weight * k.cos_theta + fm.x_vyw * (k.vy * w) +
              fm.x_ww * (w * w);
     out.n1 = fm.vy[0] * tau0 + fm.vy[1] * tau1 + fm.vy[2] * k.sin_theta + fm.vy[3] * k.cos_theta +
@@ -586,8 +594,8 @@ HSUV_INLINE BodyAccelerationT<T> fixed_acceleration(const FixedMediumT<P>& fm, H
     out.n2 = fm.w[0] * tau0 + fm.w[1] * tau1 + fm.w[2] * k.sin_theta + fm.w[3] * k.cos_theta + fm.w[4] * tau4 +
              fm.w_u * v2 * u;
   } else {
-    const T tau0 = -(k.vx * k.vy), cross = -(k.vy * math::abs(k.vy));
-    out.n0 = fm.i00 * thrust_now + fm.x_drag * (k.vx * math::abs(k.vx)) + fm.x_weight * k.cos_theta +
+    const T tau0 = -(flow.vx * flow.vy), cross = -(flow.vy * math::abs(flow.vy));
+    out.n0 = fm.i00 * thrust_now + fm.x_drag * (flow.vx * math::abs(flow.vx)) + fm.x_weight * k.cos_theta +
              fm.x_vyw * (k.vy * w) + fm.x_ww * (w * w);
     out.n1 = fm.vy[0] * tau0 + fm.vy_cf * cross + fm.vy[1] * tau1 + fm.vy[2] * k.sin_theta +
              fm.vy[3] * k.cos_theta + fm.vy[4] * tau4 + fm.vy_u * v2 * u;
@@ -598,6 +606,43 @@ HSUV_INLINE BodyAccelerationT<T> fixed_acceleration(const FixedMediumT<P>& fm, H
   out.i12 = T(fm.i12);
   out.i22 = T(fm.i22);
   return out;
+}
+/// The same in still water.
+template <class T, class P>
+HSUV_INLINE BodyAccelerationT<T> fixed_acceleration(const FixedMediumT<P>& fm, Hydrodynamics hydro,
+                                                    const T& thrust_now, const KinematicsT<T>& k, const T& u) {
+  return fixed_acceleration(fm, hydro, thrust_now, k, k, u);
+}
+
+/// The body's kinematics relative to moving water, and the water's acceleration in body axes:
+/// the water's velocity and acceleration w (x0, y0 components) rotated by theta
+/// (v_x = x0' cos(theta) + y0' sin(theta), v_y = -x0' sin(theta) + y0' cos(theta)).
+template <class T>
+struct RelativeFlowT {
+  KinematicsT<T> flow;
+  T a_x, a_y;
+};
+template <class T>
+HSUV_INLINE RelativeFlowT<T> relative_flow(const KinematicsT<T>& k, const WaterFlowT<T>& w) {
+  const T c = k.cos_theta, sn = k.sin_theta;
+  RelativeFlowT<T> r{k, T(0.0), T(0.0)};
+  r.flow.vx = k.vx - (w.u_x0 * c + w.u_y0 * sn);
+  r.flow.vy = k.vy - (-w.u_x0 * sn + w.u_y0 * c);
+  r.flow.v = math::sqrt(r.flow.vx * r.flow.vx + r.flow.vy * r.flow.vy);
+  r.flow.alpha = -math::atan2(r.flow.vy, r.flow.vx);
+  r.a_x = w.a_x0 * c + w.a_y0 * sn;
+  r.a_y = -w.a_x0 * sn + w.a_y0 * c;
+  return r;
+}
+
+/// The water's acceleration's share of the body accelerations in a fixed medium (FixedMediumT's
+/// x_ax, vy_ay, w_ay).
+template <class T, class P>
+HSUV_INLINE void add_water_acceleration(const FixedMediumT<P>& fm, const T& a_x, const T& a_y,
+                                        BodyAccelerationT<T>& out) {
+  out.n0 += fm.x_ax * a_x;
+  out.n1 += fm.vy_ay * a_y;
+  out.n2 += fm.w_ay * a_y;
 }
 
 /// The pitch row alone (the controller's model): fixed medium.

@@ -9,9 +9,9 @@ Determinism: run i's parameters depend only on (seed, i) ("random") or (seed, n,
 and the C++ batch writes run i from row i alone, so the table is bit-identical for any thread
 count, any chunk size, locally or on Dask, and a run reproduced alone equals its row through the
 same engine: ``reproduce_row`` (a batch of one row, the engine of the sweep) bit for bit; the
-config of ``reproduce_run`` re-run with ``Simulator.run`` bit for bit for the scalar engine, to
-~1e-12 relative for the lanes engine (the default "auto" when the scenario is vectorisable and
-no grid is asked for: own sin/cos/atan2, see docs/montecarlo.md).
+config of ``reproduce_run`` re-run with ``Simulator.run`` bit for bit with either engine (the
+lanes kernel, the default "auto" when the scenario is vectorisable and no grid is asked for,
+runs the same equations: see docs/montecarlo.md).
 """
 from __future__ import annotations
 

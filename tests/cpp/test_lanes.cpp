@@ -1,12 +1,15 @@
-// The lanes kernel (vectorised across runs): its rows equal the scalar batch's bit for bit (the
-// same templated physics on Batch), determinism across threads, chunks and lane positions, a
-// single run equals its row, failing runs get the scalar path's status, non-vectorisable
-// scenarios fall back (auto) or raise (lanes).
+// The lanes kernel (vectorised across runs), with RK4 and with DOPRI5 (adaptive lanes: each
+// lane its own step size): its rows equal the scalar batch's bit for bit (the same templated
+// physics on Batch; the same stages, error norm and step-size controller lane by lane), for any
+// thread count, chunk and lane position; a single run through the kernel equals its row and its
+// scalar run; failing runs get the scalar path's status; non-vectorisable scenarios fall back
+// (auto) or raise (lanes).
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstring>
 #include <random>
+#include <string>
 
 #include "hsuv/batch.hpp"
 #include "hsuv/lanes.hpp"
@@ -48,35 +51,58 @@ bool rows_equal(const BatchResult& a, Eigen::Index ia, const BatchResult& b, Eig
          a.status[ia] == b.status[ib] && a.messages[ia] == b.messages[ib];
 }
 
+/// The tests below run once with RK4 (1 ms) and once with DOPRI5 (adaptive lanes).
+class LanesEngine : public ::testing::TestWithParam<IntegratorKind> {
+ protected:
+  bool adaptive() const { return GetParam() == IntegratorKind::Dopri5; }
+  ScenarioConfig config(double rtol = 1e-6, double atol = 1e-9) const {
+    ScenarioConfig c = fig3();
+    c.options.integrator = GetParam();
+    c.options.rtol = rtol;
+    c.options.atol = atol;
+    return c;
+  }
+};
+
 }  // namespace
 
-TEST(Lanes, EqualsTheScalarBatchBitForBitOnFig3WithHydrodynamicUncertainty) {
-  const ScenarioConfig c = fig3();
-  const RowMatrix v = perturbed(c, kHydro, 40, 7);
-  const auto r = expect_engines_bit_identical(c, kHydro, v, 2);
-  for (Eigen::Index i = 0; i < v.rows(); ++i) EXPECT_EQ(r.scalar.status[i], 0);
+TEST_P(LanesEngine, BatchesUseTheLanesKernel) {
+  const ScenarioConfig c = config();
+  EXPECT_EQ(lanes_config_reason(c), "");
+  EXPECT_EQ(batch_engine(c, {"plant.Cx"}, BatchOptions{}), "lanes");
 }
 
-TEST(Lanes, OtherLawsAndModelsEqualTheScalarBatchBitForBit) {
+TEST_P(LanesEngine, EqualsTheScalarBatchBitForBitOnFig3WithHydrodynamicUncertainty) {
+  std::vector<std::pair<double, double>> tolerances = {{1e-6, 1e-9}};
+  if (adaptive()) tolerances.push_back({1e-8, 1e-11});  // RK4 reads no tolerance
+  for (const auto& tol : tolerances) {
+    const ScenarioConfig c = config(tol.first, tol.second);
+    const RowMatrix v = perturbed(c, kHydro, 40, 7);
+    const auto r = expect_engines_bit_identical(c, kHydro, v, 2, "rtol " + std::to_string(tol.first));
+    for (Eigen::Index i = 0; i < v.rows(); ++i) EXPECT_EQ(r.scalar.status[i], 0) << i;
+  }
+}
+
+TEST_P(LanesEngine, OtherLawsModelsAndHoldsEqualTheScalarBatchBitForBit) {
   struct Case {
     const char* name;
     ScenarioConfig c;
   };
   std::vector<Case> cases;
   {
-    ScenarioConfig c = fig3();
+    ScenarioConfig c = config();
     c.controller.kind = ControllerKind::SlidingMode;
     cases.push_back({"smc", c});
   }
   {
-    ScenarioConfig c = fig3();
+    ScenarioConfig c = config();
     c.controller.kind = ControllerKind::FeedbackLinearization;
     c.model.density = DensityMode::Physical;
     c.controller.model = ControllerModel::Scheduled;
     cases.push_back({"fl physical scheduled", c});
   }
   {
-    ScenarioConfig c = fig3();
+    ScenarioConfig c = config();
     c.controller.adaptive.regressor = AdaptiveRegressor::Scalar;
     c.model.exit_model = ExitModel::Switch;
     c.model.kappa = 1.0;
@@ -85,7 +111,7 @@ TEST(Lanes, OtherLawsAndModelsEqualTheScalarBatchBitForBit) {
     cases.push_back({"absmc scalar, switch kappa 1, phi, smooth step", c});
   }
   {
-    ScenarioConfig c = fig3();
+    ScenarioConfig c = config();
     c.model.kappa = 0.5;
     c.model.density = DensityMode::Physical;
     c.controller.model = ControllerModel::Scheduled;
@@ -95,9 +121,17 @@ TEST(Lanes, OtherLawsAndModelsEqualTheScalarBatchBitForBit) {
     cases.push_back({"absmc physical scheduled kappa 0.5, moment, dk3", c});
   }
   {
-    ScenarioConfig c = fig3();
+    ScenarioConfig c = config();
     c.controller.adaptive.phi_max = 0.5;  // the estimates reach the bound: the projection acts
     cases.push_back({"absmc with the projection active", c});
+  }
+  if (adaptive()) {
+    ScenarioConfig c = config();
+    c.options.control_hold = ControlHold::Step;  // sampled at every accepted step: no FSAL
+    cases.push_back({"absmc, control held over each step", c});
+    c = config(1e-9, 1e-12);
+    c.options.max_step = 0.01;
+    cases.push_back({"rtol 1e-9, max_step 10 ms", c});
   }
   for (auto& k : cases) {
     const std::vector<std::string> names = {"plant.Cy_alpha", "plant.mz_alpha", "x0.v"};
@@ -106,8 +140,8 @@ TEST(Lanes, OtherLawsAndModelsEqualTheScalarBatchBitForBit) {
   }
 }
 
-TEST(Lanes, BitIdenticalAcrossThreadsChunksAndLanes) {
-  ScenarioConfig c = fig3();
+TEST_P(LanesEngine, BitIdenticalAcrossThreadsChunksAndLanes) {
+  ScenarioConfig c = config();
   c.options.t_end = 6.0;
   const RowMatrix v = perturbed(c, kHydro, 37, 11);
   const BatchResult one = batch(c, kHydro, v, "lanes", 1);
@@ -128,8 +162,8 @@ TEST(Lanes, BitIdenticalAcrossThreadsChunksAndLanes) {
   EXPECT_TRUE(rows_equal(one, 30, m, 0));
 }
 
-TEST(Lanes, SingleRunThroughTheKernelEqualsItsRow) {
-  ScenarioConfig c = fig3();
+TEST_P(LanesEngine, SingleRunThroughTheKernelEqualsItsRowAndTheScalarRun) {
+  ScenarioConfig c = config();
   c.options.t_end = 6.0;
   const RowMatrix v = perturbed(c, kHydro, 20, 5);
   const BatchResult b = batch(c, kHydro, v, "lanes", 2);
@@ -142,12 +176,20 @@ TEST(Lanes, SingleRunThroughTheKernelEqualsItsRow) {
     EXPECT_EQ(std::memcmp(mv.data(), b.metrics.row(i).data(), sizeof(double) * mv.size()), 0) << i;
     EXPECT_EQ(std::memcmp(r.metrics.final_state.data(), b.final_state.row(i).data(), sizeof(double) * 6), 0) << i;
     EXPECT_FALSE(r.scalar);
-    EXPECT_GT(r.n_steps, 5000);
+    // the scalar engine's run of the same config: the same steps, the same numbers
+    Simulator sim = make_simulator(ci);
+    sim.set_metrics_settings(BatchOptions{}.settle_band, ci.verdict.settle_after);
+    sim.options().log = LogMode::MetricsOnly;
+    const SimulationResult s = sim.run(ci.x0);
+    EXPECT_EQ(r.n_steps, s.n_steps) << i;
+    if (!adaptive()) EXPECT_GT(r.n_steps, 5000);
+    const std::vector<double> sv = s.metrics.values();
+    EXPECT_EQ(std::memcmp(mv.data(), sv.data(), sizeof(double) * mv.size()), 0) << i;
   }
 }
 
-TEST(Lanes, StalledAndDivergedRunsGetTheScalarStatus) {
-  ScenarioConfig c = fig3();
+TEST_P(LanesEngine, StalledAndDivergedRunsGetTheScalarStatus) {
+  ScenarioConfig c = config();
   c.options.t_end = 4.0;
   // run 0 nominal; run 1 stalls (huge drag: v < v_min at ~2.5 s); run 2 diverges (unstable pitch,
   // no elevator authority: |omega| > omega_max at ~0.12 s); run 3 has an invalid x0.v
@@ -161,16 +203,21 @@ TEST(Lanes, StalledAndDivergedRunsGetTheScalarStatus) {
   const BatchResult l = batch(c, n2, v, "lanes");
   EXPECT_EQ(s.status[0], 0);
   EXPECT_EQ(s.status[1], static_cast<int>(IntegrationStatus::StoppedBySystem));
-  EXPECT_NE(s.messages[1].find("stalled"), std::string::npos);
+  EXPECT_NE(s.messages[1].find("stalled"), std::string::npos) << s.messages[1];
   EXPECT_EQ(s.status[2], static_cast<int>(IntegrationStatus::StoppedBySystem));
-  EXPECT_NE(s.messages[2].find("diverged"), std::string::npos);
+  EXPECT_NE(s.messages[2].find("diverged"), std::string::npos) << s.messages[2];
   EXPECT_EQ(s.status[3], kBatchRunFailed);
   for (int i = 0; i < 4; ++i) {
     EXPECT_EQ(l.status[i], s.status[i]) << i;
     EXPECT_EQ(l.messages[i], s.messages[i]) << i;
   }
-  for (int i = 1; i < 3; ++i) EXPECT_TRUE(rows_equal(s, i, l, i)) << i;  // redone by the scalar path
+  for (int i = 0; i < 3; ++i) EXPECT_TRUE(rows_equal(s, i, l, i)) << i;
 }
+
+INSTANTIATE_TEST_SUITE_P(Integrators, LanesEngine, ::testing::Values(IntegratorKind::Rk4, IntegratorKind::Dopri5),
+                         [](const ::testing::TestParamInfo<IntegratorKind>& info) {
+                           return std::string(info.param == IntegratorKind::Rk4 ? "Rk4" : "Dopri5");
+                         });
 
 TEST(Lanes, NonVectorisableConfigsFallBackOrRaise) {
   const std::vector<std::string> names = {"plant.Cy_alpha"};

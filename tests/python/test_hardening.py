@@ -123,6 +123,8 @@ def sigint_latency(call: str) -> float:
     KeyboardInterrupt caught around the call (process start and exit are not part of it)."""
     code = "\n".join([
         "import os, signal, sys, threading, time, hsuv",
+        # a shell's background job inherits SIGINT ignored: give the child Python's own handler
+        "signal.signal(signal.SIGINT, signal.default_int_handler)",
         SETUP,
         "def fire():",
         "    time.sleep(1.5)",

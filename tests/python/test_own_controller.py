@@ -292,8 +292,10 @@ def test_ctrl_c_stops_the_workers(tmp_path):
     cmd = [sys.executable, "-m", "hsuv", "sweep", "paper-fig3", "--n", "400", "--no-progress", "--out",
            str(tmp_path / "sw"), "--set", "controller.type=pid", "--controller", "own_controller_example:make_pid",
            "--workers", "2"]  # minutes of work
+    # SIGINT back to its default in the child (a shell's background job inherits it ignored, and
+    # Python then installs no KeyboardInterrupt handler)
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(),
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline and len(_children(proc.pid)) < 2:

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <algorithm>
 #include <limits>
@@ -269,5 +270,52 @@ TEST(Sea, RunsInTheLanesKernelBitForBit) {
       EXPECT_EQ(std::memcmp(a.data(), b.data(), sizeof(double) * a.size()), 0) << what;
       EXPECT_FALSE(alone.scalar) << what;  // the kernel's own run, not a hand-off to the scalar path
     }
+  }
+}
+
+// Submerged in a sea the plant takes the fixed medium with the flow relative to the water (the
+// form the lanes kernel steps): against the general forces at sigma = 1 written out here (fluid
+// forces in the relative flow, the Froude-Krylov and added-mass terms of the water's
+// acceleration, M(1)^-1), linear and cross-flow hydrodynamics, at states around the hull.
+TEST(Sea, SubmergedFixedMediumEqualsTheGeneralForces) {
+  for (const Hydrodynamics hydro : {Hydrodynamics::Linear, Hydrodynamics::CrossFlow}) {
+    ScenarioConfig c = sea_scenario(jonswap(3.25, 9.7, 60));
+    c.model.hydrodynamics = hydro;
+    c.model.density = DensityMode::Physical;
+    const Model plant(c.plant_vehicle, c.environment, c.model);
+    const PlantCoefficients& p = plant.coefficients();
+    std::mt19937_64 gen(3);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    double worst = 0.0;
+    for (int n = 0; n < 200; ++n) {
+      const double xb[6] = {20.0 + 5.0 * u(gen), 2.0 * u(gen), 0.5 * u(gen), 0.6 * u(gen),
+                            c.environment.x_s - 12.0 - 3.0 * (u(gen) + 1.0), 50.0 * u(gen)};
+      const double t = 5.0 * (u(gen) + 1.0), delta = 0.3 * u(gen);
+      ASSERT_EQ(plant.regime_at(t, xb), Regime::Submerged);
+      PlantInput input;
+      input.delta_e = delta;
+      double got[6];
+      plant.body_derivatives(t, xb, input, Regime::Submerged, got);
+      // the general path, written out
+      const Kinematics k = Kinematics::of_body(xb);
+      const WaterFlowT<double> w = plant.sea().flow(xb[4] - c.environment.x_s, xb[5], t);
+      const physics::RelativeFlowT<double> r = physics::relative_flow(k, w);
+      const Medium med = plant.medium(Immersion{1.0, 0.0});
+      physics::ForcesT<double> f = physics::forces(p, plant.options(), p.thrust0, k, r.flow, med, 0.0, true);
+      const double rho_V = p.rho_water * c.plant_vehicle.V;
+      f.Fx += (rho_V + med.lambda11) * r.a_x;
+      f.Fy += (rho_V + med.lambda22) * r.a_y;
+      f.Mz += med.lambda26 * r.a_y;
+      const BodyAccelerationT<double> a = physics::acceleration_of(f, p, plant.options(), med, delta);
+      const double want[3] = {a.n0, a.n1, a.n2};
+      for (int i = 0; i < 3; ++i) {
+        const double scale = 1.0 + std::abs(want[i]);
+        worst = std::max(worst, std::abs(got[i] - want[i]) / scale);
+      }
+      EXPECT_GT(std::abs(r.a_x) + std::abs(r.a_y), 1e-3);  // the water moves here
+    }
+    std::printf("submerged in a sea, fixed medium against the general forces: worst %.2e (%s)\n", worst,
+                hydro == Hydrodynamics::Linear ? "linear" : "cross_flow");
+    EXPECT_LT(worst, 1e-12) << (hydro == Hydrodynamics::Linear ? "linear" : "cross_flow");
   }
 }

@@ -158,11 +158,14 @@ HSUV_INLINE T row_probe(const T& t, const T* x, const T& held, const T& theta_c)
 /// (and, with `sample`, its sample: held = clamp(delta_cmd)), on any scalar.
 /// `theta_c` is the command at t: computed here unless `have_theta_c` (stages at the same time
 /// share it, as the scalar path's command_at does). `seas`: the lanes' seas, or nullptr if no
-/// lane of the vector is in a sea's water.
+/// lane of the vector is in a sea's water. `alpha` (if given) receives the flow angle of x (the
+/// log row's).
 template <class Law, int N, class T>
 HSUV_INLINE void evaluate(const Uniform& u, const LaneCoefficientsT<T>& c, const VectorSeas* seas, const T& t,
-                          const T* x, bool sample, T& held, T* dx, T& theta_c, bool have_theta_c) {
+                          const T* x, bool sample, T& held, T* dx, T& theta_c, bool have_theta_c,
+                          T* alpha = nullptr) {
   const KinematicsT<T> k = KinematicsT<T>::of_body(x);
+  if (alpha != nullptr) *alpha = k.alpha;
   if (!have_theta_c) theta_c = physics::command_value(u.command, t);
   const T tc = theta_c;
   const T z1r = x[6], z2r = x[7];
@@ -455,7 +458,7 @@ struct LaneSystem : SystemBase {
     held = std::clamp(out.delta_cmd, -dmax, dmax);
     const double x[8] = {X[0] * X[0] + X[1] * X[1], X[1], X[2], X[3], X[4], X[5], X[6], X[7]};
     row_not_finite |= row_probe(t, x, held, in.theta_c) != 0.0;
-    metrics.row(t, X[3] - in.z1r, held, X[2], X[3], in.theta_c, 0.0);
+    metrics.row(t, X[3] - in.z1r, held, X[2], X[3], in.theta_c, in.kin.alpha, 0.0);
   }
   template <class Stepper>
   bool on_step(const Stepper& s) {
@@ -514,12 +517,12 @@ HSUV_CLONES void step_group(Group<Law, N>& g) {
     const B t = B::load(&g.t[l]), h = B::load(&g.h[l]);
     // stage 1 at the accepted point, with the sample (held = clamp(delta_cmd)) and the log row
     B held = B::load(&g.held[l]);
-    B theta_c, theta_c_mid;
-    evaluate<Law, N>(u, c, seas, t, x0, true, held, k, theta_c, false);
+    B theta_c, theta_c_mid, alpha;
+    evaluate<Law, N>(u, c, seas, t, x0, true, held, k, theta_c, false, &alpha);
     held.store(&g.held[l]);
     const B row_values[8] = {x0[0] * x0[0] + x0[1] * x0[1], x0[1], x0[2], x0[3], x0[4], x0[5], x0[6], x0[7]};
     row_probe(t, row_values, held, theta_c).store(&g.probe[l]);
-    g.metrics[l / VW].row(t, x0[3] - x0[6], held, x0[2], x0[3], theta_c, B(0.0));
+    g.metrics[l / VW].row(t, x0[3] - x0[6], held, x0[2], x0[3], theta_c, alpha, B(0.0));
     for (int i = 0; i < D; ++i) sum[i] = k[i];
     for (int s = 1; s < 4; ++s) {
       const B step = s == 3 ? h : 0.5 * h;  // t0 + 0.5 h, t0 + h: the stage times of Rk4
@@ -574,7 +577,7 @@ HSUV_CLONES void step_group_dopri5(Group<Law, N>& g) {
       select(row, row_probe(t, row_values, held, theta_c), B(0.0)).store(&g.probe[l]);
       MetricsAccumulatorT<B>& m = g.metrics[l / VW];
       const MetricsAccumulatorT<B> before = m;
-      m.row(t, y0[3] - y0[6], held, y0[2], y0[3], theta_c, B(0.0));
+      m.row(t, y0[3] - y0[6], held, y0[2], y0[3], theta_c, -math::atan2(y0[1], y0[0]), B(0.0));  // KinematicsT's alpha
       if (math::any(math::mask_not(row)))
         MetricsAccumulatorT<B>::for_each_field_of([&](B& now, const B& old) HSUV_LAMBDA { now = select(row, now, old); },
                                                   m, before);

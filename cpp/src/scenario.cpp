@@ -257,15 +257,15 @@ std::vector<std::string> Metrics::names() {
   return {"rms_e1",        "max_e1",        "rms_e1_before", "max_e1_before", "rms_e1_during",
           "max_e1_during", "rms_e1_after",  "max_e1_after",  "settling_time", "control_effort",
           "chattering",    "time_saturated", "max_delta",    "exit_time",     "exit_speed",
-          "t_final",       "max_e1_settled", "max_omega",    "max_theta_error", "non_finite",
-          "status"};
+          "t_final",       "max_e1_settled", "max_omega",    "max_theta_error", "max_alpha",
+          "non_finite",    "status"};
 }
 
 std::vector<double> Metrics::values() const {
   return {rms_e1,        max_e1,        rms_e1_before, max_e1_before, rms_e1_during, max_e1_during,
           rms_e1_after,  max_e1_after,  settling_time, control_effort, chattering,   time_saturated,
           max_delta,     exit_time,     exit_speed,    t_final,       max_e1_settled, max_omega,  max_theta_error,
-          non_finite,    static_cast<double>(status)};
+          max_alpha,     non_finite,    static_cast<double>(status)};
 }
 
 Metrics compute_metrics(const SimulationResult& r, double delta_max, double settle_band, double settle_after) {
@@ -297,7 +297,7 @@ Metrics compute_metrics(const SimulationResult& r, double delta_max, double sett
     for (Eigen::Index j = 0; j < L.cols(); ++j)
       if (defined[static_cast<std::size_t>(j)] && !std::isfinite(L(i, j))) non_finite += 1.0;
     acc.row(t, L(i, column::e1), L(i, column::delta_e), L(i, column::omega), L(i, column::theta),
-            L(i, column::theta_c), non_finite);
+            L(i, column::theta_c), L(i, column::alpha), non_finite);
   }
   Vector6 final_state = Vector6::Zero();
   double t_final = 0.0;

@@ -408,7 +408,7 @@ class ClosedLoopSystem : public SystemBase {
     r[column::lyapunov] = out.lyapunov;
     for (int j = 0; j < n_ctrl_; ++j) r[column::count + j] = X[kCtrl + j];
     metrics_.row(t, r[column::e1], applied, r[column::omega], r[column::theta], r[column::theta_c],
-                 count_non_finite(r));
+                 r[column::alpha], count_non_finite(r));
   }
 
   /// The non-finite values of a row, leaving out the columns NaN by design (s, V of a law that

@@ -150,5 +150,5 @@ def _judged(result, plant, opts, closed_loop, columns=None) -> Trajectory:
     v = verdict(result, bounds=_core.VerdictBounds(), closed_loop=closed_loop, delta_max=plant.vehicle.delta_max,
                 v_min=opts.v_min)
     trajectory = Trajectory(result, columns=columns, verdict=v)
-    warn_if_out_of_range(trajectory.alpha, plant.options.hydrodynamics)
+    warn_if_out_of_range(result.metrics.to_dict()["max_alpha"], plant.options.hydrodynamics)
     return trajectory

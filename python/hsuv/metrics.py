@@ -16,6 +16,8 @@ Metrics (SI, radians) and how C++ computes them from the log:
   ``[verdict] settle_after`` of the scenario) [rad], ``max_omega`` [rad/s], ``max_theta_error``
   (max |theta - theta_c|) [rad], ``non_finite`` (how many logged values are NaN/inf, leaving out
   the columns the law does not define, e.g. s and V of feedback linearisation).
+- ``max_alpha``: max |alpha| [rad]; beyond 90 deg the flow meets the hull from the side or from
+  behind, outside the range of the linear hydrodynamics (a RangeWarning says so).
 
 ``verdict(result)`` judges a run by these metrics (``_core.judge``, the same judge as the batch);
 a RunResult carries it as ``verdict`` and ``verdict_reason``.
@@ -28,7 +30,8 @@ from . import _core
 
 NAMES = tuple(_core.Metrics.names())
 ANGLE_METRICS = ("rms_e1", "max_e1", "rms_e1_before", "max_e1_before", "rms_e1_during", "max_e1_during",
-                 "rms_e1_after", "max_e1_after", "chattering", "max_delta", "max_e1_settled", "max_theta_error")
+                 "rms_e1_after", "max_e1_after", "chattering", "max_delta", "max_e1_settled", "max_theta_error",
+                 "max_alpha")
 """Metrics in radians (renamed *_deg by to_degrees); control_effort stays rad^2 s."""
 
 UNITS = {"settling_time": "s", "control_effort": "rad^2 s", "time_saturated": "s", "exit_time": "s",

@@ -136,17 +136,18 @@ class RangeWarning(UserWarning):
 LINEAR_ALPHA_RANGE = math.pi / 2
 
 
-def warn_if_out_of_range(alpha, hydrodynamics) -> None:
+def warn_if_out_of_range(max_alpha, hydrodynamics, runs: str = "") -> None:
     """A RangeWarning when a run under the linear hydrodynamics reached |alpha| > 90 deg
-    (`alpha`: the run's logged flow angles [rad]; `hydrodynamics`: its option, enum or name)."""
+    (`max_alpha`: the run's largest |alpha| [rad], its ``max_alpha`` metric, streamed with the
+    run whether or not it keeps a log; `hydrodynamics`: its option, enum or name; `runs`: which
+    runs of a batch, for the message)."""
     name = getattr(hydrodynamics, "name", hydrodynamics)
-    if name != "linear" or len(alpha) == 0:
+    worst = float(max_alpha)
+    if name != "linear" or not worst > LINEAR_ALPHA_RANGE:
         return
-    worst = float(np.nanmax(np.abs(alpha)))
-    if worst > LINEAR_ALPHA_RANGE:
-        warnings.warn(f"linear hydrodynamics outside their range: |alpha| reached {math.degrees(worst):.0f} deg "
-                      f"(> {math.degrees(LINEAR_ALPHA_RANGE):.0f} deg); hydrodynamics='cross_flow' holds at "
-                      f"every attitude", RangeWarning, stacklevel=3)
+    warnings.warn(f"linear hydrodynamics outside their range: |alpha| reached {math.degrees(worst):.0f} deg "
+                  f"(> {math.degrees(LINEAR_ALPHA_RANGE):.0f} deg){runs}; hydrodynamics='cross_flow' holds at "
+                  f"every attitude", RangeWarning, stacklevel=3)
 
 
 # A bare _core.Model (what a law's .model returns) pickles as its constructor's arguments.

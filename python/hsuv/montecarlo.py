@@ -402,6 +402,18 @@ def _run_on_dask(client, plan, bounds, threads, grid, cols, bar, engine="auto"):
     return results
 
 
+def _warn_if_out_of_range(df, hydrodynamics) -> None:
+    """One RangeWarning for the runs of a table that left the linear hydrodynamics' range."""
+    if "max_alpha" not in df or len(df) == 0:
+        return
+    from .model import LINEAR_ALPHA_RANGE, warn_if_out_of_range
+
+    alpha = df["max_alpha"].to_numpy(dtype=float)
+    outside = alpha > LINEAR_ALPHA_RANGE
+    if outside.any():
+        warn_if_out_of_range(alpha[outside].max(), hydrodynamics, runs=f" in {int(outside.sum())} of {len(df)} runs")
+
+
 def _assemble(plan, bounds, results, want_traj, samples=None):
     """The table (and trajectories) of the chunks' results; samples: the chunks' parameter rows
     if still at hand (else drawn again: the same values)."""
@@ -415,6 +427,7 @@ def _assemble(plan, bounds, results, want_traj, samples=None):
         empty = run_batch(plan.config, plan.names, np.empty((0, len(plan.names))), 1)
         df = frame_of(plan.names, np.empty((0, len(plan.names))), empty, 0)
     df.attrs.update(plan.attrs())
+    _warn_if_out_of_range(df, plan.config.model.hydrodynamics)
     if not want_traj:
         return df
     if results:

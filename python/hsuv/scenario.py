@@ -1052,8 +1052,7 @@ class RunResult(Trajectory):
         self.verdict = v.name
         self.verdict_reason = v.reason
         self.success = bool(v.ok)
-        if "alpha" in self.columns:
-            warn_if_out_of_range(self.alpha, config.model.hydrodynamics)
+        warn_if_out_of_range(self.metrics["max_alpha"], config.model.hydrodynamics)
 
     def metadata(self) -> dict:
         """What the written files carry besides the columns: verdict, reason, status, scenario

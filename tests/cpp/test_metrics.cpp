@@ -62,6 +62,7 @@ Metrics two_pass_metrics(const SimulationResult& r, double delta_max, double set
     if (t >= window) m.max_e1_settled = std::max(m.max_e1_settled, e);
     m.max_omega = std::max(m.max_omega, std::abs(L(i, column::omega)));
     m.max_theta_error = std::max(m.max_theta_error, std::abs(L(i, column::theta) - L(i, column::theta_c)));
+    m.max_alpha = std::max(m.max_alpha, std::abs(L(i, column::alpha)));
     for (Eigen::Index j = 0; j < L.cols(); ++j)
       if (defined[static_cast<std::size_t>(j)] && !std::isfinite(L(i, j))) m.non_finite += 1.0;
     if (e > settle_band) {
@@ -244,7 +245,7 @@ TEST(Metrics, AccumulatorReplaysEventsFirstOrInterleaved) {
     for (Eigen::Index j = 0; j < L.cols(); ++j)
       if (!std::isfinite(L(i, j)) && r.columns[j] != "s" && r.columns[j] != "lyapunov") nf += 1.0;
     interleaved.row(t, L(i, column::e1), L(i, column::delta_e), L(i, column::omega), L(i, column::theta),
-                    L(i, column::theta_c), nf);
+                    L(i, column::theta_c), L(i, column::alpha), nf);
   }
   const auto last = L.row(L.rows() - 1);
   Vector6 x;
@@ -442,11 +443,12 @@ TEST(Metrics, BatchLanesEqualTheDoubleInstance) {
     B nf(0.0);
     for (int l = 0; l < W; ++l) nf.set(l, static_cast<double>(l % 2) * static_cast<double>(i % 3 == 0));
     batch.row(column_batch(i, column::t), column_batch(i, column::e1), column_batch(i, column::delta_e),
-              column_batch(i, column::omega), column_batch(i, column::theta), column_batch(i, column::theta_c), nf);
+              column_batch(i, column::omega), column_batch(i, column::theta), column_batch(i, column::theta_c),
+              column_batch(i, column::alpha), nf);
     for (int l = 0; l < W; ++l) {
       const auto& L = runs[l].log;
       one[l].row(L(i, column::t), L(i, column::e1), L(i, column::delta_e), L(i, column::omega), L(i, column::theta),
-                 L(i, column::theta_c), nf[l]);
+                 L(i, column::theta_c), L(i, column::alpha), nf[l]);
     }
   }
   EXPECT_NE(batch.split_open[2], 0.0);  // the lanes split at the CB crossing were met

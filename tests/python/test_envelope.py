@@ -129,3 +129,28 @@ def test_linearize_is_exact_for_cross_flow(height):
         e[j] = 1e-6 * max(1.0, abs(x[j]))
         fd[:, j] = (m.derivatives(0.0, x + e, 0.05) - m.derivatives(0.0, x - e, 0.05)) / (2 * e[j])
     assert np.abs(A - fd).max() <= 1e-8 * np.abs(fd).max()
+
+
+def test_range_warning_comes_from_the_streamed_metric_without_a_log_and_from_montecarlo():
+    # The flow from behind from the start: |alpha| = 120 deg under the linear hydrodynamics.
+    scen = hsuv.load_scenario("paper-fig2", overrides=["initial.alpha_deg=120", "simulation.t_end=0.3"])
+    from hsuv.scenario import run_config
+
+    cfg = hsuv._core.copy_config(scen.config)
+    o = cfg.options
+    o.log = hsuv._core.LogMode.metrics_only  # no per-step log: the metric still streams
+    cfg.options = o
+    with pytest.warns(hsuv.RangeWarning, match="linear hydrodynamics outside their range"):
+        res = run_config(cfg)
+    with pytest.warns(hsuv.RangeWarning):
+        logged = scen.run()
+    assert len(res) <= 1 and res.metrics["max_alpha"] >= np.radians(120.0)
+    assert res.metrics["max_alpha"] == np.abs(logged.alpha).max()  # the streamed metric is the log's max
+    pytest.importorskip("pandas")
+    with pytest.warns(hsuv.RangeWarning, match=r"in 8 of 8 runs"):
+        df = hsuv.montecarlo(scen, {"x0.v": {"dist": "uniform", "low": 18.0, "high": 22.0}}, n=8, progress=False)
+    assert (df["max_alpha"] > np.pi / 2).all()
+    calm = hsuv.load_scenario("paper-fig2", overrides=["simulation.t_end=0.3"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", hsuv.RangeWarning)  # inside the range: no warning
+        hsuv.montecarlo(calm, {"x0.v": {"dist": "uniform", "low": 18.0, "high": 22.0}}, n=8, progress=False)

@@ -140,6 +140,7 @@ def _numpy_metrics(raw, delta_max, settle_band, settle_after):
     out["max_e1_settled"] = np.abs(e1[t >= min(settle_after, t[-1])]).max()
     out["max_omega"] = np.abs(L[:, cols["omega"]]).max()
     out["max_theta_error"] = np.abs(L[:, cols["theta"]] - L[:, cols["theta_c"]]).max()
+    out["max_alpha"] = np.abs(L[:, cols["alpha"]]).max()
     out["t_final"] = t[-1]
     return out
 

@@ -42,6 +42,9 @@ struct Metrics {
   double max_e1_settled = 0.0;
   double max_omega = 0.0;        ///< max |omega| [rad/s]
   double max_theta_error = 0.0;  ///< max |theta - theta_c| [rad]
+  /// max |alpha| [rad]: beyond pi/2 the flow meets the hull from behind (outside the linear
+  /// hydrodynamics' range)
+  double max_alpha = 0.0;
   /// Number of non-finite values in the log (the columns the law defines; see
   /// SimulationResult::undefined_columns) and in the final state.
   double non_finite = 0.0;
@@ -108,7 +111,7 @@ struct MetricsAccumulatorT {
   T last_outside;                ///< last time |e1| > settle_band (0 if never: the settling time)
   T max_e1_settled;              ///< over the rows at t >= settle_after
   T t_latest, max_e1_latest;     ///< over the rows at the latest time (a run that ends before settle_after)
-  T max_omega, max_theta_error, non_finite;
+  T max_omega, max_theta_error, max_alpha, non_finite;
   T split_open;  ///< 1 while the CB crossing is seen and a nose or tail event is not: choices 1-3 are live
   /// Per split choice, per segment (before, during, after): the integral of e1^2, the duration,
   /// the max |e1|.
@@ -128,11 +131,11 @@ struct MetricsAccumulatorT {
     t_latest = math::splat<T>(-inf);
   }
 
-  /// One log row: time, e1 = theta - z1r, the applied elevator, omega, theta, theta_c, and how
-  /// many of the row's (defined) values are not finite.
+  /// One log row: time, e1 = theta - z1r, the applied elevator, omega, theta, theta_c, the flow
+  /// angle alpha, and how many of the row's (defined) values are not finite.
   /// (Forced inline: with a batch type in its signature it must be compiled inside the caller's
   /// target clone.)
-  HSUV_INLINE void row(T t, T e1, T delta_e, T omega, T theta, T theta_c, T non_finite_values) {
+  HSUV_INLINE void row(T t, T e1, T delta_e, T omega, T theta, T theta_c, T alpha, T non_finite_values) {
     using math::select;
     const T zero = math::splat<T>(0.0);
     const T e = math::abs(e1);
@@ -146,6 +149,7 @@ struct MetricsAccumulatorT {
     t_latest = select(later, t, t_latest);
     max_into(max_omega, math::abs(omega));
     max_into(max_theta_error, math::abs(theta - theta_c));
+    max_into(max_alpha, math::abs(alpha));
     non_finite = non_finite + non_finite_values;
     const Mask outside = e > settle_band;
     last_outside = select(outside, t, last_outside);
@@ -264,6 +268,7 @@ struct MetricsAccumulatorT {
     m.max_e1_settled = t_final < settle_after ? max_e1_latest : max_e1_settled;
     m.max_omega = max_omega;
     m.max_theta_error = max_theta_error;
+    m.max_alpha = max_alpha;
     m.non_finite = non_finite;
     m.final_state = final_state;
     return m;
@@ -299,6 +304,7 @@ struct MetricsAccumulatorT {
     f(a.max_e1_latest...);
     f(a.max_omega...);
     f(a.max_theta_error...);
+    f(a.max_alpha...);
     f(a.non_finite...);
     f(a.split_open...);
     for (int k = 0; k < kSplits; ++k)
@@ -308,7 +314,7 @@ struct MetricsAccumulatorT {
         f(a.segment_max[k][s]...);
       }
   }
-  static constexpr int kFieldCount = 27 + kSplits * 3 * 3;
+  static constexpr int kFieldCount = 28 + kSplits * 3 * 3;
 
   /// Calls f(T&) for every member, in the order of for_each_field_of.
   template <class F>

@@ -104,11 +104,11 @@ Model::Model(VehicleParams vehicle, Environment environment, ModelOptions option
   coef_ = plant_coefficients(vehicle_, environment_, options_);
   if (options_.exit_model == ExitModel::Strip) strip_ = make_strip_hull(vehicle_, options_);
   sea_ = Sea(environment_.sea, environment_.g);
-  // The strip sections see a plane surface: a sea would need each section's own surface height.
-  if (sea_.active() && options_.exit_model == ExitModel::Strip)
-    throw std::invalid_argument(
-        "ModelOptions.exit_model 'strip' does not take a sea (Environment.sea of kind other than none): "
-        "use exit_model 'wetted_length' or 'switch' with a sea");
+  for (int i = 0; i < sea_.size(); ++i) {
+    const double a = sea_.amplitudes()[i], k = std::abs(sea_.wave_numbers()[i]);
+    sea_max_slope_rate_ += a * k * sea_.frequencies()[i];
+    sea_max_curvature_ += a * k * k;
+  }
 }
 
 FixedMediumT<double> physics::make_fixed_medium(const PlantCoefficients& p, DensityMode density, double sigma) {
@@ -205,14 +205,42 @@ std::array<double, 3> Model::surface_heights(double t, const double* xb) const {
   const double top = c >= 0.0 ? 0.5 * vehicle_.L : -0.5 * vehicle_.L;  // the end the higher one when flat
   // Far from the surface (|flat height| > max |eta|) the height's sign is known: the flat height
   // less the largest elevation, a lower bound of |height| (what the event-rate skip needs).
+  // The strip model's ends are their rims: the circle's highest (lowest) point above the
+  // surface's tangent plane at the end, r |sin(theta) + slope cos(theta)| (as the sections see it).
+  const double r = strip_.radius;
+  const double reach = sea_.max_elevation() + r * sea_.max_slope() * std::abs(c);
+  auto height = [&](double s, double rim) {
+    const double flat = xb[4] + s * c - environment_.x_s + rim * r * std::abs(sn);
+    if (flat > reach) return flat - reach;
+    if (flat < -reach) return flat + reach;
+    const SurfaceT<double> at = sea_.surface(xb[5] + s * sn, t);
+    return xb[4] + s * c - environment_.x_s - at.eta + rim * r * std::abs(sn + at.slope * c);
+  };
+  if (r == 0.0) {  // points of the axis
+    auto axis = [&](double s) {
+      const double flat = xb[4] + s * c - environment_.x_s;
+      if (flat > sea_.max_elevation()) return flat - sea_.max_elevation();
+      if (flat < -sea_.max_elevation()) return flat + sea_.max_elevation();
+      return flat - sea_.surface(xb[5] + s * sn, t).eta;
+    };
+    return {axis(top), axis(0.0), axis(-top)};
+  }
+  return {height(top, 1.0), height(0.0, 0.0), height(-top, -1.0)};
+}
+
+std::array<double, 2> Model::fin_heights(double t, const double* xb) const {
+  if (!sea_.active()) return fin_heights(xb);
+  double sn, c;
+  math::sincos(xb[3], sn, c);
+  const double half = c >= 0.0 ? 0.5 * vehicle_.fin_chord : -0.5 * vehicle_.fin_chord;
   const double reach = sea_.max_elevation();
-  auto height = [&](double s) {
+  auto height = [&](double s) {  // as surface_heights(t, xb): a lower bound of |height| far off
     const double flat = xb[4] + s * c - environment_.x_s;
     if (flat > reach) return flat - reach;
     if (flat < -reach) return flat + reach;
     return flat - sea_.surface(xb[5] + s * sn, t).eta;
   };
-  return {height(top), height(0.0), height(-top)};
+  return {height(vehicle_.fin_station + half), height(vehicle_.fin_station - half)};
 }
 
 Regime Model::regime_at(double t, const double* xb) const {

@@ -232,7 +232,7 @@ class ClosedLoopSystem : public SystemBase {
     g[1] = h[1];
     g[2] = h[2];
     if (plant_.has_fin_events()) {  // the strip model's fins: kinks of their wetted share
-      const auto f = plant_.fin_heights(X.data());
+      const auto f = plant_.fin_heights(t, X.data());
       g[3] = f[0];
       g[4] = f[1];
     }
@@ -262,6 +262,20 @@ class ClosedLoopSystem : public SystemBase {
       R[0] += sea.max_rate() + sea.max_slope() * (rate_y0 + half * rate_theta);
       R[1] += sea.max_rate() + sea.max_slope() * rate_y0;
       R[2] += sea.max_rate() + sea.max_slope() * (rate_y0 + half * rate_theta);
+      if (const double r = plant_.strip_hull().radius; r > 0.0) {
+        // the strip model's rims r |sin(theta) + slope cos(theta)|: beyond r |theta'| (in
+        // surface_reach) the slope's own rate, |d slope/dt| + |slope| |theta'|
+        const double rim = r * (plant_.sea_max_slope_rate() +
+                                plant_.sea_max_curvature() * (rate_y0 + half * rate_theta) +
+                                sea.max_slope() * rate_theta);
+        R[0] += rim;
+        R[2] += rim;
+      }
+      if (plant_.has_fin_events()) {  // the fins' chord ends
+        const double reach = std::abs(plant_.vehicle().fin_station) + 0.5 * plant_.vehicle().fin_chord;
+        R[3] += sea.max_rate() + sea.max_slope() * (rate_y0 + reach * rate_theta);
+        R[4] += sea.max_rate() + sea.max_slope() * (rate_y0 + reach * rate_theta);
+      }
     }
     return true;
   }

@@ -99,6 +99,14 @@ class Model {
   /// Surface events against the surface at time t: [top end, CB, bottom end] heights above the
   /// local surface x_s + eta(y, t) at each point [m] (surface_heights(xb) in still water).
   std::array<double, 3> surface_heights(double t, const double* xb) const;
+  /// The strip model's fin events against the surface at time t: the heights of the fins'
+  /// chord ends above the local surface, the upper end (in the still-water sense) first
+  /// (fin_heights(xb) in still water).
+  std::array<double, 2> fin_heights(double t, const double* xb) const;
+  /// Bounds over all y0, t of |d2 eta/dy dt| and |d2 eta/dy2| (0 in still water): with the
+  /// strip model's rims the hull's event rates carry the surface slope's rate.
+  double sea_max_slope_rate() const { return sea_max_slope_rate_; }
+  double sea_max_curvature() const { return sea_max_curvature_; }
   /// The regime of a body state at time t from its surface heights (regime_of(x0, theta) in
   /// still water).
   Regime regime_at(double t, const double* xb) const;
@@ -113,6 +121,8 @@ class Model {
     if (sigma_dot) *sigma_dot = T(0.0);
     if (regime == Regime::Submerged) return ImmersionT<T>{T(1.0), T(0.0)};
     if (regime == Regime::Air || options_.exit_model == ExitModel::Switch) return ImmersionT<T>{T(0.0), T(0.0)};
+    // the strip model's sections each against their local surface (its rates come with it)
+    if (options_.exit_model == ExitModel::Strip) return physics::sea_strip_immersion(strip_, coef_.x_s, sea_, k, t);
     T rate;
     const ImmersionT<T> im = physics::sea_crossing_immersion(coef_, sea_, k, t, rate);
     if (sigma_dot) *sigma_dot = rate;
@@ -212,6 +222,7 @@ class Model {
   PlantCoefficients coef_;
   StripHull strip_;
   Sea sea_;
+  double sea_max_slope_rate_ = 0.0, sea_max_curvature_ = 0.0;
 };
 
 // ------------------------------------------------------------------------------------------------

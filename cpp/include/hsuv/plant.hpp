@@ -370,6 +370,140 @@ HSUV_INLINE ImmersionT<T> strip_immersion(const StripHull& hull, double surface,
   return im;
 }
 
+namespace strip {
+/// The surface at y with the derivatives the sections' rates need: eta, its slope and rate (as
+/// Sea::surface, same terms in the same order) and the slope's own derivatives d2 eta/dy2 and
+/// d2 eta/dy dt.
+template <class T>
+struct LocalSurfaceT {
+  T eta = T(0.0), slope = T(0.0), rate = T(0.0), curvature = T(0.0), slope_rate = T(0.0);
+};
+template <class T, class Time>
+HSUV_INLINE LocalSurfaceT<T> local_surface(const Sea& sea, const T& y, const Time& t) {
+  LocalSurfaceT<T> s;
+  const Time ts = t + sea.state().time_offset;
+  const std::vector<double>&a = sea.amplitudes(), &om = sea.frequencies(), &kn = sea.wave_numbers(),
+                            &ph = sea.phases();
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    T sn, cs;
+    math::sincos(T(kn[i] * y - om[i] * ts + ph[i]), sn, cs);
+    s.eta += a[i] * cs;
+    s.slope -= a[i] * kn[i] * sn;
+    s.rate += a[i] * om[i] * sn;
+    s.curvature -= a[i] * kn[i] * kn[i] * cs;
+    s.slope_rate += a[i] * kn[i] * om[i] * cs;
+  }
+  return s;
+}
+}  // namespace strip
+
+/// The strip model's immersion against a moving surface (docs/model.md, Waves). Over each
+/// section the surface is its tangent plane at the section's centre: height x_s + eta_j + m_j
+/// (y - y_j) with eta_j, m_j = d eta/dy at y_j = y0 + s_j sin(theta). A point (s, r) of the
+/// section (axial s, body-lateral r) is at height x0 + s cos - r sin and horizontal position
+/// y0 + s sin + r cos, so it lies below that plane when
+///   d_j(s) + r (sin + m_j cos) > 0,   d_j(s) = depth_j - (s - s_j)(cos - m_j sin),
+/// depth_j = x_s + eta_j - x0 - s_j cos the centre's depth under its plane: the still-water cut
+/// with the depth d_j(s) (linear in s) and the circle's reach r |sin + m_j cos| (the plane's tilt
+/// turns the chord). The share is again the exact mean of disc_share over the section, so the
+/// cut is exact under any plane surface; a wave's curvature over one section is what it leaves
+/// out. The rates follow the motion and the surface (eta_t, and the slope's rate through
+/// d2 eta/dy dt and d2 eta/dy2). The fins' share is that of their chord under the surface taken
+/// linear between the chord's ends (its kinks are where the ends cross: the fin events).
+template <class T, class Time>
+HSUV_INLINE ImmersionT<T> sea_strip_immersion(const StripHull& hull, double x_s, const Sea& sea,
+                                              const KinematicsT<T>& k, const Time& t) {
+  const T c = k.cos_theta, sn = k.sin_theta, w = k.omega;
+  const T x0_dot = k.vx * c - k.vy * sn, y0_dot = k.vx * sn + k.vy * c;
+  const int n = hull.n;
+  const double h = hull.h, R = hull.radius;
+  ImmersionT<T> im;
+  im.strip = true;
+  T share_sum(0.0), moment_sum(0.0), lateral_sum(0.0), rate_sum(0.0);
+  T l22(0.0), l26(0.0), l66(0.0), l22_dot(0.0), l26_dot(0.0), l66_dot(0.0);
+  for (int j = 0; j < n; ++j) {
+    const double s_j = hull.station[j];
+    const T y_dot = y0_dot + s_j * c * w;
+    const strip::LocalSurfaceT<T> at = strip::local_surface(sea, T(k.y0 + s_j * sn), t);
+    const T m = at.slope, m_dot = at.slope_rate + at.curvature * y_dot;
+    const T depth = x_s + at.eta - k.x0 - s_j * c;
+    const T depth_dot = at.rate + m * y_dot - x0_dot + s_j * sn * w;
+    const T cp = c - m * sn, cp_dot = -(sn * w) - m_dot * sn - m * c * w;  // d_j falls by cp per metre of s
+    const T g = sn + m * c, g_dot = c * w + m_dot * c - m * sn * w;        // the chord's tilt
+    const double g_sign = value_of(g) >= 0.0 ? 1.0 : -1.0;
+    const T D = R * math::abs(g);
+    T share, share_dot, centroid, lateral(0.0);
+    if (hull.line_body || value_of(D) <= 1e-9 * h) {
+      if (math::abs(value_of(cp)) <= 1e-9) {  // the axis parallel to the local surface
+        share = T(value_of(depth) > 0.0 ? 1.0 : 0.0);
+        share_dot = T(0.0);
+        centroid = T(s_j);
+      } else {
+        const double side = value_of(cp) > 0.0 ? 1.0 : -1.0;  // +1: the section's upper end at s_j + h/2
+        const T abs_cp = math::abs(cp);
+        share = 0.5 + depth / (abs_cp * h);
+        share_dot = (depth_dot - depth * cp_dot / cp) / (abs_cp * h);
+        // unclipped at the hull's ends in the crossing, as in still water
+        const bool top = side > 0.0 ? j == n - 1 : j == 0, bottom = side > 0.0 ? j == 0 : j == n - 1;
+        if (!top && value_of(share) > 1.0) share = T(1.0), share_dot = T(0.0);
+        if (!bottom && value_of(share) < 0.0) share = T(0.0), share_dot = T(0.0);
+        centroid = s_j + side * (share - 1.0) * h / 2.0;
+      }
+    } else {
+      const T D_dot = R * g_sign * g_dot;
+      const T u_lo = (depth + 0.5 * h * cp) / D, u_hi = (depth - 0.5 * h * cp) / D;
+      const T u_lo_dot = (depth_dot + 0.5 * h * cp_dot - u_lo * D_dot) / D;
+      const T u_hi_dot = (depth_dot - 0.5 * h * cp_dot - u_hi * D_dot) / D;
+      const T du = u_hi - u_lo;
+      if (math::abs(value_of(du)) > 1e-5) {
+        const T F_lo = strip::disc_share_integral(u_lo), F_hi = strip::disc_share_integral(u_hi);
+        const T f_lo = strip::disc_share(u_lo), f_hi = strip::disc_share(u_hi);
+        share = (F_hi - F_lo) / du;
+        share_dot = ((share - f_lo) * u_lo_dot + (f_hi - share) * u_hi_dot) / du;
+        lateral = (strip::lateral_integral(u_hi) - strip::lateral_integral(u_lo)) / du;
+      } else {
+        const T u_mid = 0.5 * (u_lo + u_hi), q = 1.0 - u_mid * u_mid;
+        share = strip::disc_share(u_mid);
+        const T slope = value_of(q) > 0.0 ? T(2.0 * math::sqrt(q) / kPi) : T(0.0);
+        share_dot = slope * 0.5 * (u_lo_dot + u_hi_dot);
+        lateral = strip::lateral(u_mid);
+      }
+      lateral = g_sign * lateral;  // the submerged segment lies on the side the tilt puts down
+      centroid = T(s_j);
+    }
+    share_sum += share;
+    moment_sum += share * centroid;
+    lateral_sum += lateral;
+    rate_sum += share_dot;
+    l22 += hull.a22[j] * share, l26 += hull.a26[j] * share, l66 += hull.a66[j] * share;
+    l22_dot += hull.a22[j] * share_dot, l26_dot += hull.a26[j] * share_dot, l66_dot += hull.a66[j] * share_dot;
+  }
+  im.sigma = share_sum / double(n);
+  im.s_b = value_of(share_sum) > 0.0 ? T(moment_sum / share_sum) : T(0.0);
+  im.arm_axial = moment_sum / double(n);
+  im.arm_lateral = (2.0 * R / (3.0 * kPi)) * lateral_sum / double(n);
+  im.sigma_dot = rate_sum / double(n);
+  im.lambda22 = l22, im.lambda26 = l26, im.lambda66 = l66;
+  im.lambda22_dot = l22_dot, im.lambda26_dot = l26_dot, im.lambda66_dot = l66_dot;
+  if (hull.line_body) {
+    im.sigma_fin = im.sigma;
+  } else {
+    // depths of the chord's ends under the local surface
+    auto depth_at = [&](double s) { return T(x_s + sea.surface(T(k.y0 + s * sn), t).eta - k.x0 - s * c); };
+    const T d_a = depth_at(hull.fin_station - hull.fin_half_chord);
+    const T d_b = depth_at(hull.fin_station + hull.fin_half_chord);
+    const T spread = math::abs(d_a - d_b);
+    if (value_of(d_a) >= 0.0 && value_of(d_b) >= 0.0) {
+      im.sigma_fin = T(1.0);
+    } else if (value_of(d_a) <= 0.0 && value_of(d_b) <= 0.0) {
+      im.sigma_fin = T(0.0);
+    } else {  // one end under: the share of the chord whose depth is positive
+      im.sigma_fin = math::clamp(T((value_of(d_a) > 0.0 ? d_a : d_b) / spread), T(0.0), T(1.0));
+    }
+  }
+  return im;
+}
+
 /// The line-body immersion in the crossing against a moving surface, and its rate: the hull's
 /// line x0 + s cos(theta), y0 + s sin(theta) meets the surface x_s + eta(y, t) at the axial
 /// station s* where g(s) = x0 + s cos(theta) - x_s - eta(y0 + s sin(theta), t) = 0, found by

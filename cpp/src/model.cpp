@@ -243,6 +243,10 @@ std::array<double, 2> Model::fin_heights(double t, const double* xb) const {
   return {height(vehicle_.fin_station + half), height(vehicle_.fin_station - half)};
 }
 
+ImmersionT<double> Model::sea_strip_immersion(double t, const Kinematics& k) const {
+  return physics::sea_strip_immersion(strip_, coef_.x_s, sea_, k, t);
+}
+
 Regime Model::regime_at(double t, const double* xb) const {
   if (!sea_.active()) return regime_of(xb[4], xb[3]);
   const auto h = surface_heights(t, xb);

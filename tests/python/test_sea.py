@@ -121,3 +121,20 @@ def test_sea_runs_take_the_scalar_engine_and_lanes_says_why():
         one.set_parameter("sea.time_offset", values[i, 1])
         single = _core.make_simulator(one).run(one.x0)
         assert out["metrics"][i, j] == single.metrics.to_dict()["rms_e1"]
+
+
+def test_strip_exit_in_a_jonswap_sea_runs_in_closed_loop():
+    """The strip model takes a sea: the paper-fig3 sea-state-4 scenario with exit_model strip runs
+    to its end through the exit with the hull's and the fins' events (located on the moving
+    surface: tests/cpp/test_strip_sea.cpp), and the sea changes the run against the strip run in
+    still water."""
+    sea = load_scenario("paper-fig3-sea4", overrides=["model.exit_model=strip", "simulation.t_end=9"])
+    still = Scenario({k: v for k, v in sea.to_dict().items() if k != "sea"})
+    a, b = sea.run(), still.run()
+    assert a.status == "success", a.status
+    names = [e.name for e in a.events]
+    for name in ("nose_reaches_surface", "cb_crosses_surface", "fins_leave_surface", "tail_leaves_surface"):
+        assert name in names
+    assert a.t[-1] == pytest.approx(9.0)
+    assert not np.isnan(a.data).any()
+    assert [e.t for e in a.events] != [e.t for e in b.events]

@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <type_traits>
 #include <utility>
 
 #include "hsuv/params.hpp"
@@ -122,12 +123,19 @@ class Model {
     if (regime == Regime::Submerged) return ImmersionT<T>{T(1.0), T(0.0)};
     if (regime == Regime::Air || options_.exit_model == ExitModel::Switch) return ImmersionT<T>{T(0.0), T(0.0)};
     // the strip model's sections each against their local surface (its rates come with it)
-    if (options_.exit_model == ExitModel::Strip) return physics::sea_strip_immersion(strip_, coef_.x_s, sea_, k, t);
+    if (options_.exit_model == ExitModel::Strip) {
+      if constexpr (std::is_same_v<T, double>) return sea_strip_immersion(t, k);  // out of the hot path's line
+      else return physics::sea_strip_immersion(strip_, coef_.x_s, sea_, k, t);
+    }
     T rate;
     const ImmersionT<T> im = physics::sea_crossing_immersion(coef_, sea_, k, t, rate);
     if (sigma_dot) *sigma_dot = rate;
     return im;
   }
+
+  /// The strip model's sections against the moving surface (physics::sea_strip_immersion), out of
+  /// line: the still-water closed loop inlines immersion_at without it.
+  ImmersionT<double> sea_strip_immersion(double t, const Kinematics& k) const;
 
   /// The regime after surface event `event` (an index of surface_heights) in `direction`, or
   /// `current` if the event changes none: in switch mode only the CB crossing switches.

@@ -349,8 +349,12 @@ struct Group {
 };
 
 /// Twice the largest height of a point of the hull over the still level that the surface can
-/// reach: the hull's reach from its CB and the sea's largest elevation.
-double lane_length(const Model& plant) { return 2.0 * (plant.surface_reach() + plant.sea().max_elevation()); }
+/// reach: the hull's reach from its CB, the sea's largest elevation and, for the strip model's
+/// rims against a sloping surface, r times the largest slope.
+double lane_length(const Model& plant) {
+  const Sea& sea = plant.sea();
+  return 2.0 * (plant.surface_reach() + sea.max_elevation() + plant.strip_hull().radius * sea.max_slope());
+}
 
 /// The one-lane system at the surface: the integrator's own driver (events, exact re-steps) on
 /// the scalar path's right-hand side (ClosedLoopSystem::rhs: the double Model and controller).
@@ -418,7 +422,7 @@ struct LaneSystem : SystemBase {
     const auto heights = plant.surface_heights(t, X.data());
     for (int i = 0; i < 3; ++i) g[i] = heights[i];
     if (plant.has_fin_events()) {
-      const auto fins = plant.fin_heights(X.data());
+      const auto fins = plant.fin_heights(t, X.data());
       g[3] = fins[0];
       g[4] = fins[1];
     }

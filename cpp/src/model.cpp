@@ -105,11 +105,6 @@ Model::Model(VehicleParams vehicle, Environment environment, ModelOptions option
   coef_ = plant_coefficients(vehicle_, environment_, options_);
   if (options_.exit_model == ExitModel::Strip) strip_ = make_strip_hull(vehicle_, options_);
   sea_ = Sea(environment_.sea, environment_.g);
-  // The strip sections see a plane surface: a sea would need each section's own surface height.
-  if (sea_.active() && options_.exit_model == ExitModel::Strip)
-    throw std::invalid_argument(
-        "ModelOptions.exit_model 'strip' does not take a sea (Environment.sea of kind other than none): "
-        "use exit_model 'wetted_length' or 'switch' with a sea");
 }
 
 FixedMediumT<double> physics::make_fixed_medium(const PlantCoefficients& p, DensityMode density, double sigma) {
@@ -212,14 +207,46 @@ std::array<double, 3> Model::surface_heights(double t, const double* xb) const {
   const double top = c >= 0.0 ? 0.5 * vehicle_.L : -0.5 * vehicle_.L;  // the end the higher one when flat
   // Far from the surface (|flat height| > max |eta|) the height's sign is known: the flat height
   // less the largest elevation, a lower bound of |height| (what the event-rate skip needs).
+  // The strip model's ends are their rims: the circle's highest (lowest) point above the
+  // surface's tangent plane at the end, r |sin(theta) + slope cos(theta)| (as the sections see it).
+  const double r = strip_.radius;
+  const double reach = sea_.max_elevation() + r * sea_.max_slope() * std::abs(c);
+  auto height = [&](double s, double rim) {
+    const double flat = xb[4] + s * c - environment_.x_s + rim * r * std::abs(sn);
+    if (flat > reach) return flat - reach;
+    if (flat < -reach) return flat + reach;
+    const SurfaceT<double> at = sea_.surface(xb[5] + s * sn, t);
+    return xb[4] + s * c - environment_.x_s - at.eta + rim * r * std::abs(sn + at.slope * c);
+  };
+  if (r == 0.0) {  // points of the axis
+    auto axis = [&](double s) {
+      const double flat = xb[4] + s * c - environment_.x_s;
+      if (flat > sea_.max_elevation()) return flat - sea_.max_elevation();
+      if (flat < -sea_.max_elevation()) return flat + sea_.max_elevation();
+      return flat - sea_.surface(xb[5] + s * sn, t).eta;
+    };
+    return {axis(top), axis(0.0), axis(-top)};
+  }
+  return {height(top, 1.0), height(0.0, 0.0), height(-top, -1.0)};
+}
+
+std::array<double, 2> Model::fin_heights(double t, const double* xb) const {
+  if (!sea_.active()) return fin_heights(xb);
+  double sn, c;
+  math::sincos(xb[3], sn, c);
+  const double half = c >= 0.0 ? 0.5 * vehicle_.fin_chord : -0.5 * vehicle_.fin_chord;
   const double reach = sea_.max_elevation();
-  auto height = [&](double s) {
+  auto height = [&](double s) {  // as surface_heights(t, xb): a lower bound of |height| far off
     const double flat = xb[4] + s * c - environment_.x_s;
     if (flat > reach) return flat - reach;
     if (flat < -reach) return flat + reach;
     return flat - sea_.surface(xb[5] + s * sn, t).eta;
   };
-  return {height(top), height(0.0), height(-top)};
+  return {height(vehicle_.fin_station + half), height(vehicle_.fin_station - half)};
+}
+
+ImmersionT<double> Model::sea_strip_immersion(double t, const Kinematics& k) const {
+  return physics::sea_strip_immersion(strip_, coef_.x_s, sea_, k, t);
 }
 
 void Model::surface_event_rates(double rate_x0, double rate_theta, double rate_y0, double* R) const {
@@ -240,6 +267,19 @@ void Model::surface_event_rates(double rate_x0, double rate_theta, double rate_y
     R[0] += sea_.max_rate() + sea_.max_slope() * (rate_y0 + half * rate_theta);
     R[1] += sea_.max_rate() + sea_.max_slope() * rate_y0;
     R[2] += sea_.max_rate() + sea_.max_slope() * (rate_y0 + half * rate_theta);
+    if (const double r = strip_.radius; r > 0.0) {
+      // the strip model's rims r |sin(theta) + slope cos(theta)|: beyond r |theta'| (in
+      // surface_reach) the slope's own rate, |d slope/dt| + |slope| |theta'|
+      const double rim = r * (sea_.max_slope_rate() + sea_.max_curvature() * (rate_y0 + half * rate_theta) +
+                              sea_.max_slope() * rate_theta);
+      R[0] += rim;
+      R[2] += rim;
+    }
+    if (has_fin_events()) {  // the fins' chord ends
+      const double reach = std::abs(vehicle_.fin_station) + 0.5 * vehicle_.fin_chord;
+      R[3] += sea_.max_rate() + sea_.max_slope() * (rate_y0 + reach * rate_theta);
+      R[4] += sea_.max_rate() + sea_.max_slope() * (rate_y0 + reach * rate_theta);
+    }
   }
 }
 

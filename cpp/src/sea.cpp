@@ -137,6 +137,8 @@ Sea::Sea(const SeaState& state, double g) : state_(state) {
     max_elevation_ += amplitude_[i];
     max_slope_ += amplitude_[i] * std::abs(k_[i]);
     max_rate_ += amplitude_[i] * omega_[i];
+    max_slope_rate_ += amplitude_[i] * std::abs(k_[i]) * omega_[i];
+    max_curvature_ += amplitude_[i] * k_[i] * k_[i];
   }
 }
 

@@ -232,7 +232,7 @@ class ClosedLoopSystem : public SystemBase {
     g[1] = h[1];
     g[2] = h[2];
     if (plant_.has_fin_events()) {  // the strip model's fins: kinks of their wetted share
-      const auto f = plant_.fin_heights(X.data());
+      const auto f = plant_.fin_heights(t, X.data());
       g[3] = f[0];
       g[4] = f[1];
     }

@@ -134,3 +134,20 @@ def test_sea_seed_is_a_parameter():
     for bad in (1.5, -1.0, 3e9):
         with pytest.raises(ValueError, match="sea.seed"):
             cfg.set_parameter("sea.seed", bad)
+
+
+def test_strip_exit_in_a_jonswap_sea_runs_in_closed_loop():
+    """The strip model takes a sea: the paper-fig3 sea-state-4 scenario with exit_model strip runs
+    to its end through the exit with the hull's and the fins' events (located on the moving
+    surface: tests/cpp/test_strip_sea.cpp), and the sea changes the run against the strip run in
+    still water."""
+    sea = load_scenario("paper-fig3-sea4", overrides=["model.exit_model=strip", "simulation.t_end=9"])
+    still = Scenario({k: v for k, v in sea.to_dict().items() if k != "sea"})
+    a, b = sea.run(), still.run()
+    assert a.status == "success", a.status
+    names = [e.name for e in a.events]
+    for name in ("nose_reaches_surface", "cb_crosses_surface", "fins_leave_surface", "tail_leaves_surface"):
+        assert name in names
+    assert a.t[-1] == pytest.approx(9.0)
+    assert not np.isnan(a.data).any()
+    assert [e.t for e in a.events] != [e.t for e in b.events]

@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <type_traits>
 #include <utility>
 
 #include "hsuv/params.hpp"
@@ -103,6 +104,10 @@ class Model {
   /// a stretch of path on which |x0'| <= rate_x0, |theta'| <= rate_theta, |y0'| <= rate_y0 (what
   /// lets an integrator skip scanning a step for events).
   void surface_event_rates(double rate_x0, double rate_theta, double rate_y0, double* R) const;
+  /// The strip model's fin events against the surface at time t: the heights of the fins'
+  /// chord ends above the local surface, the upper end (in the still-water sense) first
+  /// (fin_heights(xb) in still water).
+  std::array<double, 2> fin_heights(double t, const double* xb) const;
   /// The regime of a body state at time t from its surface heights (regime_of(x0, theta) in
   /// still water).
   Regime regime_at(double t, const double* xb) const;
@@ -117,11 +122,20 @@ class Model {
     if (sigma_dot) *sigma_dot = T(0.0);
     if (regime == Regime::Submerged) return ImmersionT<T>{T(1.0), T(0.0)};
     if (regime == Regime::Air || options_.exit_model == ExitModel::Switch) return ImmersionT<T>{T(0.0), T(0.0)};
+    // the strip model's sections each against their local surface (its rates come with it)
+    if (options_.exit_model == ExitModel::Strip) {
+      if constexpr (std::is_same_v<T, double>) return sea_strip_immersion(t, k);  // out of the hot path's line
+      else return physics::sea_strip_immersion(strip_, coef_.x_s, sea_, k, t);
+    }
     T rate;
     const ImmersionT<T> im = physics::sea_crossing_immersion(coef_, sea_, k, t, rate);
     if (sigma_dot) *sigma_dot = rate;
     return im;
   }
+
+  /// The strip model's sections against the moving surface (physics::sea_strip_immersion), out of
+  /// line: the still-water closed loop inlines immersion_at without it.
+  ImmersionT<double> sea_strip_immersion(double t, const Kinematics& k) const;
 
   /// The regime after surface event `event` (an index of surface_heights) in `direction`, or
   /// `current` if the event changes none: in switch mode only the CB crossing switches.

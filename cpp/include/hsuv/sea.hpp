@@ -104,6 +104,10 @@ class Sea {
   double max_rate() const { return max_rate_; }
   /// |eta| <= max_elevation() = sum of the amplitudes.
   double max_elevation() const { return max_elevation_; }
+  /// Bounds over all y0, t of |d2 eta / dy0 dt| and |d2 eta / dy0^2| (the strip model's rims
+  /// carry the slope's rate).
+  double max_slope_rate() const { return max_slope_rate_; }
+  double max_curvature() const { return max_curvature_; }
 
   /// The surface at (y0, t).
   template <class T, class Time>
@@ -161,7 +165,7 @@ class Sea {
  private:
   SeaState state_{};
   std::vector<double> amplitude_, omega_, k_, phi_;
-  double max_slope_ = 0.0, max_rate_ = 0.0, max_elevation_ = 0.0;
+  double max_slope_ = 0.0, max_rate_ = 0.0, max_elevation_ = 0.0, max_slope_rate_ = 0.0, max_curvature_ = 0.0;
 };
 
 }  // namespace hsuv

@@ -4,7 +4,8 @@
 // ns_per_eval: wall time x threads / (runs x 4 evaluations x 10,000 RK4 steps); the scalar path
 // also pays its event re-steps, the kernel its one-lane surface steps).
 // The same runs with DOPRI5 at rtol 1e-8 (atol 1e-11), engine scalar vs lanes (adaptive lanes:
-// each lane its own step size), one thread: runs/s of process CPU time (items/s).
+// each lane its own step size), and with DOP853 at rtol 1e-10 (atol 1e-12), one thread: runs/s
+// of process CPU time (items/s).
 //   ./build/hsuv_bench --benchmark_filter=Lanes            (HSUV_LANES_RUNS=n changes the 1000)
 #include <benchmark/benchmark.h>
 
@@ -23,12 +24,14 @@ int n_runs() {
   return e != nullptr ? std::max(1, std::atoi(e)) : 1000;
 }
 
-void run(benchmark::State& state, const char* engine, bool dopri5 = false) {
+/// RK4 (the scenario's 1 ms) unless an adaptive integrator and its tolerances are given.
+void run(benchmark::State& state, const char* engine, IntegratorKind integrator = IntegratorKind::Rk4,
+         double rtol = 0.0, double atol = 0.0) {
   ScenarioConfig c = scenarios::paper_fig3();
-  if (dopri5) {
-    c.options.integrator = IntegratorKind::Dopri5;
-    c.options.rtol = 1e-8;
-    c.options.atol = 1e-11;
+  if (integrator != IntegratorKind::Rk4) {
+    c.options.integrator = integrator;
+    c.options.rtol = rtol;
+    c.options.atol = atol;
   }
   const std::vector<std::string> names = {"plant.Cy_alpha", "plant.mz_alpha", "plant.lambda22", "plant.lambda66"};
   const int n = n_runs();
@@ -53,9 +56,13 @@ void BM_LanesFig3Scalar(benchmark::State& state) { run(state, "scalar"); }
 void BM_LanesFig3Lanes(benchmark::State& state) { run(state, "lanes"); }
 BENCHMARK(BM_LanesFig3Scalar)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 BENCHMARK(BM_LanesFig3Lanes)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
-void BM_LanesFig3Dopri5Scalar(benchmark::State& state) { run(state, "scalar", true); }
-void BM_LanesFig3Dopri5Lanes(benchmark::State& state) { run(state, "lanes", true); }
+void BM_LanesFig3Dopri5Scalar(benchmark::State& state) { run(state, "scalar", IntegratorKind::Dopri5, 1e-8, 1e-11); }
+void BM_LanesFig3Dopri5Lanes(benchmark::State& state) { run(state, "lanes", IntegratorKind::Dopri5, 1e-8, 1e-11); }
 BENCHMARK(BM_LanesFig3Dopri5Scalar)->Arg(1)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->Iterations(1);
 BENCHMARK(BM_LanesFig3Dopri5Lanes)->Arg(1)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->Iterations(1);
+void BM_LanesFig3Dop853Scalar(benchmark::State& state) { run(state, "scalar", IntegratorKind::Dop853, 1e-10, 1e-12); }
+void BM_LanesFig3Dop853Lanes(benchmark::State& state) { run(state, "lanes", IntegratorKind::Dop853, 1e-10, 1e-12); }
+BENCHMARK(BM_LanesFig3Dop853Scalar)->Arg(1)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->Iterations(1);
+BENCHMARK(BM_LanesFig3Dop853Lanes)->Arg(1)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->Iterations(1);
 
 }  // namespace

@@ -19,8 +19,6 @@ namespace hsuv {
 std::string lanes_config_reason(const ScenarioConfig& c) {
   const SimulationOptions& o = c.options;
   const bool rk4 = o.integrator == IntegratorKind::Rk4;
-  if (!rk4 && o.integrator != IntegratorKind::Dopri5)
-    return std::string("the integrator is ") + Dop853::name + " (the lanes kernel runs RK4 and DOPRI5)";
   if (o.control_period > 0.0) return "a control_period is set (the lanes kernel samples the control at every step)";
   if (rk4 && o.continuous_control())
     return "control_hold is continuous (the lanes kernel's RK4 holds the control over each step)";

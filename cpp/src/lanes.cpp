@@ -5,7 +5,7 @@
 //
 // Far from the surface a lane is in water or in air, where the plant and the controller's model
 // are fixed media (plant.hpp: FixedMediumT): the group steps 4 lanes per vector (RK4, or one
-// DOPRI5 trial per lane with its own step size, accepted or rejected lane by lane). A lane whose next
+// DOPRI5 or DOP853 trial per lane with its own step size, accepted or rejected lane by lane). A lane whose next
 // step could reach the surface goes through the integrator's own driver (events, exact
 // re-steps) on a one-lane system that calls the double Model and Controller, as the scalar path.
 #include "hsuv/lanes.hpp"
@@ -77,7 +77,7 @@ struct Uniform {
   double dt = 1e-3, t_end = 10, v_min = 0.5, omega_max = 50;
   double settle_band = 0.0;
   StepperOptions so;
-  bool adaptive = false;    // DOPRI5 (else RK4)
+  bool adaptive = false;    // DOPRI5 or DOP853 (else RK4)
   bool continuous = false;  // the law is evaluated at every stage (DOPRI5's default hold)
 };
 
@@ -237,7 +237,7 @@ Uniform make_uniform(const ScenarioConfig& c, const std::vector<std::string>& na
   u.so.dt = o.dt;
   u.so.max_steps = o.max_steps;
   u.so.event_tol = o.event_tol;
-  u.adaptive = o.integrator == IntegratorKind::Dopri5;
+  u.adaptive = o.integrator != IntegratorKind::Rk4;
   u.continuous = o.continuous_control();
   return u;
 }
@@ -287,13 +287,14 @@ struct Group {
   long run_id[W];
   long steps[W];
   Run run[W];
-  // DOPRI5 (adaptive lanes): each lane's step-size control and the stages it keeps between
-  // trials. At an accepted point `row_due` = 1 (its log row is next), `fresh` = 1 if K0 =
-  // f(t, x) must be evaluated (a new run, after the one-lane system, or a new sample).
-  alignas(64) double K0[D][W], Y1[D][W], K7[D][W];
-  alignas(64) double err[W], theta_c[W], held_next[W], theta_c_next[W], fresh[W], row_due[W];
-  Dopri5::StepControl control[W];
-  Dopri5::Trial trial[W];
+  // DOPRI5 and DOP853 (adaptive lanes): each lane's step-size control and the stages it keeps
+  // between trials. At an accepted point `row_due` = 1 (its log row is next), `fresh` = 1 if
+  // K0 = f(t, x) must be evaluated (a new run, after the one-lane system, or a new sample).
+  // K_next = f(t_next, y1): the next step's first stage (FSAL); t_next: where the trial ends.
+  alignas(64) double K0[D][W], Y1[D][W], K_next[D][W];
+  alignas(64) double err[W], theta_c[W], held_next[W], theta_c_next[W], fresh[W], row_due[W], t_next[W];
+  detail::StepControl control[W];
+  detail::Trial trial[W];
   bool last_rejected[W];
 
   explicit Group(const Uniform& uu) : u(uu) {
@@ -311,11 +312,11 @@ struct Group {
       active[l] = false;
       run_id[l] = -1;
       steps[l] = 0;
-      for (int i = 0; i < D; ++i) K0[i][l] = Y1[i][l] = K7[i][l] = 0.0;
-      err[l] = theta_c[l] = held_next[l] = theta_c_next[l] = 0.0;
+      for (int i = 0; i < D; ++i) K0[i][l] = Y1[i][l] = K_next[i][l] = 0.0;
+      err[l] = theta_c[l] = held_next[l] = theta_c_next[l] = t_next[l] = 0.0;
       fresh[l] = row_due[l] = 1.0;
-      control[l] = Dopri5::StepControl{};
-      trial[l] = Dopri5::Trial{};
+      control[l] = detail::StepControl{};
+      trial[l] = detail::Trial{};
       last_rejected[l] = false;
     }
   }
@@ -489,10 +490,12 @@ struct LaneSystem : SystemBase {
   static bool still_clear(Regime regime, double x0, double L, double xs) {
     return regime == Regime::Submerged ? x0 < xs - 0.5 * L : x0 > xs + 0.5 * L;
   }
-  /// The reach of the next step: RK4's 16 dt; DOPRI5's 4 h for its longest next step h with the
-  /// proposal h_next (Dopri5::plan_trial: capped by h_max, stretched by at most 1%), room for
-  /// the speed to grow fourfold within the step (its dense output moves x0 by h times a mean of
-  /// |x0'| over the step).
+  /// The reach of the next step: RK4's 16 dt; DOPRI5's and DOP853's 4 h for the longest next
+  /// step h with the proposal h_next (plan_trial: capped by h_max, stretched by at most 1%; a
+  /// rejection only shortens it), room for the speed to grow fourfold within the step (the
+  /// solution and either method's dense output move x0 by h times a mean of |x0'| over the step;
+  /// the stages' states are not on the event functions' path, only the accepted end point is,
+  /// and still_clear checks it).
   static double reach_of(const Uniform& u, double h_next) {
     return u.adaptive ? 4.0 * (1.01 * std::min(h_next, u.so.h_max)) : 16.0 * u.dt;
   }
@@ -535,16 +538,40 @@ HSUV_CLONES void step_group(Group<Law, N>& g) {
   }
 }
 
-/// One DOPRI5 trial of every lane of the group with the lane's own step h (0 for an idle lane),
-/// VW lanes per vector: Dopri5::advance and Dopri5::error_norm, term by term in their order, so
-/// a lane's numbers are the scalar stepper's. Before the stages, `fresh` lanes get their first
-/// stage f(t, x) (with the sample) and `row_due` lanes their log row (masked: a lane retrying
-/// a rejected trial has neither). Out: Y1 = y1, K7 = f(t + h, y1), err, and the law's elevator
-/// and command at (t + h, y1) (the next row's, with continuous control).
-template <class Law, int N>
-HSUV_CLONES void step_group_dopri5(Group<Law, N>& g) {
+/// A row of DOP853's tableau (dop853::a[I]; I = 12: the weights b) or its 5th-order error
+/// weights, as a compile-time function of the stage.
+template <int I>
+struct Dop853Row {
+  static constexpr double at(std::size_t j) { return dop853::a[I][j]; }
+};
+struct Dop853ErrorRow {
+  static constexpr double at(std::size_t j) { return dop853::e5[j]; }
+};
+
+/// sum_j Row::at(j) k[j][i] from 0.0 over the stages of the sequence, left to right, zero
+/// weights skipped: Dop853's `weighted`, term by term.
+template <class Row, class K, std::size_t... J>
+HSUV_INLINE B dop853_weighted(const K& k, int i, std::index_sequence<J...>) {
+  B acc(0.0);
+  ((Row::at(J) != 0.0 ? (void)(acc += Row::at(J) * k[J][i]) : (void)0), ...);
+  return acc;
+}
+
+/// One trial of every lane of the group with the lane's own step h (0 for an idle lane), VW
+/// lanes per vector, by method M (Dopri5 or Dop853): M::advance, M's FSAL stage and
+/// M::error_norm term by term in their order, so a lane's numbers are the scalar stepper's.
+/// Before the stages, `fresh` lanes get their first stage f(t, x) (with the sample) and
+/// `row_due` lanes their log row (masked: a lane retrying a rejected trial has neither). Out:
+/// Y1 = y1, K_next = f(t_next, y1), err, and the law's elevator and command at (t_next, y1)
+/// (the next row's, with continuous control). DOPRI5's 7th stage is f(t + h, y1) and enters
+/// its error; DOP853 evaluates f(t_next, y1) after its 12 stages, outside the error (the
+/// scalar stepper only for an accepted trial: the caller reads it only then).
+template <class M, class Law, int N>
+HSUV_CLONES void step_group_adaptive(Group<Law, N>& g) {
   constexpr int D = 8 + N;
-  using M = Dopri5;
+  constexpr bool dopri5 = std::is_same_v<M, Dopri5>;
+  static_assert(dopri5 || std::is_same_v<M, Dop853>, "the adaptive lanes run DOPRI5 or DOP853");
+  constexpr int S = dopri5 ? 7 : 13;  // stages kept: the last is f(t_next, y1)
   using math::select;
   const Uniform& u = g.u;
   const bool sample = u.continuous;  // else the input is held over the step (the sample at t)
@@ -552,7 +579,7 @@ HSUV_CLONES void step_group_dopri5(Group<Law, N>& g) {
     const LaneCoefficientsT<B>& c = g.coefficients[l / VW];
     VectorSeas seas_of;
     const VectorSeas* seas = g.vector_seas(l, seas_of);
-    B y0[D], k[7][D], x[D];
+    B y0[D], k[S][D], x[D];
     for (int i = 0; i < D; ++i) y0[i] = B::load(&g.X[i][l]);
     const B t = B::load(&g.t[l]), h = B::load(&g.h[l]);
     B held = B::load(&g.held[l]), theta_c = B::load(&g.theta_c[l]);
@@ -581,46 +608,94 @@ HSUV_CLONES void step_group_dopri5(Group<Law, N>& g) {
     } else {
       B(0.0).store(&g.probe[l]);
     }
-    // Stages 2..7 (Dopri5::advance): y0 + h (a_i1 k1 + ...), summed left to right.
     B theta_s;
     auto stage = [&](int s, const B& ts, bool same_time) HSUV_LAMBDA {
       B hs = held;
       evaluate<Law, N>(u, c, seas, ts, x, sample, hs, k[s], theta_s, same_time);
       return hs;
     };
-    for (int i = 0; i < D; ++i) x[i] = y0[i] + (h * M::a21) * k[0][i];
-    stage(1, t + M::c2 * h, false);
-    for (int i = 0; i < D; ++i) x[i] = y0[i] + h * (M::a31 * k[0][i] + M::a32 * k[1][i]);
-    stage(2, t + M::c3 * h, false);
-    for (int i = 0; i < D; ++i) x[i] = y0[i] + h * (M::a41 * k[0][i] + M::a42 * k[1][i] + M::a43 * k[2][i]);
-    stage(3, t + M::c4 * h, false);
-    for (int i = 0; i < D; ++i)
-      x[i] = y0[i] + h * (M::a51 * k[0][i] + M::a52 * k[1][i] + M::a53 * k[2][i] + M::a54 * k[3][i]);
-    stage(4, t + M::c5 * h, false);
-    for (int i = 0; i < D; ++i)
-      x[i] = y0[i] + h * (M::a61 * k[0][i] + M::a62 * k[1][i] + M::a63 * k[2][i] + M::a64 * k[3][i] +
-                          M::a65 * k[4][i]);
-    const B t1 = t + h;
-    stage(5, t1, false);
-    for (int i = 0; i < D; ++i)
-      x[i] = y0[i] + h * (M::a71 * k[0][i] + M::a73 * k[2][i] + M::a74 * k[3][i] + M::a75 * k[4][i] +
-                          M::a76 * k[5][i]);
-    const B held_next = stage(6, t1, true);  // FSAL: f(t + h, y1), at the time of stage 6
+    B held_next;
+    if constexpr (dopri5) {
+      // Stages 2..7 (Dopri5::advance): y0 + h (a_i1 k1 + ...), summed left to right.
+      for (int i = 0; i < D; ++i) x[i] = y0[i] + (h * M::a21) * k[0][i];
+      stage(1, t + M::c2 * h, false);
+      for (int i = 0; i < D; ++i) x[i] = y0[i] + h * (M::a31 * k[0][i] + M::a32 * k[1][i]);
+      stage(2, t + M::c3 * h, false);
+      for (int i = 0; i < D; ++i) x[i] = y0[i] + h * (M::a41 * k[0][i] + M::a42 * k[1][i] + M::a43 * k[2][i]);
+      stage(3, t + M::c4 * h, false);
+      for (int i = 0; i < D; ++i)
+        x[i] = y0[i] + h * (M::a51 * k[0][i] + M::a52 * k[1][i] + M::a53 * k[2][i] + M::a54 * k[3][i]);
+      stage(4, t + M::c5 * h, false);
+      for (int i = 0; i < D; ++i)
+        x[i] = y0[i] + h * (M::a61 * k[0][i] + M::a62 * k[1][i] + M::a63 * k[2][i] + M::a64 * k[3][i] +
+                            M::a65 * k[4][i]);
+      const B t1 = t + h;
+      stage(5, t1, false);
+      for (int i = 0; i < D; ++i)
+        x[i] = y0[i] + h * (M::a71 * k[0][i] + M::a73 * k[2][i] + M::a74 * k[3][i] + M::a75 * k[4][i] +
+                            M::a76 * k[5][i]);
+      held_next = stage(6, t1, true);  // FSAL: f(t + h, y1), at the time of stage 6
+      // Dopri5::error_norm
+      B sum(0.0);
+      for (int i = 0; i < D; ++i) {
+        const B e = h * (M::e1 * k[0][i] + M::e3 * k[2][i] + M::e4 * k[3][i] + M::e5 * k[4][i] + M::e6 * k[5][i] +
+                         M::e7 * k[6][i]);
+        const B sc = u.so.atol + u.so.rtol * math::max(math::abs(y0[i]), math::abs(x[i]));
+        const B r = e / sc;
+        sum += r * r;
+      }
+      math::sqrt(sum / static_cast<double>(D)).store(&g.err[l]);
+    } else {
+      // Stages 1..11 (Dop853::advance, stage_point): y0 + h sum_j a_ij k_j, stage 11 at t + h.
+      auto point = [&](auto row_index) HSUV_LAMBDA {
+        constexpr int I = decltype(row_index)::value;
+        for (int i = 0; i < D; ++i)
+          x[i] = y0[i] + h * dop853_weighted<Dop853Row<I>>(k, i, std::make_index_sequence<I>{});
+      };
+      using std::integral_constant;
+      point(integral_constant<int, 1>{});
+      stage(1, t + dop853::c[1] * h, false);
+      point(integral_constant<int, 2>{});
+      stage(2, t + dop853::c[2] * h, false);
+      point(integral_constant<int, 3>{});
+      stage(3, t + dop853::c[3] * h, false);
+      point(integral_constant<int, 4>{});
+      stage(4, t + dop853::c[4] * h, false);
+      point(integral_constant<int, 5>{});
+      stage(5, t + dop853::c[5] * h, false);
+      point(integral_constant<int, 6>{});
+      stage(6, t + dop853::c[6] * h, false);
+      point(integral_constant<int, 7>{});
+      stage(7, t + dop853::c[7] * h, false);
+      point(integral_constant<int, 8>{});
+      stage(8, t + dop853::c[8] * h, false);
+      point(integral_constant<int, 9>{});
+      stage(9, t + dop853::c[9] * h, false);
+      point(integral_constant<int, 10>{});
+      stage(10, t + dop853::c[10] * h, false);
+      point(integral_constant<int, 11>{});
+      stage(11, t + h, false);
+      // y1 = y0 + h sum b_i k_i, and Dop853::error_norm with that increment.
+      B err5(0.0), err3(0.0);
+      for (int i = 0; i < D; ++i) {
+        const B increment = dop853_weighted<Dop853Row<12>>(k, i, std::make_index_sequence<12>{});
+        x[i] = y0[i] + h * increment;
+        const B sc = u.so.atol + u.so.rtol * math::max(math::abs(y0[i]), math::abs(x[i]));
+        const B e3 = increment - dop853::bhh[0] * k[0][i] - dop853::bhh[1] * k[8][i] - dop853::bhh[2] * k[11][i];
+        const B e5 = dop853_weighted<Dop853ErrorRow>(k, i, std::make_index_sequence<12>{});
+        err3 += (e3 / sc) * (e3 / sc);
+        err5 += (e5 / sc) * (e5 / sc);
+      }
+      B denominator = err5 + 0.01 * err3;
+      denominator = select(denominator <= 0.0, B(1.0), denominator);
+      (math::abs(h) * err5 * math::sqrt(1.0 / (static_cast<double>(D) * denominator))).store(&g.err[l]);
+      held_next = stage(12, B::load(&g.t_next[l]), false);  // FSAL (Dop853::complete_trial): f(t_next, y1)
+    }
     held_next.store(&g.held_next[l]);
     theta_s.store(&g.theta_c_next[l]);
-    // Dopri5::error_norm
-    B sum(0.0);
-    for (int i = 0; i < D; ++i) {
-      const B e = h * (M::e1 * k[0][i] + M::e3 * k[2][i] + M::e4 * k[3][i] + M::e5 * k[4][i] + M::e6 * k[5][i] +
-                       M::e7 * k[6][i]);
-      const B sc = u.so.atol + u.so.rtol * math::max(math::abs(y0[i]), math::abs(x[i]));
-      const B r = e / sc;
-      sum += r * r;
-    }
-    math::sqrt(sum / static_cast<double>(D)).store(&g.err[l]);
     for (int i = 0; i < D; ++i) {
       x[i].store(&g.Y1[i][l]);
-      k[6][i].store(&g.K7[i][l]);
+      k[S - 1][i].store(&g.K_next[i][l]);
     }
   }
 }
@@ -722,7 +797,7 @@ struct LanesKernel::Impl {
           g.held[l] = 0.0;
           g.set_regime(l, run.plant->regime_at(0.0, xb.data()));
           g.steps[l] = 0;
-          g.control[l] = Dopri5::StepControl{};  // h_next 0: the first step is the one-lane system's
+          g.control[l] = detail::StepControl{};  // h_next 0: the first step is the one-lane system's
           g.last_rejected[l] = false;
           g.fresh[l] = g.row_due[l] = 1.0;
           g.set_lane_metrics(l, MetricsAccumulator(run.metrics));
@@ -794,7 +869,7 @@ struct LanesKernel::Impl {
       if constexpr (std::is_same_v<Stepper, Rk4>) {
         step_all(g, fill, surface, final_row, scalar_lane, interrupt);
       } else {
-        step_all_adaptive(g, fill, surface, final_row, scalar_lane, interrupt);
+        step_all_adaptive<Stepper>(g, fill, surface, final_row, scalar_lane, interrupt);
       }
     } catch (...) {
       fail_in_flight(std::current_exception());
@@ -849,16 +924,16 @@ struct LanesKernel::Impl {
       }
     }
   }
-  /// The main loop of DOPRI5 lanes: as step_all, with each lane's own step size. A lane at an
-  /// accepted point near the surface (or at its run's start: the automatic first step) goes
-  /// through the one-lane system; the others take one trial together (step_group_dopri5), then
-  /// each lane accepts or rejects its trial with the scalar stepper's controller
-  /// (Dopri5::plan_trial, Dopri5::proposal). Whatever the scalar stepper would have to retry
-  /// (a non-finite trial, a step below h_min, a stall, max_steps) hands the run to the scalar path.
-  template <class Law, int N, class Fill, class Surface, class FinalRow, class ScalarLane>
+  /// The main loop of DOPRI5 and DOP853 lanes (M): as step_all, with each lane's own step size.
+  /// A lane at an accepted point near the surface (or at its run's start: the automatic first
+  /// step) goes through the one-lane system; the others take one trial together
+  /// (step_group_adaptive), then each lane accepts or rejects its trial with the scalar
+  /// stepper's controller (M::plan_trial, M::proposal: M's own constants). Whatever the scalar
+  /// stepper would have to retry (a non-finite trial or FSAL stage, a step below h_min, a stall,
+  /// max_steps) hands the run to the scalar path.
+  template <class M, class Law, int N, class Fill, class Surface, class FinalRow, class ScalarLane>
   static void step_all_adaptive(Group<Law, N>& g, Fill& fill, Surface& surface, FinalRow& final_row,
                                 ScalarLane& scalar_lane, Interrupt* interrupt) {
-    using M = Dopri5;
     const Uniform& u = g.u;
     for (unsigned iteration = 0;; ++iteration) {
       if (interrupt != nullptr && iteration % 16 == 0 && interrupt->check()) return;
@@ -881,10 +956,11 @@ struct LanesKernel::Impl {
           continue;
         }
         g.h[l] = g.trial[l].plan.h;
+        g.t_next[l] = g.trial[l].plan.lands ? u.t_end : g.t[l] + g.h[l];
         ++n_active;
       }
       if (n_active == 0) break;  // no lane could be filled: no run is left
-      step_group_dopri5<Law, N>(g);
+      step_group_adaptive<M, Law, N>(g);
       for (int l = 0; l < W; ++l) {
         if (!g.active[l] || g.h[l] == 0.0) continue;
         const bool row_was_due = g.row_due[l] != 0.0;
@@ -897,20 +973,26 @@ struct LanesKernel::Impl {
           scalar_lane(l);  // a non-finite row, or a trial the scalar stepper would retry
           continue;
         }
-        const Dopri5::Trial& trial = g.trial[l];
-        Dopri5::StepControl& control = g.control[l];
+        const detail::Trial& trial = g.trial[l];
+        detail::StepControl& control = g.control[l];
         const double h_new = M::proposal(err, control.err_old, trial, g.last_rejected[l]);
         if (!(err <= 1.0)) {  // rejected: the same first stage, a shorter step
           control.h_next = h_new;
           g.last_rejected[l] = true;
           continue;
         }
+        double zero_next = 0.0;  // the FSAL stage of an accepted trial (DOP853's is outside err)
+        for (int i = 0; i < 8 + N; ++i) zero_next += g.K_next[i][l] * 0.0;
+        if (!(zero_next == 0.0)) {
+          scalar_lane(l);  // the scalar stepper would retry the trial
+          continue;
+        }
         control.err_old = M::next_err_old(err);
         g.last_rejected[l] = false;
-        g.t[l] = trial.plan.lands ? u.t_end : g.t[l] + trial.plan.h;
+        g.t[l] = g.t_next[l];
         for (int i = 0; i < 8 + N; ++i) {
           g.X[i][l] = g.Y1[i][l];
-          g.K0[i][l] = g.K7[i][l];
+          g.K0[i][l] = g.K_next[i][l];
         }
         if (u.continuous) {  // FSAL: the first stage of the next step and its row's values
           g.held[l] = g.held_next[l];
@@ -960,6 +1042,8 @@ void LanesKernel::run(const std::function<long()>& next, const std::function<voi
         constexpr int n = decltype(states)::value;
         if (base_.options.integrator == IntegratorKind::Dopri5) {
           Impl::run<Dopri5, Law, n>(*this, next, build, done, failed, interrupt);
+        } else if (base_.options.integrator == IntegratorKind::Dop853) {
+          Impl::run<Dop853, Law, n>(*this, next, build, done, failed, interrupt);
         } else {
           Impl::run<Rk4, Law, n>(*this, next, build, done, failed, interrupt);
         }

@@ -1,5 +1,5 @@
-// The lanes kernel (vectorised across runs), with RK4 and with DOPRI5 (adaptive lanes: each
-// lane its own step size): its rows equal the scalar batch's bit for bit (the same templated
+// The lanes kernel (vectorised across runs), with RK4 and with DOPRI5 and DOP853 (adaptive
+// lanes: each lane its own step size): its rows equal the scalar batch's bit for bit (the same templated
 // physics on Batch; the same stages, error norm and step-size controller lane by lane), for any
 // thread count, chunk and lane position; a single run through the kernel equals its row and its
 // scalar run; failing runs get the scalar path's status; non-vectorisable scenarios fall back
@@ -51,10 +51,10 @@ bool rows_equal(const BatchResult& a, Eigen::Index ia, const BatchResult& b, Eig
          a.status[ia] == b.status[ib] && a.messages[ia] == b.messages[ib];
 }
 
-/// The tests below run once with RK4 (1 ms) and once with DOPRI5 (adaptive lanes).
+/// The tests below run with RK4 (1 ms), DOPRI5 and DOP853 (adaptive lanes).
 class LanesEngine : public ::testing::TestWithParam<IntegratorKind> {
  protected:
-  bool adaptive() const { return GetParam() == IntegratorKind::Dopri5; }
+  bool adaptive() const { return GetParam() != IntegratorKind::Rk4; }
   ScenarioConfig config(double rtol = 1e-6, double atol = 1e-9) const {
     ScenarioConfig c = fig3();
     c.options.integrator = GetParam();
@@ -214,9 +214,15 @@ TEST_P(LanesEngine, StalledAndDivergedRunsGetTheScalarStatus) {
   for (int i = 0; i < 3; ++i) EXPECT_TRUE(rows_equal(s, i, l, i)) << i;
 }
 
-INSTANTIATE_TEST_SUITE_P(Integrators, LanesEngine, ::testing::Values(IntegratorKind::Rk4, IntegratorKind::Dopri5),
+INSTANTIATE_TEST_SUITE_P(Integrators, LanesEngine,
+                         ::testing::Values(IntegratorKind::Rk4, IntegratorKind::Dopri5, IntegratorKind::Dop853),
                          [](const ::testing::TestParamInfo<IntegratorKind>& info) {
-                           return std::string(info.param == IntegratorKind::Rk4 ? "Rk4" : "Dopri5");
+                           switch (info.param) {
+                             case IntegratorKind::Rk4: return std::string("Rk4");
+                             case IntegratorKind::Dopri5: return std::string("Dopri5");
+                             case IntegratorKind::Dop853: break;
+                           }
+                           return std::string("Dop853");
                          });
 
 TEST(Lanes, NonVectorisableConfigsFallBackOrRaise) {
@@ -241,11 +247,6 @@ TEST(Lanes, NonVectorisableConfigsFallBackOrRaise) {
   };
   ScenarioConfig c = fig3();
   c.options.t_end = 0.5;
-  {
-    ScenarioConfig d = c;
-    d.options.integrator = IntegratorKind::Dop853;
-    check(d, "DOP853");
-  }
   {
     ScenarioConfig d = c;
     d.controller.kind = ControllerKind::Pid;

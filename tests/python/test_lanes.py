@@ -58,8 +58,8 @@ def test_lanes_bit_identical_across_threads_and_chunks():
 
 def test_lanes_raises_for_non_vectorisable_scenarios():
     c = _fig3(0.5)
-    c.options.integrator = _core.IntegratorKind.dop853
-    with pytest.raises(ValueError, match="not vectorisable.*DOP853"):
+    c.options.control_period = 0.01
+    with pytest.raises(ValueError, match="not vectorisable.*control_period"):
         run_batch(c, NAMES, _values(c, 2), engine="lanes")
     assert run_batch(c, NAMES, _values(c, 2), engine="auto")["engine"] == "scalar"
     with pytest.raises(ValueError, match="trajectories"):
@@ -79,3 +79,17 @@ def test_dopri5_batches_run_on_adaptive_lanes_equal_to_the_scalar_engine():
     assert lanes["metrics"].tobytes() == scalar["metrics"].tobytes()
     assert lanes["final_state"].tobytes() == scalar["final_state"].tobytes()
     assert list(lanes["status"]) == list(scalar["status"])
+
+
+def test_dop853_batches_run_on_adaptive_lanes_equal_to_the_scalar_engine():
+    c = _fig3(3.0)
+    c.options.integrator = _core.IntegratorKind.dop853
+    c.options.rtol, c.options.atol = 1e-10, 1e-12
+    v = _values(c, 19, seed=9)
+    lanes = run_batch(c, NAMES, v, num_threads=2, engine="auto")
+    scalar = run_batch(c, NAMES, v, num_threads=1, engine="scalar")
+    assert lanes["engine"] == "lanes"
+    assert lanes["metrics"].tobytes() == scalar["metrics"].tobytes()
+    assert lanes["final_state"].tobytes() == scalar["final_state"].tobytes()
+    assert list(lanes["status"]) == list(scalar["status"])
+    assert list(scalar["status"]) == [0] * len(v)

@@ -473,6 +473,22 @@ class Rk4 {
 // The adaptive step loop of Dopri5 and Dop853
 // ----------------------------------------------------------------------------------------------
 
+namespace detail {
+/// The adaptive step-size controller's state carried from one accepted step to the next (one
+/// type for Dopri5 and Dop853).
+struct StepControl {
+  double h_next = 0.0;     ///< proposal for the next step (0 = automatic)
+  double err_old = 1e-4;   ///< the PI controller's memory (unused without one)
+  long n_small_steps = 0;  ///< consecutive accepted steps below the stall floor
+};
+/// A planned trial step (EmbeddedRungeKutta::plan_trial).
+struct Trial {
+  StepPlan plan;
+  double h_cap;
+  bool too_small;
+};
+}  // namespace detail
+
 /// What Dopri5 and Dop853 share, written once (CRTP: `Method` is the stepper): the step-size
 /// plan, the accept/reject loop with Hairer's controller, stall detection, FSAL and restarts.
 /// Method supplies its tableau's parts: the constants order, name, kAlpha (the error's exponent),
@@ -483,12 +499,8 @@ class Rk4 {
 template <class Method, int Stages>
 class EmbeddedRungeKutta {
  public:
-  /// The step-size controller's state carried from one accepted step to the next.
-  struct StepControl {
-    double h_next = 0.0;   ///< proposal for the next step (0 = automatic)
-    double err_old = 1e-4;  ///< the PI controller's memory (unused without one)
-    long n_small_steps = 0;  ///< consecutive accepted steps below the stall floor
-  };
+  using StepControl = detail::StepControl;
+  using Trial = detail::Trial;
 
   template <class System>
   void reset(System& sys, double t0, const StateVector& x0, const StepperOptions& opts) {
@@ -545,11 +557,6 @@ class EmbeddedRungeKutta {
   /// The trial step from t towards t_limit (> t) with the proposal h_next: capped by h_max,
   /// stretched by up to 1% to land on t_limit (Hairer), never beyond h_max. `too_small`: h is
   /// not a usable step (<= 0, NaN, or below h_min * max(1, |t|) without landing).
-  struct Trial {
-    detail::StepPlan plan;
-    double h_cap;
-    bool too_small;
-  };
   static Trial plan_trial(double t, double t_limit, double h_next, const StepperOptions& o) {
     const double h_cap = std::min(h_next, o.h_max);
     const double stretch = std::min(1.01, o.h_max / h_cap);

@@ -1,10 +1,10 @@
-// The lanes kernel: closed-loop RK4 and DOPRI5 runs vectorised across runs.
+// The lanes kernel: closed-loop RK4, DOPRI5 and DOP853 runs vectorised across runs.
 //
 // 16 runs ("lanes") of one scenario are advanced together in structure-of-arrays form; each lane
 // has its own time and step (after a surface event its grid restarts at the event time, as in
-// the scalar path) and refills itself with the next run when its run ends. With DOPRI5 each lane
-// has its own step size: the lanes take one trial step together, then each accepts or rejects
-// its own with the scalar stepper's controller (Dopri5::plan_trial, Dopri5::proposal), a
+// the scalar path) and refills itself with the next run when its run ends. With DOPRI5 or DOP853
+// each lane has its own step size: the lanes take one trial step together, then each accepts or
+// rejects its own with the scalar stepper's controller (plan_trial, proposal of the method), a
 // rejected lane retrying with its first stage kept while the others go on. Far from the surface
 // no event is possible (a rigorous bound on the step's motion) and a step is pure SIMD
 // arithmetic: the Batch instance of the templated plant, laws and metrics (plant.hpp, laws.hpp,

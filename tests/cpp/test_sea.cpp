@@ -13,6 +13,7 @@
 #include <random>
 
 #include "hsuv/batch.hpp"
+#include "hsuv/controllers.hpp"
 #include "hsuv/lanes.hpp"
 #include "hsuv/scenario.hpp"
 #include "hsuv/sea.hpp"
@@ -317,5 +318,29 @@ TEST(Sea, SubmergedFixedMediumEqualsTheGeneralForces) {
     std::printf("submerged in a sea, fixed medium against the general forces: worst %.2e (%s)\n", worst,
                 hydro == Hydrodynamics::Linear ? "linear" : "cross_flow");
     EXPECT_LT(worst, 1e-12) << (hydro == Hydrodynamics::Linear ? "linear" : "cross_flow");
+  }
+}
+
+// The scheduled law's immersion in a sea: the plant's regime follows the moving surface, the
+// law's estimate the still level. Where the hull crosses a wave the still level puts it clear
+// of (all under or all over x_s), the estimate is the still level's medium, never a wetted
+// fraction outside [0, 1] (a negative density would turn the elevator's sign); inside the still
+// crossing it is the still formula.
+TEST(Sea, ScheduledLawsImmersionStaysAMedium) {
+  ScenarioConfig c = sea_scenario(regular(1.0, 8.0));
+  c.model.density = DensityMode::Physical;
+  c.controller.model = ControllerModel::Scheduled;
+  const auto ctrl = make_controller(c);
+  const auto& law = static_cast<const ModelBasedController&>(*ctrl);
+  const double L = c.plant_vehicle.L, xs = c.environment.x_s;
+  for (const double depth : {0.52 * L, 0.05 * L, -0.52 * L}) {  // x_s - x0, theta 80 deg
+    const double xb[6] = {20.0, 0.0, 0.0, 1.4, xs - depth, 0.0};
+    const Kinematics k = Kinematics::of_body(xb);
+    const Immersion im = law.immersion(k, Regime::Crossing);
+    const double still = 0.5 + depth / (L * std::cos(1.4));
+    if (still > 1.0) EXPECT_EQ(im.sigma, 1.0) << depth;
+    else if (still < 0.0) EXPECT_EQ(im.sigma, 0.0) << depth;
+    else EXPECT_NEAR(im.sigma, still, 1e-12) << depth;
+    EXPECT_GE(law.model().medium(im).rho, c.environment.rho_air) << depth;
   }
 }

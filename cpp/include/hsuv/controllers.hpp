@@ -427,7 +427,18 @@ inline ImmersionT<T> ModelBasedController::immersion(const KinematicsT<T>& k, Re
     case ControllerModel::Auto:  // resolved at construction: never reached
     case ControllerModel::Water: return ImmersionT<T>{T(1.0), T(0.0)};
     case ControllerModel::Air: return ImmersionT<T>{T(0.0), T(0.0)};
-    case ControllerModel::Scheduled: return model_.immersion(k, plant_regime);
+    case ControllerModel::Scheduled: {
+      const ImmersionT<T> im = model_.immersion(k, plant_regime);
+      // In a sea the plant's regime follows the moving surface and this estimate the still
+      // level: the line body's unclipped crossing formula then leaves [0, 1] where the hull
+      // meets a wave the still level puts it clear of (a negative density would turn the
+      // elevator's sign). There it is the medium the still level says.
+      if (model_.sea().active() && model_.options().exit_model == ExitModel::WettedLength) {
+        if (value_of(im.sigma) > 1.0) return ImmersionT<T>{T(1.0), T(0.0)};
+        if (value_of(im.sigma) < 0.0) return ImmersionT<T>{T(0.0), T(0.0)};
+      }
+      return im;
+    }
   }
   return ImmersionT<T>{};
 }

@@ -136,7 +136,7 @@ class RangeWarning(UserWarning):
 LINEAR_ALPHA_RANGE = math.pi / 2
 
 
-def warn_if_out_of_range(max_alpha, hydrodynamics, runs: str = "") -> None:
+def warn_if_out_of_range(max_alpha, hydrodynamics, runs: str | None = None) -> None:
     """A RangeWarning when a run under the linear hydrodynamics reached |alpha| > 90 deg
     (`max_alpha`: the run's largest |alpha| [rad], its ``max_alpha`` metric, streamed with the
     run whether or not it keeps a log; `hydrodynamics`: its option, enum or name; `runs`: which
@@ -146,7 +146,7 @@ def warn_if_out_of_range(max_alpha, hydrodynamics, runs: str = "") -> None:
     if name != "linear" or not worst > LINEAR_ALPHA_RANGE:
         return
     warnings.warn(f"linear hydrodynamics outside their range: |alpha| reached {math.degrees(worst):.0f} deg "
-                  f"(> {math.degrees(LINEAR_ALPHA_RANGE):.0f} deg){runs}; hydrodynamics='cross_flow' holds at "
+                  f"(> {math.degrees(LINEAR_ALPHA_RANGE):.0f} deg){runs or ''}; hydrodynamics='cross_flow' holds at "
                   f"every attitude", RangeWarning, stacklevel=3)
 
 

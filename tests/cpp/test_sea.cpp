@@ -17,33 +17,15 @@
 #include "hsuv/lanes.hpp"
 #include "hsuv/scenario.hpp"
 #include "hsuv/sea.hpp"
+#include "sea_states.hpp"
 #include "engine_parity.hpp"
 
 using namespace hsuv;
+using hsuv::testing::jonswap;
+using hsuv::testing::regular;
 
 namespace {
 constexpr double g0 = 9.80665;
-
-SeaState regular(double H, double T, double depth = std::numeric_limits<double>::infinity(), double dir = 1.0) {
-  SeaState s;
-  s.kind = SeaState::Kind::Regular;
-  s.height = H;
-  s.period = T;
-  s.depth = depth;
-  s.direction = dir;
-  s.phase = 0.3;
-  return s;
-}
-
-SeaState jonswap(double hs, double tp, int n, int seed = 7) {
-  SeaState s;
-  s.kind = SeaState::Kind::Jonswap;
-  s.height = hs;
-  s.period = tp;
-  s.components = n;
-  s.seed = seed;
-  return s;
-}
 }  // namespace
 
 TEST(Sea, DispersionRelationToMachinePrecision) {
@@ -61,7 +43,7 @@ TEST(Sea, DispersionRelationToMachinePrecision) {
 // at the still level (the linearised kinematic and dynamic conditions), u_z = 0 on the bed, and
 // the accelerations are the time derivatives of the velocities. Central differences: O(h^2).
 TEST(Sea, FieldSatisfiesContinuityAndTheFreeSurfaceConditions) {
-  for (const SeaState& st : {regular(1.5, 7.0), regular(1.0, 6.0, 8.0, -1.0), jonswap(2.0, 8.0, 40)}) {
+  for (const SeaState& st : {regular(1.5, 7.0), regular(1.0, 6.0, 0.3, 8.0, -1.0), jonswap(2.0, 8.0, 40)}) {
     const Sea sea(st, g0);
     const double h = 1e-4;
     for (double y : {-13.0, 0.0, 4.2}) {
@@ -106,7 +88,7 @@ TEST(Sea, RegularWaveHasItsHeightAndTravelsItsWay) {
   EXPECT_GT(k, 0.0);
   // the crest moves to +y0 at the phase speed
   EXPECT_NEAR(sea.surface(c * 1.3 + 2.0, 1.3).eta, sea.surface(2.0, 0.0).eta, 1e-12);
-  const Sea back(regular(2.0, 8.0, std::numeric_limits<double>::infinity(), -1.0), g0);
+  const Sea back(regular(2.0, 8.0, 0.3, std::numeric_limits<double>::infinity(), -1.0), g0);
   EXPECT_NEAR(back.surface(-c * 1.3 + 2.0, 1.3).eta, back.surface(2.0, 0.0).eta, 1e-12);
   // horizontal velocity under a crest points along the travel
   const double y_crest = -0.3 / k;  // psi = k y + 0.3 = 0 at t = 0

@@ -16,8 +16,11 @@
 #include "hsuv/presets.hpp"
 #include "hsuv/scenario.hpp"
 #include "hsuv/sea.hpp"
+#include "sea_states.hpp"
 
 using namespace hsuv;
+using hsuv::testing::jonswap;
+using hsuv::testing::regular;
 
 namespace {
 
@@ -27,25 +30,6 @@ ModelOptions strip_options(int n, bool line_body = false) {
   o.strip_sections = n;
   o.strip_line_body = line_body;
   return o;
-}
-
-SeaState regular(double H, double T, double phase = 0.3) {
-  SeaState s;
-  s.kind = SeaState::Kind::Regular;
-  s.height = H;
-  s.period = T;
-  s.phase = phase;
-  return s;
-}
-
-SeaState jonswap(double hs, double tp, int n, int seed = 7) {
-  SeaState s;
-  s.kind = SeaState::Kind::Jonswap;
-  s.height = hs;
-  s.period = tp;
-  s.components = n;
-  s.seed = seed;
-  return s;
 }
 
 Environment with_sea(const SeaState& sea) {

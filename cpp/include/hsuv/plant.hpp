@@ -375,32 +375,6 @@ HSUV_INLINE ImmersionT<T> strip_immersion(const StripHull& hull, double surface,
   return im;
 }
 
-namespace strip {
-/// The surface at y with the derivatives the sections' rates need: eta, its slope and rate (as
-/// Sea::surface, same terms in the same order) and the slope's own derivatives d2 eta/dy2 and
-/// d2 eta/dy dt.
-template <class T>
-struct LocalSurfaceT {
-  T eta = T(0.0), slope = T(0.0), rate = T(0.0), curvature = T(0.0), slope_rate = T(0.0);
-};
-template <class T, class Time>
-HSUV_INLINE LocalSurfaceT<T> local_surface(const Sea& sea, const T& y, const Time& t) {
-  LocalSurfaceT<T> s;
-  const Time ts = t + sea.state().time_offset;
-  const std::vector<double>&a = sea.amplitudes(), &om = sea.frequencies(), &kn = sea.wave_numbers(),
-                            &ph = sea.phases();
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    T sn, cs;
-    math::sincos(T(kn[i] * y - om[i] * ts + ph[i]), sn, cs);
-    s.eta += a[i] * cs;
-    s.slope -= a[i] * kn[i] * sn;
-    s.rate += a[i] * om[i] * sn;
-    s.curvature -= a[i] * kn[i] * kn[i] * cs;
-    s.slope_rate += a[i] * kn[i] * om[i] * cs;
-  }
-  return s;
-}
-}  // namespace strip
 
 /// The strip model's immersion against a moving surface (docs/model.md, Waves). Over each
 /// section the surface is its tangent plane at the section's centre: height x_s + eta_j + m_j
@@ -429,7 +403,7 @@ HSUV_INLINE ImmersionT<T> sea_strip_immersion(const StripHull& hull, double x_s,
   for (int j = 0; j < n; ++j) {
     const double s_j = hull.station[j];
     const T y_dot = y0_dot + s_j * c * w;
-    const strip::LocalSurfaceT<T> at = strip::local_surface(sea, T(k.y0 + s_j * sn), t);
+    const SurfaceT<T> at = sea.surface(T(k.y0 + s_j * sn), t);
     const T m = at.slope, m_dot = at.slope_rate + at.curvature * y_dot;
     const T depth = x_s + at.eta - k.x0 - s_j * c;
     const T depth_dot = at.rate + m * y_dot - x0_dot + s_j * sn * w;

@@ -72,6 +72,8 @@ struct SurfaceT {
   T eta = T(0.0);    ///< elevation above the still level [m]
   T slope = T(0.0);  ///< d eta / d y0 [-]
   T rate = T(0.0);   ///< d eta / d t [m/s]
+  T curvature = T(0.0);   ///< d2 eta / d y0^2 [1/m]
+  T slope_rate = T(0.0);  ///< d2 eta / d y0 dt [1/s] (the strip sections' rates read these two)
 };
 
 namespace detail {
@@ -120,6 +122,8 @@ class Sea {
       s.eta += amplitude_[i] * cs;
       s.slope -= amplitude_[i] * k_[i] * sn;
       s.rate += amplitude_[i] * omega_[i] * sn;
+      s.curvature -= amplitude_[i] * k_[i] * k_[i] * cs;
+      s.slope_rate += amplitude_[i] * k_[i] * omega_[i] * cs;
     }
     return s;
   }

@@ -653,35 +653,18 @@ HSUV_CLONES void step_group_adaptive(Group<Law, N>& g) {
       }
       math::sqrt(sum / static_cast<double>(D)).store(&g.err[l]);
     } else {
-      // Stages 1..11 (Dop853::advance, stage_point): y0 + h sum_j a_ij k_j, stage 11 at t + h.
-      auto point = [&](auto row_index) HSUV_LAMBDA {
-        constexpr int I = decltype(row_index)::value;
-        for (int i = 0; i < D; ++i)
-          x[i] = y0[i] + h * dop853_weighted<Dop853Row<I>>(k, i, std::make_index_sequence<I>{});
-      };
-      using std::integral_constant;
-      point(integral_constant<int, 1>{});
-      stage(1, t + dop853::c[1] * h, false);
-      point(integral_constant<int, 2>{});
-      stage(2, t + dop853::c[2] * h, false);
-      point(integral_constant<int, 3>{});
-      stage(3, t + dop853::c[3] * h, false);
-      point(integral_constant<int, 4>{});
-      stage(4, t + dop853::c[4] * h, false);
-      point(integral_constant<int, 5>{});
-      stage(5, t + dop853::c[5] * h, false);
-      point(integral_constant<int, 6>{});
-      stage(6, t + dop853::c[6] * h, false);
-      point(integral_constant<int, 7>{});
-      stage(7, t + dop853::c[7] * h, false);
-      point(integral_constant<int, 8>{});
-      stage(8, t + dop853::c[8] * h, false);
-      point(integral_constant<int, 9>{});
-      stage(9, t + dop853::c[9] * h, false);
-      point(integral_constant<int, 10>{});
-      stage(10, t + dop853::c[10] * h, false);
-      point(integral_constant<int, 11>{});
-      stage(11, t + h, false);
+      // Stages 1..11 (Dop853::advance, stage_point): y0 + h sum_j a_ij k_j from 0.0, left to
+      // right, zero weights skipped (Dop853's `weighted`), stage 11 at t + h. A loop, not
+      // unrolled: one copy of the closed loop's right-hand side serves the eleven stages.
+      for (int s = 1; s <= 11; ++s) {
+        for (int i = 0; i < D; ++i) {
+          B acc(0.0);
+          for (int j = 0; j < s; ++j)
+            if (dop853::a[s][j] != 0.0) acc += dop853::a[s][j] * k[j][i];
+          x[i] = y0[i] + h * acc;
+        }
+        stage(s, s == 11 ? B(t + h) : B(t + dop853::c[s] * h), false);
+      }
       // y1 = y0 + h sum b_i k_i, and Dop853::error_norm with that increment.
       B err5(0.0), err3(0.0);
       for (int i = 0; i < D; ++i) {

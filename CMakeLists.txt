@@ -33,11 +33,14 @@ add_library(hsuv_core STATIC
   cpp/src/scenario.cpp
   cpp/src/batch.cpp
   cpp/src/lanes.cpp
+  cpp/src/lanes_rk4.cpp
+  cpp/src/lanes_dopri5.cpp
+  cpp/src/lanes_dop853.cpp
   cpp/src/linearize.cpp
   cpp/src/sea.cpp
 )
 # The lanes kernel: no errno and no trapping math, so sqrt is one instruction per vector.
-set_source_files_properties(cpp/src/lanes.cpp PROPERTIES COMPILE_OPTIONS
+set_source_files_properties(cpp/src/lanes_rk4.cpp cpp/src/lanes_dopri5.cpp cpp/src/lanes_dop853.cpp PROPERTIES COMPILE_OPTIONS
   "$<$<CXX_COMPILER_ID:GNU,Clang>:-fno-math-errno;-fno-trapping-math>")
 # The closed loop (target 1): no auto-vectorisation. Its loops are 13 entries long and read what
 # the right-hand side has just stored as scalars; 2-wide loads of those miss store forwarding

@@ -350,7 +350,7 @@ Verdict judge(const Metrics& m, const std::string& message, const VerdictBounds&
   }
   // exit_time and exit_speed are NaN by design without a CB crossing; every other metric is finite.
   // The metrics come first: both batch engines see them alike (the kernel counts non-finite
-  // values of fewer columns, see lanes.cpp).
+  // values of fewer columns, see lanes_kernel.hpp).
   const std::vector<std::string> names = Metrics::names();
   const std::vector<double> values = m.values();
   const bool crossed = std::isfinite(m.exit_time);

@@ -60,8 +60,6 @@ class LanesKernel {
   /// One run through the same kernel (lane 0 of a group of one): equals its row in any batch.
   LaneRunResult run_one(const ScenarioConfig& config) const;
 
-  struct Impl;
-
  private:
   ScenarioConfig base_;
   double settle_band_;

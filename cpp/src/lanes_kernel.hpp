@@ -320,7 +320,9 @@ struct Group {
   LaneCoefficientsT<B> coefficients[W / VW];
   MetricsAccumulatorT<B> metrics[W / VW];
   alignas(64) double X[D][W];
-  alignas(64) double t[W], h[W], held[W], probe[W];
+  // probe: 0 if the step's log row and its end point (RK4; DOPRI5 and DOP853: the trial's y1) are
+  // finite, else NaN; fsal_probe: the same for the FSAL stage f(t_next, y1) of a trial
+  alignas(64) double t[W], h[W], held[W], probe[W], fsal_probe[W];
   alignas(64) double length[W], surface[W];  // twice the surface's reach (lane_length) and x_s
   const Sea* sea[W];  // the run's sea (nullptr in still water)
   Regime regime[W];
@@ -345,7 +347,7 @@ struct Group {
       pack(coefficients[l / VW], l % VW, idle);
       for (int i = 0; i < D; ++i) X[i][l] = 0.0;
       X[0][l] = 1.0;
-      t[l] = h[l] = held[l] = probe[l] = 0.0;
+      t[l] = h[l] = held[l] = probe[l] = fsal_probe[l] = 0.0;
       length[l] = 1.0;
       surface[l] = 0.0;
       sea[l] = nullptr;
@@ -524,9 +526,12 @@ struct LaneSystem : SystemBase {
   }
   /// No event function can change sign within the next step: |g| >= |x0 - xs| - L/2, and the
   /// step moves x0 (dense output included) by at most `reach` (|vx| + |vy|) -- RK4's reach
-  /// (reach_of(u, 0)) is 16 dt: h (|k1| + |k2| + |k3| + |k4|) ~ 4 dt v, four times over.
+  /// (reach_of(u, 0)) is 16 dt: h (|k1| + |k2| + |k3| + |k4|) ~ 4 dt v, four times over. No
+  /// further slack: where the vector steps end has no effect on a run's numbers (a step without a
+  /// sign change is the same arithmetic on either path), and still_clear catches a step that
+  /// breaks the bound anyway.
   static bool far(double vx, double vy, double x0, double L, double xs, double reach) {  // L: twice the reach
-    const double margin = 0.5 * L + 1.0 + reach * (std::abs(vx) + std::abs(vy));
+    const double margin = 0.5 * L + reach * (std::abs(vx) + std::abs(vy));
     return std::abs(x0 - xs) > margin;
   }
   /// After a group step: the whole hull is still on its regime's side of the surface, so no event
@@ -563,23 +568,28 @@ HSUV_CLONES void step_group(Group<Law, N>& g) {
     // stage 1 at the accepted point, with the sample (held = clamp(delta_cmd)) and the log row
     B held = B::load(&g.held[l]);
     B theta_c, theta_c_mid, alpha;
-    evaluate<Law, N>(u, c, seas, t, x0, true, held, k, theta_c, false, &alpha);
+    evaluate<Law, N>(u, c, seas, t, x0, true, held, sum, theta_c, false, &alpha);  // k1, the sum's start
     held.store(&g.held[l]);
     const B row_values[8] = {x0[0] * x0[0] + x0[1] * x0[1], x0[1], x0[2], x0[3], x0[4], x0[5], x0[6], x0[7]};
-    row_probe(t, row_values, held, theta_c).store(&g.probe[l]);
+    B probe = row_probe(t, row_values, held, theta_c);
     g.metrics[l / VW].row(t, x0[3] - x0[6], held, x0[2], x0[3], theta_c, alpha, B(0.0));
-    for (int i = 0; i < D; ++i) sum[i] = k[i];
     for (int s = 1; s < 4; ++s) {
       const B step = s == 3 ? h : 0.5 * h;  // t0 + 0.5 h, t0 + h: the stage times of Rk4
       const B ts = t + step;
-      for (int i = 0; i < D; ++i) x[i] = x0[i] + step * k[i];
+      const B* k_previous = s == 1 ? sum : k;
+      for (int i = 0; i < D; ++i) x[i] = x0[i] + step * k_previous[i];
       B hs = held;
       // stages 2 and 3 are both at t0 + h/2: one command for the two
       evaluate<Law, N>(u, c, seas, ts, x, false, hs, k, s == 3 ? theta_c : theta_c_mid, s == 2);
       for (int i = 0; i < D; ++i) sum[i] = s == 3 ? sum[i] + k[i] : sum[i] + 2.0 * k[i];
     }
     const B h6 = h / 6.0;
-    for (int i = 0; i < D; ++i) (x0[i] + h6 * sum[i]).store(&g.X[i][l]);
+    for (int i = 0; i < D; ++i) {
+      const B x1 = x0[i] + h6 * sum[i];
+      x1.store(&g.X[i][l]);
+      probe += x1 * 0.0;  // x * 0 is NaN exactly for a non-finite x
+    }
+    probe.store(&g.probe[l]);
   }
 }
 
@@ -629,6 +639,7 @@ HSUV_CLONES void step_group_adaptive(Group<Law, N>& g) {
     const B t = B::load(&g.t[l]), h = B::load(&g.h[l]);
     B held = B::load(&g.held[l]), theta_c = B::load(&g.theta_c[l]);
     const auto fresh = B::load(&g.fresh[l]) != 0.0, row = B::load(&g.row_due[l]) != 0.0;
+    B probe(0.0), fsal_probe(0.0);
     if (math::any(fresh)) {
       B held_f = held, theta_f;
       evaluate<Law, N>(u, c, seas, t, y0, true, held_f, k[0], theta_f, false);
@@ -643,15 +654,13 @@ HSUV_CLONES void step_group_adaptive(Group<Law, N>& g) {
     for (int i = 0; i < D; ++i) k[0][i].store(&g.K0[i][l]);
     if (math::any(row)) {
       const B row_values[8] = {y0[0] * y0[0] + y0[1] * y0[1], y0[1], y0[2], y0[3], y0[4], y0[5], y0[6], y0[7]};
-      select(row, row_probe(t, row_values, held, theta_c), B(0.0)).store(&g.probe[l]);
+      probe = select(row, row_probe(t, row_values, held, theta_c), B(0.0));
       MetricsAccumulatorT<B>& m = g.metrics[l / VW];
       const MetricsAccumulatorT<B> before = m;
       m.row(t, y0[3] - y0[6], held, y0[2], y0[3], theta_c, -math::atan2(y0[1], y0[0]), B(0.0));  // KinematicsT's alpha
       if (math::any(math::mask_not(row)))
         MetricsAccumulatorT<B>::for_each_field_of([&](B& now, const B& old) HSUV_LAMBDA { now = select(row, now, old); },
                                                   m, before);
-    } else {
-      B(0.0).store(&g.probe[l]);
     }
     B theta_s;
     auto stage = [&](int s, const B& ts, bool same_time) HSUV_LAMBDA {
@@ -724,7 +733,11 @@ HSUV_CLONES void step_group_adaptive(Group<Law, N>& g) {
     for (int i = 0; i < D; ++i) {
       x[i].store(&g.Y1[i][l]);
       k[S - 1][i].store(&g.K_next[i][l]);
+      probe += x[i] * 0.0;
+      fsal_probe += k[S - 1][i] * 0.0;
     }
+    probe.store(&g.probe[l]);
+    fsal_probe.store(&g.fsal_probe[l]);
   }
 }
 
@@ -765,11 +778,8 @@ void step_all(Group<Law, N>& g, Fill& fill, Surface& surface, FinalRow& final_ro
       const bool lands = remaining <= g.u.dt * (1.0 + 1e-9);
       g.t[l] = lands ? g.u.t_end : g.t[l] + g.h[l];
       ++g.steps[l];
-      double zero = 0.0;  // x * 0 is NaN exactly for a non-finite x: one test, no branch per entry
-      for (int i = 0; i < 8 + N; ++i) zero += g.X[i][l] * 0.0;
-      const bool finite = zero == 0.0;
       const double v2 = g.X[0][l] * g.X[0][l] + g.X[1][l] * g.X[1][l];
-      if (!finite || !(g.probe[l] == 0.0) || v2 < g.u.v_min * g.u.v_min || std::abs(g.X[2][l]) > g.u.omega_max ||
+      if (!(g.probe[l] == 0.0) || v2 < g.u.v_min * g.u.v_min || std::abs(g.X[2][l]) > g.u.omega_max ||
           !LaneSystem<Law, N>::still_clear(g.regime[l], g.X[4][l], g.length[l], g.surface[l])) {
         scalar_lane(l);
         continue;
@@ -817,12 +827,9 @@ void step_all_adaptive(Group<Law, N>& g, Fill& fill, Surface& surface, FinalRow&
     step_group_adaptive<M, Law, N>(g);
     for (int l = 0; l < W; ++l) {
       if (!g.active[l] || g.h[l] == 0.0) continue;
-      const bool row_was_due = g.row_due[l] != 0.0;
       g.fresh[l] = g.row_due[l] = 0.0;
       const double err = g.err[l];
-      double zero = 0.0;  // x * 0 is NaN exactly for a non-finite x
-      for (int i = 0; i < 8 + N; ++i) zero += g.Y1[i][l] * 0.0;
-      if ((row_was_due && !(g.probe[l] == 0.0)) || !std::isfinite(err) || !(zero == 0.0) ||
+      if (!(g.probe[l] == 0.0) || !std::isfinite(err) ||
           !LaneSystem<Law, N>::still_clear(g.regime[l], g.Y1[4][l], g.length[l], g.surface[l])) {
         scalar_lane(l);  // a non-finite row, or a trial the scalar stepper would retry
         continue;
@@ -835,9 +842,7 @@ void step_all_adaptive(Group<Law, N>& g, Fill& fill, Surface& surface, FinalRow&
         g.last_rejected[l] = true;
         continue;
       }
-      double zero_next = 0.0;  // the FSAL stage of an accepted trial (DOP853's is outside err)
-      for (int i = 0; i < 8 + N; ++i) zero_next += g.K_next[i][l] * 0.0;
-      if (!(zero_next == 0.0)) {
+      if (!(g.fsal_probe[l] == 0.0)) {  // the FSAL stage of an accepted trial (DOP853's is outside err)
         scalar_lane(l);  // the scalar stepper would retry the trial
         continue;
       }

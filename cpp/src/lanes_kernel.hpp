@@ -670,25 +670,44 @@ HSUV_CLONES void step_group_adaptive(Group<Law, N>& g) {
     };
     B held_next;
     if constexpr (dopri5) {
-      // Stages 2..7 (Dopri5::advance): y0 + h (a_i1 k1 + ...), summed left to right.
-      for (int i = 0; i < D; ++i) x[i] = y0[i] + (h * M::a21) * k[0][i];
-      stage(1, t + M::c2 * h, false);
-      for (int i = 0; i < D; ++i) x[i] = y0[i] + h * (M::a31 * k[0][i] + M::a32 * k[1][i]);
-      stage(2, t + M::c3 * h, false);
-      for (int i = 0; i < D; ++i) x[i] = y0[i] + h * (M::a41 * k[0][i] + M::a42 * k[1][i] + M::a43 * k[2][i]);
-      stage(3, t + M::c4 * h, false);
-      for (int i = 0; i < D; ++i)
-        x[i] = y0[i] + h * (M::a51 * k[0][i] + M::a52 * k[1][i] + M::a53 * k[2][i] + M::a54 * k[3][i]);
-      stage(4, t + M::c5 * h, false);
-      for (int i = 0; i < D; ++i)
-        x[i] = y0[i] + h * (M::a61 * k[0][i] + M::a62 * k[1][i] + M::a63 * k[2][i] + M::a64 * k[3][i] +
-                            M::a65 * k[4][i]);
+      // Stages 2..7 (Dopri5::advance, term by term), stages 6 and 7 at t + h. A loop over the
+      // stages, not unrolled: one copy of the closed loop's right-hand side serves the six.
       const B t1 = t + h;
-      stage(5, t1, false);
-      for (int i = 0; i < D; ++i)
-        x[i] = y0[i] + h * (M::a71 * k[0][i] + M::a73 * k[2][i] + M::a74 * k[3][i] + M::a75 * k[4][i] +
-                            M::a76 * k[5][i]);
-      held_next = stage(6, t1, true);  // FSAL: f(t + h, y1), at the time of stage 6
+      for (int s = 1; s <= 6; ++s) {
+        B ts = t1;
+        switch (s) {
+          case 1:
+            for (int i = 0; i < D; ++i) x[i] = y0[i] + (h * M::a21) * k[0][i];
+            ts = t + M::c2 * h;
+            break;
+          case 2:
+            for (int i = 0; i < D; ++i) x[i] = y0[i] + h * (M::a31 * k[0][i] + M::a32 * k[1][i]);
+            ts = t + M::c3 * h;
+            break;
+          case 3:
+            for (int i = 0; i < D; ++i) x[i] = y0[i] + h * (M::a41 * k[0][i] + M::a42 * k[1][i] + M::a43 * k[2][i]);
+            ts = t + M::c4 * h;
+            break;
+          case 4:
+            for (int i = 0; i < D; ++i)
+              x[i] = y0[i] + h * (M::a51 * k[0][i] + M::a52 * k[1][i] + M::a53 * k[2][i] + M::a54 * k[3][i]);
+            ts = t + M::c5 * h;
+            break;
+          case 5:
+            for (int i = 0; i < D; ++i)
+              x[i] = y0[i] + h * (M::a61 * k[0][i] + M::a62 * k[1][i] + M::a63 * k[2][i] + M::a64 * k[3][i] +
+                                  M::a65 * k[4][i]);
+            break;
+          default:
+            for (int i = 0; i < D; ++i)
+              x[i] = y0[i] + h * (M::a71 * k[0][i] + M::a73 * k[2][i] + M::a74 * k[3][i] + M::a75 * k[4][i] +
+                                  M::a76 * k[5][i]);
+            break;
+        }
+        // the 7th stage is FSAL, f(t + h, y1), at the time of stage 6 (its command shared)
+        const B held_s = stage(s, ts, s == 6);
+        if (s == 6) held_next = held_s;
+      }
       // Dopri5::error_norm
       B sum(0.0);
       for (int i = 0; i < D; ++i) {

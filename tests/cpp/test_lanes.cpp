@@ -176,6 +176,8 @@ TEST_P(LanesEngine, SingleRunThroughTheKernelEqualsItsRowAndTheScalarRun) {
     EXPECT_EQ(std::memcmp(mv.data(), b.metrics.row(i).data(), sizeof(double) * mv.size()), 0) << i;
     EXPECT_EQ(std::memcmp(r.metrics.final_state.data(), b.final_state.row(i).data(), sizeof(double) * 6), 0) << i;
     EXPECT_FALSE(r.scalar);
+    // through the surface in the kernel itself (its one-lane system), not handed to the scalar path
+    EXPECT_TRUE(std::isfinite(r.metrics.exit_time)) << i;
     // the scalar engine's run of the same config: the same steps, the same numbers
     Simulator sim = make_simulator(ci);
     sim.set_metrics_settings(BatchOptions{}.settle_band, ci.verdict.settle_after);

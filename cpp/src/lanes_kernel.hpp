@@ -324,6 +324,10 @@ struct Group {
   // finite, else NaN; fsal_probe: the same for the FSAL stage f(t_next, y1) of a trial
   alignas(64) double t[W], h[W], held[W], probe[W], fsal_probe[W];
   alignas(64) double length[W], surface[W];  // twice the surface's reach (lane_length) and x_s
+  // RK4: in_air 1 for a lane in air (else in water); after a group step lands 1 where the run
+  // reached t_end, attention 1 where the driver has work (the lane is idle, a check failed, it
+  // lands, or its next step could reach the surface), else 0: h and t are then planned already.
+  alignas(64) double in_air[W], lands[W], attention[W];
   const Sea* sea[W];  // the run's sea (nullptr in still water)
   Regime regime[W];
   bool active[W];
@@ -350,6 +354,8 @@ struct Group {
       t[l] = h[l] = held[l] = probe[l] = fsal_probe[l] = 0.0;
       length[l] = 1.0;
       surface[l] = 0.0;
+      in_air[l] = lands[l] = 0.0;
+      attention[l] = 1.0;
       sea[l] = nullptr;
       regime[l] = Regime::Submerged;
       active[l] = false;
@@ -374,6 +380,7 @@ struct Group {
   }
   void set_regime(int l, Regime r) {
     regime[l] = r;
+    in_air[l] = r == Regime::Air ? 1.0 : 0.0;
     pack(coefficients[l / VW], l % VW, run[l].coefficients(r));
   }
   /// The seas of the vector of lanes [l, l + VW) in water, in `out`; nullptr if it has none (the
@@ -530,15 +537,22 @@ struct LaneSystem : SystemBase {
   /// further slack: where the vector steps end has no effect on a run's numbers (a step without a
   /// sign change is the same arithmetic on either path), and still_clear catches a step that
   /// breaks the bound anyway.
-  static bool far(double vx, double vy, double x0, double L, double xs, double reach) {  // L: twice the reach
-    const double margin = 0.5 * L + reach * (std::abs(vx) + std::abs(vy));
-    return std::abs(x0 - xs) > margin;
+  /// On double (the driver) and on a vector (the RK4 group step's plan of the next step).
+  template <class T>
+  HSUV_INLINE static math::Mask<T> far(T vx, T vy, T x0, T L, T xs, double reach) {  // L: twice the reach
+    const T margin = 0.5 * L + reach * (math::abs(vx) + math::abs(vy));
+    return math::abs(T(x0 - xs)) > margin;
   }
   /// After a group step: the whole hull is still on its regime's side of the surface, so no event
   /// function changed sign. `far` makes this hold by a wide margin; the check turns a step that
-  /// broke it anyway into a run on the scalar path instead of a missed event.
+  /// broke it anyway into a run on the scalar path instead of a missed event. `in_air`: the
+  /// lane's regime is Air (else Submerged: a lane in the crossing is never in a group step).
+  template <class T>
+  HSUV_INLINE static math::Mask<T> still_clear(math::Mask<T> in_air, T x0, T L, T xs) {
+    return (in_air & (x0 > xs + 0.5 * L)) | (math::mask_not(in_air) & (x0 < xs - 0.5 * L));
+  }
   static bool still_clear(Regime regime, double x0, double L, double xs) {
-    return regime == Regime::Submerged ? x0 < xs - 0.5 * L : x0 > xs + 0.5 * L;
+    return still_clear<double>(regime != Regime::Submerged, x0, L, xs);
   }
   /// The reach of the next step: RK4's 16 dt; DOPRI5's and DOP853's 4 h for the longest next
   /// step h with the proposal h_next (plan_trial: capped by h_max, stretched by at most 1%; a
@@ -550,6 +564,30 @@ struct LaneSystem : SystemBase {
     return u.adaptive ? 4.0 * (1.01 * std::min(h_next, u.so.h_max)) : 16.0 * u.dt;
   }
 };
+
+/// After an RK4 group step of the vector of lanes [l, l + VW): the driver's per-lane work as
+/// vectors, with its operations (step_all): the new time, the checks of the end point, and the
+/// next step's size and surface test. A lane that passes all needs no work of the driver.
+template <class Law, int N>
+HSUV_INLINE void plan_next_step(Group<Law, N>& g, int l, const B& t, const B& h, const B& probe) {
+  using Lane = LaneSystem<Law, N>;
+  const Uniform& u = g.u;
+  const B vx = B::load(&g.X[0][l]), vy = B::load(&g.X[1][l]), omega = B::load(&g.X[2][l]);
+  const B cb_height = B::load(&g.X[4][l]), L = B::load(&g.length[l]), xs = B::load(&g.surface[l]);
+  const B t_end(u.t_end);
+  const double last_step = u.dt * (1.0 + 1e-9);  // Rk4::step's plan: the last step lands on t_end
+  const auto lands = B(t_end - t) <= last_step;
+  const B t1 = math::select(lands, t_end, B(t + h));
+  const B remaining = t_end - t1;
+  t1.store(&g.t[l]);
+  math::select(remaining <= last_step, remaining, B(u.dt)).store(&g.h[l]);
+  math::select(lands, B(1.0), B(0.0)).store(&g.lands[l]);
+  const auto in_air = B::load(&g.in_air[l]) != 0.0;
+  const auto clear = (probe == 0.0) & math::mask_not(vx * vx + vy * vy < u.v_min * u.v_min) &
+                     math::mask_not(math::abs(omega) > u.omega_max) & Lane::still_clear(in_air, cb_height, L, xs) &
+                     math::mask_not(lands) & Lane::far(vx, vy, cb_height, L, xs, Lane::reach_of(u, 0.0));
+  math::select(clear, B(0.0), B(1.0)).store(&g.attention[l]);
+}
 
 /// RK4 steps of every lane of the group, VW lanes per vector (Rk4::advance, lane by lane).
 template <class Law, int N>
@@ -590,6 +628,7 @@ HSUV_CLONES void step_group(Group<Law, N>& g) {
       probe += x1 * 0.0;  // x * 0 is NaN exactly for a non-finite x
     }
     probe.store(&g.probe[l]);
+    plan_next_step(g, l, t, h, probe);
   }
 }
 
@@ -772,38 +811,42 @@ void step_all(Group<Law, N>& g, Fill& fill, Surface& surface, FinalRow& final_ro
     if (interrupt != nullptr && iteration % 16 == 0 && interrupt->check()) return;
     int n_active = 0;
     for (int l = 0; l < W; ++l) {
-      if (!g.active[l]) fill(l);
-      // a lane that may reach the surface in its next step goes through the one-lane system
-      while (g.active[l] && (g.regime[l] == Regime::Crossing ||
-                             !LaneSystem<Law, N>::far(g.X[0][l], g.X[1][l], g.X[4][l], g.length[l], g.surface[l],
-                                                   LaneSystem<Law, N>::reach_of(g.u, 0.0)))) {
-        surface(l);
+      if (g.attention[l] != 0.0) {  // else the group step has planned the lane's next step
         if (!g.active[l]) fill(l);
+        // a lane that may reach the surface in its next step goes through the one-lane system
+        while (g.active[l] && (g.regime[l] == Regime::Crossing ||
+                               !LaneSystem<Law, N>::far(g.X[0][l], g.X[1][l], g.X[4][l], g.length[l], g.surface[l],
+                                                     LaneSystem<Law, N>::reach_of(g.u, 0.0)))) {
+          surface(l);
+          if (!g.active[l]) fill(l);
+        }
+        if (g.active[l]) {
+          // Rk4::step's plan (detail::plan_step): the last step lands on t_end
+          const double remaining = g.u.t_end - g.t[l];
+          g.h[l] = remaining <= g.u.dt * (1.0 + 1e-9) ? remaining : g.u.dt;
+          g.attention[l] = 0.0;
+        } else {
+          g.h[l] = 0.0;
+        }
       }
-      if (g.active[l]) {
-        ++n_active;
-        // Rk4::step's plan (detail::plan_step): the last step lands on t_end
-        const double remaining = g.u.t_end - g.t[l];
-        g.h[l] = remaining <= g.u.dt * (1.0 + 1e-9) ? remaining : g.u.dt;
-      } else {
-        g.h[l] = 0.0;
-      }
+      n_active += g.active[l] ? 1 : 0;
     }
     if (n_active == 0) break;
-    step_group<Law, N>(g);
+    step_group<Law, N>(g);  // and plan_next_step
     for (int l = 0; l < W; ++l) {
-      if (!g.active[l]) continue;
-      const double remaining = g.u.t_end - g.t[l];
-      const bool lands = remaining <= g.u.dt * (1.0 + 1e-9);
-      g.t[l] = lands ? g.u.t_end : g.t[l] + g.h[l];
+      if (!g.active[l]) {
+        g.attention[l] = 1.0;
+        continue;
+      }
       ++g.steps[l];
+      if (g.attention[l] == 0.0) continue;
       const double v2 = g.X[0][l] * g.X[0][l] + g.X[1][l] * g.X[1][l];
       if (!(g.probe[l] == 0.0) || v2 < g.u.v_min * g.u.v_min || std::abs(g.X[2][l]) > g.u.omega_max ||
           !LaneSystem<Law, N>::still_clear(g.regime[l], g.X[4][l], g.length[l], g.surface[l])) {
         scalar_lane(l);
         continue;
       }
-      if (lands) final_row(l);
+      if (g.lands[l] != 0.0) final_row(l);
     }
   }
 }

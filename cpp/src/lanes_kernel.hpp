@@ -327,7 +327,8 @@ struct Group {
   // RK4: in_air 1 for a lane in air (else in water); after a group step lands 1 where the run
   // reached t_end, attention 1 where the driver has work (the lane is idle, a check failed, it
   // lands, or its next step could reach the surface), else 0: h and t are then planned already.
-  alignas(64) double in_air[W], lands[W], attention[W];
+  // command_ready 1 where theta_c_next holds the command at the lane's t (its last stage's).
+  alignas(64) double in_air[W], lands[W], attention[W], command_ready[W];
   const Sea* sea[W];  // the run's sea (nullptr in still water)
   Regime regime[W];
   bool active[W];
@@ -354,7 +355,7 @@ struct Group {
       t[l] = h[l] = held[l] = probe[l] = fsal_probe[l] = 0.0;
       length[l] = 1.0;
       surface[l] = 0.0;
-      in_air[l] = lands[l] = 0.0;
+      in_air[l] = lands[l] = command_ready[l] = 0.0;
       attention[l] = 1.0;
       sea[l] = nullptr;
       regime[l] = Regime::Submerged;
@@ -587,6 +588,7 @@ HSUV_INLINE void plan_next_step(Group<Law, N>& g, int l, const B& t, const B& h,
                      math::mask_not(math::abs(omega) > u.omega_max) & Lane::still_clear(in_air, cb_height, L, xs) &
                      math::mask_not(lands) & Lane::far(vx, vy, cb_height, L, xs, Lane::reach_of(u, 0.0));
   math::select(clear, B(0.0), B(1.0)).store(&g.attention[l]);
+  math::select(clear, B(1.0), B(0.0)).store(&g.command_ready[l]);  // t1 = t + h: the last stage's time
 }
 
 /// RK4 steps of every lane of the group, VW lanes per vector (Rk4::advance, lane by lane).
@@ -605,8 +607,10 @@ HSUV_CLONES void step_group(Group<Law, N>& g) {
     const B t = B::load(&g.t[l]), h = B::load(&g.h[l]);
     // stage 1 at the accepted point, with the sample (held = clamp(delta_cmd)) and the log row
     B held = B::load(&g.held[l]);
-    B theta_c, theta_c_mid, alpha;
-    evaluate<Law, N>(u, c, seas, t, x0, true, held, sum, theta_c, false, &alpha);  // k1, the sum's start
+    // the command at t: the last stage's of the previous group step, if every lane has it
+    const bool command_ready = !math::any(B::load(&g.command_ready[l]) == 0.0);
+    B theta_c = command_ready ? B::load(&g.theta_c_next[l]) : B(0.0), theta_c_mid, alpha;
+    evaluate<Law, N>(u, c, seas, t, x0, true, held, sum, theta_c, command_ready, &alpha);  // k1, the sum's start
     held.store(&g.held[l]);
     const B row_values[8] = {x0[0] * x0[0] + x0[1] * x0[1], x0[1], x0[2], x0[3], x0[4], x0[5], x0[6], x0[7]};
     B probe = row_probe(t, row_values, held, theta_c);
@@ -628,6 +632,7 @@ HSUV_CLONES void step_group(Group<Law, N>& g) {
       probe += x1 * 0.0;  // x * 0 is NaN exactly for a non-finite x
     }
     probe.store(&g.probe[l]);
+    theta_c.store(&g.theta_c_next[l]);  // the last stage's, at t + h
     plan_next_step(g, l, t, h, probe);
   }
 }
@@ -812,6 +817,7 @@ void step_all(Group<Law, N>& g, Fill& fill, Surface& surface, FinalRow& final_ro
     int n_active = 0;
     for (int l = 0; l < W; ++l) {
       if (g.attention[l] != 0.0) {  // else the group step has planned the lane's next step
+        g.command_ready[l] = 0.0;
         if (!g.active[l]) fill(l);
         // a lane that may reach the surface in its next step goes through the one-lane system
         while (g.active[l] && (g.regime[l] == Regime::Crossing ||

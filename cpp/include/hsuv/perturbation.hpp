@@ -105,7 +105,11 @@ PlantInputT<T> Perturbation::input(const PerturbationCoefficientsT<double>& c, b
   out.pitch_accel = physics::perturbation_accel(c, structured_terms, density_scaled,
                                                 T(delta_f3_fn ? delta_f3_fn(t) : delta_f3),
                                                 T(delta_g3_fn ? delta_g3_fn(t) : delta_g3), T(t), d, rho_ratio, delta_e);
-  out.moment = T(moment_fn ? moment_fn(t) : physics::perturbation_moment(c, t));
+  // Without a sine the moment is its bias (bias + 0 sin = bias exactly for a bias != 0; a zero
+  // moment adds nothing either way): no sin per evaluation.
+  out.moment = T(moment_fn                      ? moment_fn(t)
+                 : c.moment_amplitude == 0.0 ? c.moment_bias
+                                              : physics::perturbation_moment(c, t));
   return out;
 }
 

@@ -419,6 +419,7 @@ struct LaneSystem : SystemBase {
   bool row_not_finite = false;
   Regime regime = Regime::Submerged, pending = Regime::Submerged;
   bool has_pending = false, handback = false;
+  double command_t = kNaN, command_value = 0.0;
 
   LaneSystem(const Uniform& uu, const Group<Law, N>& g, int l)
       : u(uu),
@@ -430,20 +431,18 @@ struct LaneSystem : SystemBase {
     regime = g.regime[l];
   }
 
-  ControlInput control_input(double t, const StateVector& X) const {  // ClosedLoopSystem::fill_control_input
+  ControlInput control_input(double t, const StateVector& X) {  // ClosedLoopSystem::fill_control_input
     ControlInput in;
-    in.t = t;
-    in.kin = Kinematics::of_body(X.data());
-    in.x[0] = in.kin.v;
-    in.x[1] = in.kin.alpha;
-    for (int i = 2; i < 6; ++i) in.x[i] = X[i];
-    in.regime = regime;
-    in.in_air = regime == Regime::Air;
-    in.theta_c = run.config.command.value(t);
-    in.z1r = X[6];
-    in.z2r = X[7];
-    in.z2r_dot = physics::reference_accel(run.config.reference, in.z1r, in.z2r, in.theta_c);
+    in.set(t, X.data(), regime, [this](double time) { return command_at(time); }, run.config.reference);
     return in;
+  }
+  /// theta_c(t), remembered for the last t (RK4's two midpoint stages share it), as the scalar path.
+  double command_at(double t) {
+    if (!(t == command_t)) {
+      command_value = run.config.command.value(t);
+      command_t = t;
+    }
+    return command_value;
   }
   int dim() const { return D; }
   void rhs(double t, const StateVector& X, StateVector& dX) {

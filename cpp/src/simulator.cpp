@@ -493,18 +493,8 @@ class ClosedLoopSystem : public SystemBase {
   };
 
   void fill_control_input(double t, const StateVector& X, ControlInput& in) {
-    in.t = t;
-    in.kin = Kinematics::of_body(X.data());
-    in.x[0] = in.kin.v;
-    in.x[1] = in.kin.alpha;
-    for (int i = 2; i < 6; ++i) in.x[i] = X[i];
-    in.regime = regime_;
-    in.in_air = regime_ == Regime::Air;
-    in.theta_c = command_at(t);
-    in.z1r = X[kRef];
-    in.z2r = X[kRef + 1];
-    const ReferenceModel& ref = sim_.reference();
-    in.z2r_dot = physics::reference_accel(ref, in.z1r, in.z2r, in.theta_c);
+    static_assert(kRef == 6, "ControlInput::set reads z1r, z2r at X[6], X[7]");
+    in.set(t, X.data(), regime_, [this](double time) { return command_at(time); }, sim_.reference());
   }
 
   /// The perturbation's inputs (Perturbation::apply, with the coefficients formed once).

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "hsuv/model.hpp"
+#include "hsuv/reference.hpp"
 
 namespace hsuv {
 
@@ -22,6 +23,24 @@ struct ControlInput {
   double theta_c = 0.0;         ///< command [rad]
   double z1r = 0.0, z2r = 0.0;  ///< reference-model states [rad], [rad/s]
   double z2r_dot = 0.0;         ///< reference-model acceleration [rad/s^2]
+
+  /// The input at (t, X) of a closed loop's state X = [body state (6), z1r, z2r, ...] in
+  /// `regime`, with the command theta_c = command_at(t) (the single run's and the lanes kernel's
+  /// closed loop).
+  template <class CommandAt>
+  void set(double time, const double* X, Regime r, CommandAt&& command_at, const ReferenceModel& reference) {
+    t = time;
+    kin = Kinematics::of_body(X);
+    x[0] = kin.v;
+    x[1] = kin.alpha;
+    for (int i = 2; i < 6; ++i) x[i] = X[i];
+    regime = r;
+    in_air = r == Regime::Air;
+    theta_c = command_at(time);
+    z1r = X[6];
+    z2r = X[7];
+    z2r_dot = physics::reference_accel(reference, z1r, z2r, theta_c);
+  }
 };
 
 /// A controller's answer: the commanded elevator before the actuator (saturation, rate limit,

@@ -216,6 +216,26 @@ TEST_P(LanesEngine, StalledAndDivergedRunsGetTheScalarStatus) {
   for (int i = 0; i < 3; ++i) EXPECT_TRUE(rows_equal(s, i, l, i)) << i;
 }
 
+// A rate limit the nominal runs exceed for a moment and then stay under: the kernel must stop
+// them where the scalar path does, not notice nothing because the run recovers.
+TEST_P(LanesEngine, ARateAboveOmegaMaxStopsTheRunAsOnTheScalarPath) {
+  ScenarioConfig c = config();
+  c.options.t_end = 4.0;  // deep in the water throughout: the vector steps' checks, not the surface's
+  c.options.omega_max = 0.03;
+  const std::vector<std::string> names = {"plant.Cx"};
+  RowMatrix v(5, 1);
+  v << 0.2, 0.21, 0.22, 0.23, 0.24;
+  const BatchResult s = batch(c, names, v, "scalar");
+  const BatchResult l = batch(c, names, v, "lanes");
+  for (int i = 0; i < 5; ++i) {
+    ASSERT_EQ(s.status[i], static_cast<int>(IntegrationStatus::StoppedBySystem)) << i;
+    EXPECT_NE(s.messages[i].find("omega_max"), std::string::npos) << s.messages[i];
+    EXPECT_EQ(l.status[i], s.status[i]) << i;
+    EXPECT_EQ(l.messages[i], s.messages[i]) << i;
+    EXPECT_TRUE(rows_equal(s, i, l, i)) << i;
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Integrators, LanesEngine,
                          ::testing::Values(IntegratorKind::Rk4, IntegratorKind::Dopri5, IntegratorKind::Dop853),
                          [](const ::testing::TestParamInfo<IntegratorKind>& info) {

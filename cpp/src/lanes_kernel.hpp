@@ -91,7 +91,6 @@ constexpr int VW = HSUV_LANES_VW;  // lanes per vector (8 spills on AVX2 and is 
 using B = Batch<VW>;
 static_assert(W % VW == 0, "whole vectors per group");
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 template <class V>
 HSUV_INLINE V load(const double* p) {
@@ -195,7 +194,7 @@ HSUV_INLINE T row_probe(const T& t, const T* x, const T& held, const T& theta_c)
 /// One evaluation of the closed loop in a fixed medium: ClosedLoopSystem::rhs of the scalar path
 /// (and, with `sample`, its sample: held = clamp(delta_cmd)), on any scalar.
 /// `theta_c` is the command at t: computed here unless `have_theta_c` (stages at the same time
-/// share it, as the scalar path's command_at does). `seas`: the lanes' seas, or nullptr if no
+/// share it, as the scalar path's CommandCache does). `seas`: the lanes' seas, or nullptr if no
 /// lane of the vector is in a sea's water. `alpha` (if given) receives the flow angle of x (the
 /// log row's).
 template <class Law, int N, class T>
@@ -419,7 +418,7 @@ struct LaneSystem : SystemBase {
   bool row_not_finite = false;
   Regime regime = Regime::Submerged, pending = Regime::Submerged;
   bool has_pending = false, handback = false;
-  double command_t = kNaN, command_value = 0.0;
+  CommandCache command;  // as the scalar path's closed loop
 
   LaneSystem(const Uniform& uu, const Group<Law, N>& g, int l)
       : u(uu),
@@ -433,16 +432,9 @@ struct LaneSystem : SystemBase {
 
   ControlInput control_input(double t, const StateVector& X) {  // ClosedLoopSystem::fill_control_input
     ControlInput in;
-    in.set(t, X.data(), regime, [this](double time) { return command_at(time); }, run.config.reference);
+    in.set(t, X.data(), regime, [this](double time) { return command.at(run.config.command, time); },
+           run.config.reference);
     return in;
-  }
-  /// theta_c(t), remembered for the last t (RK4's two midpoint stages share it), as the scalar path.
-  double command_at(double t) {
-    if (!(t == command_t)) {
-      command_value = run.config.command.value(t);
-      command_t = t;
-    }
-    return command_value;
   }
   int dim() const { return D; }
   void rhs(double t, const StateVector& X, StateVector& dX) {

@@ -494,21 +494,12 @@ class ClosedLoopSystem : public SystemBase {
 
   void fill_control_input(double t, const StateVector& X, ControlInput& in) {
     static_assert(kRef == 6, "ControlInput::set reads z1r, z2r at X[6], X[7]");
-    in.set(t, X.data(), regime_, [this](double time) { return command_at(time); }, sim_.reference());
+    in.set(t, X.data(), regime_, [this](double time) { return command_.at(sim_.command(), time); }, sim_.reference());
   }
 
   /// The perturbation's inputs (Perturbation::apply, with the coefficients formed once).
   PlantInput perturbation_input(double t, const Kinematics& k, double rho_ratio, double applied) const {
     return sim_.perturbation().input(pert_, pert_structured_, t, k, rho_ratio, applied);
-  }
-
-  /// theta_c(t), remembered for the last t (RK4's two midpoint stages share it).
-  double command_at(double t) {
-    if (!(t == command_t_)) {
-      command_value_ = sim_.command().value(t);
-      command_t_ = t;
-    }
-    return command_value_;
   }
 
   bool cache_hit(double t, const StateVector& X) const {
@@ -615,8 +606,7 @@ class ClosedLoopSystem : public SystemBase {
   bool cache_valid_ = false;
   double cache_t_ = 0.0;
   double cache_x_[kMaxStateDim] = {};
-  double command_t_ = std::numeric_limits<double>::quiet_NaN();
-  double command_value_ = 0.0;
+  CommandCache command_;
   // The external command (hold_command): whether it is held, its value and until when.
   bool law_commands_continuously_;  // continuous_ while no external command is held
   bool has_kinks_;                  // an input table has breakpoints (next_kink)

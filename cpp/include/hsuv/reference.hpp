@@ -3,6 +3,7 @@
 #pragma once
 
 #include <functional>
+#include <limits>
 #include <vector>
 
 #include "hsuv/scalar.hpp"
@@ -48,6 +49,21 @@ struct Command {
   void validate() const;
   /// Whether value() is the templated closed form (sine, step, smooth step).
   bool closed_form() const { return kind == Kind::Sine || kind == Kind::Step || kind == Kind::SmoothStep; }
+};
+
+/// theta_c(t) remembered for the last t asked: RK4's two midpoint stages share their time, so
+/// a closed loop evaluates the command once for both.
+struct CommandCache {
+  double t = std::numeric_limits<double>::quiet_NaN();
+  double value = 0.0;
+
+  double at(const Command& c, double time) {
+    if (!(time == t)) {
+      value = c.value(time);
+      t = time;
+    }
+    return value;
+  }
 };
 
 namespace physics {

@@ -324,10 +324,12 @@ struct Group {
   alignas(64) double t[W], h[W], held[W], probe[W], fsal_probe[W];
   alignas(64) double length[W], surface[W];  // twice the surface's reach (lane_length) and x_s
   // RK4: in_air 1 for a lane in air (else in water); after a group step lands 1 where the run
-  // reached t_end, attention 1 where the driver has work (the lane is idle, a check failed, it
-  // lands, or its next step could reach the surface), else 0: h and t are then planned already.
-  // command_ready 1 where theta_c_next holds the command at the lane's t (its last stage's).
-  alignas(64) double in_air[W], lands[W], attention[W], command_ready[W];
+  // reached t_end, failed 1 where a check of the end point failed (non-finite, below v_min,
+  // above omega_max, or across the surface: the scalar path takes the run), attention 1 where
+  // the driver has work (the lane is idle, failed, lands, or its next step could reach the
+  // surface), else 0: h and t are then planned already. command_ready 1 where theta_c_next
+  // holds the command at the lane's t (its last stage's).
+  alignas(64) double in_air[W], lands[W], failed[W], attention[W], command_ready[W];
   const Sea* sea[W];  // the run's sea (nullptr in still water)
   Regime regime[W];
   bool active[W];
@@ -354,7 +356,7 @@ struct Group {
       t[l] = h[l] = held[l] = probe[l] = fsal_probe[l] = 0.0;
       length[l] = 1.0;
       surface[l] = 0.0;
-      in_air[l] = lands[l] = command_ready[l] = 0.0;
+      in_air[l] = lands[l] = failed[l] = command_ready[l] = 0.0;
       attention[l] = 1.0;
       sea[l] = nullptr;
       regime[l] = Regime::Submerged;
@@ -557,6 +559,17 @@ struct LaneSystem : SystemBase {
   }
 };
 
+/// Rk4::step's plan (detail::plan_step) on a lane's double or a vector of lanes: the step from
+/// `remaining` before t_end lands on it if it is within dt kRk4Stretch, and is then that remainder.
+template <class T>
+HSUV_INLINE auto rk4_lands(const T& remaining, double dt) {
+  return remaining <= dt * detail::kRk4Stretch;
+}
+template <class T>
+HSUV_INLINE T rk4_step_size(const T& remaining, double dt) {
+  return math::select(rk4_lands(remaining, dt), remaining, T(dt));
+}
+
 /// After an RK4 group step of the vector of lanes [l, l + VW): the driver's per-lane work as
 /// vectors, with its operations (step_all): the new time, the checks of the end point, and the
 /// next step's size and surface test. A lane that passes all needs no work of the driver.
@@ -567,17 +580,16 @@ HSUV_INLINE void plan_next_step(Group<Law, N>& g, int l, const B& t, const B& h,
   const B vx = B::load(&g.X[0][l]), vy = B::load(&g.X[1][l]), omega = B::load(&g.X[2][l]);
   const B cb_height = B::load(&g.X[4][l]), L = B::load(&g.length[l]), xs = B::load(&g.surface[l]);
   const B t_end(u.t_end);
-  const double last_step = u.dt * (1.0 + 1e-9);  // Rk4::step's plan: the last step lands on t_end
-  const auto lands = B(t_end - t) <= last_step;
+  const auto lands = rk4_lands(B(t_end - t), u.dt);
   const B t1 = math::select(lands, t_end, B(t + h));
-  const B remaining = t_end - t1;
   t1.store(&g.t[l]);
-  math::select(remaining <= last_step, remaining, B(u.dt)).store(&g.h[l]);
+  rk4_step_size(B(t_end - t1), u.dt).store(&g.h[l]);
   math::select(lands, B(1.0), B(0.0)).store(&g.lands[l]);
   const auto in_air = B::load(&g.in_air[l]) != 0.0;
-  const auto clear = (probe == 0.0) & math::mask_not(vx * vx + vy * vy < u.v_min * u.v_min) &
-                     math::mask_not(math::abs(omega) > u.omega_max) & Lane::still_clear(in_air, cb_height, L, xs) &
-                     math::mask_not(lands) & Lane::far(vx, vy, cb_height, L, xs, Lane::reach_of(u, 0.0));
+  const auto passed = (probe == 0.0) & math::mask_not(vx * vx + vy * vy < u.v_min * u.v_min) &
+                      math::mask_not(math::abs(omega) > u.omega_max) & Lane::still_clear(in_air, cb_height, L, xs);
+  const auto clear = passed & math::mask_not(lands) & Lane::far(vx, vy, cb_height, L, xs, Lane::reach_of(u, 0.0));
+  math::select(passed, B(0.0), B(1.0)).store(&g.failed[l]);
   math::select(clear, B(0.0), B(1.0)).store(&g.attention[l]);
   math::select(clear, B(1.0), B(0.0)).store(&g.command_ready[l]);  // t1 = t + h: the last stage's time
 }
@@ -818,9 +830,7 @@ void step_all(Group<Law, N>& g, Fill& fill, Surface& surface, FinalRow& final_ro
           if (!g.active[l]) fill(l);
         }
         if (g.active[l]) {
-          // Rk4::step's plan (detail::plan_step): the last step lands on t_end
-          const double remaining = g.u.t_end - g.t[l];
-          g.h[l] = remaining <= g.u.dt * (1.0 + 1e-9) ? remaining : g.u.dt;
+          g.h[l] = rk4_step_size(g.u.t_end - g.t[l], g.u.dt);
           g.attention[l] = 0.0;
         } else {
           g.h[l] = 0.0;
@@ -837,9 +847,7 @@ void step_all(Group<Law, N>& g, Fill& fill, Surface& surface, FinalRow& final_ro
       }
       ++g.steps[l];
       if (g.attention[l] == 0.0) continue;
-      const double v2 = g.X[0][l] * g.X[0][l] + g.X[1][l] * g.X[1][l];
-      if (!(g.probe[l] == 0.0) || v2 < g.u.v_min * g.u.v_min || std::abs(g.X[2][l]) > g.u.omega_max ||
-          !LaneSystem<Law, N>::still_clear(g.regime[l], g.X[4][l], g.length[l], g.surface[l])) {
+      if (g.failed[l] != 0.0) {
         scalar_lane(l);
         continue;
       }

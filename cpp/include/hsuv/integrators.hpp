@@ -293,6 +293,8 @@ inline StepPlan plan_step(double t, double t_limit, double h, double stretch) {
   if (remaining <= h * stretch) return {remaining, true};
   return {h, false};
 }
+/// RK4's stretch: a last step within dt (1 + 1e-9) of t_limit lands on it.
+inline constexpr double kRk4Stretch = 1.0 + 1e-9;
 
 /// [HNW] II.4 starting step for a method of order `order` at (t, x), f0 = f(t, x): h0 from
 /// |x|/|f|, one explicit Euler probe for the second derivative, h1 = (0.01 / max(|f|, |f'|))^(1/order);
@@ -369,7 +371,7 @@ class Rk4 {
   template <class System>
   IntegrationStatus step(System& sys, double t_limit) {
     if (!(t_limit > t_)) return IntegrationStatus::StepSizeTooSmall;
-    const detail::StepPlan plan = detail::plan_step(t_, t_limit, opts_.dt, 1.0 + 1e-9);
+    const detail::StepPlan plan = detail::plan_step(t_, t_limit, opts_.dt, detail::kRk4Stretch);
     t_prev_ = t_;
     x_prev_ = x_;
     advance(sys, plan.h);

@@ -526,8 +526,7 @@ struct LaneSystem : SystemBase {
     return true;
   }
   /// No event function can change sign within the next step: |g| >= |x0 - xs| - L/2, and the
-  /// step moves x0 (dense output included) by at most `reach` (|vx| + |vy|) -- RK4's reach
-  /// (reach_of(u, 0)) is 16 dt: h (|k1| + |k2| + |k3| + |k4|) ~ 4 dt v, four times over. No
+  /// step moves x0 (dense output included) by at most `reach` (|vx| + |vy|) (reach_of). No
   /// further slack: where the vector steps end has no effect on a run's numbers (a step without a
   /// sign change is the same arithmetic on either path), and still_clear catches a step that
   /// breaks the bound anyway.
@@ -548,14 +547,16 @@ struct LaneSystem : SystemBase {
   static bool still_clear(Regime regime, double x0, double L, double xs) {
     return still_clear<double>(regime != Regime::Submerged, x0, L, xs);
   }
-  /// The reach of the next step: RK4's 16 dt; DOPRI5's and DOP853's 4 h for the longest next
-  /// step h with the proposal h_next (plan_trial: capped by h_max, stretched by at most 1%; a
-  /// rejection only shortens it), room for the speed to grow fourfold within the step (the
-  /// solution and either method's dense output move x0 by h times a mean of |x0'| over the step;
-  /// the stages' states are not on the event functions' path, only the accepted end point is,
-  /// and still_clear checks it).
+  /// The reach of the next step: 4 h for the longest next step h, room for the speed to grow
+  /// fourfold within the step. RK4: h = dt kRk4Stretch (a last step is stretched by at most
+  /// that); its solution and dense output move x0 by h sum_i b_i(s) k_i with sum_i |b_i(s)| <= 1
+  /// on [0, 1] (1 at s = 1), so by at most h max_i |x0'| at the stages, and |x0'| <= |vx| + |vy|.
+  /// DOPRI5 and DOP853: h from the proposal h_next (plan_trial: capped by h_max, stretched by
+  /// at most 1 %; a rejection only shortens it); the solution and either method's dense output
+  /// move x0 by h times a mean of |x0'| over the step (the stages' states are not on the event
+  /// functions' path, only the accepted end point is, and still_clear checks it).
   static double reach_of(const Uniform& u, double h_next) {
-    return u.adaptive ? 4.0 * (1.01 * std::min(h_next, u.so.h_max)) : 16.0 * u.dt;
+    return 4.0 * (u.adaptive ? 1.01 * std::min(h_next, u.so.h_max) : u.dt * detail::kRk4Stretch);
   }
 };
 

@@ -4,8 +4,6 @@ Catastrophic Course of a High-speed Underwater Vehicle" (corrected: see docs/).
 
 SI units and radians everywhere; degrees only where a name or docstring says so.
 """
-from importlib import metadata as _metadata
-
 from . import _core
 from . import presets
 from .params import DEG, Environment, Thrust, VehicleParams
@@ -29,12 +27,18 @@ from .files import load_run
 if TYPE_CHECKING:
     from .control_design import as_iosystem, linearize, trim
     from .tune import tune
+
+    __version__: str
 _LAZY = {"as_iosystem": "control_design", "linearize": "control_design", "trim": "control_design", "tune": "tune"}
 
 
 def __getattr__(name: str):
     """The control-design and tuning functions load on first use (python-control and scipy later still),
-    so `import hsuv` stays as fast as without them."""
+    so `import hsuv` stays as fast as without them; so does `__version__` (importlib.metadata alone
+    takes about 20 ms to import)."""
+    if name == "__version__":
+        globals()[name] = value = _version()
+        return value
     if name not in _LAZY:
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
     from importlib import import_module
@@ -48,13 +52,17 @@ def __getattr__(name: str):
 
 
 def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
+    return sorted(set(globals()) | set(_LAZY) | {"__version__"})
 
 
-try:  # one source: the version in pyproject.toml, read back from the installed package's metadata
-    __version__ = _metadata.version("hsuv")
-except _metadata.PackageNotFoundError:  # pragma: no cover - imported from a source tree, not installed
-    __version__ = "0+unknown"
+def _version() -> str:
+    """One source: the version in pyproject.toml, read back from the installed package's metadata."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("hsuv")
+    except metadata.PackageNotFoundError:  # pragma: no cover - imported from a source tree, not installed
+        return "0+unknown"
 
 __all__ = [
     "DEG", "PHASES", "Environment", "Model", "RangeWarning", "RunResult", "Scenario", "Sea", "Thrust", "Trajectory",

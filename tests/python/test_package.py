@@ -24,6 +24,15 @@ def test_version_is_pyprojects():
     assert hsuv.__version__ == _pyproject_version() == metadata.version("hsuv")
 
 
+def test_import_leaves_the_version_lookup_for_first_use():
+    """`import hsuv` does not import importlib.metadata (about 20 ms); __version__ reads it then."""
+    code = ("import sys, hsuv; before = 'importlib.metadata' in sys.modules; v = hsuv.__version__; "
+            "print(before, 'importlib.metadata' in sys.modules, v, '__version__' in dir(hsuv))")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.split() == ["False", "True", _pyproject_version(), "True"]
+
+
 def test_cli_version_prints_the_package_version():
     p = subprocess.run([sys.executable, "-m", "hsuv", "--version"], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr

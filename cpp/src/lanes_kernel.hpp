@@ -108,6 +108,7 @@ struct Uniform {
   LawOptions law;
   bool thrust_ramp = false;
   Hydrodynamics hydrodynamics = Hydrodynamics::Linear;
+  ModelOptions model;  // the base's: a lane takes crossing steps in vectors only with the same (crossing_in_vectors)
   bool perturbation_structured = false, perturbation_moment = false, perturbation_density_scaled = true;
   Command command;
   ReferenceModel reference;
@@ -136,18 +137,20 @@ struct LaneCoefficientsT {
   }
 };
 
-/// Lane `i` of a vector of coefficients set from one run's (the fields in their one order).
-inline void pack(LaneCoefficientsT<B>& dst, int i, const LaneCoefficientsT<double>& src) {
+/// Lane `i` of a vector of coefficients (LaneCoefficientsT, PlantCoefficientsT) set from one
+/// run's (the fields in their one order).
+template <template <class> class Coefficients>
+inline void pack(Coefficients<B>& dst, int i, const Coefficients<double>& src) {
   constexpr int kMaxFields = 256;
   const double* values[kMaxFields];
   int n = 0;
-  LaneCoefficientsT<double>::for_each_field(src, [&](const double& x) {
+  Coefficients<double>::for_each_field(src, [&](const double& x) {
     if (n < kMaxFields) values[n] = &x;
     ++n;
   });
   if (n > kMaxFields) throw std::logic_error("lanes: a run has more coefficients than pack() holds");
   n = 0;
-  LaneCoefficientsT<B>::for_each_field(dst, [&](B& x) { x.set(i, *values[n++]); });
+  Coefficients<B>::for_each_field(dst, [&](B& x) { x.set(i, *values[n++]); });
 }
 
 /// The seas of a vector's lanes in water (nullptr: still water, or a lane in air) and their
@@ -195,12 +198,14 @@ HSUV_INLINE T row_probe(const T& t, const T* x, const T& held, const T& theta_c)
 /// (and, with `sample`, its sample: held = clamp(delta_cmd)), on any scalar.
 /// `theta_c` is the command at t: computed here unless `have_theta_c` (stages at the same time
 /// share it, as the scalar path's CommandCache does). `seas`: the lanes' seas, or nullptr if no
-/// lane of the vector is in a sea's water. `alpha` (if given) receives the flow angle of x (the
-/// log row's).
+/// lane of the vector is in a sea's water. `crossing_plant`: the lanes' whole plants if a lane
+/// of the vector is in the crossing (`crossing` 1 there), else nullptr: such a lane's plant takes
+/// the general form of the crossing (Model::body_derivatives), the others the fixed medium.
+/// `alpha` (if given) receives the flow angle of x (the log row's).
 template <class Law, int N, class T>
 HSUV_INLINE void evaluate(const Uniform& u, const LaneCoefficientsT<T>& c, const VectorSeas* seas, const T& t,
                           const T* x, bool sample, T& held, T* dx, T& theta_c, bool have_theta_c,
-                          T* alpha = nullptr) {
+                          const PlantCoefficientsT<T>* crossing_plant, const T& crossing, T* alpha = nullptr) {
   const KinematicsT<T> k = KinematicsT<T>::of_body(x);
   if (alpha != nullptr) *alpha = k.alpha;
   if (!have_theta_c) theta_c = physics::command_value(u.command, t);
@@ -232,11 +237,26 @@ HSUV_INLINE void evaluate(const Uniform& u, const LaneCoefficientsT<T>& c, const
   } else {
     a = physics::fixed_acceleration(c.plant, u.hydrodynamics, thrust_now, k, held);
   }
+  T rho_ratio = c.plant.rho_ratio;
+  if (crossing_plant != nullptr) {  // the crossing (in still water, the wetted-length model)
+    const PlantCoefficientsT<T>& pc = *crossing_plant;
+    const MediumT<T> med = physics::medium(pc, u.model.density, physics::crossing_immersion(pc, k));
+    const BodyAccelerationT<T> general = physics::general_acceleration(
+        pc, u.model, thrust_now, k, med, physics::crossing_sigma_rate(pc, k), held);
+    const math::Mask<T> in_crossing = crossing != 0.0;
+    a.n0 = math::select(in_crossing, general.n0, a.n0);
+    a.n1 = math::select(in_crossing, general.n1, a.n1);
+    a.n2 = math::select(in_crossing, general.n2, a.n2);
+    a.i02 = math::select(in_crossing, general.i02, a.i02);
+    a.i12 = math::select(in_crossing, general.i12, a.i12);
+    a.i22 = math::select(in_crossing, general.i22, a.i22);
+    rho_ratio = math::select(in_crossing, T(med.rho / pc.rho_water), rho_ratio);  // the scalar path's r
+  }
   PlantInputT<T> input;
   input.delta_e = held;
   input.pitch_accel = physics::perturbation_accel(c.perturbation, u.perturbation_structured,
                                                   u.perturbation_density_scaled, c.perturbation.delta_f3,
-                                                  c.perturbation.delta_g3, t, terms.d, c.plant.rho_ratio, held);
+                                                  c.perturbation.delta_g3, t, terms.d, rho_ratio, held);
   if (u.perturbation_moment) input.moment = physics::perturbation_moment(c.perturbation, t);
   physics::body_rates(a, input, u.perturbation_moment, k, dx);
   dx[6] = z2r;
@@ -244,6 +264,20 @@ HSUV_INLINE void evaluate(const Uniform& u, const LaneCoefficientsT<T>& c, const
 }
 
 // ------------------------------------------------------------------------------------------------
+
+/// Whether a run's RK4 steps in the crossing can be group steps: evaluate's general form is
+/// Model::body_derivatives there for the wetted-length model in still water, with the batch's
+/// model options, and a controller whose model does not follow the immersion (water or air;
+/// the scheduled model's pitch channel is the general one).
+inline bool crossing_in_vectors(const Uniform& u, const ScenarioConfig& c, const Model& plant,
+                                const Controller& controller) {
+  const ModelOptions& m = c.model;
+  const ControllerModel law_model = static_cast<const ModelBasedController&>(controller).controller_model();
+  return !u.adaptive && !plant.sea().active() && m.exit_model == ExitModel::WettedLength &&
+         plant.strip_hull().radius == 0.0 && m.density == u.model.density &&
+         m.hydrodynamics == u.model.hydrodynamics && (m.kappa != 0.0) == (u.model.kappa != 0.0) && !m.yc_inertia &&
+         !u.model.yc_inertia && (law_model == ControllerModel::Water || law_model == ControllerModel::Air);
+}
 
 inline Uniform make_uniform(const ScenarioConfig& c, const std::vector<std::string>& names, double band) {
   Uniform u;
@@ -253,6 +287,7 @@ inline Uniform make_uniform(const ScenarioConfig& c, const std::vector<std::stri
   u.law.lyapunov = false;  // no V in the kernel's metrics
   u.thrust_ramp = c.plant_vehicle.thrust.kind == Thrust::Kind::Ramp;
   u.hydrodynamics = c.model.hydrodynamics;  // plant and controller model share the options
+  u.model = c.model;
   const Perturbation& pt = c.perturbation;
   u.perturbation_density_scaled = pt.density_scaled;
   bool structured = pt.structured();
@@ -317,6 +352,7 @@ struct Group {
   static constexpr int D = 8 + N;  // body state, z1r, z2r, controller states
   const Uniform& u;
   LaneCoefficientsT<B> coefficients[W / VW];
+  PlantCoefficientsT<B> plant[W / VW];  // the lanes' whole plants: the general form of the crossing
   MetricsAccumulatorT<B> metrics[W / VW];
   alignas(64) double X[D][W];
   // probe: 0 if the step's log row and its end point (RK4; DOPRI5 and DOP853: the trial's y1) are
@@ -330,11 +366,15 @@ struct Group {
   // surface), else 0: h and t are then planned already. command_ready 1 where theta_c_next
   // holds the command at the lane's t (its last stage's).
   alignas(64) double in_air[W], lands[W], failed[W], attention[W], command_ready[W];
+  // RK4: crossing 1 for a lane in the crossing regime (its group steps take the plant's general
+  // form); crossing_in_vectors: the lane's run can take such steps (crossing_in_vectors()).
+  alignas(64) double crossing[W];
+  bool crossing_in_vectors[W];
   const Sea* sea[W];  // the run's sea (nullptr in still water)
   Regime regime[W];
   bool active[W];
   long run_id[W];
-  long steps[W];
+  long steps[W], one_lane_steps[W];  // accepted steps, and of them the one-lane system's
   Run run[W];
   // DOPRI5 and DOP853 (adaptive lanes): each lane's step-size control and the stages it keeps
   // between trials. At an accepted point `row_due` = 1 (its log row is next), `fresh` = 1 if
@@ -349,8 +389,13 @@ struct Group {
   explicit Group(const Uniform& uu) : u(uu) {
     LaneCoefficientsT<double> idle{};  // finite numbers for idle lanes (their results are never read)
     LaneCoefficientsT<double>::for_each_field(idle, [](double& x) { x = 1.0; });
+    PlantCoefficientsT<double> idle_plant{};
+    PlantCoefficientsT<double>::for_each_field(idle_plant, [](double& x) { x = 1.0; });
     for (int l = 0; l < W; ++l) {
       pack(coefficients[l / VW], l % VW, idle);
+      pack(plant[l / VW], l % VW, idle_plant);
+      crossing[l] = 0.0;
+      crossing_in_vectors[l] = false;
       for (int i = 0; i < D; ++i) X[i][l] = 0.0;
       X[0][l] = 1.0;
       t[l] = h[l] = held[l] = probe[l] = fsal_probe[l] = 0.0;
@@ -362,7 +407,7 @@ struct Group {
       regime[l] = Regime::Submerged;
       active[l] = false;
       run_id[l] = -1;
-      steps[l] = 0;
+      steps[l] = one_lane_steps[l] = 0;
       for (int i = 0; i < D; ++i) K0[i][l] = Y1[i][l] = K_next[i][l] = 0.0;
       err[l] = theta_c[l] = held_next[l] = theta_c_next[l] = t_next[l] = 0.0;
       fresh[l] = row_due[l] = 1.0;
@@ -383,6 +428,7 @@ struct Group {
   void set_regime(int l, Regime r) {
     regime[l] = r;
     in_air[l] = r == Regime::Air ? 1.0 : 0.0;
+    crossing[l] = r == Regime::Crossing ? 1.0 : 0.0;
     pack(coefficients[l / VW], l % VW, run[l].coefficients(r));
   }
   /// The seas of the vector of lanes [l, l + VW) in water, in `out`; nullptr if it has none (the
@@ -420,6 +466,7 @@ struct LaneSystem : SystemBase {
   bool row_not_finite = false;
   Regime regime = Regime::Submerged, pending = Regime::Submerged;
   bool has_pending = false, handback = false;
+  bool crossing_in_vectors;  // RK4: hand back in the crossing too, where no event is near
   CommandCache command;  // as the scalar path's closed loop
 
   LaneSystem(const Uniform& uu, const Group<Law, N>& g, int l)
@@ -427,7 +474,8 @@ struct LaneSystem : SystemBase {
         run(g.run[l]),
         plant(*g.run[l].plant),
         ctrl(static_cast<const Law&>(*g.run[l].controller)),
-        metrics(g.lane_metrics(l)) {
+        metrics(g.lane_metrics(l)),
+        crossing_in_vectors(g.crossing_in_vectors[l]) {
     held = g.held[l];
     regime = g.regime[l];
   }
@@ -515,11 +563,14 @@ struct LaneSystem : SystemBase {
     const StateVector& X = s.x();
     const double v = std::sqrt(X[0] * X[0] + X[1] * X[1]);
     if (v < u.v_min || std::abs(X[2]) > u.omega_max || row_not_finite) return false;  // the scalar path tells why
-    double h_next = 0.0;
-    if constexpr (!std::is_same_v<Stepper, Rk4>) h_next = s.h_next();
-    if (regime != Regime::Crossing &&
-        far(X[0], X[1], X[4], lane_length(plant), plant.environment().x_s, reach_of(u, h_next)) &&
-        s.t() < u.t_end) {
+    const double length = lane_length(plant), xs = plant.environment().x_s;
+    bool back;
+    if constexpr (std::is_same_v<Stepper, Rk4>) {
+      back = vector_step(u, regime, crossing_in_vectors, X.data(), length, plant.vehicle().L, xs);
+    } else {
+      back = regime != Regime::Crossing && far(X[0], X[1], X[4], length, xs, reach_of(u, s.h_next()));
+    }
+    if (back && s.t() < u.t_end) {
       handback = true;
       return false;
     }
@@ -547,6 +598,32 @@ struct LaneSystem : SystemBase {
   static bool still_clear(Regime regime, double x0, double L, double xs) {
     return still_clear<double>(regime != Regime::Submerged, x0, L, xs);
   }
+  /// In the crossing (RK4, a run with crossing_in_vectors): none of the three events (top end,
+  /// CB, bottom end at the surface: g = h + half, h, h - half with h = x0 - xs and
+  /// half = L |cos(theta)| / 2, Model::surface_heights) can change sign within the next step, by
+  /// the same rule as `far`: |g'| <= |x0'| + (L / 2) |omega| <= |vx| + |vy| + (L / 2) |omega|,
+  /// with fourfold room (reach). `cos_theta`: math::cos of theta. L here: the hull's length.
+  template <class T>
+  HSUV_INLINE static math::Mask<T> crossing_far(T vx, T vy, T omega, T x0, T cos_theta, T L, T xs, double reach) {
+    const T h = x0 - xs, half = 0.5 * L * math::abs(cos_theta);
+    const T margin = reach * (math::abs(vx) + math::abs(vy) + 0.5 * L * math::abs(omega));
+    return (math::abs(T(h + half)) > margin) & (math::abs(h) > margin) & (math::abs(T(h - half)) > margin);
+  }
+  /// After a group step in the crossing: no event function changed sign (the top end still
+  /// above the surface, the bottom end below, the CB on the side it started, `x0_start`).
+  template <class T>
+  HSUV_INLINE static math::Mask<T> crossing_still_clear(T x0, T x0_start, T cos_theta, T L, T xs) {
+    const T h = x0 - xs, h_start = x0_start - xs, half = 0.5 * L * math::abs(cos_theta);
+    return (h + half > 0.0) & (h - half < 0.0) & (((h > 0.0) & (h_start > 0.0)) | ((h < 0.0) & (h_start < 0.0)));
+  }
+  /// The one test of whether a lane's next RK4 step can be a group step (the driver's, the
+  /// one-lane system's handback; plan_next_step has its vector form).
+  static bool vector_step(const Uniform& u, Regime regime, bool crossing_in_vectors, const double* X, double length,
+                          double hull_length, double xs) {
+    const double reach = reach_of(u, 0.0);
+    if (regime != Regime::Crossing) return far(X[0], X[1], X[4], length, xs, reach);
+    return crossing_in_vectors && crossing_far(X[0], X[1], X[2], X[4], math::cos(X[3]), hull_length, xs, reach);
+  }
   /// The reach of the next step: 4 h for the longest next step h, room for the speed to grow
   /// fourfold within the step. RK4: h = dt kRk4Stretch (a last step is stretched by at most
   /// that); its solution and dense output move x0 by h sum_i b_i(s) k_i with sum_i |b_i(s)| <= 1
@@ -559,6 +636,14 @@ struct LaneSystem : SystemBase {
     return 4.0 * (u.adaptive ? 1.01 * std::min(h_next, u.so.h_max) : u.dt * detail::kRk4Stretch);
   }
 };
+
+/// Whether lane l's next RK4 step can be a group step (LaneSystem::vector_step).
+template <class Law, int N>
+bool vector_step(const Group<Law, N>& g, int l) {
+  const double X[5] = {g.X[0][l], g.X[1][l], g.X[2][l], g.X[3][l], g.X[4][l]};
+  return LaneSystem<Law, N>::vector_step(g.u, g.regime[l], g.crossing_in_vectors[l], X, g.length[l],
+                                         g.plant[l / VW].L[l % VW], g.surface[l]);
+}
 
 /// Rk4::step's plan (detail::plan_step) on a lane's double or a vector of lanes: the step from
 /// `remaining` before t_end lands on it if it is within dt kRk4Stretch, and is then that remainder.
@@ -574,8 +659,9 @@ HSUV_INLINE T rk4_step_size(const T& remaining, double dt) {
 /// After an RK4 group step of the vector of lanes [l, l + VW): the driver's per-lane work as
 /// vectors, with its operations (step_all): the new time, the checks of the end point, and the
 /// next step's size and surface test. A lane that passes all needs no work of the driver.
+/// `x0_start`: the CB heights at the step's start (for a lane in the crossing).
 template <class Law, int N>
-HSUV_INLINE void plan_next_step(Group<Law, N>& g, int l, const B& t, const B& h, const B& probe) {
+HSUV_INLINE void plan_next_step(Group<Law, N>& g, int l, const B& t, const B& h, const B& probe, const B& x0_start) {
   using Lane = LaneSystem<Law, N>;
   const Uniform& u = g.u;
   const B vx = B::load(&g.X[0][l]), vy = B::load(&g.X[1][l]), omega = B::load(&g.X[2][l]);
@@ -587,9 +673,19 @@ HSUV_INLINE void plan_next_step(Group<Law, N>& g, int l, const B& t, const B& h,
   rk4_step_size(B(t_end - t1), u.dt).store(&g.h[l]);
   math::select(lands, B(1.0), B(0.0)).store(&g.lands[l]);
   const auto in_air = B::load(&g.in_air[l]) != 0.0;
+  const double reach = Lane::reach_of(u, 0.0);
+  auto on_side = Lane::still_clear(in_air, cb_height, L, xs);
+  auto far = Lane::far(vx, vy, cb_height, L, xs, reach);
+  const B crossing = B::load(&g.crossing[l]);
+  if (math::any(crossing != 0.0)) {  // vector_step's crossing rule, and its check after the step
+    const auto in_crossing = crossing != 0.0, fixed = math::mask_not(in_crossing);
+    const B cos_theta = math::cos(B::load(&g.X[3][l])), hull = g.plant[l / VW].L;
+    on_side = (fixed & on_side) | (in_crossing & Lane::crossing_still_clear(cb_height, x0_start, cos_theta, hull, xs));
+    far = (fixed & far) | (in_crossing & Lane::crossing_far(vx, vy, omega, cb_height, cos_theta, hull, xs, reach));
+  }
   const auto passed = (probe == 0.0) & math::mask_not(vx * vx + vy * vy < u.v_min * u.v_min) &
-                      math::mask_not(math::abs(omega) > u.omega_max) & Lane::still_clear(in_air, cb_height, L, xs);
-  const auto clear = passed & math::mask_not(lands) & Lane::far(vx, vy, cb_height, L, xs, Lane::reach_of(u, 0.0));
+                      math::mask_not(math::abs(omega) > u.omega_max) & on_side;
+  const auto clear = passed & math::mask_not(lands) & far;
   math::select(passed, B(0.0), B(1.0)).store(&g.failed[l]);
   math::select(clear, B(0.0), B(1.0)).store(&g.attention[l]);
   math::select(clear, B(1.0), B(0.0)).store(&g.command_ready[l]);  // t1 = t + h: the last stage's time
@@ -604,6 +700,8 @@ HSUV_CLONES void step_group(Group<Law, N>& g) {
     const LaneCoefficientsT<B>& c = g.coefficients[l / VW];
     VectorSeas seas_of;
     const VectorSeas* seas = g.vector_seas(l, seas_of);
+    const B crossing = B::load(&g.crossing[l]);
+    const PlantCoefficientsT<B>* crossing_plant = math::any(crossing != 0.0) ? &g.plant[l / VW] : nullptr;
     // k1 + 2 k2 + 2 k3 + k4 summed as the stages come, in Rk4::advance's order (((k1 + 2 k2) +
     // 2 k3) + k4): the same bits, with two arrays of stages live instead of four.
     B x0[D], k[D], sum[D], x[D];
@@ -614,7 +712,8 @@ HSUV_CLONES void step_group(Group<Law, N>& g) {
     // the command at t: the last stage's of the previous group step, if every lane has it
     const bool command_ready = !math::any(B::load(&g.command_ready[l]) == 0.0);
     B theta_c = command_ready ? B::load(&g.theta_c_next[l]) : B(0.0), theta_c_mid, alpha;
-    evaluate<Law, N>(u, c, seas, t, x0, true, held, sum, theta_c, command_ready, &alpha);  // k1, the sum's start
+    evaluate<Law, N>(u, c, seas, t, x0, true, held, sum, theta_c, command_ready, crossing_plant, crossing,
+                     &alpha);  // k1, the sum's start
     held.store(&g.held[l]);
     const B row_values[8] = {x0[0] * x0[0] + x0[1] * x0[1], x0[1], x0[2], x0[3], x0[4], x0[5], x0[6], x0[7]};
     B probe = row_probe(t, row_values, held, theta_c);
@@ -626,7 +725,8 @@ HSUV_CLONES void step_group(Group<Law, N>& g) {
       for (int i = 0; i < D; ++i) x[i] = x0[i] + step * k_previous[i];
       B hs = held;
       // stages 2 and 3 are both at t0 + h/2: one command for the two
-      evaluate<Law, N>(u, c, seas, ts, x, false, hs, k, s == 3 ? theta_c : theta_c_mid, s == 2);
+      evaluate<Law, N>(u, c, seas, ts, x, false, hs, k, s == 3 ? theta_c : theta_c_mid, s == 2, crossing_plant,
+                       crossing);
       for (int i = 0; i < D; ++i) sum[i] = s == 3 ? sum[i] + k[i] : sum[i] + 2.0 * k[i];
     }
     const B h6 = h / 6.0;
@@ -637,7 +737,7 @@ HSUV_CLONES void step_group(Group<Law, N>& g) {
     }
     probe.store(&g.probe[l]);
     theta_c.store(&g.theta_c_next[l]);  // the last stage's, at t + h
-    plan_next_step(g, l, t, h, probe);
+    plan_next_step(g, l, t, h, probe, x0[4]);
   }
 }
 
@@ -678,6 +778,7 @@ HSUV_CLONES void step_group_adaptive(Group<Law, N>& g) {
   using math::select;
   const Uniform& u = g.u;
   const bool sample = u.continuous;  // else the input is held over the step (the sample at t)
+  const PlantCoefficientsT<B>* no_crossing = nullptr;  // a lane in the crossing is the one-lane system's
   for (int l = 0; l < W; l += VW) {
     const LaneCoefficientsT<B>& c = g.coefficients[l / VW];
     VectorSeas seas_of;
@@ -690,7 +791,7 @@ HSUV_CLONES void step_group_adaptive(Group<Law, N>& g) {
     B probe(0.0), fsal_probe(0.0);
     if (math::any(fresh)) {
       B held_f = held, theta_f;
-      evaluate<Law, N>(u, c, seas, t, y0, true, held_f, k[0], theta_f, false);
+      evaluate<Law, N>(u, c, seas, t, y0, true, held_f, k[0], theta_f, false, no_crossing, B(0.0));
       for (int i = 0; i < D; ++i) k[0][i] = select(fresh, k[0][i], B::load(&g.K0[i][l]));
       held = select(fresh, held_f, held);
       theta_c = select(fresh, theta_f, theta_c);
@@ -713,7 +814,7 @@ HSUV_CLONES void step_group_adaptive(Group<Law, N>& g) {
     B theta_s;
     auto stage = [&](int s, const B& ts, bool same_time) HSUV_LAMBDA {
       B hs = held;
-      evaluate<Law, N>(u, c, seas, ts, x, sample, hs, k[s], theta_s, same_time);
+      evaluate<Law, N>(u, c, seas, ts, x, sample, hs, k[s], theta_s, same_time, no_crossing, B(0.0));
       return hs;
     };
     B held_next;
@@ -823,10 +924,8 @@ void step_all(Group<Law, N>& g, Fill& fill, Surface& surface, FinalRow& final_ro
       if (g.attention[l] != 0.0) {  // else the group step has planned the lane's next step
         g.command_ready[l] = 0.0;
         if (!g.active[l]) fill(l);
-        // a lane that may reach the surface in its next step goes through the one-lane system
-        while (g.active[l] && (g.regime[l] == Regime::Crossing ||
-                               !LaneSystem<Law, N>::far(g.X[0][l], g.X[1][l], g.X[4][l], g.length[l], g.surface[l],
-                                                     LaneSystem<Law, N>::reach_of(g.u, 0.0)))) {
+        // a lane whose next step may meet an event goes through the one-lane system
+        while (g.active[l] && !vector_step(g, l)) {
           surface(l);
           if (!g.active[l]) fill(l);
         }
@@ -987,6 +1086,7 @@ void run_lanes(const KernelSettings& K, const NextRun& next, const BuildRun& bui
     LaneRunResult r;
     r.metrics = sys.metrics.finish(0, g.t[l], pub);
     r.n_steps = g.steps[l];
+    r.n_one_lane_steps = g.one_lane_steps[l];
     done(release(l), r);
   };
   auto fill = [&](int l) {
@@ -1013,6 +1113,8 @@ void run_lanes(const KernelSettings& K, const NextRun& next, const BuildRun& bui
         run.perturbation = perturbation_coefficients(c.perturbation);
         run.perturbed = c.perturbation.active();
         run.structured = c.perturbation.structured();
+        pack(g.plant[l / VW], l % VW, run.plant->coefficients());
+        g.crossing_in_vectors[l] = crossing_in_vectors(g.u, c, *run.plant, *run.controller);
         run.metrics.delta_max = c.plant_vehicle.delta_max;
         run.metrics.settle_band = K.settle_band;
         run.metrics.settle_after = c.verdict.settle_after;
@@ -1027,7 +1129,7 @@ void run_lanes(const KernelSettings& K, const NextRun& next, const BuildRun& bui
         g.h[l] = 0.0;
         g.held[l] = 0.0;
         g.set_regime(l, run.plant->regime_at(0.0, xb.data()));
-        g.steps[l] = 0;
+        g.steps[l] = g.one_lane_steps[l] = 0;
         g.control[l] = detail::StepControl{};  // h_next 0: the first step is the one-lane system's
         g.last_rejected[l] = false;
         g.fresh[l] = g.row_due[l] = 1.0;
@@ -1064,12 +1166,12 @@ void run_lanes(const KernelSettings& K, const NextRun& next, const BuildRun& bui
       g.fresh[l] = g.row_due[l] = 1.0;
     }
     g.steps[l] += r.n_steps;
+    g.one_lane_steps[l] += r.n_steps;
     g.set_lane_metrics(l, sys.metrics);
     g.held[l] = sys.held;
     for (int i = 0; i < D; ++i) g.X[i][l] = stepper.x()[i];
     g.t[l] = stepper.t();
-    if (sys.regime != Regime::Crossing) g.set_regime(l, sys.regime);
-    else g.regime[l] = sys.regime;
+    g.set_regime(l, sys.regime);
     if (sys.handback) return;
     if (r.status == IntegrationStatus::Success) {
       final_row(l);

@@ -6,6 +6,7 @@
 // (auto) or raise (lanes).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <random>
@@ -120,6 +121,24 @@ TEST_P(LanesEngine, OtherLawsModelsAndHoldsEqualTheScalarBatchBitForBit) {
     c.perturbation.delta_k3[1] = 1e-4;
     cases.push_back({"absmc physical scheduled kappa 0.5, moment, dk3", c});
   }
+  {  // the crossing's general form in group steps (RK4): shed momentum, physical density (the
+     // perturbation's density ratio), a moment (the inverse mass's third column), a thrust ramp
+    ScenarioConfig c = config();
+    c.model.density = DensityMode::Physical;
+    c.controller.model = ControllerModel::Water;
+    c.model.kappa = 0.5;
+    c.perturbation.moment_amplitude = 2000.0;
+    c.perturbation.moment_frequency = 0.3;
+    c.vehicle.thrust = c.plant_vehicle.thrust = Thrust::ramp(c.plant_vehicle.thrust.T0, 2000.0);
+    cases.push_back({"absmc physical, water model, kappa 0.5, moment, thrust ramp", c});
+  }
+  {
+    ScenarioConfig c = config();
+    c.controller.kind = ControllerKind::SlidingMode;
+    c.controller.model = ControllerModel::Air;
+    c.model.hydrodynamics = Hydrodynamics::CrossFlow;
+    cases.push_back({"smc air model, cross-flow", c});
+  }
   {
     ScenarioConfig c = config();
     c.controller.adaptive.phi_max = 0.5;  // the estimates reach the bound: the projection acts
@@ -136,7 +155,12 @@ TEST_P(LanesEngine, OtherLawsModelsAndHoldsEqualTheScalarBatchBitForBit) {
   for (auto& k : cases) {
     const std::vector<std::string> names = {"plant.Cy_alpha", "plant.mz_alpha", "x0.v"};
     const RowMatrix v = perturbed(k.c, names, 18, 3);
-    expect_engines_bit_identical(k.c, names, v, 1, k.name);
+    const auto r = expect_engines_bit_identical(k.c, names, v, 1, k.name);
+    const auto exit_time = std::find(r.scalar.metric_names.begin(), r.scalar.metric_names.end(), "exit_time");
+    const auto column = static_cast<Eigen::Index>(exit_time - r.scalar.metric_names.begin());
+    int crossed = 0;
+    for (Eigen::Index i = 0; i < v.rows(); ++i) crossed += std::isfinite(r.scalar.metrics(i, column)) ? 1 : 0;
+    EXPECT_GT(crossed, 0) << k.name << ": no run reaches the surface";
   }
 }
 
@@ -184,7 +208,13 @@ TEST_P(LanesEngine, SingleRunThroughTheKernelEqualsItsRowAndTheScalarRun) {
     sim.options().log = LogMode::MetricsOnly;
     const SimulationResult s = sim.run(ci.x0);
     EXPECT_EQ(r.n_steps, s.n_steps) << i;
-    if (!adaptive()) EXPECT_GT(r.n_steps, 5000);
+    if (!adaptive()) {
+      EXPECT_GT(r.n_steps, 5000);
+      // The crossing takes about 180 steps of 1 ms; with RK4 only those near its three events
+      // are the one-lane system's (within 4 dt of motion), the others are group steps.
+      EXPECT_GT(r.n_one_lane_steps, 3) << i;
+      EXPECT_LT(r.n_one_lane_steps, 60) << i;
+    }
     const std::vector<double> sv = s.metrics.values();
     EXPECT_EQ(std::memcmp(mv.data(), sv.data(), sizeof(double) * mv.size()), 0) << i;
   }

@@ -37,6 +37,7 @@ struct LaneRunResult {
   std::string message;      ///< "" = reached t_end
   bool scalar = false;      ///< true: the run was (re)done by the scalar path (it did not reach t_end in the kernel, or its config is not vectorisable)
   long n_steps = 0;         ///< accepted steps in the kernel (0 for a scalar run)
+  long n_one_lane_steps = 0;  ///< of n_steps, those of the one-lane system (near the surface's events)
 };
 
 class LanesKernel {

@@ -8,9 +8,11 @@
 //
 // Far from the surface a lane is in water or in air, where the plant and the controller's model
 // are fixed media (plant.hpp: FixedMediumT): the group steps 4 lanes per vector (RK4, or one
-// DOPRI5 or DOP853 trial per lane with its own step size, accepted or rejected lane by lane). A lane whose next
-// step could reach the surface goes through the integrator's own driver (events, exact
-// re-steps) on a one-lane system that calls the double Model and Controller, as the scalar path.
+// DOPRI5 or DOP853 trial per lane with its own step size, accepted or rejected lane by lane). In
+// the crossing between its events a lane's plant takes the general form (M(sigma)^-1, the
+// wetted fraction's rate) in the same RK4 group steps. A lane whose next step could meet a surface
+// event goes through the integrator's own driver (events, exact re-steps) on a one-lane system
+// that calls the double Model and Controller, as the scalar path.
 //
 // Everything below the declarations is in an unnamed namespace: each translation unit has its
 // own copy of what it instantiates (the group steps carry target clones, which must not be
@@ -268,7 +270,9 @@ HSUV_INLINE void evaluate(const Uniform& u, const LaneCoefficientsT<T>& c, const
 /// Whether a run's RK4 steps in the crossing can be group steps: evaluate's general form is
 /// Model::body_derivatives there for the wetted-length model in still water, with the batch's
 /// model options, and a controller whose model does not follow the immersion (water or air;
-/// the scheduled model's pitch channel is the general one).
+/// the scheduled model's pitch channel is the general one). Not DOPRI5 and DOP853: at their
+/// tolerances almost every step in the crossing is within reach of one of its events (paper-fig3,
+/// DOPRI5 at rtol 1e-8: 20 steps in the crossing, 27 near its events).
 inline bool crossing_in_vectors(const Uniform& u, const ScenarioConfig& c, const Model& plant,
                                 const Controller& controller) {
   const ModelOptions& m = c.model;
@@ -564,13 +568,10 @@ struct LaneSystem : SystemBase {
     const double v = std::sqrt(X[0] * X[0] + X[1] * X[1]);
     if (v < u.v_min || std::abs(X[2]) > u.omega_max || row_not_finite) return false;  // the scalar path tells why
     const double length = lane_length(plant), xs = plant.environment().x_s;
-    bool back;
-    if constexpr (std::is_same_v<Stepper, Rk4>) {
-      back = vector_step(u, regime, crossing_in_vectors, X.data(), length, plant.vehicle().L, xs);
-    } else {
-      back = regime != Regime::Crossing && far(X[0], X[1], X[4], length, xs, reach_of(u, s.h_next()));
-    }
-    if (back && s.t() < u.t_end) {
+    double h_next = 0.0;
+    if constexpr (!std::is_same_v<Stepper, Rk4>) h_next = s.h_next();
+    if (vector_step(u, regime, crossing_in_vectors, X.data(), length, plant.vehicle().L, xs, h_next) &&
+        s.t() < u.t_end) {
       handback = true;
       return false;
     }
@@ -590,7 +591,7 @@ struct LaneSystem : SystemBase {
   /// After a group step: the whole hull is still on its regime's side of the surface, so no event
   /// function changed sign. `far` makes this hold by a wide margin; the check turns a step that
   /// broke it anyway into a run on the scalar path instead of a missed event. `in_air`: the
-  /// lane's regime is Air (else Submerged: a lane in the crossing is never in a group step).
+  /// lane's regime is Air (else Submerged; a lane in the crossing: crossing_still_clear).
   template <class T>
   HSUV_INLINE static math::Mask<T> still_clear(math::Mask<T> in_air, T x0, T L, T xs) {
     return (in_air & (x0 > xs + 0.5 * L)) | (math::mask_not(in_air) & (x0 < xs - 0.5 * L));
@@ -616,11 +617,12 @@ struct LaneSystem : SystemBase {
     const T h = x0 - xs, h_start = x0_start - xs, half = 0.5 * L * math::abs(cos_theta);
     return (h + half > 0.0) & (h - half < 0.0) & (((h > 0.0) & (h_start > 0.0)) | ((h < 0.0) & (h_start < 0.0)));
   }
-  /// The one test of whether a lane's next RK4 step can be a group step (the driver's, the
-  /// one-lane system's handback; plan_next_step has its vector form).
+  /// The one test of whether a lane's next step (RK4; DOPRI5 and DOP853: of at most h_next) can
+  /// be a group step (the drivers', the one-lane system's handback; plan_next_step has its
+  /// vector form). X: the body state's first five entries.
   static bool vector_step(const Uniform& u, Regime regime, bool crossing_in_vectors, const double* X, double length,
-                          double hull_length, double xs) {
-    const double reach = reach_of(u, 0.0);
+                          double hull_length, double xs, double h_next) {
+    const double reach = reach_of(u, h_next);
     if (regime != Regime::Crossing) return far(X[0], X[1], X[4], length, xs, reach);
     return crossing_in_vectors && crossing_far(X[0], X[1], X[2], X[4], math::cos(X[3]), hull_length, xs, reach);
   }
@@ -637,12 +639,12 @@ struct LaneSystem : SystemBase {
   }
 };
 
-/// Whether lane l's next RK4 step can be a group step (LaneSystem::vector_step).
+/// Whether lane l's next step can be a group step (LaneSystem::vector_step; h_next: RK4 0).
 template <class Law, int N>
-bool vector_step(const Group<Law, N>& g, int l) {
+bool vector_step(const Group<Law, N>& g, int l, double h_next) {
   const double X[5] = {g.X[0][l], g.X[1][l], g.X[2][l], g.X[3][l], g.X[4][l]};
   return LaneSystem<Law, N>::vector_step(g.u, g.regime[l], g.crossing_in_vectors[l], X, g.length[l],
-                                         g.plant[l / VW].L[l % VW], g.surface[l]);
+                                         g.plant[l / VW].L[l % VW], g.surface[l], h_next);
 }
 
 /// Rk4::step's plan (detail::plan_step) on a lane's double or a vector of lanes: the step from
@@ -925,7 +927,7 @@ void step_all(Group<Law, N>& g, Fill& fill, Surface& surface, FinalRow& final_ro
         g.command_ready[l] = 0.0;
         if (!g.active[l]) fill(l);
         // a lane whose next step may meet an event goes through the one-lane system
-        while (g.active[l] && !vector_step(g, l)) {
+        while (g.active[l] && !vector_step(g, l, 0.0)) {
           surface(l);
           if (!g.active[l]) fill(l);
         }
@@ -972,9 +974,7 @@ void step_all_adaptive(Group<Law, N>& g, Fill& fill, Surface& surface, FinalRow&
     for (int l = 0; l < W; ++l) {
       if (!g.active[l]) fill(l);
       while (g.active[l] && g.row_due[l] != 0.0 &&
-             (g.control[l].h_next == 0.0 || g.regime[l] == Regime::Crossing ||
-              !LaneSystem<Law, N>::far(g.X[0][l], g.X[1][l], g.X[4][l], g.length[l], g.surface[l],
-                                       LaneSystem<Law, N>::reach_of(u, g.control[l].h_next)))) {
+             (g.control[l].h_next == 0.0 || !vector_step(g, l, g.control[l].h_next))) {
         surface(l);
         if (!g.active[l]) fill(l);
       }

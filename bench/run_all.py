@@ -102,6 +102,8 @@ def main(argv=None):
         return float(b["items_per_second"]) if b else float("nan")
 
     d5s_rps, d5l_rps = dopri5_rps("Scalar"), dopri5_rps("Lanes")
+    hand = med.get("BM_LanesHandPaired/iterations:5/real_time", {})
+    hand_ratio = float(hand.get("lanes_over_hand", float("nan")))
     adaptive = d5l_rps / d5s_rps
     t2 = {r["rtol"]: r for r in py["target2"]}[1e-8]
     t3 = py["target3"]
@@ -132,6 +134,12 @@ def main(argv=None):
          t3["ns_per_sample"] <= 500),
         ("batch of 1,000 fig3 runs: lanes kernel per evaluation per core (1 thread)",
          f"{l1_ns:.1f} ns ({per_core:.1f}x the scalar loop's {s1_ns:.0f} ns)", "<= 14 ns", l1_ns <= 14.0),
+        ("batch of 1,000 fig3 runs: lanes kernel vs a hand-written SIMD loop of the same equations (glibc's vector "
+         "math, fused multiply-adds; BM_LanesHandPaired: alternating runs, 1 thread)",
+         f"{float(hand.get('lanes_ns_per_eval', float('nan'))):.1f} ns / "
+         f"{float(hand.get('hand_ns_per_eval', float('nan'))):.1f} ns = {hand_ratio:.2f}x "
+         f"(with hsuv's math and no fused multiply-add: {float(hand.get('hand_hsuv_ns_per_eval', float('nan'))):.1f} ns)",
+         "<= 1.03x", hand_ratio <= 1.03),
         ("batch of 1,000 fig3 runs, DOPRI5 rtol 1e-8: adaptive lanes vs the scalar batch per core (CPU time)",
          f"{adaptive:.1f}x ({d5s_rps:.0f} -> {d5l_rps:.0f} runs/s)", ">= 3x", adaptive >= 3.0),
         ("batch of 1,000 fig3 runs: lanes kernel 2-thread scaling",

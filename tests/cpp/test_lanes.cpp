@@ -220,6 +220,49 @@ TEST_P(LanesEngine, SingleRunThroughTheKernelEqualsItsRowAndTheScalarRun) {
   }
 }
 
+// Runs through the surface from many starts: deep enough to cross whole, the nose or the CB
+// already out, attitudes from nearly level to 69 deg, three laws. With RK4 the crossing's steps
+// between its events are group steps (a lane starting in the crossing takes them first).
+TEST_P(LanesEngine, RandomRunsThroughTheSurfaceEqualTheScalarBatchBitForBit) {
+  const std::vector<std::string> names = {"x0.v", "x0.omega", "x0.theta", "x0.x0", "plant.mz_alpha"};
+  std::mt19937_64 rng(20261225);
+  auto uniform = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); };
+  for (const ControllerKind kind : {ControllerKind::AdaptiveBackstepping, ControllerKind::SlidingMode,
+                                    ControllerKind::FeedbackLinearization}) {
+    ScenarioConfig c = config();
+    c.controller.kind = kind;
+    c.options.t_end = 3.0;
+    const int n = 24;
+    RowMatrix v(n, static_cast<Eigen::Index>(names.size()));
+    int in_crossing = 0;
+    for (int i = 0; i < n; ++i) {
+      const double theta = uniform(0.05, 1.2), half = 0.5 * c.plant_vehicle.L * std::cos(theta);
+      const double x0 = uniform(-2.5 * half, 0.5 * half);
+      in_crossing += std::abs(x0) < half ? 1 : 0;
+      v.row(i) << uniform(15.0, 45.0), uniform(-0.2, 0.2), theta, x0, c.plant_vehicle.mz_alpha * uniform(0.8, 1.2);
+    }
+    const std::string what = "random starts, law " + std::to_string(static_cast<int>(kind));
+    const auto r = expect_engines_bit_identical(c, names, v, 2, what);
+    const auto exit_time = std::find(r.scalar.metric_names.begin(), r.scalar.metric_names.end(), "exit_time");
+    const auto column = static_cast<Eigen::Index>(exit_time - r.scalar.metric_names.begin());
+    int crossed = 0;
+    for (Eigen::Index i = 0; i < n; ++i) crossed += std::isfinite(r.scalar.metrics(i, column)) ? 1 : 0;
+    EXPECT_GT(crossed, n / 2) << what;
+    EXPECT_GT(in_crossing, 0) << what;
+    if (adaptive()) continue;
+    // the runs that cross do so in the kernel (not handed to the scalar path)
+    const LanesKernel kernel(c, names, BatchOptions{}.settle_band);
+    for (int i = 0; i < n; ++i) {
+      if (!std::isfinite(r.scalar.metrics(i, column)) || r.scalar.status[i] != 0) continue;
+      ScenarioConfig ci = c;
+      for (std::size_t j = 0; j < names.size(); ++j) set_parameter(ci, names[j], v(i, static_cast<Eigen::Index>(j)));
+      const LaneRunResult one = kernel.run_one(ci);
+      EXPECT_FALSE(one.scalar) << what << " run " << i;
+      EXPECT_GT(one.n_one_lane_steps, 3) << what << " run " << i;  // its events, located on the double instance
+    }
+  }
+}
+
 TEST_P(LanesEngine, StalledAndDivergedRunsGetTheScalarStatus) {
   ScenarioConfig c = config();
   c.options.t_end = 4.0;

@@ -370,9 +370,11 @@ struct Group {
   // surface), else 0: h and t are then planned already. command_ready 1 where theta_c_next
   // holds the command at the lane's t (its last stage's).
   alignas(64) double in_air[W], lands[W], failed[W], attention[W], command_ready[W];
-  // RK4: crossing 1 for a lane in the crossing regime (its group steps take the plant's general
-  // form); crossing_in_vectors: the lane's run can take such steps (crossing_in_vectors()).
-  alignas(64) double crossing[W];
+  // exact_reach: 1 for a line body in still water, whose events are the three surface heights
+  // of LaneSystem::heights_far (the surface test may use the attitude). RK4: crossing 1 for a
+  // lane in the crossing regime (its group steps take the plant's general form);
+  // crossing_in_vectors: the lane's run can take such steps (crossing_in_vectors()).
+  alignas(64) double exact_reach[W], crossing[W];
   bool crossing_in_vectors[W];
   const Sea* sea[W];  // the run's sea (nullptr in still water)
   Regime regime[W];
@@ -398,7 +400,7 @@ struct Group {
     for (int l = 0; l < W; ++l) {
       pack(coefficients[l / VW], l % VW, idle);
       pack(plant[l / VW], l % VW, idle_plant);
-      crossing[l] = 0.0;
+      exact_reach[l] = crossing[l] = 0.0;
       crossing_in_vectors[l] = false;
       for (int i = 0; i < D; ++i) X[i][l] = 0.0;
       X[0][l] = 1.0;
@@ -470,7 +472,7 @@ struct LaneSystem : SystemBase {
   bool row_not_finite = false;
   Regime regime = Regime::Submerged, pending = Regime::Submerged;
   bool has_pending = false, handback = false;
-  bool crossing_in_vectors;  // RK4: hand back in the crossing too, where no event is near
+  bool exact_reach, crossing_in_vectors;  // as the group's
   CommandCache command;  // as the scalar path's closed loop
 
   LaneSystem(const Uniform& uu, const Group<Law, N>& g, int l)
@@ -479,6 +481,7 @@ struct LaneSystem : SystemBase {
         plant(*g.run[l].plant),
         ctrl(static_cast<const Law&>(*g.run[l].controller)),
         metrics(g.lane_metrics(l)),
+        exact_reach(g.exact_reach[l] != 0.0),
         crossing_in_vectors(g.crossing_in_vectors[l]) {
     held = g.held[l];
     regime = g.regime[l];
@@ -570,7 +573,7 @@ struct LaneSystem : SystemBase {
     const double length = lane_length(plant), xs = plant.environment().x_s;
     double h_next = 0.0;
     if constexpr (!std::is_same_v<Stepper, Rk4>) h_next = s.h_next();
-    if (vector_step(u, regime, crossing_in_vectors, X.data(), length, plant.vehicle().L, xs, h_next) &&
+    if (vector_step(u, regime, exact_reach, crossing_in_vectors, X.data(), length, plant.vehicle().L, xs, h_next) &&
         s.t() < u.t_end) {
       handback = true;
       return false;
@@ -591,7 +594,7 @@ struct LaneSystem : SystemBase {
   /// After a group step: the whole hull is still on its regime's side of the surface, so no event
   /// function changed sign. `far` makes this hold by a wide margin; the check turns a step that
   /// broke it anyway into a run on the scalar path instead of a missed event. `in_air`: the
-  /// lane's regime is Air (else Submerged; a lane in the crossing: crossing_still_clear).
+  /// lane's regime is Air (else Submerged; with the attitude: heights_still_clear).
   template <class T>
   HSUV_INLINE static math::Mask<T> still_clear(math::Mask<T> in_air, T x0, T L, T xs) {
     return (in_air & (x0 > xs + 0.5 * L)) | (math::mask_not(in_air) & (x0 < xs - 0.5 * L));
@@ -599,32 +602,49 @@ struct LaneSystem : SystemBase {
   static bool still_clear(Regime regime, double x0, double L, double xs) {
     return still_clear<double>(regime != Regime::Submerged, x0, L, xs);
   }
-  /// In the crossing (RK4, a run with crossing_in_vectors): none of the three events (top end,
-  /// CB, bottom end at the surface: g = h + half, h, h - half with h = x0 - xs and
-  /// half = L |cos(theta)| / 2, Model::surface_heights) can change sign within the next step, by
-  /// the same rule as `far`: |g'| <= |x0'| + (L / 2) |omega| <= |vx| + |vy| + (L / 2) |omega|,
-  /// with fourfold room (reach). `cos_theta`: math::cos of theta. L here: the hull's length.
+  /// `far` with the attitude, for a line body in still water (exact_reach): none of the three
+  /// events (top end, CB, bottom end at the surface: g = h + half, h, h - half with h = x0 - xs
+  /// and half = L |cos(theta)| / 2, Model::surface_heights) can change sign within the next
+  /// step, by the same rule as `far`: |g'| <= |x0'| + (L / 2) |omega| <= |vx| + |vy| +
+  /// (L / 2) |omega|, with fourfold room (reach). In water or air it holds wherever `far` does
+  /// (half <= L / 2), and also for a tilted hull nearer the surface; in the crossing it is the
+  /// test. `cos_theta`: math::cos of theta. L here: the hull's length.
   template <class T>
-  HSUV_INLINE static math::Mask<T> crossing_far(T vx, T vy, T omega, T x0, T cos_theta, T L, T xs, double reach) {
+  HSUV_INLINE static math::Mask<T> heights_far(T vx, T vy, T omega, T x0, T cos_theta, T L, T xs, double reach) {
     const T h = x0 - xs, half = 0.5 * L * math::abs(cos_theta);
     const T margin = reach * (math::abs(vx) + math::abs(vy) + 0.5 * L * math::abs(omega));
     return (math::abs(T(h + half)) > margin) & (math::abs(h) > margin) & (math::abs(T(h - half)) > margin);
   }
-  /// After a group step in the crossing: no event function changed sign (the top end still
-  /// above the surface, the bottom end below, the CB on the side it started, `x0_start`).
+  /// `still_clear` with the attitude (after a step that heights_far allowed): no event function
+  /// changed sign. In water the top end is still below the surface, in air the bottom end above,
+  /// in the crossing the top end above, the bottom end below and the CB on the side it started
+  /// (`x0_start`).
   template <class T>
-  HSUV_INLINE static math::Mask<T> crossing_still_clear(T x0, T x0_start, T cos_theta, T L, T xs) {
+  HSUV_INLINE static math::Mask<T> heights_still_clear(math::Mask<T> in_water, math::Mask<T> in_air, T x0,
+                                                       T x0_start, T cos_theta, T L, T xs) {
     const T h = x0 - xs, h_start = x0_start - xs, half = 0.5 * L * math::abs(cos_theta);
-    return (h + half > 0.0) & (h - half < 0.0) & (((h > 0.0) & (h_start > 0.0)) | ((h < 0.0) & (h_start < 0.0)));
+    const auto top_below = h + half < 0.0, bottom_above = h - half > 0.0;
+    const auto cb_kept = ((h > 0.0) & (h_start > 0.0)) | ((h < 0.0) & (h_start < 0.0));
+    const auto crossing = math::mask_not(in_water) & math::mask_not(in_air);
+    return (in_water & top_below) | (in_air & bottom_above) |
+           (crossing & math::mask_not(top_below) & math::mask_not(bottom_above) & cb_kept);
   }
   /// The one test of whether a lane's next step (RK4; DOPRI5 and DOP853: of at most h_next) can
   /// be a group step (the drivers', the one-lane system's handback; plan_next_step has its
   /// vector form). X: the body state's first five entries.
-  static bool vector_step(const Uniform& u, Regime regime, bool crossing_in_vectors, const double* X, double length,
-                          double hull_length, double xs, double h_next) {
+  static bool vector_step(const Uniform& u, Regime regime, bool exact_reach, bool crossing_in_vectors,
+                          const double* X, double length, double hull_length, double xs, double h_next) {
     const double reach = reach_of(u, h_next);
-    if (regime != Regime::Crossing) return far(X[0], X[1], X[4], length, xs, reach);
-    return crossing_in_vectors && crossing_far(X[0], X[1], X[2], X[4], math::cos(X[3]), hull_length, xs, reach);
+    if (regime != Regime::Crossing && far(X[0], X[1], X[4], length, xs, reach)) return true;
+    if (!exact_reach || (regime == Regime::Crossing && !crossing_in_vectors)) return false;
+    return heights_far(X[0], X[1], X[2], X[4], math::cos(X[3]), hull_length, xs, reach);
+  }
+  /// The same after a step (or an adaptive trial) from x0_start to X.
+  static bool still_clear_after(Regime regime, bool exact_reach, const double* X, double x0_start, double length,
+                                double hull_length, double xs) {
+    if (regime != Regime::Crossing && still_clear(regime, X[4], length, xs)) return true;
+    return exact_reach && heights_still_clear<double>(regime == Regime::Submerged, regime == Regime::Air, X[4],
+                                                      x0_start, math::cos(X[3]), hull_length, xs);
   }
   /// The reach of the next step: 4 h for the longest next step h, room for the speed to grow
   /// fourfold within the step. RK4: h = dt kRk4Stretch (a last step is stretched by at most
@@ -643,8 +663,8 @@ struct LaneSystem : SystemBase {
 template <class Law, int N>
 bool vector_step(const Group<Law, N>& g, int l, double h_next) {
   const double X[5] = {g.X[0][l], g.X[1][l], g.X[2][l], g.X[3][l], g.X[4][l]};
-  return LaneSystem<Law, N>::vector_step(g.u, g.regime[l], g.crossing_in_vectors[l], X, g.length[l],
-                                         g.plant[l / VW].L[l % VW], g.surface[l], h_next);
+  return LaneSystem<Law, N>::vector_step(g.u, g.regime[l], g.exact_reach[l] != 0.0, g.crossing_in_vectors[l], X,
+                                         g.length[l], g.plant[l / VW].L[l % VW], g.surface[l], h_next);
 }
 
 /// Rk4::step's plan (detail::plan_step) on a lane's double or a vector of lanes: the step from
@@ -679,11 +699,15 @@ HSUV_INLINE void plan_next_step(Group<Law, N>& g, int l, const B& t, const B& h,
   auto on_side = Lane::still_clear(in_air, cb_height, L, xs);
   auto far = Lane::far(vx, vy, cb_height, L, xs, reach);
   const B crossing = B::load(&g.crossing[l]);
-  if (math::any(crossing != 0.0)) {  // vector_step's crossing rule, and its check after the step
-    const auto in_crossing = crossing != 0.0, fixed = math::mask_not(in_crossing);
+  const auto in_crossing = crossing != 0.0, exact = B::load(&g.exact_reach[l]) != 0.0;
+  if (math::any(in_crossing | (exact & math::mask_not(far & on_side)))) {  // vector_step's tests with the attitude
+    const auto fixed = math::mask_not(in_crossing);
     const B cos_theta = math::cos(B::load(&g.X[3][l])), hull = g.plant[l / VW].L;
-    on_side = (fixed & on_side) | (in_crossing & Lane::crossing_still_clear(cb_height, x0_start, cos_theta, hull, xs));
-    far = (fixed & far) | (in_crossing & Lane::crossing_far(vx, vy, omega, cb_height, cos_theta, hull, xs, reach));
+    const auto near_side = Lane::heights_still_clear(fixed & math::mask_not(in_air), in_air, cb_height, x0_start,
+                                                     cos_theta, hull, xs);
+    const auto near_far = Lane::heights_far(vx, vy, omega, cb_height, cos_theta, hull, xs, reach);
+    on_side = (fixed & (on_side | (exact & near_side))) | (in_crossing & near_side);
+    far = (fixed & (far | (exact & near_far))) | (in_crossing & near_far);
   }
   const auto passed = (probe == 0.0) & math::mask_not(vx * vx + vy * vy < u.v_min * u.v_min) &
                       math::mask_not(math::abs(omega) > u.omega_max) & on_side;
@@ -996,8 +1020,10 @@ void step_all_adaptive(Group<Law, N>& g, Fill& fill, Surface& surface, FinalRow&
       if (!g.active[l] || g.h[l] == 0.0) continue;
       g.fresh[l] = g.row_due[l] = 0.0;
       const double err = g.err[l];
+      const double y1[5] = {g.Y1[0][l], g.Y1[1][l], g.Y1[2][l], g.Y1[3][l], g.Y1[4][l]};
       if (!(g.probe[l] == 0.0) || !std::isfinite(err) ||
-          !LaneSystem<Law, N>::still_clear(g.regime[l], g.Y1[4][l], g.length[l], g.surface[l])) {
+          !LaneSystem<Law, N>::still_clear_after(g.regime[l], g.exact_reach[l] != 0.0, y1, g.X[4][l], g.length[l],
+                                                 g.plant[l / VW].L[l % VW], g.surface[l])) {
         scalar_lane(l);  // a non-finite row, or a trial the scalar stepper would retry
         continue;
       }
@@ -1114,7 +1140,8 @@ void run_lanes(const KernelSettings& K, const NextRun& next, const BuildRun& bui
         run.perturbed = c.perturbation.active();
         run.structured = c.perturbation.structured();
         pack(g.plant[l / VW], l % VW, run.plant->coefficients());
-        g.crossing_in_vectors[l] = crossing_in_vectors(g.u, c, *run.plant, *run.controller);
+        g.exact_reach[l] = !run.plant->sea().active() && run.plant->strip_hull().radius == 0.0 ? 1.0 : 0.0;
+        g.crossing_in_vectors[l] = g.exact_reach[l] != 0.0 && crossing_in_vectors(g.u, c, *run.plant, *run.controller);
         run.metrics.delta_max = c.plant_vehicle.delta_max;
         run.metrics.settle_band = K.settle_band;
         run.metrics.settle_after = c.verdict.settle_after;

@@ -258,7 +258,10 @@ TEST_P(LanesEngine, RandomRunsThroughTheSurfaceEqualTheScalarBatchBitForBit) {
       for (std::size_t j = 0; j < names.size(); ++j) set_parameter(ci, names[j], v(i, static_cast<Eigen::Index>(j)));
       const LaneRunResult one = kernel.run_one(ci);
       EXPECT_FALSE(one.scalar) << what << " run " << i;
-      EXPECT_GT(one.n_one_lane_steps, 3) << what << " run " << i;  // its events, located on the double instance
+      // its events, located on the double instance, and only the steps within about 4 dt of motion
+      // of them (a tilted hull's approach and the crossing between its events are group steps)
+      EXPECT_GT(one.n_one_lane_steps, 3) << what << " run " << i;
+      EXPECT_LT(one.n_one_lane_steps, 100) << what << " run " << i;
     }
   }
 }

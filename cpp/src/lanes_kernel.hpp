@@ -604,14 +604,14 @@ struct LaneSystem : SystemBase {
   }
   /// `far` with the attitude, for a line body in still water (exact_reach): none of the three
   /// events (top end, CB, bottom end at the surface: g = h + half, h, h - half with h = x0 - xs
-  /// and half = L |cos(theta)| / 2, Model::surface_heights) can change sign within the next
+  /// and half = L |cos(theta)| / 2: physics::hull_half_extent) can change sign within the next
   /// step, by the same rule as `far`: |g'| <= |x0'| + (L / 2) |omega| <= |vx| + |vy| +
   /// (L / 2) |omega|, with fourfold room (reach). In water or air it holds wherever `far` does
   /// (half <= L / 2), and also for a tilted hull nearer the surface; in the crossing it is the
   /// test. `cos_theta`: math::cos of theta. L here: the hull's length.
   template <class T>
   HSUV_INLINE static math::Mask<T> heights_far(T vx, T vy, T omega, T x0, T cos_theta, T L, T xs, double reach) {
-    const T h = x0 - xs, half = 0.5 * L * math::abs(cos_theta);
+    const T h = x0 - xs, half = physics::hull_half_extent(L, cos_theta);
     const T margin = reach * (math::abs(vx) + math::abs(vy) + 0.5 * L * math::abs(omega));
     return (math::abs(T(h + half)) > margin) & (math::abs(h) > margin) & (math::abs(T(h - half)) > margin);
   }
@@ -622,7 +622,7 @@ struct LaneSystem : SystemBase {
   template <class T>
   HSUV_INLINE static math::Mask<T> heights_still_clear(math::Mask<T> in_water, math::Mask<T> in_air, T x0,
                                                        T x0_start, T cos_theta, T L, T xs) {
-    const T h = x0 - xs, h_start = x0_start - xs, half = 0.5 * L * math::abs(cos_theta);
+    const T h = x0 - xs, h_start = x0_start - xs, half = physics::hull_half_extent(L, cos_theta);
     const auto top_below = h + half < 0.0, bottom_above = h - half > 0.0;
     const auto cb_kept = ((h > 0.0) & (h_start > 0.0)) | ((h < 0.0) & (h_start < 0.0));
     const auto crossing = math::mask_not(in_water) & math::mask_not(in_air);

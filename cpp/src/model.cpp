@@ -187,7 +187,7 @@ Regime Model::regime_of(double x0, double theta) const {
 }
 
 std::array<double, 3> Model::surface_heights(const double* xb) const {
-  double half = 0.5 * vehicle_.L * std::abs(math::cos(xb[3]));
+  double half = physics::hull_half_extent(vehicle_.L, math::cos(xb[3]));
   if (strip_.radius > 0.0) half += strip_.radius * std::abs(math::sin(xb[3]));  // the end's rim
   const double h = xb[4] - environment_.x_s;
   return {h + half, h, h - half};

@@ -227,6 +227,15 @@ HSUV_INLINE ImmersionT<T> crossing_immersion(const PlantCoefficientsT<P>& pc, co
   return im;
 }
 
+/// Half the line body's extent along the surface's normal at attitude theta: the ends' height
+/// above the CB, L |cos(theta)| / 2. The surface events are the heights of the top end, the CB
+/// and the bottom end, h + half, h and h - half, with h = x0 - x_s (Model::surface_heights; the
+/// strip model's end rims add r |sin(theta)|).
+template <class T, class P>
+HSUV_INLINE T hull_half_extent(const P& L, const T& cos_theta) {
+  return 0.5 * L * math::abs(cos_theta);
+}
+
 /// d sigma / dt of the crossing (0 for a horizontal hull).
 template <class T, class P>
 HSUV_INLINE T crossing_sigma_rate(const PlantCoefficientsT<P>& pc, const KinematicsT<T>& k) {

@@ -203,8 +203,9 @@ HSUV_INLINE T row_probe(const T& t, const T* x, const T& held, const T& theta_c)
 /// lane of the vector is in a sea's water. `crossing_plant`: the lanes' whole plants if a lane
 /// of the vector is in the crossing (`crossing` 1 there), else nullptr: such a lane's plant takes
 /// the general form of the crossing (Model::body_derivatives), the others the fixed medium.
-/// `alpha` (if given) receives the flow angle of x (the log row's).
-template <class Law, int N, class T>
+/// `alpha` (if given) receives the flow angle of x (the log row's). `WithCrossing` false (the
+/// adaptive lanes, which cross in the one-lane system) leaves the general form out of the code.
+template <class Law, int N, bool WithCrossing, class T>
 HSUV_INLINE void evaluate(const Uniform& u, const LaneCoefficientsT<T>& c, const VectorSeas* seas, const T& t,
                           const T* x, bool sample, T& held, T* dx, T& theta_c, bool have_theta_c,
                           const PlantCoefficientsT<T>* crossing_plant, const T& crossing, T* alpha = nullptr) {
@@ -240,19 +241,24 @@ HSUV_INLINE void evaluate(const Uniform& u, const LaneCoefficientsT<T>& c, const
     a = physics::fixed_acceleration(c.plant, u.hydrodynamics, thrust_now, k, held);
   }
   T rho_ratio = c.plant.rho_ratio;
-  if (crossing_plant != nullptr) {  // the crossing (in still water, the wetted-length model)
-    const PlantCoefficientsT<T>& pc = *crossing_plant;
-    const MediumT<T> med = physics::medium(pc, u.model.density, physics::crossing_immersion(pc, k));
-    const BodyAccelerationT<T> general = physics::general_acceleration(
-        pc, u.model, thrust_now, k, med, physics::crossing_sigma_rate(pc, k), held);
-    const math::Mask<T> in_crossing = crossing != 0.0;
-    a.n0 = math::select(in_crossing, general.n0, a.n0);
-    a.n1 = math::select(in_crossing, general.n1, a.n1);
-    a.n2 = math::select(in_crossing, general.n2, a.n2);
-    a.i02 = math::select(in_crossing, general.i02, a.i02);
-    a.i12 = math::select(in_crossing, general.i12, a.i12);
-    a.i22 = math::select(in_crossing, general.i22, a.i22);
-    rho_ratio = math::select(in_crossing, T(med.rho / pc.rho_water), rho_ratio);  // the scalar path's r
+  if constexpr (WithCrossing) {
+    if (crossing_plant != nullptr) {  // the crossing (in still water, the wetted-length model)
+      const PlantCoefficientsT<T>& pc = *crossing_plant;
+      const MediumT<T> med = physics::medium(pc, u.model.density, physics::crossing_immersion(pc, k));
+      const BodyAccelerationT<T> general = physics::general_acceleration(
+          pc, u.model, thrust_now, k, med, physics::crossing_sigma_rate(pc, k), held);
+      const math::Mask<T> in_crossing = crossing != 0.0;
+      a.n0 = math::select(in_crossing, general.n0, a.n0);
+      a.n1 = math::select(in_crossing, general.n1, a.n1);
+      a.n2 = math::select(in_crossing, general.n2, a.n2);
+      a.i02 = math::select(in_crossing, general.i02, a.i02);
+      a.i12 = math::select(in_crossing, general.i12, a.i12);
+      a.i22 = math::select(in_crossing, general.i22, a.i22);
+      rho_ratio = math::select(in_crossing, T(med.rho / pc.rho_water), rho_ratio);  // the scalar path's r
+    }
+  } else {
+    (void)crossing_plant;
+    (void)crossing;
   }
   PlantInputT<T> input;
   input.delta_e = held;
@@ -738,7 +744,7 @@ HSUV_CLONES void step_group(Group<Law, N>& g) {
     // the command at t: the last stage's of the previous group step, if every lane has it
     const bool command_ready = !math::any(B::load(&g.command_ready[l]) == 0.0);
     B theta_c = command_ready ? B::load(&g.theta_c_next[l]) : B(0.0), theta_c_mid, alpha;
-    evaluate<Law, N>(u, c, seas, t, x0, true, held, sum, theta_c, command_ready, crossing_plant, crossing,
+    evaluate<Law, N, true>(u, c, seas, t, x0, true, held, sum, theta_c, command_ready, crossing_plant, crossing,
                      &alpha);  // k1, the sum's start
     held.store(&g.held[l]);
     const B row_values[8] = {x0[0] * x0[0] + x0[1] * x0[1], x0[1], x0[2], x0[3], x0[4], x0[5], x0[6], x0[7]};
@@ -751,7 +757,7 @@ HSUV_CLONES void step_group(Group<Law, N>& g) {
       for (int i = 0; i < D; ++i) x[i] = x0[i] + step * k_previous[i];
       B hs = held;
       // stages 2 and 3 are both at t0 + h/2: one command for the two
-      evaluate<Law, N>(u, c, seas, ts, x, false, hs, k, s == 3 ? theta_c : theta_c_mid, s == 2, crossing_plant,
+      evaluate<Law, N, true>(u, c, seas, ts, x, false, hs, k, s == 3 ? theta_c : theta_c_mid, s == 2, crossing_plant,
                        crossing);
       for (int i = 0; i < D; ++i) sum[i] = s == 3 ? sum[i] + k[i] : sum[i] + 2.0 * k[i];
     }
@@ -817,7 +823,7 @@ HSUV_CLONES void step_group_adaptive(Group<Law, N>& g) {
     B probe(0.0), fsal_probe(0.0);
     if (math::any(fresh)) {
       B held_f = held, theta_f;
-      evaluate<Law, N>(u, c, seas, t, y0, true, held_f, k[0], theta_f, false, no_crossing, B(0.0));
+      evaluate<Law, N, false>(u, c, seas, t, y0, true, held_f, k[0], theta_f, false, no_crossing, B(0.0));
       for (int i = 0; i < D; ++i) k[0][i] = select(fresh, k[0][i], B::load(&g.K0[i][l]));
       held = select(fresh, held_f, held);
       theta_c = select(fresh, theta_f, theta_c);
@@ -840,7 +846,7 @@ HSUV_CLONES void step_group_adaptive(Group<Law, N>& g) {
     B theta_s;
     auto stage = [&](int s, const B& ts, bool same_time) HSUV_LAMBDA {
       B hs = held;
-      evaluate<Law, N>(u, c, seas, ts, x, sample, hs, k[s], theta_s, same_time, no_crossing, B(0.0));
+      evaluate<Law, N, false>(u, c, seas, ts, x, sample, hs, k[s], theta_s, same_time, no_crossing, B(0.0));
       return hs;
     };
     B held_next;

@@ -284,7 +284,7 @@ inline bool crossing_in_vectors(const Uniform& u, const ScenarioConfig& c, const
   const ModelOptions& m = c.model;
   const ControllerModel law_model = static_cast<const ModelBasedController&>(controller).controller_model();
   return !u.adaptive && !plant.sea().active() && m.exit_model == ExitModel::WettedLength &&
-         plant.strip_hull().radius == 0.0 && m.density == u.model.density &&
+         m.density == u.model.density &&
          m.hydrodynamics == u.model.hydrodynamics && (m.kappa != 0.0) == (u.model.kappa != 0.0) && !m.yc_inertia &&
          !u.model.yc_inertia && (law_model == ControllerModel::Water || law_model == ControllerModel::Air);
 }
@@ -376,8 +376,9 @@ struct Group {
   // surface), else 0: h and t are then planned already. command_ready 1 where theta_c_next
   // holds the command at the lane's t (its last stage's).
   alignas(64) double in_air[W], lands[W], failed[W], attention[W], command_ready[W];
-  // exact_reach: 1 for a line body in still water, whose events are the three surface heights
-  // of LaneSystem::heights_far (the surface test may use the attitude). RK4: crossing 1 for a
+  // exact_reach: 1 for the wetted-length model in still water, whose events are the three
+  // surface heights of LaneSystem::heights_far and whose regime tells their signs (the surface
+  // test may use the attitude; in switch mode the regime is the CB's side). RK4: crossing 1 for a
   // lane in the crossing regime (its group steps take the plant's general form);
   // crossing_in_vectors: the lane's run can take such steps (crossing_in_vectors()).
   alignas(64) double exact_reach[W], crossing[W];
@@ -1146,7 +1147,7 @@ void run_lanes(const KernelSettings& K, const NextRun& next, const BuildRun& bui
         run.perturbed = c.perturbation.active();
         run.structured = c.perturbation.structured();
         pack(g.plant[l / VW], l % VW, run.plant->coefficients());
-        g.exact_reach[l] = !run.plant->sea().active() && run.plant->strip_hull().radius == 0.0 ? 1.0 : 0.0;
+        g.exact_reach[l] = !run.plant->sea().active() && c.model.exit_model == ExitModel::WettedLength ? 1.0 : 0.0;
         g.crossing_in_vectors[l] = g.exact_reach[l] != 0.0 && crossing_in_vectors(g.u, c, *run.plant, *run.controller);
         run.metrics.delta_max = c.plant_vehicle.delta_max;
         run.metrics.settle_band = K.settle_band;

@@ -221,16 +221,22 @@ TEST_P(LanesEngine, SingleRunThroughTheKernelEqualsItsRowAndTheScalarRun) {
 }
 
 // Runs through the surface from many starts: deep enough to cross whole, the nose or the CB
-// already out, attitudes from nearly level to 69 deg, three laws. With RK4 the crossing's steps
-// between its events are group steps (a lane starting in the crossing takes them first).
+// already out, attitudes from nearly level to 69 deg, three laws, both exit models. With RK4 the
+// crossing's steps between its events are group steps (a lane starting in the crossing takes
+// them first).
 TEST_P(LanesEngine, RandomRunsThroughTheSurfaceEqualTheScalarBatchBitForBit) {
   const std::vector<std::string> names = {"x0.v", "x0.omega", "x0.theta", "x0.x0", "plant.mz_alpha"};
   std::mt19937_64 rng(20261225);
   auto uniform = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); };
-  for (const ControllerKind kind : {ControllerKind::AdaptiveBackstepping, ControllerKind::SlidingMode,
-                                    ControllerKind::FeedbackLinearization}) {
+  const std::pair<ControllerKind, ExitModel> cases[] = {
+      {ControllerKind::AdaptiveBackstepping, ExitModel::WettedLength},
+      {ControllerKind::SlidingMode, ExitModel::WettedLength},
+      {ControllerKind::FeedbackLinearization, ExitModel::WettedLength},
+      {ControllerKind::AdaptiveBackstepping, ExitModel::Switch}};  // the regime is the CB's side
+  for (const auto& [kind, exit_model] : cases) {
     ScenarioConfig c = config();
     c.controller.kind = kind;
+    c.model.exit_model = exit_model;
     c.options.t_end = 3.0;
     const int n = 24;
     RowMatrix v(n, static_cast<Eigen::Index>(names.size()));
@@ -241,7 +247,8 @@ TEST_P(LanesEngine, RandomRunsThroughTheSurfaceEqualTheScalarBatchBitForBit) {
       in_crossing += std::abs(x0) < half ? 1 : 0;
       v.row(i) << uniform(15.0, 45.0), uniform(-0.2, 0.2), theta, x0, c.plant_vehicle.mz_alpha * uniform(0.8, 1.2);
     }
-    const std::string what = "random starts, law " + std::to_string(static_cast<int>(kind));
+    const std::string what = "random starts, law " + std::to_string(static_cast<int>(kind)) + ", exit model " +
+                             std::to_string(static_cast<int>(exit_model));
     const auto r = expect_engines_bit_identical(c, names, v, 2, what);
     const auto exit_time = std::find(r.scalar.metric_names.begin(), r.scalar.metric_names.end(), "exit_time");
     const auto column = static_cast<Eigen::Index>(exit_time - r.scalar.metric_names.begin());
@@ -261,7 +268,9 @@ TEST_P(LanesEngine, RandomRunsThroughTheSurfaceEqualTheScalarBatchBitForBit) {
       // its events, located on the double instance, and only the steps within about 4 dt of motion
       // of them (a tilted hull's approach and the crossing between its events are group steps)
       EXPECT_GT(one.n_one_lane_steps, 3) << what << " run " << i;
-      EXPECT_LT(one.n_one_lane_steps, 100) << what << " run " << i;
+      // (in switch mode the regime is the CB's side, not the heights' signs: the surface test
+      // takes the hull's reach at any attitude there)
+      if (exit_model == ExitModel::WettedLength) EXPECT_LT(one.n_one_lane_steps, 100) << what << " run " << i;
     }
   }
 }

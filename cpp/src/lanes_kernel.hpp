@@ -609,9 +609,9 @@ struct LaneSystem : SystemBase {
   static bool still_clear(Regime regime, double x0, double L, double xs) {
     return still_clear<double>(regime != Regime::Submerged, x0, L, xs);
   }
-  /// `far` with the attitude, for a line body in still water (exact_reach): none of the three
-  /// events (top end, CB, bottom end at the surface: g = h + half, h, h - half with h = x0 - xs
-  /// and half = L |cos(theta)| / 2: physics::hull_half_extent) can change sign within the next
+  /// `far` with the attitude, for the wetted-length model in still water (exact_reach): none of
+  /// the three events (top end, CB, bottom end at the surface: g = h + half, h, h - half with
+  /// h = x0 - xs and half = L |cos(theta)| / 2: physics::hull_half_extent) can change sign within the next
   /// step, by the same rule as `far`: |g'| <= |x0'| + (L / 2) |omega| <= |vx| + |vy| +
   /// (L / 2) |omega|, with fourfold room (reach). In water or air it holds wherever `far` does
   /// (half <= L / 2), and also for a tilted hull nearer the surface; in the crossing it is the

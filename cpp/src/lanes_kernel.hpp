@@ -372,9 +372,10 @@ struct Group {
   // RK4: in_air 1 for a lane in air (else in water); after a group step lands 1 where the run
   // reached t_end, failed 1 where a check of the end point failed (non-finite, below v_min,
   // above omega_max, or across the surface: the scalar path takes the run), attention 1 where
-  // the driver has work (the lane is idle, failed, lands, or its next step could reach the
-  // surface), else 0: h and t are then planned already. command_ready 1 where theta_c_next
-  // holds the command at the lane's t (its last stage's).
+  // the driver has work (the lane is to be filled, failed, lands, or its next step could reach
+  // the surface), else 0: h and t are then planned already (an idle lane, h = 0, whose group
+  // has no run left to fill it, stays idle). command_ready 1 where theta_c_next holds the
+  // command at the lane's t (its last stage's).
   alignas(64) double in_air[W], lands[W], failed[W], attention[W], command_ready[W];
   // exact_reach: 1 for the wetted-length model in still water, whose events are the three
   // surface heights of LaneSystem::heights_far and whose regime tells their signs (the surface
@@ -448,6 +449,9 @@ struct Group {
   /// sea acts in water only: the plant in air has no sea terms).
   const VectorSeas* vector_seas(int l, VectorSeas& out) const {
     bool any = false;
+    for (int i = 0; i < VW; ++i) any = any || sea[l + i] != nullptr;
+    if (!any) return nullptr;  // still water in every lane: the common case, in a few loads
+    any = false;
     for (int i = 0; i < VW; ++i) {
       out.sea[i] = regime[l + i] == Regime::Submerged ? sea[l + i] : nullptr;
       out.x_s[i] = surface[l + i];
@@ -687,10 +691,12 @@ HSUV_INLINE T rk4_step_size(const T& remaining, double dt) {
 
 /// After an RK4 group step of the vector of lanes [l, l + VW): the driver's per-lane work as
 /// vectors, with its operations (step_all): the new time, the checks of the end point, and the
-/// next step's size and surface test. A lane that passes all needs no work of the driver.
-/// `x0_start`: the CB heights at the step's start (for a lane in the crossing).
+/// next step's size and surface test. A lane that passes all needs no work of the driver; an
+/// idle lane (h = 0: the driver found no run for it) none either, and stays idle.
+/// `x0_start`: the CB heights at the step's start (for a lane in the crossing). Returns whether
+/// some lane of the vector needs the driver.
 template <class Law, int N>
-HSUV_INLINE void plan_next_step(Group<Law, N>& g, int l, const B& t, const B& h, const B& probe, const B& x0_start) {
+HSUV_INLINE bool plan_next_step(Group<Law, N>& g, int l, const B& t, const B& h, const B& probe, const B& x0_start) {
   using Lane = LaneSystem<Law, N>;
   const Uniform& u = g.u;
   const B vx = B::load(&g.X[0][l]), vy = B::load(&g.X[1][l]), omega = B::load(&g.X[2][l]);
@@ -699,7 +705,8 @@ HSUV_INLINE void plan_next_step(Group<Law, N>& g, int l, const B& t, const B& h,
   const auto lands = rk4_lands(B(t_end - t), u.dt);
   const B t1 = math::select(lands, t_end, B(t + h));
   t1.store(&g.t[l]);
-  rk4_step_size(B(t_end - t1), u.dt).store(&g.h[l]);
+  const auto idle = h == 0.0;
+  math::select(idle, B(0.0), rk4_step_size(B(t_end - t1), u.dt)).store(&g.h[l]);
   math::select(lands, B(1.0), B(0.0)).store(&g.lands[l]);
   const auto in_air = B::load(&g.in_air[l]) != 0.0;
   const double reach = Lane::reach_of(u, 0.0);
@@ -718,17 +725,20 @@ HSUV_INLINE void plan_next_step(Group<Law, N>& g, int l, const B& t, const B& h,
   }
   const auto passed = (probe == 0.0) & math::mask_not(vx * vx + vy * vy < u.v_min * u.v_min) &
                       math::mask_not(math::abs(omega) > u.omega_max) & on_side;
-  const auto clear = passed & math::mask_not(lands) & far;
+  const auto clear = (passed & math::mask_not(lands) & far) | idle;
   math::select(passed, B(0.0), B(1.0)).store(&g.failed[l]);
   math::select(clear, B(0.0), B(1.0)).store(&g.attention[l]);
   math::select(clear, B(1.0), B(0.0)).store(&g.command_ready[l]);  // t1 = t + h: the last stage's time
+  return math::any(math::mask_not(clear));
 }
 
 /// RK4 steps of every lane of the group, VW lanes per vector (Rk4::advance, lane by lane).
+/// Returns whether some lane needs the driver (plan_next_step).
 template <class Law, int N>
-HSUV_CLONES void step_group(Group<Law, N>& g) {
+HSUV_CLONES bool step_group(Group<Law, N>& g) {
   constexpr int D = 8 + N;
   const Uniform& u = g.u;
+  bool attention = false;
   for (int l = 0; l < W; l += VW) {
     const LaneCoefficientsT<B>& c = g.coefficients[l / VW];
     VectorSeas seas_of;
@@ -770,8 +780,9 @@ HSUV_CLONES void step_group(Group<Law, N>& g) {
     }
     probe.store(&g.probe[l]);
     theta_c.store(&g.theta_c_next[l]);  // the last stage's, at t + h
-    plan_next_step(g, l, t, h, probe, x0[4]);
+    attention = plan_next_step(g, l, t, h, probe, x0[4]) || attention;
   }
+  return attention;
 }
 
 /// A row of DOP853's tableau (dop853::a[I]; I = 12: the weights b) or its 5th-order error
@@ -950,36 +961,37 @@ HSUV_CLONES void step_group_adaptive(Group<Law, N>& g) {
 template <class Law, int N, class Fill, class Surface, class FinalRow, class ScalarLane>
 void step_all(Group<Law, N>& g, Fill& fill, Surface& surface, FinalRow& final_row, ScalarLane& scalar_lane,
               Interrupt* interrupt) {
+  // Most group steps leave every lane planned (no attention): the driver then only counts them.
+  bool attention = true;
+  int n_active = 0;
   for (unsigned iteration = 0;; ++iteration) {
     if (interrupt != nullptr && iteration % 16 == 0 && interrupt->check()) return;
-    int n_active = 0;
-    for (int l = 0; l < W; ++l) {
-      if (g.attention[l] != 0.0) {  // else the group step has planned the lane's next step
-        g.command_ready[l] = 0.0;
-        if (!g.active[l]) fill(l);
-        // a lane whose next step may meet an event goes through the one-lane system
-        while (g.active[l] && !vector_step(g, l, 0.0)) {
-          surface(l);
+    if (attention) {
+      n_active = 0;
+      for (int l = 0; l < W; ++l) {
+        if (g.attention[l] != 0.0) {  // else the group step has planned the lane's next step
+          g.command_ready[l] = 0.0;
           if (!g.active[l]) fill(l);
+          // a lane whose next step may meet an event goes through the one-lane system
+          while (g.active[l] && !vector_step(g, l, 0.0)) {
+            surface(l);
+            if (!g.active[l]) fill(l);
+          }
+          if (g.active[l]) {
+            g.h[l] = rk4_step_size(g.u.t_end - g.t[l], g.u.dt);
+            g.attention[l] = 0.0;
+          } else {
+            g.h[l] = 0.0;
+          }
         }
-        if (g.active[l]) {
-          g.h[l] = rk4_step_size(g.u.t_end - g.t[l], g.u.dt);
-          g.attention[l] = 0.0;
-        } else {
-          g.h[l] = 0.0;
-        }
+        n_active += g.active[l] ? 1 : 0;
       }
-      n_active += g.active[l] ? 1 : 0;
     }
     if (n_active == 0) break;
-    step_group<Law, N>(g);  // and plan_next_step
-    for (int l = 0; l < W; ++l) {
-      if (!g.active[l]) {
-        g.attention[l] = 1.0;
-        continue;
-      }
-      ++g.steps[l];
-      if (g.attention[l] == 0.0) continue;
+    attention = step_group<Law, N>(g);  // and plan_next_step
+    for (int l = 0; l < W; ++l) g.steps[l] += g.active[l] ? 1 : 0;
+    for (int l = 0; attention && l < W; ++l) {
+      if (!g.active[l] || g.attention[l] == 0.0) continue;
       if (g.failed[l] != 0.0) {
         scalar_lane(l);
         continue;

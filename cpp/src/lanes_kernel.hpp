@@ -373,8 +373,8 @@ struct Group {
   // reached t_end, failed 1 where a check of the end point failed (non-finite, below v_min,
   // above omega_max, or across the surface: the scalar path takes the run), attention 1 where
   // the driver has work (the lane is to be filled, failed, lands, or its next step could reach
-  // the surface), else 0: h and t are then planned already (an idle lane, h = 0, whose group
-  // has no run left to fill it, stays idle). command_ready 1 where theta_c_next holds the
+  // the surface), else 0: h and t are then planned already (an idle lane, whose group has no
+  // run left to fill it, stays idle). command_ready 1 where theta_c_next holds the
   // command at the lane's t (its last stage's).
   alignas(64) double in_air[W], lands[W], failed[W], attention[W], command_ready[W];
   // exact_reach: 1 for the wetted-length model in still water, whose events are the three
@@ -386,7 +386,7 @@ struct Group {
   bool crossing_in_vectors[W];
   const Sea* sea[W];  // the run's sea (nullptr in still water)
   Regime regime[W];
-  bool active[W];
+  alignas(64) double active[W];  // 1 for a lane with a run, 0 for an idle one (a vector for plan_next_step)
   long run_id[W];
   long steps[W], one_lane_steps[W];  // accepted steps, and of them the one-lane system's
   Run run[W];
@@ -419,7 +419,7 @@ struct Group {
       attention[l] = 1.0;
       sea[l] = nullptr;
       regime[l] = Regime::Submerged;
-      active[l] = false;
+      active[l] = 0.0;
       run_id[l] = -1;
       steps[l] = one_lane_steps[l] = 0;
       for (int i = 0; i < D; ++i) K0[i][l] = Y1[i][l] = K_next[i][l] = 0.0;
@@ -692,7 +692,7 @@ HSUV_INLINE T rk4_step_size(const T& remaining, double dt) {
 /// After an RK4 group step of the vector of lanes [l, l + VW): the driver's per-lane work as
 /// vectors, with its operations (step_all): the new time, the checks of the end point, and the
 /// next step's size and surface test. A lane that passes all needs no work of the driver; an
-/// idle lane (h = 0: the driver found no run for it) none either, and stays idle.
+/// idle lane (the driver found no run for it) none either, and stays idle (h = 0).
 /// `x0_start`: the CB heights at the step's start (for a lane in the crossing). Returns whether
 /// some lane of the vector needs the driver.
 template <class Law, int N>
@@ -705,7 +705,7 @@ HSUV_INLINE bool plan_next_step(Group<Law, N>& g, int l, const B& t, const B& h,
   const auto lands = rk4_lands(B(t_end - t), u.dt);
   const B t1 = math::select(lands, t_end, B(t + h));
   t1.store(&g.t[l]);
-  const auto idle = h == 0.0;
+  const auto idle = B::load(&g.active[l]) == 0.0;
   math::select(idle, B(0.0), rk4_step_size(B(t_end - t1), u.dt)).store(&g.h[l]);
   math::select(lands, B(1.0), B(0.0)).store(&g.lands[l]);
   const auto in_air = B::load(&g.in_air[l]) != 0.0;
@@ -1104,7 +1104,7 @@ void run_lanes(const KernelSettings& K, const NextRun& next, const BuildRun& bui
 
   auto release = [&](int l) {
     const long id = g.run_id[l];
-    g.active[l] = false;
+    g.active[l] = 0.0;
     g.run_id[l] = -1;
     g.h[l] = 0.0;
     g.sea[l] = nullptr;
@@ -1181,7 +1181,7 @@ void run_lanes(const KernelSettings& K, const NextRun& next, const BuildRun& bui
         g.fresh[l] = g.row_due[l] = 1.0;
         g.set_lane_metrics(l, MetricsAccumulator(run.metrics));
         g.run_id[l] = id;
-        g.active[l] = true;
+        g.active[l] = 1.0;
         return;
       } catch (const std::exception& e) {
         failed(id, e);
@@ -1231,7 +1231,7 @@ void run_lanes(const KernelSettings& K, const NextRun& next, const BuildRun& bui
   auto fail_in_flight = [&](const std::exception_ptr& error) noexcept {
     for (int l = 0; l < W; ++l) {
       if (!g.active[l]) continue;
-      g.active[l] = false;
+      g.active[l] = 0.0;
       try {
         try {
           std::rethrow_exception(error);
